@@ -1,0 +1,150 @@
+"""Effects: a vertex and a fragment function, traced for a scene into a Program.
+
+    def vertex(v, scene):            # v: VertexStage
+        pos = v.attribute("position", vec3)
+        v.position(v.uniform("view_proj", mat4) * vec4(pos, 1.0))
+        v.out("uv", v.attribute("uv", vec2))
+
+    def fragment(f, scene):          # f: FragmentStage
+        f.out("color", texture(f.texture("albedo_map"), f.varying("uv", vec2)))
+
+    effect = Effect("example", vertex, fragment)
+
+Python `if` on the scene's settings chooses what is traced; per-pixel choices use select().
+"""
+from __future__ import annotations
+
+import keyword
+import re
+from typing import Any, Callable
+
+from . import ir
+from .scene import DEFAULT, Scene
+from .trace import DSLError, Texture, Value, as_type, fail, lift, user_location
+from .types import TEXTURE2D, Type
+
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+RESERVED_PREFIX = "so_"  # backends mangle with this prefix; user names may not start with it
+
+
+class _StageBuilder:
+    kind = ""
+
+    def __init__(self):
+        self._inputs: dict[str, ir.Node] = {}
+        self._outputs: list[ir.Output] = []
+
+    def _declare(self, role: str, name: str, type: Type) -> ir.Node:
+        if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name) \
+                or name.startswith(RESERVED_PREFIX):
+            raise fail(f"{name!r} is not an accepted input name: letters, digits and _, starting with a "
+                       f"letter, not a Python keyword, not starting with {RESERVED_PREFIX!r}")
+        old = self._inputs.get(name)
+        if old is not None:
+            if old.attr[0] != role or old.type != type:
+                raise fail(f"{name} is declared as {old.attr[0]} {old.type.name} and again as {role} {type.name}")
+            return old
+        node = ir.input_node(role, name, type, user_location())
+        self._inputs[name] = node
+        return node
+
+    def uniform(self, name: str, type: Any) -> Value:
+        t = as_type(type)
+        if t.is_bool:
+            raise fail(f"uniform {name}: bool uniforms are not supported; use a scene setting or a float")
+        return Value(self._declare("uniform", name, t))
+
+    def texture(self, name: str) -> Texture:
+        return Texture(self._declare("texture", name, TEXTURE2D))
+
+    def _write(self, name: str, role: str, value: Any) -> None:
+        if any(o.name == name for o in self._outputs):
+            raise fail(f"{self.kind} output {name} is written twice")
+        if not isinstance(name, str) or not _NAME.match(name) or name.startswith(RESERVED_PREFIX):
+            raise fail(f"{name!r} is not an accepted output name")
+        node = lift(value).node
+        self._outputs.append(ir.Output(name, role, node))
+
+    def stage(self) -> ir.Stage:
+        return ir.Stage(self.kind, tuple(self._inputs.values()), tuple(self._outputs))
+
+
+class VertexStage(_StageBuilder):
+    """What a vertex function may read (attributes, uniforms, textures) and write."""
+
+    kind = "vertex"
+
+    def attribute(self, name: str, type: Any) -> Value:
+        t = as_type(type)
+        if not t.is_float or t.is_matrix:
+            raise fail(f"attribute {name}: accepted types are float, vec2, vec3 and vec4, got {t.name}")
+        return Value(self._declare("attribute", name, t))
+
+    def position(self, value: Any) -> None:
+        """The clip-space position (vec4)."""
+        v = lift(value)
+        if v.type.name != "vec4":
+            raise fail(f"the clip position must be a vec4, got {v.type.name}")
+        self._write("position", "position", v)
+
+    def out(self, name: str, value: Any) -> None:
+        """Write a varying for the fragment stage."""
+        v = lift(value)
+        if not v.type.is_float or v.type.is_matrix:
+            raise fail(f"varying {name}: accepted types are float, vec2, vec3 and vec4, got {v.type.name}")
+        self._write(name, "varying", v)
+
+
+class FragmentStage(_StageBuilder):
+    """What a fragment function may read (varyings, uniforms, textures) and write."""
+
+    kind = "fragment"
+
+    def varying(self, name: str, type: Any) -> Value:
+        return Value(self._declare("varying", name, as_type(type)))
+
+    def out(self, name: str, value: Any) -> None:
+        """Write a fragment output (vec4)."""
+        v = lift(value)
+        if v.type.name != "vec4":
+            raise fail(f"fragment output {name} must be a vec4, got {v.type.name}")
+        self._write(name, "color", v)
+
+
+class Effect:
+    """An effect written once: `vertex(v, scene)` and `fragment(f, scene)` trace its two stages."""
+
+    def __init__(self, name: str, vertex: Callable, fragment: Callable, doc: str = ""):
+        if not _NAME.match(name):
+            raise DSLError(f"effect name {name!r}: letters, digits and _, starting with a letter")
+        self.name = name
+        self.vertex = vertex
+        self.fragment = fragment
+        self.doc = doc
+
+    def __repr__(self) -> str:
+        return f"Effect({self.name})"
+
+    def trace(self, scene: Scene = DEFAULT) -> ir.Program:
+        """Run both stage functions for `scene` and check that their interface agrees."""
+        vb, fb = VertexStage(), FragmentStage()
+        self.vertex(vb, scene)
+        self.fragment(fb, scene)
+        vertex, fragment = vb.stage(), fb.stage()
+        if not any(o.role == "position" for o in vertex.outputs):
+            raise DSLError(f"effect {self.name}: the vertex stage never calls v.position(...)")
+        if not fragment.outputs:
+            raise DSLError(f"effect {self.name}: the fragment stage writes no output; call f.out('color', ...)")
+        written = {o.name: o for o in vertex.outputs if o.role == "varying"}
+        for node in fragment.inputs_of("varying"):
+            name = node.attr[1]
+            out = written.get(name)
+            if out is None:
+                raise DSLError(f"{node.loc}: the fragment stage reads varying {name}, which the vertex stage "
+                               f"does not write; written: {', '.join(written) or 'none'}")
+            if out.node.type != node.type:
+                raise DSLError(f"{node.loc}: varying {name} is read as {node.type.name} but written as "
+                               f"{out.node.type.name} at {out.node.loc}")
+        program = ir.Program(self.name, scene.name, vertex, fragment)
+        ir.validate(program)
+        return program

@@ -1,0 +1,306 @@
+"""The IR: immutable, hash-consed nodes; stages and programs; a stable text form; validation.
+
+Nodes are interned when built: two requests for the same op on the same operands with the same
+attribute return the same object, so common subexpressions are shared as they are traced and
+identity comparison is structural comparison. A node remembers where in the effect's source it
+was first made (`loc`), which does not take part in its identity.
+"""
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Iterator
+
+from . import ops as ops_
+from .types import BY_NAME, Type
+
+_INTERNED: "weakref.WeakValueDictionary[tuple, Node]" = weakref.WeakValueDictionary()
+_serial = 0
+
+
+def _attr_key(op: str, attr: Any) -> Any:
+    if op == "const":
+        # float.hex keeps 0.0 apart from -0.0 and makes NaN equal to itself
+        return tuple(float(x).hex() for x in attr)
+    return attr
+
+
+class Node:
+    """One value of the IR. Build with `Node.make`; never mutate."""
+
+    __slots__ = ("op", "args", "type", "attr", "loc", "serial", "__weakref__")
+
+    op: str
+    args: tuple["Node", ...]
+    type: Type
+    attr: Any
+    loc: str | None
+    serial: int
+
+    @staticmethod
+    def make(op: str, args: Iterable["Node"] = (), type: Type | None = None, attr: Any = None,
+             loc: str | None = None) -> "Node":
+        args = tuple(args)
+        if type is None:
+            type = ops_.infer(op, tuple(a.type for a in args), attr)
+        key = (op, args, type, _attr_key(op, attr))
+        node = _INTERNED.get(key)
+        if node is not None:
+            if node.loc is None and loc is not None:
+                object.__setattr__(node, "loc", loc)
+            return node
+        global _serial
+        _serial += 1
+        node = object.__new__(Node)
+        for name, value in (("op", op), ("args", args), ("type", type), ("attr", attr), ("loc", loc),
+                            ("serial", _serial)):
+            object.__setattr__(node, name, value)
+        _INTERNED[key] = node
+        return node
+
+    def __setattr__(self, name, value):
+        raise AttributeError("IR nodes are immutable")
+
+    def __repr__(self) -> str:
+        return f"Node({self.op}, {self.type.name}, attr={self.attr!r}, #{self.serial})"
+
+    # ---- conveniences used by passes
+    @property
+    def is_const(self) -> bool:
+        return self.op == "const"
+
+    @property
+    def is_input(self) -> bool:
+        return self.op == "input"
+
+    def const_value(self) -> tuple[float, ...] | None:
+        return self.attr if self.op == "const" else None
+
+    def is_splat(self, value: float) -> bool:
+        """A constant whose every component equals `value`."""
+        return self.op == "const" and all(x == value for x in self.attr)
+
+    def with_args(self, args: tuple["Node", ...]) -> "Node":
+        if args == self.args:
+            return self
+        return Node.make(self.op, args, None if self.op not in ops_.LEAVES else self.type, self.attr, self.loc)
+
+
+def const(value, type: Type, loc: str | None = None) -> Node:
+    """A constant of `type`: a number is splatted to every component."""
+    if isinstance(value, (int, float, bool)):
+        value = (value,) * type.size
+    value = tuple(bool(v) for v in value) if type.is_bool else tuple(float(v) for v in value)
+    if len(value) != type.size:
+        raise ValueError(f"constant {value} does not fit {type.name}")
+    return Node.make("const", (), type, value, loc)
+
+
+def input_node(role: str, name: str, type: Type, loc: str | None = None) -> Node:
+    """A stage input: role is attribute, uniform, varying or texture."""
+    return Node.make("input", (), type, (role, name), loc)
+
+
+# ----- stages and programs -----------------------------------------------------------------
+
+OUTPUT_ROLES = ("position", "varying", "color")
+
+
+@dataclass(frozen=True)
+class Output:
+    name: str
+    role: str  # "position" (vertex clip position), "varying" (to the fragment stage), "color"
+    node: Node
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One shader stage: its declared inputs (in declaration order) and its outputs."""
+
+    kind: str  # "vertex" or "fragment"
+    inputs: tuple[Node, ...]
+    outputs: tuple[Output, ...]
+
+    def output(self, name: str) -> Output:
+        for out in self.outputs:
+            if out.name == name:
+                return out
+        raise KeyError(name)
+
+    def with_nodes(self, nodes: Iterable[Node]) -> "Stage":
+        return replace(self, outputs=tuple(replace(o, node=n) for o, n in zip(self.outputs, nodes)))
+
+    def nodes(self) -> list[Node]:
+        """Every node reachable from the outputs, operands before users, in a stable order."""
+        return topological([o.node for o in self.outputs])
+
+    def used_inputs(self) -> list[Node]:
+        reachable = {id(n) for n in self.nodes() if n.is_input}
+        return [n for n in self.inputs if id(n) in reachable]
+
+    def inputs_of(self, role: str) -> list[Node]:
+        return [n for n in self.inputs if n.attr[0] == role]
+
+
+@dataclass(frozen=True)
+class Program:
+    """An effect traced for one scene: a vertex and a fragment stage that agree on varyings."""
+
+    name: str
+    scene: str
+    vertex: Stage
+    fragment: Stage
+    notes: tuple[str, ...] = field(default=())  # what specialization removed, for reports
+
+    @property
+    def stages(self) -> tuple[Stage, Stage]:
+        return (self.vertex, self.fragment)
+
+    def stage(self, kind: str) -> Stage:
+        return self.vertex if kind == "vertex" else self.fragment
+
+
+def topological(roots: Iterable[Node]) -> list[Node]:
+    """Post-order over `roots` (operands left to right): deterministic for a given graph."""
+    order: list[Node] = []
+    seen: set[int] = set()
+    for root in roots:
+        stack: list[tuple[Node, int]] = [(root, 0)]
+        while stack:
+            node, i = stack.pop()
+            if i == 0 and id(node) in seen:
+                continue
+            if i < len(node.args):
+                stack.append((node, i + 1))
+                child = node.args[i]
+                if id(child) not in seen:
+                    stack.append((child, 0))
+            else:
+                seen.add(id(node))
+                order.append(node)
+    return order
+
+
+def use_counts(stage: Stage) -> dict[int, int]:
+    """How many times each node (by id) is an operand or an output: the one basis for naming temporaries."""
+    counts: dict[int, int] = {}
+    for node in stage.nodes():
+        for a in node.args:
+            counts[id(a)] = counts.get(id(a), 0) + 1
+    for out in stage.outputs:
+        counts[id(out.node)] = counts.get(id(out.node), 0) + 1
+    return counts
+
+
+# ----- text form ----------------------------------------------------------------------------
+
+def format_number(x: float) -> str:
+    """The shortest text that reads back as the same double, always with a decimal point."""
+    if math.isnan(x) or math.isinf(x):
+        return repr(x)
+    text = repr(float(x))
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def _attr_text(node: Node) -> str:
+    if node.op == "const":
+        if node.type.is_bool:
+            return "(" + ", ".join("true" if v else "false" for v in node.attr) + ")"
+        return "(" + ", ".join(format_number(v) for v in node.attr) + ")"
+    if node.op == "input":
+        return f"{node.attr[0]} {node.attr[1]}"
+    if node.op == "swizzle":
+        return "." + "".join("xyzw"[i] for i in node.attr)
+    if node.attr is not None:
+        return repr(node.attr)
+    return ""
+
+
+def stage_text(stage: Stage, with_locations: bool = False) -> str:
+    """The stage as a flat list of equations, one per line: stable, readable, diffable."""
+    names: dict[int, str] = {}
+    count = 0
+    lines = [f"stage {stage.kind}"]
+    for node in stage.inputs:
+        lines.append(f"  in {node.attr[0]} {node.attr[1]}: {node.type.name}")
+    for node in stage.nodes():
+        if node.is_input:
+            names[id(node)] = node.attr[1]
+            continue
+        name = f"%{count}"
+        count += 1
+        names[id(node)] = name
+        operands = ", ".join(names[id(a)] for a in node.args)
+        attr = _attr_text(node)
+        rhs = " ".join(p for p in (node.op, attr, operands) if p)
+        line = f"  {name}: {node.type.name} = {rhs}"
+        if with_locations and node.loc:
+            line += f"    # {node.loc}"
+        lines.append(line)
+    for out in stage.outputs:
+        lines.append(f"  out {out.role} {out.name} = {names[id(out.node)]}")
+    return "\n".join(lines) + "\n"
+
+
+def program_text(program: Program, with_locations: bool = False) -> str:
+    head = f"program {program.name} scene {program.scene}\n"
+    return head + "".join(stage_text(s, with_locations) for s in program.stages)
+
+
+# ----- validation ---------------------------------------------------------------------------
+
+class IRError(Exception):
+    """The IR broke one of its own invariants: a bug in a pass, never a user mistake."""
+
+
+def validate_stage(stage: Stage) -> None:
+    declared = {id(n) for n in stage.inputs}
+    names = [n.attr[1] for n in stage.inputs]
+    if len(set(names)) != len(names):
+        raise IRError(f"{stage.kind}: an input name is declared twice: {names}")
+    out_names = [o.name for o in stage.outputs]
+    if len(set(out_names)) != len(out_names):
+        raise IRError(f"{stage.kind}: an output name is written twice: {out_names}")
+    for node in stage.nodes():
+        if node.op not in ops_.OPS:
+            raise IRError(f"unknown op {node.op}")
+        if node.is_input:
+            if id(node) not in declared:
+                raise IRError(f"{stage.kind}: input {node.attr[1]} is used but not declared")
+            if stage.kind == "vertex" and node.attr[0] == "varying":
+                raise IRError("the vertex stage cannot read varyings")
+            if stage.kind == "fragment" and node.attr[0] == "attribute":
+                raise IRError("the fragment stage cannot read vertex attributes")
+            continue
+        if node.is_const:
+            if len(node.attr) != node.type.size:
+                raise IRError(f"constant {node.attr} does not fit {node.type.name}")
+            continue
+        expected = ops_.infer(node.op, tuple(a.type for a in node.args), node.attr)
+        if expected != node.type:
+            raise IRError(f"{node.op} is typed {node.type.name}, its operands give {expected.name}")
+        if stage.kind == "vertex" and node.op in ops_.DERIVATIVE_OPS:
+            raise IRError("derivatives exist only in the fragment stage")
+    for out in stage.outputs:
+        if out.role not in OUTPUT_ROLES:
+            raise IRError(f"unknown output role {out.role}")
+
+
+def validate(program: Program) -> None:
+    """Check every invariant that backends rely on, for both stages and their interface."""
+    validate_stage(program.vertex)
+    validate_stage(program.fragment)
+    if [o.role for o in program.vertex.outputs].count("position") != 1:
+        raise IRError("the vertex stage must write the clip position exactly once")
+    written = {o.name: o.node.type for o in program.vertex.outputs if o.role == "varying"}
+    for node in program.fragment.inputs_of("varying"):
+        name = node.attr[1]
+        if name not in written:
+            raise IRError(f"the fragment stage reads varying {name}, which the vertex stage does not write")
+        if written[name] != node.type:
+            raise IRError(f"varying {name} is written as {written[name].name} and read as {node.type.name}")
+
+
+def parse_type(name: str) -> Type:
+    return BY_NAME[name]

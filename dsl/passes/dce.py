@@ -1,0 +1,33 @@
+"""Dead-code elimination across both stages.
+
+Nodes are reachable or not by construction; what this pass removes are declarations: inputs
+no output depends on, and varyings the fragment stage does not read (then whatever fed only
+them in the vertex stage). Each removal is recorded in the program's notes.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ..ir import Program, Stage
+
+
+def _prune_inputs(stage: Stage, notes: list[str]) -> Stage:
+    used = stage.used_inputs()
+    for node in stage.inputs:
+        if node not in used:
+            notes.append(f"{stage.kind}: {node.attr[0]} {node.attr[1]} no longer affects any output")
+    return replace(stage, inputs=tuple(used))
+
+
+def dce(program: Program) -> Program:
+    notes = list(program.notes)
+    fragment = _prune_inputs(program.fragment, notes)
+    read = {n.attr[1] for n in fragment.inputs_of("varying")}
+    kept = []
+    for out in program.vertex.outputs:
+        if out.role == "varying" and out.name not in read:
+            notes.append(f"vertex: varying {out.name} is not read by the fragment stage")
+            continue
+        kept.append(out)
+    vertex = _prune_inputs(replace(program.vertex, outputs=tuple(kept)), notes)
+    return replace(program, vertex=vertex, fragment=fragment, notes=tuple(notes))

@@ -1,0 +1,55 @@
+"""The rewrite engine: rules keyed by op name, applied bottom-up to a fixed point.
+
+A rule is a function Node -> Node | None (None: does not apply). The engine rebuilds each node
+from its rewritten operands, then applies its op's rules (and the "*" rules) until none fires;
+a node a rule returns is itself rewritten first, so rules may build unsimplified nodes.
+"""
+from __future__ import annotations
+
+from typing import Callable, Iterable, Mapping
+
+from ..ir import Node, Program, Stage, topological
+
+Rule = Callable[[Node], "Node | None"]
+Rules = Mapping[str, Iterable[Rule]]
+
+_MAX_STEPS = 200  # rules that do not terminate are a bug; this turns a hang into an error
+
+
+class Rewriter:
+    def __init__(self, rules: Rules):
+        self.rules = {op: tuple(rs) for op, rs in rules.items()}
+        self.memo: dict[int, tuple[Node, Node]] = {}
+
+    def __call__(self, node: Node) -> Node:
+        hit = self.memo.get(id(node))
+        if hit is not None and hit[0] is node:
+            return hit[1]
+        result = node.with_args(tuple(self(a) for a in node.args))
+        for _ in range(_MAX_STEPS):
+            for rule in self.rules.get(result.op, ()) + self.rules.get("*", ()):
+                new = rule(result)
+                if new is not None and new is not result:
+                    if new.type != result.type:
+                        raise AssertionError(f"rule {rule.__name__} changed {result.type} to {new.type}")
+                    result = self(new)
+                    break
+            else:
+                break
+        else:
+            raise RuntimeError(f"rewrite rules did not reach a fixed point at {node!r}")
+        self.memo[id(node)] = (node, result)
+        self.memo[id(result)] = (result, result)
+        return result
+
+    def stage(self, stage: Stage) -> Stage:
+        for node in topological(o.node for o in stage.outputs):  # bottom-up keeps recursion shallow
+            self(node)
+        return stage.with_nodes(self(o.node) for o in stage.outputs)
+
+
+def rewrite_program(program: Program, rules: Rules) -> Program:
+    from dataclasses import replace
+
+    rewriter = Rewriter(rules)
+    return replace(program, vertex=rewriter.stage(program.vertex), fragment=rewriter.stage(program.fragment))
