@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+import weakref
 from typing import Any
 
 from . import ir
@@ -39,6 +40,19 @@ def fail(message: str) -> DSLError:
 
 
 _SWIZZLE_SETS = ("xyzw", "rgba", "stpq")
+
+# Domain names for values ("light_proj", "perturb"), kept beside the IR so they do not affect
+# hash-consing; writers use them for temporaries. Passes carry a name to a node's replacement.
+NAMES: "weakref.WeakKeyDictionary[ir.Node, str]" = weakref.WeakKeyDictionary()
+
+
+def name_of(node: ir.Node) -> str | None:
+    return NAMES.get(node)
+
+
+def give_name(node: ir.Node, name: str) -> None:
+    if node not in NAMES and not node.is_const and not node.is_input:
+        NAMES[node] = name
 
 
 class Value:
@@ -174,6 +188,15 @@ fract = _builtin("fract", "x - floor(x)")
 reflect = _builtin("reflect", "reflect(i, n) = i - 2 dot(n, i) n")
 dFdx = _builtin("dfdx", "the screen-space x derivative (fragment stage only)")
 dFdy = _builtin("dfdy", "the screen-space y derivative (fragment stage only)")
+
+
+def named(name: str, value: Any) -> Any:
+    """Give a value a name that emitted code uses for its temporary; returns the value."""
+    if not isinstance(name, str) or not name.isidentifier():
+        raise fail(f"named({name!r}, ...): a name is a Python identifier")
+    v = lift(value)
+    give_name(v.node, name)
+    return v
 
 
 def abs_(x):

@@ -13,7 +13,7 @@ then adds PERTURB to the normal from the map and renormalizes.
 """
 import math
 
-from dsl import (Effect, abs_, cross, dot, max_, normalize, saturate, texture, vec2, vec3, vec4, mat3, mat4, cos)
+from dsl import Effect, abs_, cos, cross, dot, mat3, mat4, max_, named, normalize, saturate, texture, vec2, vec3, vec4
 
 
 def vertex(v, scene):
@@ -27,15 +27,15 @@ def vertex(v, scene):
     eye_pos = v.uniform("eye_pos", vec3)
     light_pos = v.uniform("light_pos", vec4)  # w = 0: a direction, w = 1: a point
 
-    world = model * vec4(position, 1.0)
+    world = named("world", model * vec4(position, 1.0))
     v.position(view_proj * world)
     v.out("uv", uv)
 
-    to_eye = eye_pos - world.xyz
-    to_light = light_pos.xyz if scene.light == "directional" else light_pos.xyz - world.xyz
-    n = normalize(normal_matrix * normal)
-    t = normalize((model * vec4(tangent.xyz, 0.0)).xyz)
-    b = cross(n, t) * tangent.w
+    to_eye = named("to_eye", eye_pos - world.xyz)
+    to_light = named("to_light", light_pos.xyz if scene.light == "directional" else light_pos.xyz - world.xyz)
+    n = named("normal_ws", normalize(normal_matrix * normal))
+    t = named("tangent_ws", normalize((model * vec4(tangent.xyz, 0.0)).xyz))
+    b = named("bitangent_ws", cross(n, t) * tangent.w)
     # into tangent space: rows of the TBN basis; left unnormalized so interpolation stays right
     v.out("view_ts", vec3(dot(t, to_eye), dot(b, to_eye), dot(n, to_eye)))
     v.out("light_ts", vec3(dot(t, to_light), dot(b, to_light), dot(n, to_light)))
@@ -43,23 +43,23 @@ def vertex(v, scene):
 
 def fragment(f, scene):
     uv = f.varying("uv", vec2)
-    view = normalize(f.varying("view_ts", vec3))  # fragment -> eye
-    light = normalize(f.varying("light_ts", vec3))  # fragment -> light
+    view = named("view", normalize(f.varying("view_ts", vec3)))  # fragment -> eye
+    light = named("light", normalize(f.varying("light_ts", vec3)))  # fragment -> light
     flat_normal = vec3(0.0, 0.0, 1.0)  # tangent space: the surface's own normal is +Z
 
-    n = texture(f.texture("normal_map"), uv).xyz * 2.0 - 1.0
+    n = named("n", texture(f.texture("normal_map"), uv).xyz * 2.0 - 1.0)
 
     # the note's SCALE; a threshold angle leaves views within it unperturbed
     threshold = f.uniform("threshold_deg", float) * (math.pi / 180.0)
     view_dot_normal = dot(view, flat_normal)
     facing = view_dot_normal if scene.front_facing_only else abs_(view_dot_normal)
-    scale = saturate(1.0 - facing / cos(threshold))
-    light_proj = light - flat_normal * dot(flat_normal, light)
-    perturb = f.uniform("strength", float) * scale * light_proj * dot(view, light)
+    scale = named("scale", saturate(1.0 - facing / cos(threshold)))
+    light_proj = named("light_proj", light - flat_normal * dot(flat_normal, light))
+    perturb = named("perturb", f.uniform("strength", float) * scale * light_proj * dot(view, light))
 
-    perturbed_normal = normalize(n + perturb)
-    albedo = texture(f.texture("albedo_map"), uv)
-    diffuse = max_(dot(perturbed_normal, light), 0.0)
+    perturbed_normal = named("perturbed_normal", normalize(n + perturb))
+    albedo = named("albedo", texture(f.texture("albedo_map"), uv))
+    diffuse = named("diffuse", max_(dot(perturbed_normal, light), 0.0))
     lit = albedo.rgb * (f.uniform("ambient", vec3) + f.uniform("light_color", vec3) * diffuse)
     f.out("color", vec4(lit, albedo.a))
 

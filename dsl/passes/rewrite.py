@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Callable, Iterable, Mapping
 
 from ..ir import Node, Program, Stage, topological
+from ..trace import NAMES, give_name
 
 Rule = Callable[[Node], "Node | None"]
 Rules = Mapping[str, Iterable[Rule]]
@@ -38,6 +39,9 @@ class Rewriter:
                 break
         else:
             raise RuntimeError(f"rewrite rules did not reach a fixed point at {node!r}")
+        name = NAMES.get(node)
+        if name is not None:
+            give_name(result, name)
         self.memo[id(node)] = (node, result)
         self.memo[id(result)] = (result, result)
         return result
