@@ -152,6 +152,9 @@ class Program:
     vertex: Stage
     fragment: Stage
     notes: tuple[str, ...] = field(default=())  # what specialization removed, for reports
+    # uniforms the host computes from the user's uniforms (preshaders): (name, expression) where the
+    # expression's inputs are the user's uniforms; the stages read `name` as an ordinary uniform
+    derived: tuple[tuple[str, Node], ...] = field(default=())
 
     @property
     def stages(self) -> tuple[Stage, Stage]:
@@ -245,7 +248,22 @@ def stage_text(stage: Stage, with_locations: bool = False) -> str:
 
 def program_text(program: Program, with_locations: bool = False) -> str:
     head = f"program {program.name} scene {program.scene}\n"
-    return head + "".join(stage_text(s, with_locations) for s in program.stages)
+    derived = "".join(f"derived uniform {name}: {node.type.name} = {expression_text(node)}\n"
+                      for name, node in program.derived)
+    return head + derived + "".join(stage_text(s, with_locations) for s in program.stages)
+
+
+def expression_text(node: Node) -> str:
+    """A one-line formula for a small expression, e.g. rcp(cos(mul(threshold_deg, 0.0174...)))."""
+    if node.is_input:
+        return node.attr[1]
+    if node.is_const:
+        values = _attr_text(node)
+        return values[1:-1] if node.type.size == 1 else f"{node.type.name}{values}"
+    if node.op == "swizzle":
+        return expression_text(node.args[0]) + _attr_text(node)
+    inner = ", ".join(expression_text(a) for a in node.args)
+    return f"{node.type.name}({inner})" if node.op == "construct" else f"{node.op}({inner})"
 
 
 # ----- validation ---------------------------------------------------------------------------

@@ -5,15 +5,22 @@ it should look dark, looking away bright. The note perturbs the normal-map norma
 light when the viewer looks away from it and away from the light when the viewer looks toward
 it, the more the flatter the view:
 
-    SCALE     = 1 - |dot(view, flat_normal)|        (optionally 0 inside a threshold angle)
+    SCALE     = 1 - |dot(view, flat_normal)|        (0 within a threshold angle of the normal)
     LIGHTPROJ = light - flat_normal * dot(flat_normal, light)
-    PERTURB   = SCALE * LIGHTPROJ * dot(view, light)
+    PERTURB   = strength * SCALE * LIGHTPROJ * dot(view, light) * weights
 
-then adds PERTURB to the normal from the map and renormalizes.
+then adds PERTURB to the normal from the map and renormalizes. The scene chooses tangent or world
+space, a point or directional light, the perturbation per pixel, per vertex (the note's texture
+coordinate suggestion) or off, the normal from a normal map or from a height map, and the
+artist weights (gloss, bump, high-pass).
 """
 import math
 
-from dsl import Effect, abs_, cos, cross, dot, mat3, mat4, max_, named, normalize, saturate, texture, vec2, vec3, vec4
+from dsl import (Effect, abs_, cos, cross, dot, length, mat3, mat4, max_, named, normalize, saturate, texture,
+                 texture_bias, vec2, vec3, vec4)
+
+TANGENT_SPACE_NORMAL = (0.0, 0.0, 1.0)
+HIGHPASS_BIAS = 2.0  # the coarse normal for the high-pass weight: two mip levels down
 
 
 def vertex(v, scene):
@@ -36,28 +43,100 @@ def vertex(v, scene):
     n = named("normal_ws", normalize(normal_matrix * normal))
     t = named("tangent_ws", normalize((model * vec4(tangent.xyz, 0.0)).xyz))
     b = named("bitangent_ws", cross(n, t) * tangent.w)
-    # into tangent space: rows of the TBN basis; left unnormalized so interpolation stays right
-    v.out("view_ts", vec3(dot(t, to_eye), dot(b, to_eye), dot(n, to_eye)))
-    v.out("light_ts", vec3(dot(t, to_light), dot(b, to_light), dot(n, to_light)))
+
+    if scene.space == "world":
+        v.out("view_ws", to_eye)
+        v.out("light_ws", to_light)
+        v.out("normal_ws", n)
+        v.out("tangent_ws", t)
+        v.out("bitangent_ws", b)
+        if scene.perturb == "per_vertex":
+            v.out("perturb_ws", note_perturbation(v, normalize(to_eye), normalize(to_light), n, scene))
+        return
+
+    def to_tangent(x):  # rows of the TBN basis; left unnormalized so interpolation stays right
+        return vec3(dot(t, x), dot(b, x), dot(n, x))
+
+    view_ts = to_tangent(to_eye)
+    light_ts = to_tangent(to_light)
+    v.out("view_ts", view_ts)
+    v.out("light_ts", light_ts)
+    if scene.perturb == "per_vertex":
+        flat_normal = vec3(*TANGENT_SPACE_NORMAL)
+        v.out("perturb_ts", note_perturbation(v, normalize(view_ts), normalize(light_ts), flat_normal, scene))
 
 
-def fragment(f, scene):
-    uv = f.varying("uv", vec2)
-    view = named("view", normalize(f.varying("view_ts", vec3)))  # fragment -> eye
-    light = named("light", normalize(f.varying("light_ts", vec3)))  # fragment -> light
-    flat_normal = vec3(0.0, 0.0, 1.0)  # tangent space: the surface's own normal is +Z
-
-    n = named("n", texture(f.texture("normal_map"), uv).xyz * 2.0 - 1.0)
-
-    # the note's SCALE; a threshold angle leaves views within it unperturbed
-    threshold = f.uniform("threshold_deg", float) * (math.pi / 180.0)
+def note_perturbation(stage, view, light, flat_normal, scene):
+    """The note's PERTURB, before the per-pixel weights: strength * SCALE * LIGHTPROJ * dot(view, light)."""
+    threshold = stage.uniform("threshold_deg", float) * (math.pi / 180.0)
     view_dot_normal = dot(view, flat_normal)
     facing = view_dot_normal if scene.front_facing_only else abs_(view_dot_normal)
     scale = named("scale", saturate(1.0 - facing / cos(threshold)))
     light_proj = named("light_proj", light - flat_normal * dot(flat_normal, light))
-    perturb = named("perturb", f.uniform("strength", float) * scale * light_proj * dot(view, light))
+    return named("perturb", stage.uniform("strength", float) * scale * light_proj * dot(view, light))
 
-    perturbed_normal = named("perturbed_normal", normalize(n + perturb))
+
+def map_normal(f, uv, scene):
+    """The tangent-space normal of the surface detail: from the normal map, or from height differences."""
+    if scene.normal_source == "normal_map":
+        return named("n", texture(f.texture("normal_map"), uv).xyz * 2.0 - 1.0)
+    # central differences one texel apart in texture space: the same fetches in every target
+    height = f.texture("height_map")
+    texel = f.uniform("texel_size", vec2)
+    height_scale = f.uniform("height_scale", float)
+    du = vec2(texel.x, 0.0)
+    dv = vec2(0.0, texel.y)
+    slope_u = texture(height, uv + du).x - texture(height, uv - du).x
+    slope_v = texture(height, uv + dv).x - texture(height, uv - dv).x
+    return named("n", normalize(vec3(-height_scale * slope_u, -height_scale * slope_v, 1.0)))
+
+
+def weights(f, uv, n, scene):
+    """The artist weights of the perturbation that need textures, so stay per pixel; None if none."""
+    w = None
+
+    def times(x):
+        return x if w is None else w * x
+
+    if scene.weights.gloss:
+        w = times(1.0 - texture(f.texture("gloss_map"), uv).x)
+    if scene.weights.bump:
+        w = times(1.0 - n.z)  # the note's 1 - normal.y, for a map whose normals point along +Z
+    if scene.weights.highpass:
+        coarse = texture_bias(f.texture("normal_map"), uv, HIGHPASS_BIAS).xyz * 2.0 - 1.0
+        w = times(length(n - coarse))
+    return w
+
+
+def fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    n = map_normal(f, uv, scene)
+    if scene.space == "world":
+        flat_normal = named("flat_normal", normalize(f.varying("normal_ws", vec3)))
+        tangent = f.varying("tangent_ws", vec3)
+        bitangent = f.varying("bitangent_ws", vec3)
+        view_in, light_in = f.varying("view_ws", vec3), f.varying("light_ws", vec3)
+        surface_normal = named("n_ws", tangent * n.x + bitangent * n.y + flat_normal * n.z)
+    else:
+        flat_normal = vec3(*TANGENT_SPACE_NORMAL)
+        view_in, light_in = f.varying("view_ts", vec3), f.varying("light_ts", vec3)
+        surface_normal = n
+    light = named("light", normalize(light_in))  # fragment -> light
+
+    if scene.perturb == "off":
+        perturbed_normal = normalize(surface_normal)
+    else:
+        if scene.perturb == "per_vertex":
+            perturb = f.varying("perturb_ws" if scene.space == "world" else "perturb_ts", vec3)
+        else:
+            view = named("view", normalize(view_in))  # fragment -> eye
+            perturb = note_perturbation(f, view, light, flat_normal, scene)
+        w = weights(f, uv, n, scene)
+        if w is not None:
+            perturb = perturb * w
+        perturbed_normal = normalize(surface_normal + perturb)
+    perturbed_normal = named("perturbed_normal", perturbed_normal)
+
     albedo = named("albedo", texture(f.texture("albedo_map"), uv))
     diffuse = named("diffuse", max_(dot(perturbed_normal, light), 0.0))
     lit = albedo.rgb * (f.uniform("ambient", vec3) + f.uniform("light_color", vec3) * diffuse)

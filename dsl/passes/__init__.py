@@ -4,10 +4,11 @@ from __future__ import annotations
 from ..ir import Program, validate
 from .dce import dce
 from .fold import fold
+from .preshade import preshade
 from .simplify import simplify
 from .specialize import specialize
 
-PIPELINE = (("fold", fold), ("simplify", simplify), ("dce", dce))
+PIPELINE = (("fold", fold), ("simplify", simplify), ("preshade", preshade), ("dce", dce))
 
 
 def optimize(program: Program, check: bool = False) -> Program:
@@ -19,4 +20,4 @@ def optimize(program: Program, check: bool = False) -> Program:
     return program
 
 
-__all__ = ["optimize", "fold", "simplify", "dce", "specialize", "PIPELINE"]
+__all__ = ["optimize", "fold", "simplify", "preshade", "dce", "specialize", "PIPELINE"]

@@ -8,20 +8,29 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ..ir import Program, Stage
+from ..ir import Program, Stage, topological
 
 
-def _prune_inputs(stage: Stage, notes: list[str]) -> Stage:
+def _prune_inputs(stage: Stage, notes: list[str], host: dict[str, list[str]]) -> Stage:
     used = stage.used_inputs()
     for node in stage.inputs:
         if node not in used:
-            notes.append(f"{stage.kind}: {node.attr[0]} {node.attr[1]} no longer affects any output")
+            name = node.attr[1]
+            if name in host:
+                notes.append(f"{stage.kind}: {node.attr[0]} {name} is read only on the host, by {', '.join(host[name])}")
+            else:
+                notes.append(f"{stage.kind}: {node.attr[0]} {name} no longer affects any output")
     return replace(stage, inputs=tuple(used))
 
 
 def dce(program: Program) -> Program:
     notes = list(program.notes)
-    fragment = _prune_inputs(program.fragment, notes)
+    host: dict[str, list[str]] = {}  # user uniform -> the derived uniforms computed from it
+    for derived_name, expression in program.derived:
+        for node in topological([expression]):
+            if node.is_input:
+                host.setdefault(node.attr[1], []).append(derived_name)
+    fragment = _prune_inputs(program.fragment, notes, host)
     read = {n.attr[1] for n in fragment.inputs_of("varying")}
     kept = []
     for out in program.vertex.outputs:
@@ -29,5 +38,5 @@ def dce(program: Program) -> Program:
             notes.append(f"vertex: varying {out.name} is not read by the fragment stage")
             continue
         kept.append(out)
-    vertex = _prune_inputs(replace(program.vertex, outputs=tuple(kept)), notes)
+    vertex = _prune_inputs(replace(program.vertex, outputs=tuple(kept)), notes, host)
     return replace(program, vertex=vertex, fragment=fragment, notes=tuple(notes))

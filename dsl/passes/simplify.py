@@ -173,10 +173,10 @@ def div_rules(node: Node) -> Node | None:
     a, b = node.args
     if _is(b, 1):
         return _keep(a, node)
-    if b.is_const and b.type.is_scalar and b.attr[0] != 0:
-        # exact only for powers of two: then x / c and x * (1 / c) round alike
-        if math.frexp(abs(b.attr[0]))[0] == 0.5:
-            return _make("mul", a, const(1.0 / b.attr[0], FLOAT, b.loc), loc=node.loc)
+    if b.is_const and all(v != 0 for v in b.attr):
+        # x / c -> x * (1 / c): exact for powers of two, within an ulp otherwise, and every
+        # target multiplies faster than it divides (ARB has no division at all)
+        return _make("mul", a, const(tuple(1.0 / v for v in b.attr), b.type, b.loc), loc=node.loc)
     return None
 
 
