@@ -1,0 +1,115 @@
+"""Scenes: the file format's errors, and specialization keeping what every example scene computes."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dsl import SceneError, load_scene
+from dsl.host import prepare_inputs, user_inputs
+from dsl.interp import evaluate
+from dsl.pipeline import build
+
+SCENES = sorted((Path(__file__).resolve().parent.parent / "examples" / "scenes").glob("*.toml"))
+
+
+def write(tmp_path, text: str) -> str:
+    path = tmp_path / "scene.toml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("text, words", [
+    ('colour = "red"\n', ["unknown key 'colour'", "accepted keys"]),
+    ('space = "screen"\n', ["space = 'screen'", "'tangent'", "'world'"]),
+    ('front_facing_only = "yes"\n', ["front_facing_only", "true or false"]),
+    ('[weights]\nshiny = true\n', ["weights.shiny", "gloss, bump, highpass"]),
+    ('[weights]\ngloss = 1\n', ["weights.gloss", "true or false"]),
+    ('perturb = "off"\n[weights]\ngloss = true\n', ["perturb = 'off'", "weights"]),
+    ('normal_source = "height_map"\n[weights]\nhighpass = true\n', ["weights.highpass", "height_map"]),
+    ('[constants]\nstrength = "big"\n', ["[constants] strength", "number"]),
+    ('space = \n', ["not valid TOML"]),
+])
+def test_scene_errors_name_file_and_key(tmp_path, text, words):
+    path = write(tmp_path, text)
+    with pytest.raises(SceneError) as err:
+        load_scene(path)
+    message = str(err.value)
+    assert message.startswith(path + ":") and "\n" not in message
+    for word in words:
+        assert word in message, message
+
+
+def test_constant_for_unknown_uniform_is_an_error(tmp_path, flagship):
+    path = write(tmp_path, '[constants]\nstrenght = 1.0\n')
+    with pytest.raises(SceneError, match=r"strenght: the effect has no uniform strenght; its uniforms: .*strength"):
+        build(flagship, load_scene(path))
+
+
+def test_constant_of_wrong_size_is_an_error(tmp_path, flagship):
+    path = write(tmp_path, '[constants]\nambient = [0.1, 0.2]\n')
+    with pytest.raises(SceneError, match=r"ambient: uniform ambient is a vec3, which takes an array of 3 numbers"):
+        build(flagship, load_scene(path))
+
+
+def test_missing_scene_file(tmp_path):
+    with pytest.raises(SceneError, match="no such scene file"):
+        load_scene(str(tmp_path / "nope.toml"))
+
+
+def random_inputs(nodes, n: int, rng) -> dict:
+    """Inputs for a stage: unit-ish vectors, textures in [0, 1], uniforms of their shapes."""
+    values = {}
+    for node in nodes:
+        role, name = node.attr
+        t = node.type
+        if t.is_texture:
+            values[name] = rng.uniform(0, 1, (8, 8, 4))
+        elif role in ("varying", "attribute"):
+            values[name] = rng.normal(size=(n, t.size))
+        elif name == "threshold_deg":
+            values[name] = np.float64(rng.uniform(0, 80))
+        elif t.is_matrix:
+            values[name] = rng.normal(size=t.shape) + 2 * np.eye(t.shape[0])
+        elif t.size == 1:
+            values[name] = np.float64(rng.uniform(0.2, 2))
+        else:
+            values[name] = rng.uniform(0.1, 1, t.shape)
+    return values
+
+
+@pytest.mark.parametrize("scene_path", SCENES, ids=lambda p: p.stem)
+def test_specialized_scene_computes_what_the_unspecialized_trace_does(scene_path, flagship):
+    """Folding the scene's constants, preshading and dropping dead code change nothing computed."""
+    scene = load_scene(str(scene_path))
+    general = flagship.trace(scene)  # constants still uniforms
+    special = build(flagship, scene, check=True)
+    rng = np.random.default_rng(7)
+    constants = scene.constant_map
+    for kind in ("vertex", "fragment"):
+        stage = general.stage(kind)
+        given = random_inputs(stage.inputs, 64, rng)
+        given.update({k: np.asarray(v, dtype=np.float64) for k, v in constants.items() if k in given})
+        expected = evaluate(stage, given, "fp64")
+        user = {n.attr[1]: given[n.attr[1]] for n in user_inputs(special, kind)}
+        got = evaluate(special.stage(kind), prepare_inputs(special, kind, user), "fp64")
+        for out in special.stage(kind).outputs:
+            np.testing.assert_allclose(got[out.name], expected[out.name], rtol=1e-9, atol=1e-9,
+                                       err_msg=f"{scene.name} {kind} {out.name}")
+
+
+@pytest.mark.parametrize("scene_path", SCENES, ids=lambda p: p.stem)
+def test_scene_inputs_are_only_what_the_scene_needs(scene_path, flagship):
+    scene = load_scene(str(scene_path))
+    program = build(flagship, scene)
+    fragment = {n.attr[1] for n in user_inputs(program, "fragment")}
+    assert ("gloss_map" in fragment) == scene.weights.gloss
+    assert ("height_map" in fragment) == (scene.normal_source == "height_map")
+    assert ("normal_map" in fragment) == (scene.normal_source == "normal_map")
+    assert ("view_ts" in fragment or "view_ws" in fragment) == (scene.perturb == "per_pixel")
+    for name in scene.constant_map:
+        assert name not in fragment
+    vertex_outputs = {o.name for o in program.vertex.outputs}
+    fragment_varyings = {n.attr[1] for n in program.fragment.inputs_of("varying")}
+    assert vertex_outputs - {"position"} == fragment_varyings
