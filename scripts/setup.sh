@@ -1,0 +1,59 @@
+# Set-up shared by scripts/main.sh and scripts/test.sh; source it, do not run it.
+#
+# Installs what the project needs and nothing it already has: Debian's Mesa packages (as root,
+# only when missing), a virtual environment in .venv, and the Python dependencies (again only
+# when pyproject.toml changed since the last install). Exports what the real drivers need.
+
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+say() { echo "shadeonce setup: $*" >&2; }
+
+# Mesa's llvmpipe (OSMesa, for GLSL and ARB programs) and lavapipe (Vulkan, for WGSL through wgpu);
+# python3 and its venv module when a fresh machine lacks them
+debian_packages=(libosmesa6 mesa-vulkan-drivers)
+if ! command -v python3 >/dev/null 2>&1; then
+    debian_packages+=(python3 python3-venv)
+elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then
+    debian_packages+=(python3-venv)
+fi
+missing=()
+for package in "${debian_packages[@]}"; do
+    dpkg -s "$package" >/dev/null 2>&1 || missing+=("$package")
+done
+if ((${#missing[@]})); then
+    if [[ $(id -u) -eq 0 ]]; then
+        say "installing Debian packages: ${missing[*]}"
+        export DEBIAN_FRONTEND=noninteractive
+        apt-get update -q </dev/null >&2
+        apt-get install -y -q --no-install-recommends "${missing[@]}" </dev/null >&2
+    else
+        say "missing Debian packages ${missing[*]}: run as root, or: sudo apt-get install -y ${missing[*]}"
+        exit 1
+    fi
+fi
+
+if ! python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
+    say "Python >= 3.11 is needed, python3 is $(python3 -V 2>&1)"
+    exit 1
+fi
+
+if [[ ! -x .venv/bin/python ]]; then
+    say "creating .venv"
+    python3 -m venv .venv
+fi
+stamp=.venv/.shadeonce-installed
+wanted=$(sha256sum pyproject.toml | cut -d' ' -f1)
+if [[ ! -f $stamp || $(cat "$stamp") != "$wanted" ]]; then
+    say "installing the Python dependencies into .venv"
+    .venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]' </dev/null >&2
+    echo "$wanted" >"$stamp"
+fi
+
+# wgpu's Vulkan loader wants a private runtime folder; PyOpenGL must pick OSMesa before import
+if [[ -z ${XDG_RUNTIME_DIR:-} || ! -w ${XDG_RUNTIME_DIR:-/nonexistent} ]]; then
+    export XDG_RUNTIME_DIR="${TMPDIR:-/tmp}/shadeonce-xdg-$(id -u)"
+    mkdir -p "$XDG_RUNTIME_DIR"
+    chmod 700 "$XDG_RUNTIME_DIR"
+fi
+export PYOPENGL_PLATFORM=osmesa

@@ -1,0 +1,71 @@
+"""Rewrite README.md's generated sections from the code, so the README cannot drift from it:
+the flagship's DSL (its `note_perturbation` and `fragment` functions, verbatim) and the GLSL
+fragment shader that `shadeonce emit` writes for the default scene.
+
+    .venv/bin/python scripts/update_readme.py           # rewrite README.md
+    .venv/bin/python scripts/update_readme.py --check   # exit 1 if README.md is out of date
+"""
+from __future__ import annotations
+
+import ast
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
+SHOWN_FUNCTIONS = ("note_perturbation", "fragment")
+GLSL_MISSING = ("*Placeholder: the GLSL backend (`backends/glsl.py`) is not in this build yet; once it is, "
+                "`.venv/bin/python scripts/update_readme.py` writes its fragment shader here.*")
+
+
+def flagship_dsl() -> str:
+    source = FLAGSHIP.read_text()
+    lines = source.splitlines()
+    tree = ast.parse(source)
+    blocks = {node.name: "\n".join(lines[node.lineno - 1:node.end_lineno])
+              for node in tree.body if isinstance(node, ast.FunctionDef)}
+    missing = [name for name in SHOWN_FUNCTIONS if name not in blocks]
+    if missing:
+        raise SystemExit(f"{FLAGSHIP}: no top-level function {', '.join(missing)} to show in the README")
+    return "```python\n" + "\n\n\n".join(blocks[name] for name in SHOWN_FUNCTIONS) + "\n```"
+
+
+def flagship_glsl() -> str:
+    sys.path.insert(0, str(ROOT))
+    from shadeonce import compile as compiler
+
+    if "glsl" not in compiler.available_targets():
+        return GLSL_MISSING
+    program = compiler.build_program(compiler.load_effect(str(FLAGSHIP)), compiler.load_scene_arg(None))
+    fragment = compiler.emit_targets(program, ["glsl"], validate=False)["glsl"].files[".frag"]
+    return "```glsl\n" + fragment.rstrip("\n") + "\n```"
+
+
+def rewrite(text: str) -> str:
+    for section, body in (("flagship-dsl", flagship_dsl()), ("flagship-glsl", flagship_glsl())):
+        pattern = re.compile(rf"(<!-- {section}:begin[^>]*-->\n)(.*?)(<!-- {section}:end -->)", re.S)
+        if not pattern.search(text):
+            raise SystemExit(f"{README}: no <!-- {section}:begin --> ... <!-- {section}:end --> markers")
+        text = pattern.sub(lambda m: m.group(1) + body + "\n" + m.group(3), text)
+    return text
+
+
+def main(argv: list[str]) -> int:
+    current = README.read_text()
+    wanted = rewrite(current)
+    if "--check" in argv:
+        if wanted != current:
+            print(f"{README}: generated sections are out of date; run .venv/bin/python scripts/update_readme.py",
+                  file=sys.stderr)
+            return 1
+        return 0
+    if wanted != current:
+        README.write_text(wanted)
+        print(f"rewrote {README}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,285 @@
+"""From the command line's paths to emitted files: load an effect and a scene, build the Program,
+emit and validate each target, assemble the reflection file, and write the outputs atomically.
+
+Every user mistake becomes a `UserError` whose message is one line naming the file, line, key or
+input at fault; anything else that goes wrong is a bug and keeps its traceback.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import runpy
+import shutil
+import tempfile
+import traceback
+import zipfile
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+
+import backends
+from backends.common import BackendError, Emitted, ToolMissing, ValidationError
+from dsl import DEFAULT_SCENE, DSLError, Effect, Program, Scene, SceneError, load_scene
+from dsl.ir import expression_text
+from dsl.pipeline import build
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SCENE_FILE = ROOT / "examples" / "scenes" / "default.toml"
+FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
+_DSL_DIR = str(ROOT / "dsl") + os.sep
+
+
+class UserError(Exception):
+    """A mistake in what the user gave: the message is one line naming the file, line, key or input."""
+
+    def __init__(self, message: str):
+        super().__init__(one_line(message))
+
+
+def one_line(message: str) -> str:
+    """Tools and exceptions may answer in several lines; the command line promises one."""
+    return "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
+# ----- effects and scenes -----------------------------------------------------------------------
+
+def _where(err: BaseException, effect_path: Path, shown: str) -> str:
+    """file:line of the innermost frame in the effect file (or, failing that, outside the DSL)."""
+    frames = traceback.extract_tb(err.__traceback__)
+    target = str(effect_path.resolve())
+    for frame in reversed(frames):
+        if os.path.abspath(frame.filename) == target:
+            return f"{shown}:{frame.lineno}"
+    for frame in reversed(frames):
+        if not os.path.abspath(frame.filename).startswith(_DSL_DIR) and "runpy" not in frame.filename \
+                and os.path.abspath(frame.filename) != os.path.abspath(__file__):
+            return f"{os.path.relpath(frame.filename)}:{frame.lineno}"
+    return shown
+
+
+def _python_error(err: BaseException, effect_path: Path, shown: str) -> UserError:
+    if isinstance(err, DSLError):
+        return UserError(str(err))
+    if isinstance(err, SyntaxError) and err.filename and os.path.abspath(err.filename) == str(effect_path.resolve()):
+        return UserError(f"{shown}:{err.lineno}: SyntaxError: {err.msg}")
+    return UserError(f"{_where(err, effect_path, shown)}: {type(err).__name__}: {err}")
+
+
+def load_effect(path: str) -> Effect:
+    """Run an effect file and return the `Effect` it defines as `effect`."""
+    effect_path = Path(path)
+    if not effect_path.is_file():
+        raise UserError(f"{path}: no such effect file" if not effect_path.exists() else f"{path}: not a file")
+    try:
+        namespace = runpy.run_path(str(effect_path), run_name="__shadeonce_effect__")
+    except Exception as err:  # the user's Python: any exception is a mistake in their file
+        raise _python_error(err, effect_path, path) from None
+    if "effect" not in namespace:
+        raise UserError(f"{path}: defines no `effect`; an effect file assigns effect = Effect(name, vertex, fragment)")
+    effect = namespace["effect"]
+    if not isinstance(effect, Effect):
+        raise UserError(f"{path}: `effect` is a {type(effect).__name__}, expected a dsl.Effect")
+    return effect
+
+
+def load_scene_arg(path: str | None) -> Scene:
+    """The scene a command runs for: the named file, or examples/scenes/default.toml's settings."""
+    if path is None:
+        if not DEFAULT_SCENE_FILE.is_file():  # installed without the examples: the same settings, built in
+            return DEFAULT_SCENE
+        path = str(DEFAULT_SCENE_FILE)
+    try:
+        return load_scene(path)
+    except SceneError as err:
+        raise UserError(str(err)) from None
+
+
+def build_program(effect: Effect, scene: Scene, effect_path: str | None = None) -> Program:
+    """Trace, specialize and optimize; an exception raised in the effect's own code (in the file
+    `effect_path`) is the user's mistake, any other is a bug."""
+    shown = effect_path
+    try:
+        return build(effect, scene)
+    except DSLError as err:
+        raise UserError(str(err)) from None
+    except Exception as err:
+        if shown is None:
+            raise
+        frames = traceback.extract_tb(err.__traceback__)
+        if not any(os.path.abspath(f.filename) == str(Path(shown).resolve()) for f in frames):
+            raise  # not raised from the effect's code: a bug in the DSL
+        raise _python_error(err, Path(shown), shown) from None
+
+
+def output_name(program: Program) -> str:
+    """NAME of the output files: `<effect>` for the default scene, `<effect>.<scene>` otherwise."""
+    return program.name if program.scene == DEFAULT_SCENE.name else f"{program.name}.{program.scene}"
+
+
+# ----- targets ----------------------------------------------------------------------------------
+
+def available_targets() -> list[str]:
+    """The targets of backends.TARGETS whose module exists in this tree, in TARGETS order."""
+    return [t for t in backends.TARGETS if importlib.util.find_spec(f"backends.{t}") is not None]
+
+
+def resolve_targets(spec: str) -> list[str]:
+    """--target: `all` or a comma-separated list of target names."""
+    present = available_targets()
+    names = [part.strip() for part in spec.split(",") if part.strip()]
+    if not names:
+        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.TARGETS)}, or all")
+    unknown = [name for name in names if name != "all" and name not in backends.TARGETS]
+    if unknown:
+        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: {', '.join(backends.TARGETS)}, all")
+    chosen: list[str] = []
+    for name in names:
+        if name == "all":
+            wanted = present
+            if not wanted:
+                raise UserError("--target all: no backend module exists yet under backends/")
+        elif name not in present:
+            raise UserError(f"--target {name}: backends/{name}.py does not exist in this build; "
+                            f"available: {', '.join(present) or 'none'}")
+        else:
+            wanted = [name]
+        chosen.extend(t for t in wanted if t not in chosen)
+    return chosen
+
+
+def emit_targets(program: Program, targets: Iterable[str], validate: bool) -> dict[str, Emitted]:
+    """Emit (and unless told otherwise validate) every target; a refusal is one line naming it."""
+    emitted: dict[str, Emitted] = {}
+    basename = output_name(program)
+    for target in targets:
+        backend = backends.get_backend(target)
+        try:
+            result = backend.emit(program)
+            if validate:
+                backend.validate(result, basename)
+        except (BackendError, ValidationError, ToolMissing) as err:
+            raise UserError(f"{target}: {err}") from None
+        emitted[target] = result
+    return emitted
+
+
+def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
+    """{target: {stage: {"total", "alu", "tex", "temporaries", extra...}}}"""
+    return {target: {stage: code.counts.as_dict() for stage, code in result.stages.items()}
+            for target, result in emitted.items()}
+
+
+def reflection(program: Program, emitted: Mapping[str, Emitted]) -> dict:
+    """NAME.json: per target its files, and per stage where every input and output binds, and its counts;
+    the uniforms the host computes from the user's (preshaders), and what specialization removed."""
+    name = output_name(program)
+    return {
+        "effect": program.name,
+        "scene": program.scene,
+        "notes": list(program.notes),
+        "derived_uniforms": {uniform: expression_text(node) for uniform, node in program.derived},
+        "targets": {
+            target: {
+                "files": [name + suffix for suffix in result.files],
+                "stages": {stage: {"bindings": code.bindings, "counts": code.counts.as_dict()}
+                           for stage, code in result.stages.items()},
+            }
+            for target, result in emitted.items()
+        },
+    }
+
+
+def json_text(data) -> str:
+    return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+
+
+def output_files(program: Program, emitted: Mapping[str, Emitted]) -> dict[str, bytes]:
+    """Every file `emit` writes, by file name, as bytes."""
+    name = output_name(program)
+    files: dict[str, bytes] = {}
+    for target, result in emitted.items():
+        for suffix, text in result.files.items():
+            filename = name + suffix
+            if filename in files:
+                raise RuntimeError(f"{target} writes {filename}, which another target already wrote")
+            files[filename] = text.encode("utf-8")
+    files[name + ".json"] = json_text(reflection(program, emitted)).encode("utf-8")
+    return files
+
+
+# ----- writing without partial output -----------------------------------------------------------
+
+def write_files(out_dir: str, files: Mapping[str, bytes]) -> list[str]:
+    """Write all files into out_dir or none: they are built in a sibling temporary folder first."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out_dir}: exists and is not a folder")
+    parent = out.resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserError(f"--out {out_dir}: cannot create {parent}: {err.strerror}") from None
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.resolve().name}.partial-", dir=parent))
+    try:
+        for filename, data in files.items():
+            (staging / filename).write_bytes(data)
+        if not out.exists():
+            umask = os.umask(0)
+            os.umask(umask)
+            staging.chmod(0o777 & ~umask)
+            os.rename(staging, out)  # one step: the folder appears complete
+        else:
+            for filename in files:
+                os.replace(staging / filename, out / filename)
+            staging.rmdir()
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return [str(out / filename) for filename in files]
+
+
+def write_npz(path: str, arrays: Mapping[str, np.ndarray]) -> None:
+    """An npz with fixed member dates, so the same arrays give the same bytes; written via a temp file."""
+    target = Path(path)
+    folder = target.resolve().parent
+    if not folder.is_dir():
+        raise UserError(f"--out {path}: no such folder {folder}")
+    if target.is_dir():
+        raise UserError(f"--out {path}: is a folder; give a file name ending in .npz")
+    fd, staging = tempfile.mkstemp(prefix=f".{target.name}.partial-", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED) as archive:
+            for key, array in arrays.items():
+                info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.external_attr = 0o644 << 16
+                with archive.open(info, "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.ascontiguousarray(array), allow_pickle=False)
+        os.chmod(staging, 0o644)
+        os.replace(staging, target)
+    except BaseException:
+        if os.path.exists(staging):
+            os.unlink(staging)
+        raise
+
+
+# ----- what every command shares ------------------------------------------------------------------
+
+def add_effect_arguments(parser) -> None:
+    parser.add_argument("effect", metavar="EFFECT", help="a Python file that defines `effect`")
+    parser.add_argument("--scene", metavar="S", default=None,
+                        help="a scene file (TOML); default: examples/scenes/default.toml's settings")
+
+
+def add_target_argument(parser) -> None:
+    parser.add_argument("--target", default="all", metavar="T",
+                        help=f"comma-separated targets among {','.join(backends.TARGETS)}, or all (default: all "
+                             f"that exist)")
+
+
+def program_for(args) -> Program:
+    """The optimized Program of the command's EFFECT for its --scene."""
+    effect = load_effect(args.effect)
+    scene = load_scene_arg(args.scene)
+    return build_program(effect, scene, args.effect)
