@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -104,3 +106,91 @@ def run_tool(name: str, args: list[str], input: bytes | None = None, cwd: str | 
              timeout: float = 60) -> subprocess.CompletedProcess:
     path, env = tool(name)
     return subprocess.run([path, *args], input=input, capture_output=True, cwd=cwd, env=env, timeout=timeout)
+
+
+# ----- SPIR-V: compiling, optimizing and counting, shared by the GLSL and HLSL backends -----------
+
+# Ops that move, select or reshape values, or declare things: no arithmetic work for the GPU.
+SPIRV_FREE_OPS = frozenset({
+    "OpLoad", "OpStore", "OpAccessChain", "OpInBoundsAccessChain", "OpVectorShuffle", "OpCompositeExtract",
+    "OpCompositeInsert", "OpCompositeConstruct", "OpCopyObject", "OpSampledImage", "OpImage", "OpUndef",
+    "OpLabel", "OpReturn", "OpReturnValue", "OpFunction", "OpFunctionEnd", "OpFunctionParameter",
+    "OpFunctionCall", "OpVariable", "OpLine", "OpNoLine", "OpNop", "OpSelectionMerge", "OpLoopMerge",
+    "OpBranch", "OpBranchConditional", "OpUnreachable", "OpKill", "OpPhi",
+})
+SPIRV_TEXTURE_PREFIXES = ("OpImageSample", "OpImageSparseSample", "OpImageFetch", "OpImageGather",
+                          "OpImageDrefGather", "OpImageRead")
+
+
+def spirv_op_counts(disassembly: str) -> dict[str, int]:
+    """{"spirv_alu", "spirv_tex"}: the executable ops inside function bodies of a spirv-dis listing."""
+    alu = tex = 0
+    inside = False
+    for line in disassembly.splitlines():
+        words = line.split()
+        if not words or words[0].startswith(";"):
+            continue
+        op = words[2] if len(words) > 2 and words[1] == "=" else words[0]
+        if op == "OpFunction":
+            inside = True
+        elif op == "OpFunctionEnd":
+            inside = False
+        if not inside or op in SPIRV_FREE_OPS:
+            continue
+        if op.startswith(SPIRV_TEXTURE_PREFIXES):
+            tex += 1
+        else:
+            alu += 1
+    return {"spirv_alu": alu, "spirv_tex": tex}
+
+
+def tool_failure(result: subprocess.CompletedProcess) -> str:
+    """The words a tool said on failure, on one line."""
+    words = (result.stdout + result.stderr).decode("utf-8", "replace")
+    return " ".join(line.strip() for line in words.splitlines() if line.strip())
+
+
+_GLSLANG_ERROR = re.compile(r"^ERROR: (?:[^:\n]*?:)?(\d+): (.*)$", re.M)
+
+
+def glslang_errors(output: str, filename: str) -> str:
+    """glslangValidator's first error as `FILE:LINE: words` (its lines read `ERROR: 0:12: words`)."""
+    match = _GLSLANG_ERROR.search(output)
+    if match:
+        return f"{filename}:{match.group(1)}: glslangValidator: {match.group(2).strip()}"
+    words = " ".join(line.strip() for line in output.splitlines() if line.strip() and line.strip() != filename)
+    return f"{filename}: glslangValidator: {words or 'failed without a message'}"
+
+
+def compile_spirv(source: str, filename: str, args: list[str]) -> bytes:
+    """SPIR-V that glslangValidator makes of `source` (saved as `filename`, whose suffix tells the
+    stage), or ValidationError with the file, line and glslang's words."""
+    with tempfile.TemporaryDirectory(prefix="shadeonce-spirv-") as folder:
+        path = Path(folder) / filename
+        path.write_text(source)
+        out = Path(folder) / "out.spv"
+        result = run_tool("glslangValidator", [*args, "-o", str(out), filename], cwd=folder)
+        if result.returncode != 0 or not out.exists():
+            raise ValidationError(glslang_errors((result.stdout + result.stderr).decode("utf-8", "replace"), filename))
+        return out.read_bytes()
+
+
+def spirv_tool(name: str, spirv: bytes, args: list[str], filename: str) -> subprocess.CompletedProcess:
+    """Run spirv-opt / spirv-val / spirv-dis on a module; a failure is a ValidationError naming `filename`."""
+    with tempfile.TemporaryDirectory(prefix="shadeonce-spirv-") as folder:
+        path = Path(folder) / "in.spv"
+        path.write_bytes(spirv)
+        result = run_tool(name, [*args, str(path)], cwd=folder)
+        if result.returncode != 0:
+            words = tool_failure(result)
+            raise ValidationError(f"{filename}: {name}: {words or 'failed without a message'}")
+        if name == "spirv-opt":
+            result = subprocess.CompletedProcess(result.args, 0, (Path(folder) / "opt.spv").read_bytes(), b"")
+        return result
+
+
+def optimized_spirv_counts(spirv: bytes, filename: str) -> dict[str, int]:
+    """Executable ALU and texture ops after `spirv-opt -O`, as {"spirv_alu", "spirv_tex"}."""
+    optimized = spirv_tool("spirv-opt", spirv, ["-O", "-o", "opt.spv"], filename).stdout
+    listing = spirv_tool("spirv-dis", optimized, [], filename).stdout.decode()
+    return spirv_op_counts(listing)

@@ -1,0 +1,216 @@
+"""The HLSL backend: one Shader Model 5 style file with entry points vs_main and ps_main.
+
+Each stage's uniforms live in its own cbuffer (vertex register(b0), fragment register(b1)) with
+explicit packoffsets, so the reflection's offsets are the code's own; each texture is a
+Texture2D with its SamplerState, registers t0.. and s0.. in declaration order (vertex stage
+first). Matrices are declared `column_major`: a matrix uploaded column by column, as the DSL
+stores it and as OpenGL takes it, is the M of `mul(M, v)`, so `mul(M, v)` computes the DSL's M * v.
+
+Validation is glslangValidator's HLSL front end to SPIR-V (with textures, samplers and buffers
+shifted to distinct bindings), then spirv-val; the SPIR-V after `spirv-opt -O` gives the counts'
+SPIR-V column.
+"""
+from __future__ import annotations
+
+from dsl.ir import Program
+
+from . import clike
+from .common import (Counts, Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool)
+
+KEYWORDS = """
+AppendStructuredBuffer asm asm_fragment BlendState bool break Buffer ByteAddressBuffer case cbuffer centroid
+class column_major compile compile_fragment CompileShader const continue ComputeShader ConsumeStructuredBuffer
+default DepthStencilState DepthStencilView discard do double DomainShader dword else export extern false
+float for fxgroup GeometryShader groupshared half Hullshader HullShader if in inline inout InputPatch int
+interface line lineadj linear LineStream matrix min16float min10float min16int min12int min16uint namespace
+nointerpolation noperspective NULL out OutputPatch packoffset pass pixelfragment PixelShader point PointStream
+precise RasterizerState RenderTargetView return register row_major RWBuffer RWByteAddressBuffer
+RWStructuredBuffer RWTexture1D RWTexture1DArray RWTexture2D RWTexture2DArray RWTexture3D sample sampler
+SamplerState SamplerComparisonState shared snorm stateblock stateblock_state static string struct switch
+StructuredBuffer tbuffer technique technique10 technique11 texture Texture1D Texture1DArray Texture2D
+Texture2DArray Texture2DMS Texture2DMSArray Texture3D TextureCube TextureCubeArray true typedef triangle
+triangleadj TriangleStream uint uniform unorm unsigned vector vertexfragment VertexShader void volatile while
+auto case catch char const_cast delete dynamic_cast enum explicit friend goto long mutable new operator private
+protected public reinterpret_cast short signed sizeof static_cast template this throw try typename union using
+virtual sampler1D sampler2D sampler3D samplerCUBE texture1D texture2D texture3D textureCUBE
+float1 float2 float3 float4 float1x1 float2x2 float3x3 float4x4 float2x3 float2x4 float3x2 float3x4 float4x2
+float4x3 bool1 bool2 bool3 bool4 int1 int2 int3 int4 uint1 uint2 uint3 uint4 half1 half2 half3 half4
+double1 double2 double3 double4
+"""
+INTRINSICS = """
+abort abs acos all AllMemoryBarrier any asdouble asfloat asin asint asuint atan atan2 ceil clamp clip cos cosh
+countbits cross D3DCOLORtoUBYTE4 ddx ddx_coarse ddx_fine ddy ddy_coarse ddy_fine degrees determinant distance
+dot dst errorf EvaluateAttributeAtCentroid EvaluateAttributeAtSample EvaluateAttributeSnapped exp exp2
+f16tof32 f32tof16 faceforward firstbithigh firstbitlow floor fma fmod frac frexp fwidth isfinite isinf isnan
+ldexp length lerp lit log log10 log2 mad max min modf msad4 mul noise normalize pow printf radians rcp reflect
+refract reversebits round rsqrt saturate sign sin sincos sinh smoothstep sqrt step tan tanh tex1D tex2D tex3D
+texCUBE transpose trunc main vs_main ps_main
+"""
+
+DIALECT = clike.Dialect(
+    name="hlsl",
+    types={"float": "float", "vec2": "float2", "vec3": "float3", "vec4": "float4", "bool": "bool", "bvec2": "bool2",
+           "bvec3": "bool3", "bvec4": "bool4", "mat3": "float3x3", "mat4": "float4x4", "texture2d": "Texture2D"},
+    reserved=frozenset((KEYWORDS + INTRINSICS).split()),
+    texture_spell={"sample": "{tex}.Sample({sampler}, {1})", "sample_bias": "{tex}.SampleBias({sampler}, {1}, {2})",
+                   "sample_lod": "{tex}.SampleLevel({sampler}, {1}, {2})"},
+    # a vertex shader has no derivatives, so no implicit level of detail: read level 0
+    vertex_texture_spell={"sample": "{tex}.SampleLevel({sampler}, {1}, 0.0)",
+                          "sample_lod": "{tex}.SampleLevel({sampler}, {1}, {2})"},
+    declare="{type} {name} = {value};",
+    splat="(({type}){0})",  # HLSL constructors take every component; a cast widens a scalar
+    matrix_constructor_by_rows=True,
+    reserved_prefixes=("SV_",),
+    reserved_infixes=("__",),
+)
+
+SUFFIX = ".hlsl"
+ENTRY = {"vertex": ("vs_main", "vert"), "fragment": ("ps_main", "frag")}
+CBUFFER = {"vertex": ("so_VertexUniforms", 0), "fragment": ("so_FragmentUniforms", 1)}
+ATTRIBUTE_SEMANTICS = {"position": "POSITION", "normal": "NORMAL", "tangent": "TANGENT", "color": "COLOR"}
+# glslang puts t, s and b registers into one binding space; shift them apart
+BINDING_ARGS = ["--shift-texture-binding", "0", "--shift-sampler-binding", "16", "--shift-cbuffer-binding", "32"]
+
+
+def cbuffer_layout(types) -> list[tuple[int, int]]:
+    """(offset in bytes, size) of each member under HLSL's packing: a member never straddles a
+    16-byte register; a matrix starts a new register and fills whole registers, one per column."""
+    layout, cursor = [], 0
+    for t in types:
+        if t.is_matrix:
+            offset = -(-cursor // 16) * 16
+            size = t.shape[1] * 16
+        else:
+            size = 4 * t.size
+            offset = cursor if cursor % 16 + size <= 16 else -(-cursor // 16) * 16
+        layout.append((offset, size))
+        cursor = offset + size
+    return layout
+
+
+def packoffset(offset: int, t) -> str:
+    register, component = divmod(offset, 16)
+    return f"c{register}" if t.is_matrix else f"c{register}.{'xyzw'[component // 4]}"
+
+
+def _layout(program: Program) -> dict:
+    globals_ = clike.Names(DIALECT, {"so_VertexInput", "so_Varyings", "so_FragmentOutput", "so_in", "so_out",
+                                     *(c for c, _ in CBUFFER.values())})
+    textures: dict[str, dict] = {}  # by user name: one Texture2D and SamplerState for both stages
+    for stage in program.stages:
+        for node in stage.inputs_of("texture"):
+            name = node.attr[1]
+            if name not in textures:
+                final = globals_.user(name, "texture")
+                index = len(textures)
+                textures[name] = {"final": final, "sampler": globals_.fresh(f"so_sampler_{final}"),
+                                  "t": f"t{index}", "s": f"s{index}"}
+    varyings = []
+    for i, out in enumerate(clike.outputs_of(program.vertex, "varying")):
+        varyings.append(clike.Declaration("varying", out.name, DIALECT.mangle(out.name),
+                                          DIALECT.type_name(out.node.type), out.node.type.name,
+                                          f"TEXCOORD{i}", {"semantic": f"TEXCOORD{i}"}))
+    stages = {}
+    for stage in program.stages:
+        cbuffer, register = CBUFFER[stage.kind]
+        refs, texture_refs, lvalues = {}, {}, {}
+        inputs, uniforms, texture_decls, outputs = [], [], [], []
+        uniform_nodes = stage.inputs_of("uniform")
+        for node, (offset, size) in zip(uniform_nodes, cbuffer_layout([n.type for n in uniform_nodes])):
+            name = node.attr[1]
+            final = globals_.user(name, "uniform")
+            where = packoffset(offset, node.type)
+            uniforms.append(clike.Declaration("uniform", name, final, DIALECT.type_name(node.type), node.type.name,
+                                              f"register(b{register}) packoffset({where})",
+                                              {"cbuffer": cbuffer, "register": f"b{register}", "offset": offset,
+                                               "packoffset": where}))
+            refs[name] = final
+        texcoord = 0
+        for node in stage.inputs:
+            role, name = node.attr
+            if role == "texture":
+                tex = textures[name]
+                texture_decls.append(clike.Declaration(
+                    role, name, tex["final"], "Texture2D", node.type.name,
+                    f"register({tex['t']}), sampler {tex['sampler']} register({tex['s']})",
+                    {"register": tex["t"], "sampler": tex["sampler"], "sampler_register": tex["s"]}))
+                texture_refs[name] = (tex["final"], tex["sampler"])
+            elif role == "attribute":
+                semantic = ATTRIBUTE_SEMANTICS.get(name)
+                if semantic is None:
+                    semantic, texcoord = f"TEXCOORD{texcoord}", texcoord + 1
+                final = DIALECT.mangle(name)
+                inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(node.type), node.type.name,
+                                                semantic, {"semantic": semantic}))
+                refs[name] = f"so_in.{final}"
+            elif role == "varying":
+                decl = next(v for v in varyings if v.name == name)
+                inputs.append(decl)
+                refs[name] = f"so_in.{decl.final}"
+        for i, out in enumerate(o for o in stage.outputs if o.role == "color"):
+            outputs.append(clike.Declaration("color", out.name, DIALECT.mangle(out.name),
+                                             DIALECT.type_name(out.node.type), out.node.type.name,
+                                             f"SV_Target{i}", {"semantic": f"SV_Target{i}"}))
+        if stage.kind == "vertex":
+            outputs = [clike.Declaration("position", "position", "so_position", "float4", "vec4", "SV_Position",
+                                         {"semantic": "SV_Position"})] + varyings
+        for out in stage.outputs:
+            decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
+            lvalues[out.name] = f"so_out.{decl.final}"
+        stages[stage.kind] = {"interface": clike.StageInterface(refs, texture_refs, lvalues), "inputs": inputs,
+                              "uniforms": uniforms, "textures": texture_decls, "outputs": outputs,
+                              "cbuffer": cbuffer, "register": f"b{register}"}
+    return {"names": globals_, "textures": list(textures.values()), "varyings": varyings, "stages": stages}
+
+
+class HLSLBackend:
+    """HLSL (Shader Model 5 style); emit(program) writes NAME.hlsl with vs_main and ps_main."""
+
+    name = "hlsl"
+    dialect = DIALECT
+
+    def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
+        """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
+        column, which runs glslangValidator and spirv-opt."""
+        layout = _layout(program)
+        bodies = {}
+        for stage in program.stages:
+            info = layout["stages"][stage.kind]
+            bodies[stage.kind] = clike.write_body(DIALECT, stage, info["interface"], layout["names"].child(),
+                                                  self.name)
+        footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k][0], b.counts) for k, b in bodies.items())
+        text = clike.template("hlsl.j2").render(
+            header=clike.header_comment(DIALECT, program.name, program.scene, "HLSL, Shader Model 5 style"),
+            vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
+            varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
+            fragment_body=bodies["fragment"].statements, footer=footer,
+        )
+        stages = {}
+        for kind, body in bodies.items():
+            info = layout["stages"][kind]
+            counts = body.counts
+            if spirv_counts:
+                spirv = self.compile(text, kind, "shader" + SUFFIX)
+                counts = Counts(counts.alu, counts.tex, counts.temporaries,
+                                optimized_spirv_counts(spirv, f"shader{SUFFIX} ({ENTRY[kind][0]})"))
+            bindings = clike.reflection(info["inputs"], info["uniforms"], info["textures"], info["outputs"],
+                                        body.temporaries)
+            bindings["entry_point"] = ENTRY[kind][0]
+            stages[kind] = StageCode(SUFFIX, text, counts, bindings)
+        return Emitted(self.name, stages, {SUFFIX: text})
+
+    @staticmethod
+    def compile(text: str, kind: str, filename: str) -> bytes:
+        """SPIR-V of one entry point through glslang's HLSL front end."""
+        entry, stage = ENTRY[kind]
+        return compile_spirv(text, filename, ["-D", "-e", entry, "-S", stage, "-V", *BINDING_ARGS])
+
+    def validate(self, emitted: Emitted, basename: str = "shader") -> None:
+        """Each entry point compiled by glslang's HLSL front end, and its SPIR-V checked by spirv-val."""
+        text = emitted.files[SUFFIX]
+        for kind in emitted.stages:
+            spirv = self.compile(text, kind, basename + SUFFIX)
+            spirv_tool("spirv-val", spirv, [], f"{basename}{SUFFIX} ({ENTRY[kind][0]})")
+
+
+BACKEND = HLSLBackend()

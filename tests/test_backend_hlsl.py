@@ -1,0 +1,190 @@
+"""The HLSL backend: golden files that glslang's HLSL front end compiles and spirv-val accepts,
+cbuffer packing checked against glslang's own offsets, reserved names, refusals and counts."""
+from __future__ import annotations
+
+import re
+
+import pytest
+
+import dsl
+from backends.common import BackendError, ValidationError, spirv_tool
+from backends.hlsl import BACKEND, cbuffer_layout
+from dsl import (Effect, clamp, dFdx, dFdy, dot, fract, max_, min_, mix, normalize, pow_, reflect, saturate, select,
+                 smoothstep, step, texture, texture_bias, texture_lod, vec2, vec3, vec4, mat4)
+from dsl.pipeline import build
+from dsl.types import FLOAT, MAT3, MAT4, VEC2, VEC3, VEC4
+
+
+# ----- effects small enough to read whole; their input names are their own, so that no node
+# (nor the name of its temporary) is shared with another effect traced in the same process
+
+def _quad_vertex(v, scene):
+    corner = v.attribute("corner", vec2)
+    v.position(v.uniform("clip_from_quad", mat4) * vec4(corner, 0.0, 1.0))
+    v.out("quad_uv", corner * 0.5 + 0.5)
+
+
+def _textured_fragment(f, scene):
+    f.out("color", texture(f.texture("base_map"), f.varying("quad_uv", vec2)) * f.uniform("tint", vec4))
+
+
+TEXTURED = Effect("textured", _quad_vertex, _textured_fragment)
+
+
+def _assorted_fragment(f, scene):
+    uv = f.varying("quad_uv", vec2)
+    edge = f.uniform("edge", float)
+    tex = f.texture("detail_map")
+    a = texture(tex, uv)
+    b = texture_bias(tex, uv * 2.0, edge)
+    c = texture_lod(tex, uv, 1.5)
+    n = normalize(a.xyz * 2.0 - 1.0)
+    r = reflect(-n, vec3(0.0, 0.0, 1.0))
+    wave = smoothstep(0.2, 0.8, fract(uv.x * 4.0)) * pow_(saturate(r.z), edge + 1.0)
+    ramp = step(edge, b.y) - min_(c.x, 0.5) / (b.w + 1.0)
+    picked = select(a.xyz > vec3(0.5, 0.5, 0.5), mix(b.xyz, c.xyz, wave), clamp(c.xyz, 0.0, edge))
+    slope = dFdx(uv.x) - dFdy(uv.y)
+    chosen = select(edge < slope, max_(picked, ramp), picked - (ramp - slope))
+    f.out("color", vec4(chosen, dot(chosen, vec3(0.25, 0.5, 0.25))))
+
+
+ASSORTED = Effect("assorted", _quad_vertex, _assorted_fragment)
+
+
+def _reserved_vertex(v, scene):
+    sample = v.attribute("sample", vec3)
+    point = v.attribute("point", vec2)
+    input_ = v.attribute("input", vec4)
+    var = v.uniform("var", mat4)
+    v.position(var * vec4(sample, 1.0))
+    v.out("output", point * input_.w)
+    v.out("line", input_.xyz)
+
+
+def _reserved_fragment(f, scene):
+    texture_ = f.texture("texture")
+    value = texture(texture_, f.varying("output", vec2)).xyz * f.varying("line", vec3) * f.uniform("mix", float)
+    f.out("fragment", vec4(dsl.named("dot", normalize(value)), 1.0))
+
+
+RESERVED = Effect("reserved", _reserved_vertex, _reserved_fragment)
+
+
+def _vertex_bias_vertex(v, scene):
+    corner = v.attribute("corner", vec2)
+    height = texture_bias(v.texture("lift_map"), corner, 1.0).x
+    v.position(vec4(corner, height, 1.0))
+    v.out("quad_uv", corner)
+
+
+def _plain_fragment(f, scene):
+    f.out("color", vec4(f.varying("quad_uv", vec2), 0.0, 1.0))
+
+
+VERTEX_BIAS = Effect("vertex_bias", _vertex_bias_vertex, _plain_fragment)
+
+
+PLAIN = dsl.Scene(name="plain", constants=())  # the small effects have no uniform for a scene to fix
+
+
+def _emit_checked(program):
+    emitted = BACKEND.emit(program)
+    BACKEND.validate(emitted, program.name)
+    return emitted
+
+
+def test_flagship_golden(golden, flagship):
+    emitted = _emit_checked(build(flagship, dsl.DEFAULT_SCENE))
+    assert set(emitted.files) == {".hlsl"}
+    golden("hlsl/view_dependent_bump.hlsl", emitted.files[".hlsl"])
+
+
+def test_textured_golden(golden):
+    golden("hlsl/textured.hlsl", _emit_checked(build(TEXTURED, PLAIN)).files[".hlsl"])
+
+
+def test_assorted_golden(golden):
+    text = _emit_checked(build(ASSORTED, PLAIN)).files[".hlsl"]
+    for spelled in ("lerp(", "smoothstep(", "pow(", "reflect(", "ddx(", "ddy(", "frac(", ".SampleBias(",
+                    ".SampleLevel(", " ? "):
+        assert spelled in text, spelled
+    golden("hlsl/assorted.hlsl", text)
+
+
+def test_output_is_deterministic(flagship):
+    first = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    second = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    assert first.files == second.files
+
+
+def test_flagship_interface(flagship):
+    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    text = emitted.files[".hlsl"]
+    assert "cbuffer so_VertexUniforms : register(b0)" in text and "cbuffer so_FragmentUniforms : register(b1)" in text
+    assert "so_Varyings vs_main(so_VertexInput so_in)" in text and "so_FragmentOutput ps_main(so_Varyings so_in)" in text
+    assert "float4 color : SV_Target0;" in text and "float4 so_position : SV_Position;" in text
+    assert "mul(model, float4(so_in.position, 1.0))" in text
+    semantics = {d["name"]: d["binding"] for d in emitted.stages["vertex"].bindings["inputs"]}
+    assert semantics == {"position": "POSITION", "normal": "NORMAL", "tangent": "TANGENT", "uv": "TEXCOORD0"}
+    textures = emitted.stages["fragment"].bindings["textures"]
+    assert [(t["name"], t["register"], t["sampler_register"]) for t in textures] == [
+        ("normal_map", "t0", "s0"), ("albedo_map", "t1", "s1")]
+    for t in textures:
+        assert f"Texture2D {t['final_name']} : register({t['register']});" in text
+        assert f"SamplerState {t['sampler']} : register({t['sampler_register']});" in text
+
+
+def test_cbuffer_offsets_are_glslangs(flagship):
+    """The packoffsets we write and reflect are the offsets glslang lays the cbuffers out with."""
+    program = build(flagship, dsl.DEFAULT_SCENE)
+    emitted = BACKEND.emit(program, spirv_counts=False)
+    for kind, struct in (("vertex", "so_VertexUniforms"), ("fragment", "so_FragmentUniforms")):
+        listing = spirv_tool("spirv-dis", BACKEND.compile(emitted.files[".hlsl"], kind, "t.hlsl"), [], "t").stdout
+        offsets = [int(m) for m in re.findall(rf"OpMemberDecorate %{struct} \d+ Offset (\d+)", listing.decode())]
+        assert offsets == [u["offset"] for u in emitted.stages[kind].bindings["uniforms"]], kind
+
+
+def test_cbuffer_layout_rules():
+    # a float3 after a float fits the rest of the register; a matrix starts a fresh one
+    assert cbuffer_layout([FLOAT, VEC3, VEC3, VEC2, MAT3, FLOAT, VEC4, MAT4]) == [
+        (0, 4), (4, 12), (16, 12), (32, 8), (48, 48), (96, 4), (112, 16), (128, 64)]
+
+
+def test_reserved_names_are_mangled():
+    emitted = _emit_checked(build(RESERVED, PLAIN))
+    text = emitted.files[".hlsl"]
+    finals = {d["name"]: d["final_name"] for s in emitted.stages.values()
+              for group in ("inputs", "uniforms", "textures", "outputs") for d in s.bindings[group]}
+    for name in ("sample", "point", "line", "texture"):
+        assert finals[name] == "so_" + name, name
+        assert not re.search(rf"\b{name} [:;=]", text), name
+    assert finals["var"] == "var" and finals["input"] == "input" and finals["mix"] == "mix"  # not HLSL words
+    assert "float3 so_dot = " in text
+
+
+def test_op_without_spelling_is_refused():
+    with pytest.raises(BackendError) as err:
+        BACKEND.emit(build(VERTEX_BIAS, PLAIN), spirv_counts=False)
+    message = str(err.value)
+    assert "'sample_bias'" in message and "hlsl" in message and re.search(r"test_backend_hlsl\.py:\d+", message)
+
+
+def test_validation_error_names_file_and_line(flagship):
+    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    lines = emitted.files[".hlsl"].splitlines()
+    broken = next(i for i, line in enumerate(lines) if "float3 n = " in line)
+    lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
+    emitted.files[".hlsl"] = "\n".join(lines) + "\n"
+    with pytest.raises(ValidationError) as err:
+        BACKEND.validate(emitted, "broken")
+    assert str(err.value).startswith(f"broken.hlsl:{broken + 1}: glslangValidator:") and "undeclared_thing" in str(err.value)
+
+
+def test_flagship_counts_and_spirv_target(flagship):
+    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE, guards=False))
+    frag = emitted.stages["fragment"].counts
+    assert frag.extra["spirv_tex"] == 2 and frag.extra["spirv_alu"] <= 17, frag.as_dict()
+    assert frag.tex == emitted.files[".hlsl"].count(".Sample(") == 2
+    text = emitted.files[".hlsl"].rstrip()
+    assert text.endswith(f"// ps_main: approximately {frag.total} instruction slots used ({frag.tex} texture, "
+                         f"{frag.alu} arithmetic), {frag.temporaries} temporaries")
