@@ -35,6 +35,7 @@ class Scene:
     perturb: str = "per_pixel"
     normal_source: str = "normal_map"
     front_facing_only: bool = False
+    guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
     weights: Weights = field(default_factory=Weights)
     constants: tuple[tuple[str, object], ...] = (("threshold_deg", 0.0),)
     source: str = "<built-in default scene>"
@@ -77,7 +78,7 @@ def load_scene(path: str) -> Scene:
 
 
 def scene_from_dict(data: dict, path: str = "<scene>") -> Scene:
-    known = {"name", "front_facing_only", "weights", "constants", *CHOICES}
+    known = {"name", "front_facing_only", "guards", "weights", "constants", *CHOICES}
     values: dict[str, object] = {"source": path}
     for key, value in data.items():
         if key not in known:
@@ -90,9 +91,9 @@ def scene_from_dict(data: dict, path: str = "<scene>") -> Scene:
             if not isinstance(value, str) or not value.replace("_", "").replace("-", "").isalnum():
                 raise SceneError(f"{path}: name = {value!r}: accepted is a string of letters, digits, _ and -")
             values[key] = value
-        elif key == "front_facing_only":
+        elif key in ("front_facing_only", "guards"):
             if not isinstance(value, bool):
-                raise SceneError(f"{path}: front_facing_only is {_type_name(value)}; accepted: true or false")
+                raise SceneError(f"{path}: {key} is {_type_name(value)}; accepted: true or false")
             values[key] = value
         elif key == "weights":
             if not isinstance(value, dict):
