@@ -1,7 +1,7 @@
 """Interval analysis: a bound on every component of a node's value, for exact-arithmetic inputs.
 
-Used by simplification (a saturate of something already in [0, 1] is dropped) and by the
-stability analysis. Bounds describe the mathematical value; rounding may step outside by an ulp.
+Used by simplification (a saturate of something already in [0, 1] is dropped) and, with bounds
+on the inputs (`domain_range`), by the guard pass and the stability analysis. Bounds describe the mathematical value; rounding may step outside by an ulp.
 Textures hold values in [0, 1] (DESIGN.md); `normalize` gives components in [-1, 1], and the dot
 product of two normalized vectors lies in [-1, 1].
 """
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from typing import Callable
 
 from ..ir import Node
 
@@ -32,12 +33,87 @@ def _is_unit(node: Node) -> bool:
 def value_range(node: Node) -> tuple[float, float]:
     hit = _CACHE.get(node)
     if hit is None:
-        hit = _range(node)
+        hit = _range(node, value_range)
         _CACHE[node] = hit
     return hit
 
 
-def _range(node: Node) -> tuple[float, float]:
+def domain_range(node: Node, input_range: Callable[[Node], tuple[float, float]],
+                 memo: dict | None = None) -> tuple[float, float]:
+    """value_range with bounds on the inputs (from dsl.domain) and a few rules that only pay off
+    with them: dot(x, x) >= 0, cos and sin on a bounded argument, the guarded normalize. Kept apart
+    from value_range so the simplifier's results do not change."""
+    memo = {} if memo is None else memo
+
+    def rec(n: Node) -> tuple[float, float]:
+        hit = memo.get(id(n))
+        if hit is None:
+            if n.op == "input" and not (n.type.is_bool or n.type.is_texture):
+                hit = input_range(n)
+            else:
+                hit = _domain_rules(n, rec) or _range(n, rec)
+            memo[id(n)] = hit
+        return hit
+
+    return rec(node)
+
+
+def square_sum_range(x: Node, rec) -> tuple[float, float]:
+    """Bounds on dot(x, x), part by part where x is built from parts."""
+    parts = x.args if x.op == "construct" else (x,)
+    lo = hi = 0.0
+    for part in parts:
+        plo, phi = rec(part)
+        if plo <= 0.0 <= phi:
+            smallest = 0.0
+        else:
+            smallest = min(plo * plo, phi * phi)
+        largest = max(plo * plo, phi * phi)
+        lo += smallest * part.type.size
+        hi += largest * part.type.size
+    return (lo, hi)
+
+
+def is_guarded_normalize(node: Node) -> bool:
+    """x * rsqrt(max(dot(x, x), eps)): the guard pass's normalize, of length at most 1."""
+    if node.op != "mul" or len(node.args) != 2:
+        return False
+    x, r = node.args
+    if r.op != "rsqrt":
+        return False
+    safe = r.args[0]
+    if safe.op == "swizzle":
+        safe = safe.args[0]
+    return safe.op == "max"
+
+
+def _domain_rules(node: Node, rec) -> tuple[float, float] | None:
+    op, args = node.op, node.args
+    if node.type.is_bool or node.type.is_texture:
+        return None
+    if op == "dot" and args[0] is args[1]:
+        return square_sum_range(args[0], rec)
+    if op in ("cos", "sin"):
+        lo, hi = rec(args[0])
+        if op == "sin":  # sin(x) = cos(x - pi/2)
+            lo, hi = lo - math.pi / 2, hi - math.pi / 2
+        if 0.0 <= lo and hi <= math.pi:
+            return (math.cos(hi), math.cos(lo))
+        if -math.pi <= lo and hi <= 0.0:
+            return (math.cos(lo), math.cos(hi))
+        return (-1.0, 1.0)
+    if is_guarded_normalize(node):
+        return (-1.0, 1.0)
+    if op in ("rsqrt", "rcp"):
+        lo, hi = rec(args[0])
+        if lo > 0.0:
+            f = (lambda v: 1.0 / math.sqrt(v)) if op == "rsqrt" else (lambda v: 1.0 / v)
+            return (f(hi) if hi < INF else 0.0, f(lo))
+        return UNKNOWN
+    return None
+
+
+def _range(node: Node, rec) -> tuple[float, float]:
     op, args = node.op, node.args
     if node.type.is_bool or node.type.is_texture:
         return UNKNOWN
@@ -49,7 +125,7 @@ def _range(node: Node) -> tuple[float, float]:
         return (-1.0, 1.0)
     if op == "input":
         return UNKNOWN
-    r = [value_range(a) for a in args]
+    r = [rec(a) for a in args]
     if op in ("swizzle",):
         return r[0]
     if op == "construct":
