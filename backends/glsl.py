@@ -11,6 +11,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
@@ -140,6 +141,7 @@ class GLSLBackend:
     name = "glsl"
     dialect = DIALECT
 
+    @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""

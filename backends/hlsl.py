@@ -12,6 +12,7 @@ SPIR-V column.
 """
 from __future__ import annotations
 
+from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
@@ -169,6 +170,7 @@ class HLSLBackend:
     name = "hlsl"
     dialect = DIALECT
 
+    @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
         column, which runs glslangValidator and spirv-opt."""

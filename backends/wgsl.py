@@ -12,6 +12,7 @@ import os
 import re
 import tempfile
 
+from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
@@ -163,6 +164,7 @@ class WGSLBackend:
     name = "wgsl"
     dialect = DIALECT
 
+    @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
         layout = _layout(program)

@@ -20,7 +20,7 @@ from typing import Any, Callable
 
 from . import ir
 from .scene import DEFAULT, Scene
-from .trace import DSLError, Texture, Value, as_type, fail, lift, user_location
+from .trace import DSLError, Texture, Value, as_type, fail, lift, naming, user_location
 from .types import TEXTURE2D, Type
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
@@ -128,8 +128,10 @@ class Effect:
     def trace(self, scene: Scene = DEFAULT) -> ir.Program:
         """Run both stage functions for `scene` and check that their interface agrees."""
         vb, fb = VertexStage(), FragmentStage()
-        self.vertex(vb, scene)
-        self.fragment(fb, scene)
+        names: dict = {}
+        with naming(names):
+            self.vertex(vb, scene)
+            self.fragment(fb, scene)
         vertex, fragment = vb.stage(), fb.stage()
         if not any(o.role == "position" for o in vertex.outputs):
             raise DSLError(f"effect {self.name}: the vertex stage never calls v.position(...)")
@@ -145,6 +147,6 @@ class Effect:
             if out.node.type != node.type:
                 raise DSLError(f"{node.loc}: varying {name} is read as {node.type.name} but written as "
                                f"{out.node.type.name} at {out.node.loc}")
-        program = ir.Program(self.name, scene.name, vertex, fragment)
+        program = ir.Program(self.name, scene.name, vertex, fragment, names=names)
         ir.validate(program)
         return program

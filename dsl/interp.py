@@ -11,6 +11,7 @@ across 2x2 quads of consecutive samples: sample 4q + (x + 2y) is pixel (x, y) of
 """
 from __future__ import annotations
 
+import weakref
 from typing import Mapping
 
 import numpy as np
@@ -34,6 +35,7 @@ class TextureData:
             raise InterpError(f"texture {name}: expected an array of shape (H, W, 4), got {texels.shape}")
         self.name = name
         self.levels = [texels]
+        self._planes: dict[tuple[int, type], tuple[np.ndarray, ...]] = {}
         if mipmapped:
             h, w, _ = texels.shape
             if h & (h - 1) or w & (w - 1):
@@ -42,22 +44,71 @@ class TextureData:
                 self.levels.append(downsample(self.levels[-1]))
                 h, w, _ = self.levels[-1].shape
 
-    def bilinear(self, level: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        tex = self.levels[level]
-        h, w, _ = tex.shape
-        x = u * w - 0.5
-        y = v * h - 0.5
+    def planes(self, level: int, dtype) -> tuple[np.ndarray, ...]:
+        """The level as four flat channel planes with a one-texel border copied from the opposite
+        edges, so the four texels of a bilinear footprint never need wrapping (repeat mode)."""
+        key = (level, dtype)
+        hit = self._planes.get(key)
+        if hit is None:
+            tex = self.levels[level]
+            padded = np.concatenate([tex[-1:], tex, tex[:1]], axis=0)
+            padded = np.concatenate([padded[:, -1:], padded, padded[:, :1]], axis=1)
+            hit = tuple(np.ascontiguousarray(padded[:, :, c], dtype=dtype).reshape(-1) for c in range(4))
+            self._planes[key] = hit
+        return hit
+
+    def footprint(self, level: int, u: np.ndarray, v: np.ndarray):
+        """Where a bilinear sample reads in the padded planes: the index of its top-left texel
+        and the blend weights along u and v (float64, so coordinates keep their precision)."""
+        h, w, _ = self.levels[level].shape
+        u = np.asarray(u, dtype=np.float64)
+        v = np.asarray(v, dtype=np.float64)
+        x = u - np.floor(u)  # repeat wrapping first, so the footprint lies inside the border
+        x *= w
+        x -= 0.5
+        y = v - np.floor(v)
+        y *= h
+        y -= 0.5
         x0 = np.floor(x)
         y0 = np.floor(y)
-        fx = (x - x0)[..., None]
-        fy = (y - y0)[..., None]
-        j0 = np.mod(x0, w).astype(np.int64)
-        i0 = np.mod(y0, h).astype(np.int64)
-        j1 = (j0 + 1) % w
-        i1 = (i0 + 1) % h
-        top = tex[i0, j0] * (1 - fx) + tex[i0, j1] * fx
-        bottom = tex[i1, j0] * (1 - fx) + tex[i1, j1] * fx
-        return top * (1 - fy) + bottom * fy
+        x -= x0
+        y -= y0
+        y0 *= w + 2
+        y0 += x0
+        index = y0.astype(np.intp)
+        index += w + 3  # the border row and column
+        # a coordinate that is not finite has no texel; keep its (NaN) sample inside the planes
+        np.clip(index, 0, (h + 2) * (w + 2) - w - 4, out=index)
+        return index, x, y
+
+    def bilinear_channels(self, level: int, u, v, dtype=np.float64, footprint=None) -> tuple[np.ndarray, ...]:
+        """A bilinear sample of `level` at (u, v): four channel arrays of `dtype`."""
+        w = self.levels[level].shape[1]
+        index, fx, fy = footprint if footprint is not None else self.footprint(level, u, v)
+        fx = fx.astype(dtype, copy=False)
+        fy = fy.astype(dtype, copy=False)
+        right, below, below_right = index + 1, index + (w + 2), index + (w + 3)
+        out = []
+        for plane in self.planes(level, dtype):
+            top = plane.take(index)
+            top_right = plane.take(right)
+            bottom = plane.take(below)
+            bottom_right = plane.take(below_right)
+            top_right -= top
+            top_right *= fx
+            top += top_right
+            bottom_right -= bottom
+            bottom_right *= fx
+            bottom += bottom_right
+            bottom -= top
+            bottom *= fy
+            top += bottom
+            out.append(top)
+        return tuple(out)
+
+    def bilinear(self, level: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """A bilinear sample of `level` at (u, v), as an (N, 4) float64 array."""
+        return np.stack(self.bilinear_channels(level, u, v), axis=1)
 
 
 def downsample(level: np.ndarray) -> np.ndarray:
@@ -70,12 +121,18 @@ def downsample(level: np.ndarray) -> np.ndarray:
     return level
 
 
+def _sampling_dtype(dtype):
+    # texels are filtered in fp32 when shading in fp16, as texture units do; fp64 keeps fp64
+    return np.float64 if dtype == np.float64 else np.float32
+
+
 class Context:
     """What ops that need more than their operands (textures, derivatives) read."""
 
     def __init__(self, dtype, n: int):
         self.dtype = dtype
         self.n = n
+        self._footprints: list[tuple] = []  # (u, v, level shape, footprint): shared by textures of one size
 
     def derivative(self, x, axis: str):
         x = np.asarray(x)
@@ -84,12 +141,17 @@ class Context:
         if self.n % 4:
             raise InterpError(f"derivatives need samples in 2x2 quads: N must be a multiple of 4, got {self.n}")
         q = x.reshape(-1, 4)
+        d = np.empty_like(q)
         if axis == "x":  # fine derivatives: each row of the quad its own difference
-            row0, row1 = q[:, 1] - q[:, 0], q[:, 3] - q[:, 2]
-            d = np.stack([row0, row0, row1, row1], axis=1)
+            np.subtract(q[:, 1], q[:, 0], out=d[:, 0])
+            np.subtract(q[:, 3], q[:, 2], out=d[:, 2])
+            d[:, 1] = d[:, 0]
+            d[:, 3] = d[:, 2]
         else:
-            col0, col1 = q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]
-            d = np.stack([col0, col1, col0, col1], axis=1)
+            np.subtract(q[:, 2], q[:, 0], out=d[:, 0])
+            np.subtract(q[:, 3], q[:, 1], out=d[:, 1])
+            d[:, 2] = d[:, 0]
+            d[:, 3] = d[:, 1]
         return d.reshape(-1).astype(self.dtype, copy=False)
 
     def _implicit_lod(self, tex: TextureData, u, v):
@@ -100,11 +162,21 @@ class Context:
         with np.errstate(divide="ignore"):
             return np.log2(rho)
 
+    def _footprint(self, tex: TextureData, uv):
+        shape = tex.levels[0].shape
+        for u0, v0, shape0, hit in self._footprints:
+            if u0 is uv[0] and v0 is uv[1] and shape0 == shape:
+                return hit
+        hit = tex.footprint(0, np.broadcast_to(uv[0], (self.n,)), np.broadcast_to(uv[1], (self.n,)))
+        self._footprints.append((uv[0], uv[1], shape, hit))
+        return hit
+
     def sample(self, tex: TextureData, uv, mode: str, level):
-        u = np.broadcast_to(np.asarray(uv[0], dtype=np.float64), (self.n,))
-        v = np.broadcast_to(np.asarray(uv[1], dtype=np.float64), (self.n,))
+        u = np.broadcast_to(np.asarray(uv[0]), (self.n,))
+        v = np.broadcast_to(np.asarray(uv[1]), (self.n,))
+        sampling = _sampling_dtype(self.dtype)
         if mode == "plain" and len(tex.levels) == 1:
-            rgba = tex.bilinear(0, u, v)
+            rgba = tex.bilinear_channels(0, u, v, sampling, self._footprint(tex, uv))
         else:
             if mode == "lod":
                 lod = np.broadcast_to(np.asarray(level, dtype=np.float64), (self.n,))
@@ -112,25 +184,33 @@ class Context:
                 lod = self._implicit_lod(tex, u, v)
                 if mode == "bias":
                     lod = lod + np.asarray(level, dtype=np.float64)
-            rgba = trilinear(tex, u, v, lod)
-        return tuple(np.ascontiguousarray(rgba[:, i]).astype(self.dtype) for i in range(4))
+            rgba = trilinear_channels(tex, u, v, lod, sampling)
+        return tuple(c.astype(self.dtype, copy=False) for c in rgba)
+
+
+def trilinear_channels(tex: TextureData, u, v, lod, dtype=np.float64) -> tuple[np.ndarray, ...]:
+    """GL_LINEAR_MIPMAP_LINEAR: blend the two nearest levels; at or below level 0, the base level."""
+    top = len(tex.levels) - 1
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    lod = np.clip(np.nan_to_num(lod, nan=0.0, posinf=top, neginf=0.0), 0.0, top)
+    lo = np.floor(lod).astype(np.int64)
+    frac = (lod - lo).astype(dtype)
+    out = np.zeros((4, len(u)), dtype=dtype)
+    for level in np.unique(lo):
+        mask = lo == level
+        a = np.stack(tex.bilinear_channels(int(level), u[mask], v[mask], dtype))
+        if level < top:
+            b = np.stack(tex.bilinear_channels(int(level) + 1, u[mask], v[mask], dtype))
+            t = frac[mask]
+            a = a * (1 - t) + b * t
+        out[:, mask] = a
+    return tuple(out)
 
 
 def trilinear(tex: TextureData, u, v, lod) -> np.ndarray:
-    """GL_LINEAR_MIPMAP_LINEAR: blend the two nearest levels; at or below level 0, the base level."""
-    top = len(tex.levels) - 1
-    lod = np.clip(np.nan_to_num(lod, nan=0.0, posinf=top, neginf=0.0), 0.0, top)
-    lo = np.floor(lod).astype(np.int64)
-    frac = (lod - lo)[:, None]
-    out = np.zeros((len(u), 4))
-    for level in np.unique(lo):
-        mask = lo == level
-        a = tex.bilinear(int(level), u[mask], v[mask])
-        if level < top:
-            b = tex.bilinear(int(level) + 1, u[mask], v[mask])
-            a = a * (1 - frac[mask]) + b * frac[mask]
-        out[mask] = a
-    return out
+    """trilinear_channels as an (N, 4) float64 array."""
+    return np.stack(trilinear_channels(tex, u, v, lod), axis=1)
 
 
 def mipmapped_textures(stage: Stage) -> set[str]:
@@ -166,10 +246,15 @@ def input_names(stage: Stage) -> list[str]:
 def evaluate(stage: Stage, inputs: Mapping[str, object], precision: str = "fp32",
              n: int | None = None) -> dict[str, np.ndarray]:
     """Run `stage` on per-sample inputs; returns each output as an (N, k) array of the precision."""
-    values, n, dtype = _run(stage, inputs, precision, n)
-    return {out.name: np.stack([np.broadcast_to(np.asarray(c, dtype=dtype), (n,)) for c in values[id(out.node)]],
-                               axis=1)
-            for out in stage.outputs}
+    values, n, dtype = _run(stage, inputs, precision, n, keep_all=False)
+    result = {}
+    for out in stage.outputs:
+        components = values[id(out.node)]
+        array = np.empty((n, len(components)), dtype=dtype)
+        for i, c in enumerate(components):
+            array[:, i] = c
+        result[out.name] = array
+    return result
 
 
 def evaluate_node_values(stage: Stage, inputs: Mapping[str, object], precision: str = "fp32",
@@ -191,28 +276,82 @@ def check_inputs(stage: Stage, inputs: Mapping[str, object]) -> None:
         raise InterpError(f"{'; '.join(parts)}; the {stage.kind} stage expects exactly: {', '.join(expected) or 'nothing'}")
 
 
-def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | None):
+class _Plan:
+    """How to run one stage, worked out once: the steps in order, and after which step each
+    value is last needed, so its buffers go back to the allocator while the stage runs."""
+
+    def __init__(self, stage: Stage):
+        nodes = stage.nodes()
+        self.mipmapped = mipmapped_textures(stage)
+        self.inputs = [(id(node), node) for node in stage.inputs]
+        declared = {id(node) for node in stage.inputs}
+        self.steps = []  # (key, node, function or None for a constant, attr, operand keys)
+        for node in nodes:
+            if id(node) in declared:
+                continue
+            if node.is_input:
+                raise InterpError(f"{stage.kind} stage: {node.attr[0]} {node.attr[1]} is used but not declared; "
+                                  f"declared: {', '.join(input_names(stage)) or 'nothing'}")
+            fn = None if node.is_const else OPS[node.op].numpy
+            self.steps.append((id(node), node, fn, node.attr, tuple(id(a) for a in node.args)))
+        last_use: dict[int, int] = {}
+        for i, (_key, _node, _fn, _attr, args) in enumerate(self.steps):
+            for a in args:
+                last_use[a] = i
+        kept = {id(out.node) for out in stage.outputs}
+        self.frees: list[tuple[int, ...]] = [() for _ in self.steps]
+        by_step: dict[int, list[int]] = {}
+        for key, i in last_use.items():
+            if key not in kept:
+                by_step.setdefault(i, []).append(key)
+        for i, keys in by_step.items():
+            self.frees[i] = tuple(keys)
+        self._constants: dict[type, dict[int, tuple]] = {}
+
+    def constants(self, dtype) -> dict[int, tuple]:
+        hit = self._constants.get(dtype)
+        if hit is None:
+            hit = {key: tuple(np.bool_(v) if node.type.is_bool else dtype(v) for v in node.attr)
+                   for key, node, fn, _attr, _args in self.steps if fn is None}
+            self._constants[dtype] = hit
+        return hit
+
+
+_PLANS: "weakref.WeakKeyDictionary[Stage, _Plan]" = weakref.WeakKeyDictionary()
+
+
+def _plan(stage: Stage) -> _Plan:
+    plan = _PLANS.get(stage)
+    if plan is None:
+        plan = _Plan(stage)
+        _PLANS[stage] = plan
+    return plan
+
+
+def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | None, keep_all: bool = True):
     if precision not in DTYPES:
         raise InterpError(f"precision {precision!r}: accepted are fp16, fp32 and fp64")
     dtype = DTYPES[precision]
     check_inputs(stage, inputs)
     if n is None:
         n = _sample_count(stage, inputs)
+    plan = _plan(stage)
     ctx = Context(dtype, n)
-    mipmapped = mipmapped_textures(stage)
     values: dict[int, tuple] = {}
-    for node in stage.inputs:
+    for key, node in plan.inputs:
         name = node.attr[1]
-        values[id(node)] = (TextureData(name, inputs[name], name in mipmapped) if node.type.is_texture
-                            else _components(name, node, inputs[name], n, dtype))
+        values[key] = (TextureData(name, inputs[name], name in plan.mipmapped) if node.type.is_texture
+                       else _components(name, node, inputs[name], n, dtype))
+    constants = plan.constants(dtype)
     with np.errstate(all="ignore"):
-        for node in stage.nodes():
-            if id(node) in values:
-                continue
-            if node.is_const:
-                values[id(node)] = tuple(np.bool_(v) if node.type.is_bool else dtype(v) for v in node.attr)
+        for (key, _node, fn, attr, args), frees in zip(plan.steps, plan.frees):
+            if fn is None:
+                values[key] = constants[key]
             else:
-                values[id(node)] = OPS[node.op].numpy(ctx, node.attr, *[values[id(a)] for a in node.args])
+                values[key] = fn(ctx, attr, *[values[a] for a in args])
+            if not keep_all:
+                for dead in frees:
+                    del values[dead]
     return values, n, dtype
 
 

@@ -155,6 +155,9 @@ class Program:
     # uniforms the host computes from the user's uniforms (preshaders): (name, expression) where the
     # expression's inputs are the user's uniforms; the stages read `name` as an ordinary uniform
     derived: tuple[tuple[str, Node], ...] = field(default=())
+    # the domain names the trace gave values (dsl.trace.named), shared by the programs passes
+    # derive from it; not part of the program's meaning
+    names: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def stages(self) -> tuple[Stage, Stage]:

@@ -16,6 +16,10 @@ CHOICES = {
     "light": ("point", "directional"),
     "perturb": ("off", "per_pixel", "per_vertex"),
     "normal_source": ("normal_map", "height_map"),
+    # issue 7's variants: the view-light product, where the eye is, where view and light are normalized
+    "view_light": ("full", "tangential"),
+    "viewer": ("local", "infinite"),
+    "normalize": ("per_pixel", "per_vertex"),
 }
 WEIGHTS = ("gloss", "bump", "highpass")
 
@@ -34,6 +38,9 @@ class Scene:
     light: str = "point"
     perturb: str = "per_pixel"
     normal_source: str = "normal_map"
+    view_light: str = "full"  # "tangential": dot(v, l) - dot(v, N) * dot(l, N) in place of dot(v, l)
+    viewer: str = "local"  # "infinite": eye_pos is the direction to the eye, the same for every vertex
+    normalize: str = "per_pixel"  # "per_vertex": view and light normalized in the vertex stage only
     front_facing_only: bool = False
     guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
     weights: Weights = field(default_factory=Weights)
@@ -122,6 +129,12 @@ def _check_combination(scene: Scene, path: str) -> None:
     if scene.perturb == "off" and (w.gloss or w.bump or w.highpass):
         raise SceneError(f"{path}: weights scale the perturbation, which perturb = 'off' removes; "
                          f"set the weights to false or choose perturb = 'per_pixel' or 'per_vertex'")
+    if scene.perturb == "off" and scene.view_light != "full":
+        raise SceneError(f"{path}: view_light = {scene.view_light!r} changes the perturbation, which "
+                         f"perturb = 'off' removes; accepted with perturb = 'off': view_light = 'full'")
+    if scene.normalize == "per_vertex" and scene.space == "world":
+        raise SceneError(f"{path}: normalize = 'per_vertex' is for tangent space, where view and light are "
+                         f"varyings of their own; accepted with space = 'world': normalize = 'per_pixel'")
     if scene.normal_source == "height_map" and w.highpass:
         raise SceneError(f"{path}: weights.highpass filters the normal map, which normal_source = 'height_map' "
                          f"does not sample; accepted with height_map: weights.gloss and weights.bump")

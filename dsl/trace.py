@@ -6,9 +6,11 @@ there, with the types involved and what would have been accepted.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import functools
 import os
 import sys
-import weakref
 from typing import Any
 
 from . import ir
@@ -42,17 +44,41 @@ def fail(message: str) -> DSLError:
 _SWIZZLE_SETS = ("xyzw", "rgba", "stpq")
 
 # Domain names for values ("light_proj", "perturb"), kept beside the IR so they do not affect
-# hash-consing; writers use them for temporaries. Passes carry a name to a node's replacement.
-NAMES: "weakref.WeakKeyDictionary[ir.Node, str]" = weakref.WeakKeyDictionary()
+# hash-consing; writers use them for temporaries, passes carry a name to a node's replacement.
+# Equal nodes are shared between effects, so names belong to one trace: each Program holds the
+# names its trace gave (Program.names), and they are looked up in the scope of the program being
+# traced, optimized or emitted (`naming`), never across programs.
+_SCOPE: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_names", default=None)
 
 
 def name_of(node: ir.Node) -> str | None:
-    return NAMES.get(node)
+    scope = _SCOPE.get()
+    return None if scope is None else scope.get(node)
 
 
 def give_name(node: ir.Node, name: str) -> None:
-    if node not in NAMES and not node.is_const and not node.is_input:
-        NAMES[node] = name
+    scope = _SCOPE.get()
+    if scope is not None and node not in scope and not node.is_const and not node.is_input:
+        scope[node] = name
+
+
+@contextlib.contextmanager
+def naming(names: dict):
+    """Look names up in, and give them to, `names` (a program's) for the duration."""
+    token = _SCOPE.set(names)
+    try:
+        yield names
+    finally:
+        _SCOPE.reset(token)
+
+
+def names_of_program(method):
+    """Decorate a backend's emit(self, program, ...) so names come from that program's trace."""
+    @functools.wraps(method)
+    def emit(self, program, *args, **kwargs):
+        with naming(program.names):
+            return method(self, program, *args, **kwargs)
+    return emit
 
 
 class Value:
@@ -96,6 +122,8 @@ class Value:
                 if self.type.is_scalar:
                     return apply("construct", *([self] * len(indices))) if len(indices) > 1 else self
                 return apply("swizzle", self, attr=indices)
+        if 1 <= len(name) <= 4 and all(any(c in letters for letters in _SWIZZLE_SETS) for c in name):
+            raise fail(f"swizzle .{name} mixes letter sets; use one of {', '.join(_SWIZZLE_SETS)}")
         raise AttributeError(f"{self.type.name} has no attribute or swizzle {name!r}")
 
     def __getitem__(self, index: int) -> "Value":

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ..ir import Program, validate
+from ..trace import naming
 from .dce import dce
 from .fold import fold
 from .guards import guard
@@ -16,12 +17,13 @@ PIPELINE = (("fold", fold), ("simplify", simplify), ("guards", guard), ("preshad
 def optimize(program: Program, check: bool = False, guards: bool = True) -> Program:
     """Fold, simplify, guard, preshade and drop dead declarations; with check, validate the IR
     after every pass. guards=False leaves the dangerous ops unguarded (see passes/guards.py)."""
-    for name, run in PIPELINE:
-        if name == "guards" and not guards:
-            continue
-        program = run(program)
-        if check:
-            validate(program)
+    with naming(program.names):
+        for name, run in PIPELINE:
+            if name == "guards" and not guards:
+                continue
+            program = run(program)
+            if check:
+                validate(program)
     return program
 
 

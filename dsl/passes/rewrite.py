@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Callable, Iterable, Mapping
 
 from ..ir import Node, Program, Stage, topological
-from ..trace import NAMES, give_name
+from ..trace import give_name, name_of, naming
 
 Rule = Callable[[Node], "Node | None"]
 Rules = Mapping[str, Iterable[Rule]]
@@ -39,7 +39,7 @@ class Rewriter:
                 break
         else:
             raise RuntimeError(f"rewrite rules did not reach a fixed point at {node!r}")
-        name = NAMES.get(node)
+        name = name_of(node)
         if name is not None:
             give_name(result, name)
         self.memo[id(node)] = (node, result)
@@ -56,4 +56,5 @@ def rewrite_program(program: Program, rules: Rules) -> Program:
     from dataclasses import replace
 
     rewriter = Rewriter(rules)
-    return replace(program, vertex=rewriter.stage(program.vertex), fragment=rewriter.stage(program.fragment))
+    with naming(program.names):
+        return replace(program, vertex=rewriter.stage(program.vertex), fragment=rewriter.stage(program.fragment))

@@ -1,0 +1,401 @@
+"""ARB lowering: IR -> IR rewrite rules that leave only ops ARB assembly has one instruction for.
+
+Two kinds of rules, each a pure function Node -> Node | None for `dsl.passes.rewrite`:
+
+* math rules turn ops ARB lacks into ops it has: normalize into DP3/RSQ/MUL, division into
+  RCP/MUL, length and sqrt into RSQ/RCP, clamp into MAX/MIN, smoothstep, reflect, sign, vec2
+  dot products, and every select into the one form CMP computes, `select(x < 0, a, b)`; the
+  vertex program has no CMP, LRP, SIN or COS, so select and mix become SGE and MAD there;
+* cost rules change nothing ARB could spell but make the program shorter or need fewer
+  temporaries: a normalize whose few uses are dot products or single components is folded
+  into them (`dot(normalize(x), l) = dot(x, l) * rsq(dot(x, x))`: the unit vector never needs a
+  register); `a * (1 - x)` becomes `a - a * x` (one MAD); `vec4(a.rgb * X, a.a)` becomes
+  `a * vec4(X, 1)`; and a constant appended to an affine expression of uniforms moves into the
+  uniforms (`vec4(ambient + light_color * d, 1) = vec4(ambient, 1) + vec4(light_color, 0) * d`),
+  whose spare components the host sets, so that the writer can emit one MAD and one MUL.
+
+Every rule keeps the value (for finite inputs) and the type; tests interpret the IR before and
+after each one on random inputs. Cost rules that depend on how often a value is used read the
+use counts of the stage as it was before the pass.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable
+
+from dsl.ir import Node, Program, Stage, const, use_counts
+from dsl.passes.fold import fold_node
+from dsl.passes.rewrite import Rewriter
+from dsl.passes.simplify import construct_rules, swizzle_rules
+from dsl.trace import give_name, name_of
+from dsl.types import FLOAT
+
+from .common import BackendError
+
+Rule = Callable[[Node], "Node | None"]
+
+
+def _make(op: str, *args: Node, attr=None, loc=None) -> Node:
+    return Node.make(op, args, None, attr, loc)
+
+
+def _zero(loc=None) -> Node:
+    return const(0.0, FLOAT, loc)
+
+
+def _f(value: float, loc=None) -> Node:
+    return const(value, FLOAT, loc)
+
+
+def _rsq_len(x: Node, loc) -> Node:
+    return _make("rsqrt", _make("dot", x, x, loc=loc), loc=loc)
+
+
+# ----- math rules: ops ARB lacks --------------------------------------------------------------
+
+def lower_normalize(node: Node) -> Node | None:
+    (x,) = node.args
+    return _make("mul", x, _rsq_len(x, node.loc), loc=node.loc)
+
+
+def lower_div(node: Node) -> Node | None:
+    a, b = node.args
+    return _make("mul", a, _make("rcp", b, loc=node.loc), loc=node.loc)
+
+
+def lower_length(node: Node) -> Node | None:
+    (x,) = node.args
+    # 1 / rsq(d) rather than d * rsq(d): the zero vector gives 0, not 0 * inf
+    return _make("rcp", _rsq_len(x, node.loc), loc=node.loc)
+
+
+def lower_sqrt(node: Node) -> Node | None:
+    (x,) = node.args
+    return _make("rcp", _make("rsqrt", x, loc=node.loc), loc=node.loc)
+
+
+def lower_dot2(node: Node) -> Node | None:
+    a, b = node.args
+    if a.type.size != 2:
+        return None
+    x = [_make("swizzle", v, attr=(0,)) for v in (a, b)]
+    y = [_make("swizzle", v, attr=(1,)) for v in (a, b)]
+    return _make("add", _make("mul", x[0], x[1], loc=node.loc), _make("mul", y[0], y[1], loc=node.loc), loc=node.loc)
+
+
+def lower_clamp(node: Node) -> Node | None:
+    x, lo, hi = node.args
+    return _make("min", _make("max", x, lo, loc=node.loc), hi, loc=node.loc)
+
+
+def lower_reflect(node: Node) -> Node | None:
+    i, n = node.args
+    twice = _make("mul", _make("dot", n, i, loc=node.loc), _f(2.0), loc=node.loc)
+    return _make("sub", i, _make("mul", n, twice, loc=node.loc), loc=node.loc)
+
+
+def lower_smoothstep(node: Node) -> Node | None:
+    e0, e1, x = node.args
+    t = _make("saturate", _make("mul", _make("sub", x, e0, loc=node.loc),
+                                _make("rcp", _make("sub", e1, e0, loc=node.loc), loc=node.loc), loc=node.loc),
+              loc=node.loc)
+    cubic = _make("sub", _f(3.0), _make("mul", t, _f(2.0), loc=node.loc), loc=node.loc)
+    return _make("mul", _make("mul", t, t, loc=node.loc), cubic, loc=node.loc)
+
+
+def lower_sign(node: Node) -> Node | None:
+    (x,) = node.args
+    t = node.type
+    positive = _make("select", _make("lt", _make("neg", x), _zero()), const(1.0, t), const(0.0, t), loc=node.loc)
+    return _make("select", _make("lt", x, _zero()), const(-1.0, t), positive, loc=node.loc)
+
+
+def canonical_select(node: Node) -> Node | None:
+    """Every select becomes select(x < 0, a, b), which is CMP x, a, b."""
+    cond, a, b = node.args
+    loc = node.loc
+    if cond.op == "lt" and cond.args[1].is_splat(0.0):
+        return None
+    if cond.op not in ("lt", "gt", "le", "ge", "eq", "ne"):
+        raise BackendError(f"{node.loc or '<effect>'}: select on a {cond.op} condition: the arb target "
+                           f"compares with CMP only, so the condition must be a comparison (<, <=, >, >=, ==, !=)")
+    p, q = cond.args
+    if cond.op in ("lt", "ge"):
+        d = _make("sub", p, q, loc=loc)
+    elif cond.op in ("gt", "le"):
+        d = _make("sub", q, p, loc=loc)
+    else:
+        d = _make("neg", _make("abs", _make("sub", p, q, loc=loc), loc=loc), loc=loc)
+    if not d.type.is_vector and cond.type.is_vector:
+        d = _make("construct", *([d] * cond.type.size))
+    negative = _make("lt", d, _zero())
+    flipped = cond.op in ("ge", "le", "eq")
+    return _make("select", negative, b if flipped else a, a if flipped else b, loc=loc)
+
+
+def vertex_select(node: Node) -> Node | None:
+    """ARBvp1.0 has no CMP: select(x < 0, a, b) = mix(a, b, step(0, x)), step being SGE."""
+    cond, a, b = node.args
+    if not (cond.op == "lt" and cond.args[1].is_splat(0.0)):
+        return None
+    return _make("mix", a, b, _make("step", _zero(), cond.args[0], loc=node.loc), loc=node.loc)
+
+
+def vertex_mix(node: Node) -> Node | None:
+    """ARBvp1.0 has no LRP: mix(a, b, t) = a + t * (b - a), a SUB and a MAD."""
+    a, b, t = node.args
+    return _make("add", _make("mul", t, _make("sub", b, a, loc=node.loc), loc=node.loc), a, loc=node.loc)
+
+
+def unsupported(target_stage: str, why: str) -> Rule:
+    def refuse(node: Node) -> Node | None:
+        raise BackendError(f"{node.loc or '<effect>'}: {node.op} has no lowering for the arb target "
+                           f"({target_stage}): {why}")
+    refuse.__name__ = f"refuse_{target_stage}"
+    return refuse
+
+
+def refuse_derivative(node: Node) -> Node | None:
+    raise BackendError(f"{node.loc or '<effect>'}: {node.op} cannot be written for the arb target: ARB "
+                       f"fragment programs have no derivative instructions, and a screen-space derivative "
+                       f"cannot be rebuilt from extra texture fetches without the texture coordinate's own "
+                       f"derivative; compute differences in texture space (e.g. a height map sampled a texel apart)")
+
+
+def refuse_lod(node: Node) -> Node | None:
+    raise BackendError(f"{node.loc or '<effect>'}: sample_lod (texture_lod) cannot be written for the arb target: "
+                       f"ARBfp1.0 has TEX, TXB (bias) and TXP but no explicit level of detail")
+
+
+_SHARED_MATH = {
+    "*": [fold_node],
+    "swizzle": [swizzle_rules],
+    "construct": [construct_rules],
+    "normalize": [lower_normalize],
+    "div": [lower_div],
+    "length": [lower_length],
+    "sqrt": [lower_sqrt],
+    "dot": [lower_dot2],
+    "clamp": [lower_clamp],
+    "reflect": [lower_reflect],
+    "smoothstep": [lower_smoothstep],
+    "sign": [lower_sign],
+}
+
+FRAGMENT_MATH = {**_SHARED_MATH, "select": [canonical_select],
+                 "dfdx": [refuse_derivative], "dfdy": [refuse_derivative], "sample_lod": [refuse_lod]}
+
+VERTEX_MATH = {**_SHARED_MATH, "select": [canonical_select, vertex_select], "mix": [vertex_mix],
+               "sin": [unsupported("ARBvp1.0", "vertex programs have no SIN")],
+               "cos": [unsupported("ARBvp1.0", "vertex programs have no COS")],
+               "sample": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],
+               "sample_bias": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],
+               "sample_lod": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")]}
+
+
+# ----- cost rules ------------------------------------------------------------------------------
+
+def is_uniform_only(node: Node) -> bool:
+    """Built from uniforms and constants alone."""
+    if node.is_const:
+        return True
+    if node.is_input:
+        return node.attr[0] == "uniform"
+    return all(is_uniform_only(a) for a in node.args)
+
+
+def _extendable(e: Node, c: float) -> bool:
+    """vec(e, c) can be pushed into e's uniforms: e is affine in uniform vectors."""
+    if e.is_input and e.attr[0] == "uniform" and e.type.is_vector:
+        return True
+    if e.op == "add":
+        a, b = e.args
+        return (a.type == e.type and b.type == e.type
+                and (_extendable(a, c) and _extendable(b, 0.0) or _extendable(a, 0.0) and _extendable(b, c)))
+    if e.op == "mul" and c == 0.0:
+        a, s = e.args
+        if s.type.is_scalar and a.type == e.type:
+            return _extendable(a, 0.0)
+        if a.type.is_scalar and s.type == e.type:
+            return _extendable(s, 0.0)
+    return False
+
+
+def _extend(e: Node, c: float) -> Node:
+    if e.is_input:
+        return _make("construct", e, _f(c), loc=e.loc)
+    if e.op == "add":
+        a, b = e.args
+        if _extendable(a, c) and _extendable(b, 0.0):
+            return _make("add", _extend(a, c), _extend(b, 0.0), loc=e.loc)
+        return _make("add", _extend(a, 0.0), _extend(b, c), loc=e.loc)
+    a, s = e.args
+    if s.type.is_scalar:
+        return _make("mul", _extend(a, 0.0), s, loc=e.loc)
+    return _make("mul", a, _extend(s, 0.0), loc=e.loc)
+
+
+def extend_into_uniforms(node: Node) -> Node | None:
+    """vec4(ambient + light_color * d, 1) -> vec4(ambient, 1) + vec4(light_color, 0) * d."""
+    if len(node.args) != 2:
+        return None
+    e, c = node.args
+    if not c.is_const or not c.type.is_scalar or e.is_input or not e.type.is_vector:
+        return None
+    if not _extendable(e, c.attr[0]):
+        return None
+    return _extend(e, c.attr[0])
+
+
+def cost_passes() -> list[Callable[[dict[int, int]], dict[str, list[Rule]]]]:
+    """The rules whose profit depends on how often a value is used, one pass each: a pass reads
+    the use counts of the stage as it was when the pass began (rebuilt nodes have none)."""
+
+    def complement_and_scalars(uses):
+        def rule(node: Node) -> Node | None:
+            """a * (1 - x) -> a - a * x and a * (x + 1) -> a * x + a: one MAD instead of two instructions."""
+            for a, f in (node.args, node.args[::-1]):
+                if f.op == "sub" and f.args[0].is_splat(1.0) and uses.get(id(f), 2) == 1 and not a.is_const:
+                    return _make("sub", a, _make("mul", a, f.args[1], loc=node.loc), loc=node.loc)
+                if f.op == "add" and f.args[1].is_splat(1.0) and uses.get(id(f), 2) == 1 and not a.is_const:
+                    return _make("add", _make("mul", a, f.args[0], loc=node.loc), a, loc=node.loc)
+            return None
+        def scalars_first(node: Node) -> Node | None:
+            """(a * v) * t -> v * (a * t) for scalars a, t and a vector v: the intermediate
+            product is one component instead of a vector."""
+            inner, t = node.args
+            if not (inner.op == "mul" and t.type.is_scalar and inner.type.is_vector and uses.get(id(inner), 2) == 1):
+                return None
+            a, v = inner.args
+            if not a.type.is_scalar:
+                a, v = v, a
+            if not a.type.is_scalar or a.is_const and t.is_const:
+                return None
+            # t first: operands are computed in order, and the later factor's inputs often die first
+            return _make("mul", v, _make("mul", t, a, loc=node.loc), loc=node.loc)
+
+        return {"mul": [rule]}, {"mul": [scalars_first]}
+
+    def widen_product(uses):
+        def rule(node: Node) -> Node | None:
+            """vec4(a.rgb * X, a.a) -> a * vec4(X, 1): one MUL writes all four components."""
+            if node.type.size != 4:
+                return None
+            base, factors, covered = None, [], []
+            for part in node.args:
+                if part.op == "swizzle":
+                    src, idx, factor = part.args[0], part.attr, _f(1.0)
+                elif part.op == "mul" and uses.get(id(part), 2) == 1:
+                    for s, x in (part.args, part.args[::-1]):
+                        if s.op == "swizzle" and (x.type.is_scalar or x.type.size == len(s.attr)):
+                            src, idx, factor = s.args[0], s.attr, x
+                            break
+                    else:
+                        return None
+                else:
+                    return None
+                if base is None:
+                    base = src
+                if src is not base:
+                    return None
+                covered.extend(idx)
+                if factor.type.is_scalar and len(idx) > 1:
+                    factor = _make("construct", *([factor] * len(idx)))
+                factors.append(factor)
+            if base is None or base.type.size != 4 or tuple(covered) != (0, 1, 2, 3) or all(
+                    f.is_splat(1.0) for f in factors):
+                return None
+            return _make("mul", base, _make("construct", *factors, loc=node.loc), loc=node.loc)
+        return {"construct": [rule, extend_into_uniforms, construct_rules], "swizzle": [swizzle_rules]}
+
+    def scale_by_complement(uses):
+        return complement_and_scalars(uses)[0]
+
+    def scalars_first(uses):
+        return complement_and_scalars(uses)[1]
+
+    return [scale_by_complement, scalars_first, widen_product]
+
+
+def _scaled(node: Node) -> tuple[Node, Node] | None:
+    """(x, s) when node is x * s for a vector x and a scalar s (a normalize is x * rsq(x.x))."""
+    if node.op == "normalize":
+        return node.args[0], _rsq_len(node.args[0], node.loc)
+    if node.op == "mul" and node.type.is_vector:
+        a, b = node.args
+        if b.type.is_scalar and a.type == node.type:
+            return a, b
+        if a.type.is_scalar and b.type == node.type:
+            return b, a
+    return None
+
+
+def unfold_scaled(stage: Stage) -> dict[int, Node]:
+    """A vector x * s (a normalize, guarded or not) used at most twice, each time by a dot product
+    or for one component, is replaced in its users by dot(x, y) * s or x.k * s: the scaled vector
+    never occupies a register, at the price of one MUL per use beyond the first."""
+    users: dict[int, list[Node]] = {}
+    counts = use_counts(stage)
+    for node in stage.nodes():
+        for a in node.args:
+            users.setdefault(id(a), []).append(node)
+    replacements: dict[int, Node] = {}
+    for node in stage.nodes():
+        split = _scaled(node)
+        if split is None or counts.get(id(node), 0) > 2:
+            continue
+        these = users.get(id(node), [])
+        if len(these) != counts.get(id(node), 0):
+            continue  # also an output
+        if not all(u.op == "dot" and u.args[0] is not u.args[1] or u.op == "swizzle" and len(u.attr) == 1
+                   for u in these):
+            continue
+        if any(id(u) in replacements for u in these):
+            continue
+        x, r = split
+        for u in these:
+            if u.op == "dot":
+                other = u.args[1] if u.args[0] is node else u.args[0]
+                replacements[id(u)] = _make("mul", _make("dot", x, other, loc=u.loc), r, loc=u.loc)
+            else:
+                replacements[id(u)] = _make("mul", _make("swizzle", x, attr=u.attr, loc=u.loc), r, loc=u.loc)
+    return replacements
+
+
+
+def _run(stage: Stage, rules) -> Stage:
+    return Rewriter(rules).stage(stage)
+
+
+def replace_nodes(stage: Stage, table: dict[int, Node]) -> Stage:
+    """The stage with the nodes keyed (by identity, in the stage as given) in table replaced."""
+    if not table:
+        return stage
+    memo: dict[int, Node] = {}
+
+    def rebuild(node: Node) -> Node:
+        hit = memo.get(id(node))
+        if hit is None:
+            swap = table.get(id(node))
+            hit = rebuild(swap) if swap is not None else node.with_args(tuple(rebuild(a) for a in node.args))
+            name = name_of(node)
+            if name is not None:
+                give_name(hit, name)
+            memo[id(node)] = hit
+        return hit
+
+    for node in stage.nodes():  # bottom-up keeps recursion shallow
+        rebuild(node)
+    return stage.with_nodes(rebuild(o.node) for o in stage.outputs)
+
+
+def lower_stage(stage: Stage) -> Stage:
+    """The stage as the ARB writer takes it: cost rules, then math rules, to a fixed point."""
+    stage = replace_nodes(stage, unfold_scaled(stage))
+    for make in cost_passes():
+        stage = _run(stage, make(use_counts(stage)))
+    return _run(stage, VERTEX_MATH if stage.kind == "vertex" else FRAGMENT_MATH)
+
+
+def lower_program(program: Program) -> Program:
+    return replace(program, vertex=lower_stage(program.vertex), fragment=lower_stage(program.fragment))

@@ -1,0 +1,340 @@
+"""ARB instruction selection: a lowered stage becomes a list of instructions over scalars.
+
+Every component of every value is a scalar of its own: an instruction writes a few scalars
+(its write mask) and reads operands that are lists of scalars, so swizzles, constructors and
+negation cost nothing here; where an operand's scalars end up is the register allocator's
+business (backends/arb_alloc.py). Patterns chosen here, each one instruction: a*b+c as MAD (the
+product used once), saturate as its producer's _SAT, select(x < 0, a, b) as CMP, mix as LRP,
+step as SGE, M*v as one DP4 (DPH for vec4(p, 1), DP3 for vec4(d, 0)) per row of M.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from dsl.ir import Node, Stage, use_counts
+from dsl.trace import name_of
+
+from .common import BackendError
+
+# operand shapes: how an instruction's operands line up with what it writes
+VECTOR = "vector"  # per written component (ADD, MUL, MAD, ...); scalar operands broadcast
+DOT = "dot"  # fixed positions x, y, z(, w) in, one scalar out (DP3, DP4, DPH)
+SCALAR = "scalar"  # one component in, one scalar out (RSQ, RCP, POW, ...)
+FIXED = "fixed"  # fixed positions in and out: TEX/TXB write channel c into component c, XPD xyz
+
+_VECTOR_OPS = {"add": "ADD", "sub": "SUB", "mul": "MUL", "min": "MIN", "max": "MAX", "abs": "ABS",
+               "floor": "FLR", "fract": "FRC"}
+_SCALAR_OPS = {"rsqrt": "RSQ", "rcp": "RCP", "exp2": "EX2", "log2": "LG2", "sin": "SIN", "cos": "COS",
+               "pow": "POW"}
+TEXTURE_OPCODES = ("TEX", "TXB")
+
+
+class Atom:
+    """One scalar that an instruction writes."""
+
+    __slots__ = ("id", "name")
+    _next = 0
+
+    def __init__(self, name: str | None):
+        Atom._next += 1
+        self.id = Atom._next
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"a{self.id}"
+
+
+@dataclass(frozen=True)
+class Ref:
+    """A scalar an operand reads: a temporary's atom, a component of an input, or a number."""
+
+    kind: str  # "t" atom, "i" input component, "c" constant
+    key: Any  # Atom, (input Node, component), or float
+    neg: bool = False
+
+    def negated(self) -> "Ref":
+        if self.kind == "c":
+            return Ref("c", -self.key)
+        return Ref(self.kind, self.key, not self.neg)
+
+
+@dataclass(eq=False)
+class Instr:
+    opcode: str
+    shape: str
+    dests: list  # Atom | None; for FIXED the index is the component
+    srcs: list  # list of operands, each a list of Ref | None (None: not read)
+    sat: bool = False
+    unit: int | None = None  # texture unit of TEX/TXB
+    out: tuple[str, tuple[int, ...]] | None = None  # written to a result register: (binding, components)
+    name: str | None = None  # the domain name of the value, for the comment
+
+    @property
+    def is_texture(self) -> bool:
+        return self.opcode in TEXTURE_OPCODES
+
+
+def _const_ref(v: float) -> Ref:
+    return Ref("c", float(v))
+
+
+@dataclass
+class Selected:
+    instrs: list[Instr]
+    outputs: list[tuple[str, list[Ref]]] = field(default_factory=list)
+
+
+class Selector:
+    def __init__(self, stage: Stage, texture_units: dict[str, int], output_bindings: dict[str, str]):
+        self.stage = stage
+        self.uses = use_counts(stage)
+        self.units = texture_units
+        self.bindings = output_bindings
+        self.memo: dict[int, tuple[Ref, ...]] = {}
+        self.producers: dict[int, list[Instr]] = {}
+        self.instrs: list[Instr] = []
+
+    # ---- helpers
+    def _emit(self, node: Node, opcode: str, shape: str, srcs, width: int | None = None, **kw) -> tuple[Ref, ...]:
+        name = name_of(node)
+        width = node.type.size if width is None else width
+        dests = [Atom(name) for _ in range(width)]
+        ins = Instr(opcode, shape, list(dests), [list(s) for s in srcs], name=name, **kw)
+        self.instrs.append(ins)
+        self.producers.setdefault(id(node), []).append(ins)
+        return tuple(Ref("t", a) for a in dests)
+
+    def _wide(self, refs: tuple[Ref, ...], width: int) -> list[Ref]:
+        return list(refs) * width if len(refs) == 1 else list(refs)
+
+    def _single(self, node: Node) -> bool:
+        return self.uses.get(id(node), 0) == 1 and id(node) not in self.memo
+
+    def value(self, node: Node) -> tuple[Ref, ...]:
+        hit = self.memo.get(id(node))
+        if hit is None:
+            hit = self._value(node)
+            self.memo[id(node)] = hit
+        return hit
+
+    # ---- selection
+    def _value(self, node: Node) -> tuple[Ref, ...]:
+        op, args = node.op, node.args
+        where = node.loc or "<effect>"
+        if op == "input":
+            if node.type.is_texture or node.type.is_matrix:
+                raise BackendError(f"{where}: {node.attr[1]} is a {node.type.name}, which the arb target reads "
+                                   f"only through sampling or M * v")
+            return tuple(Ref("i", (node, k)) for k in range(node.type.size))
+        if op == "const":
+            if node.type.is_bool:
+                raise BackendError(f"{where}: a boolean constant outside a select has no arb form")
+            return tuple(_const_ref(v) for v in node.attr)
+        if op == "swizzle":
+            x = self.value(args[0])
+            return tuple(x[i] for i in node.attr)
+        if op == "construct":
+            return tuple(r for a in args for r in self.value(a))
+        if op == "neg":
+            return tuple(r.negated() for r in self.value(args[0]))
+        if op == "saturate":
+            return self._saturate(node)
+        width = node.type.size
+        if op in ("add", "sub"):
+            fused = self._mad(node)
+            if fused is not None:
+                return fused
+        if op in _VECTOR_OPS:
+            srcs = [self._wide(self.value(a), width) for a in args]
+            return self._emit(node, _VECTOR_OPS[op], VECTOR, srcs)
+        if op == "step":
+            edge, x = args
+            return self._emit(node, "SGE", VECTOR, [self._wide(self.value(x), width), self._wide(self.value(edge), width)])
+        if op == "mix":
+            a, b, t = (self._wide(self.value(x), width) for x in args)
+            return self._emit(node, "LRP", VECTOR, [t, b, a])
+        if op == "select":
+            cond, a, b = args
+            if not (cond.op == "lt" and cond.args[1].is_splat(0.0)):
+                raise BackendError(f"{where}: select must be lowered to select(x < 0, a, b) before the arb writer")
+            x = self._wide(self.value(cond.args[0]), width)
+            return self._emit(node, "CMP", VECTOR, [x, self._wide(self.value(a), width), self._wide(self.value(b), width)])
+        if op in _SCALAR_OPS:
+            parts = [self._wide(self.value(a), width) for a in args]
+            out = []
+            for k in range(width):
+                out.extend(self._emit(node, _SCALAR_OPS[op], SCALAR, [[p[k]] for p in parts], width=1))
+            return tuple(out)
+        if op == "dot":
+            return self._dot(node, list(self.value(args[0])), list(self.value(args[1])))
+        if op == "matmul":
+            return self._matmul(node)
+        if op == "cross":
+            a, b = (list(self.value(x)) for x in args)
+            refs = self._emit(node, "XPD", FIXED, [a, b])
+            return refs
+        if op in ("sample", "sample_bias"):
+            tex, uv = args[0], args[1]
+            coords = list(self.value(uv))
+            if op == "sample_bias":
+                coords = coords + [None, self.value(args[2])[0]]
+            refs = self._emit(node, "TEX" if op == "sample" else "TXB", FIXED, [coords], width=4,
+                              unit=self.units[tex.attr[1]])
+            return refs
+        raise BackendError(f"{where}: {op} has no arb instruction here (a {node.type.name} value); "
+                           f"it must be lowered before the writer")
+
+    def _saturate(self, node: Node) -> tuple[Ref, ...]:
+        (x,) = node.args
+        fresh = id(x) not in self.memo
+        refs = self.value(x)
+        made = self.producers.get(id(x), [])
+        if (fresh and self.uses.get(id(x), 0) == 1 and made and not any(i.is_texture for i in made)
+                and all(r.kind == "t" and not r.neg for r in refs)):
+            for ins in made:
+                ins.sat = True
+            self.producers[id(node)] = made
+            return refs
+        out = self._emit(node, "MOV", VECTOR, [list(refs)])
+        self.producers[id(node)][-1].sat = True
+        return out
+
+    def _mad(self, node: Node) -> tuple[Ref, ...] | None:
+        a, b = node.args
+        width = node.type.size
+        if node.op == "add":
+            for p, c in ((a, b), (b, a)):
+                if p.op == "mul" and self._single(p):
+                    x, y = (self._wide(self.value(v), width) for v in p.args)
+                    return self._emit(node, "MAD", VECTOR, [x, y, self._wide(self.value(c), width)])
+        else:
+            if a.op == "mul" and self._single(a):
+                x, y = (self._wide(self.value(v), width) for v in a.args)
+                c = [r.negated() for r in self._wide(self.value(b), width)]
+                return self._emit(node, "MAD", VECTOR, [x, y, c])
+            if b.op == "mul" and self._single(b):
+                x, y = (self._wide(self.value(v), width) for v in b.args)
+                return self._emit(node, "MAD", VECTOR, [[r.negated() for r in x], y, self._wide(self.value(a), width)])
+        return None
+
+    def _dot(self, node: Node, a: list[Ref], b: list[Ref]) -> tuple[Ref, ...]:
+        if len(a) == 4:
+            for p, q in ((a, b), (b, a)):
+                if p[3] == _const_ref(1.0):
+                    return self._emit(node, "DPH", DOT, [p[:3], q], width=1)
+                if p[3] == _const_ref(0.0):
+                    return self._emit(node, "DP3", DOT, [p[:3], q[:3]], width=1)
+            return self._emit(node, "DP4", DOT, [a, b], width=1)
+        if len(a) == 3:
+            return self._emit(node, "DP3", DOT, [a, b], width=1)
+        raise BackendError(f"{node.loc or '<effect>'}: dot of {node.args[0].type.name} must be lowered first")
+
+    def _matmul(self, node: Node) -> tuple[Ref, ...]:
+        m, v = node.args
+        rows = m.type.shape[0]
+        vec = list(self.value(v))
+        if m.is_input:
+            comp = [Ref("i", (m, k)) for k in range(m.type.size)]
+        elif m.is_const:
+            comp = [_const_ref(x) for x in m.attr]
+        else:
+            raise BackendError(f"{node.loc or '<effect>'}: the arb target multiplies by uniform or constant matrices only")
+        out = []
+        for r in range(rows):
+            row = [comp[c * rows + r] for c in range(rows)]
+            out.extend(self._dot(node, row, vec))
+        return tuple(out)
+
+    # ---- outputs and clean-up
+    def finish(self) -> list[Instr]:
+        outputs = [(self.bindings[o.name], list(self.value(o.node))) for o in self.stage.outputs]
+        reads: dict[int, int] = {}
+        for ins in self.instrs:
+            for s in ins.srcs:
+                for r in s:
+                    if r is not None and r.kind == "t":
+                        reads[r.key.id] = reads.get(r.key.id, 0) + 1
+        for _b, refs in outputs:
+            for r in refs:
+                if r.kind == "t":
+                    reads[r.key.id] = reads.get(r.key.id, 0) + 1
+        owner = {a.id: ins for ins in self.instrs for a in ins.dests if a is not None}
+        moves = []
+        for binding, refs in outputs:
+            placed: set[int] = set()
+            by_instr: dict[int, list[int]] = {}
+            for c, r in enumerate(refs):
+                if r.kind == "t" and not r.neg and reads[r.key.id] == 1:
+                    by_instr.setdefault(id(owner[r.key.id]), []).append(c)
+            for ins in self.instrs:
+                comps = by_instr.get(id(ins))
+                if not comps or ins.out is not None:
+                    continue
+                live = [a for a in ins.dests if a is not None]
+                mine = {refs[c].key.id: c for c in comps}
+                if any(a.id not in mine for a in live):
+                    continue
+                if ins.shape == FIXED and any(mine[a.id] != j for j, a in enumerate(ins.dests) if a is not None):
+                    continue
+                if ins.shape == FIXED:
+                    ins.out = (binding, tuple(j for j, a in enumerate(ins.dests) if a is not None))
+                else:
+                    ins.out = (binding, tuple(mine[a.id] for a in ins.dests))
+                    order = sorted(range(len(ins.dests)), key=lambda j: mine[ins.dests[j].id])
+                    ins.dests = [ins.dests[j] for j in order]
+                    if ins.shape == VECTOR:
+                        ins.srcs = [[s[j] for j in order] for s in ins.srcs]
+                    ins.out = (binding, tuple(mine[a.id] for a in ins.dests))
+                placed.update(mine.values())
+            groups: dict[tuple, list[int]] = {}
+            for c, r in enumerate(refs):
+                if c in placed:
+                    continue
+                if r.kind == "t":
+                    key = ("t", id(owner[r.key.id]), r.neg)
+                elif r.kind == "i" and r.key[0].attr[0] != "uniform":
+                    key = ("i", id(r.key[0]), r.neg)
+                else:
+                    key = ("p",)
+                groups.setdefault(key, []).append(c)
+            for comps in groups.values():
+                moves.append(Instr("MOV", VECTOR, [None] * len(comps), [[refs[c] for c in comps]],
+                                   out=(binding, tuple(comps)), name=None))
+        instrs = self.instrs + moves
+        return remove_dead(instrs)
+
+
+def remove_dead(instrs: list[Instr]) -> list[Instr]:
+    """Drop scalars nobody reads from write masks, and instructions left writing nothing."""
+    while True:
+        read = {r.key.id for ins in instrs for s in ins.srcs for r in s if r is not None and r.kind == "t"}
+        changed = False
+        kept = []
+        for ins in instrs:
+            if ins.out is None:
+                if ins.shape == VECTOR:
+                    keep = [j for j, a in enumerate(ins.dests) if a.id in read]
+                    if len(keep) != len(ins.dests):
+                        ins.dests = [ins.dests[j] for j in keep]
+                        ins.srcs = [[s[j] for j in keep] for s in ins.srcs]
+                        changed = True
+                else:
+                    new = [a if a is not None and a.id in read else None for a in ins.dests]
+                    if new != ins.dests:
+                        ins.dests = new
+                        changed = True
+                if not any(a is not None for a in ins.dests):
+                    changed = True
+                    continue
+            kept.append(ins)
+        instrs = kept
+        if not changed:
+            return instrs
+
+
+def schedule(instrs: list[Instr]) -> list[Instr]:
+    """Texture fetches that read no temporary go first: one texture indirection, and their
+    registers are never ones an ALU instruction wrote in the same phase."""
+    first = [i for i in instrs if i.is_texture and not any(r is not None and r.kind == "t" for s in i.srcs for r in s)]
+    return first + [i for i in instrs if i not in first]
