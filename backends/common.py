@@ -194,3 +194,31 @@ def optimized_spirv_counts(spirv: bytes, filename: str) -> dict[str, int]:
     optimized = spirv_tool("spirv-opt", spirv, ["-O", "-o", "opt.spv"], filename).stdout
     listing = spirv_tool("spirv-dis", optimized, [], filename).stdout.decode()
     return spirv_op_counts(listing)
+
+
+# ----- uniform buffers, shared by the driver runners --------------------------------------------
+
+_SCALARS_OF = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+
+
+def uniform_block_bytes(members) -> bytes:
+    """A uniform buffer's bytes from (DSL type, byte offset, value) per member: vectors at their
+    offset, matrices ([row][column] arrays) column by column, each column in its own 16-byte slot,
+    as WGSL structs and HLSL column_major cbuffers lay them out. Padded to a multiple of 16."""
+    import numpy as np
+
+    end = 16
+    for t, offset, _ in members:
+        end = max(end, offset + {"mat3": 48, "mat4": 64}.get(t, 4 * _SCALARS_OF.get(t, 4)))
+    data = np.zeros(-(-end // 16) * 4, dtype=np.float32)
+    for t, offset, value in members:
+        value = np.asarray(value, dtype=np.float64)
+        at = offset // 4
+        if t in ("mat3", "mat4"):
+            rows = value.shape[0]
+            for c in range(rows):
+                data[at + 4 * c: at + 4 * c + rows] = value[:, c]
+        else:
+            flat = value.reshape(-1)
+            data[at:at + flat.size] = flat
+    return data.tobytes()

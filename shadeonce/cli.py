@@ -18,6 +18,7 @@ COMMANDS = {  # command name -> module in shadeonce/; the module's docstring is 
     "count": "shadeonce.count",
     "eval": "shadeonce.evaluate",
     "stability": "shadeonce.stability",
+    "check": "shadeonce.check",
 }
 
 

@@ -1,0 +1,253 @@
+"""Run emitted WGSL (and SPIR-V, e.g. HLSL through glslang) fragment stages through wgpu on lavapipe.
+
+lavapipe is Mesa's CPU Vulkan driver; wgpu-py hands it WGSL or SPIR-V bytes, both checked by
+naga first. Per-fragment inputs arrive as in backends/run_gl.py: one point per sample at the
+centre of its own pixel of an rgba32float target, its varyings as vertex attributes of a
+pass-through vertex module written here (a point has one vertex, so values reach the fragment
+unchanged). Uniforms are written into one uniform buffer at the reflection's byte offsets
+(matrices column by column, each column padded to 16 bytes as WGSL and HLSL lay them out);
+textures are rgba32float (the device asks for `float32-filterable`) with a linear, repeating
+sampler, and mip levels from dsl.interp.TextureData with a linear mipmap filter when the stage
+samples with a bias or an explicit level.
+
+naga holds SPIR-V to WGSL's uniform layout rules: a vec3 member must start at a multiple of 16
+bytes. HLSL's packing puts a float3 right after a float (packoffset c0.y), which D3D and
+glslang accept but naga refuses; `load_module` reports that refusal as a DriverUnavailable with
+naga's words, and the caller decides what to do (shadeonce/check.py runs HLSL's SPIR-V on Mesa
+through GL_ARB_gl_spirv instead, backends/run_gl.py).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from dsl.interp import TextureData
+
+from .common import ToolMissing, ValidationError, uniform_block_bytes
+
+POINTS_WIDTH = 512
+POINTS_HEIGHT = 256
+_WGSL_TYPES = {"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4": "vec4<f32>"}
+_FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
+_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+
+
+class DriverUnavailable(RuntimeError):
+    """The driver cannot run this code at all (not a numeric disagreement): names why."""
+
+
+_DEVICE = None
+
+
+def device():
+    """A wgpu device on lavapipe with float32 textures filterable, made once."""
+    global _DEVICE
+    if _DEVICE is None:
+        if not os.environ.get("XDG_RUNTIME_DIR"):
+            runtime = os.path.join(tempfile.gettempdir(), f"shadeonce-xdg-{os.getuid()}")
+            os.makedirs(runtime, mode=0o700, exist_ok=True)
+            os.environ["XDG_RUNTIME_DIR"] = runtime
+        try:
+            import wgpu
+
+            adapter = wgpu.gpu.request_adapter_sync(power_preference="low-power")
+        except Exception as err:
+            raise ToolMissing(f"wgpu found no adapter ({err}); the setup installs PyPI wgpu and Debian "
+                              f"mesa-vulkan-drivers (lavapipe)") from None
+        if "float32-filterable" not in adapter.features:
+            raise ToolMissing(f"the wgpu adapter {adapter.info.get('device', '?')} cannot filter rgba32float "
+                              f"textures; lavapipe (Debian mesa-vulkan-drivers) can")
+        _DEVICE = adapter.request_device_sync(required_features=["float32-filterable"])
+    return _DEVICE
+
+
+def driver_name() -> str:
+    info = device().adapter.info
+    return f"{info.get('device', 'unknown')} ({info.get('backend_type', '?')}, wgpu)"
+
+
+def load_module(code, filename: str):
+    """A shader module from WGSL text or SPIR-V bytes; naga's refusal is a DriverUnavailable."""
+    try:
+        return device().create_shader_module(code=code)
+    except Exception as err:  # GPUValidationError carries naga's report
+        words = [line.strip() for line in str(err).splitlines()
+                 if line.strip() and not line.strip().startswith(("┌", "│", "Caused by", "In wgpu"))
+                 and not line.strip()[0].isdigit()]
+        raise DriverUnavailable(f"{filename}: naga (wgpu) rejects it: {' '.join(dict.fromkeys(words))}") from None
+
+
+def passthrough_vertex_wgsl(varyings: Sequence[dict]) -> str:
+    """A vertex module that places each point and passes its varyings on to @location(i)."""
+    fields_in = ["    @location(0) so_pixel: vec2<f32>,"]
+    fields_out = ["    @builtin(position) so_position: vec4<f32>,"]
+    copies = []
+    for i, v in enumerate(varyings):
+        t = _WGSL_TYPES[v["type"]]
+        fields_in.append(f"    @location({i + 1}) v{i}: {t},")
+        fields_out.append(f"    @location({v['location']}) v{i}: {t},")
+        copies.append(f"    so_out.v{i} = so_in.v{i};")
+    return "\n".join([
+        "// shadeonce: one point per sample, varyings passed through",
+        "struct so_PointIn {", *fields_in, "}",
+        "struct so_PointOut {", *fields_out, "}",
+        "@vertex", "fn vs_main(so_in: so_PointIn) -> so_PointOut {",
+        "    var so_out: so_PointOut;", "    so_out.so_position = vec4<f32>(so_in.so_pixel, 0.0, 1.0);",
+        *copies, "    return so_out;", "}", ""])
+
+
+def _texture(dev, texture: TextureData):
+    import wgpu
+
+    base = texture.levels[0]
+    tex = dev.create_texture(size=(base.shape[1], base.shape[0], 1), format="rgba32float",
+                             usage=wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST,
+                             mip_level_count=len(texture.levels))
+    for level, texels in enumerate(texture.levels):
+        data = np.ascontiguousarray(texels, dtype=np.float32)
+        dev.queue.write_texture({"texture": tex, "mip_level": level, "origin": (0, 0, 0)}, data.tobytes(),
+                                {"offset": 0, "bytes_per_row": data.shape[1] * 16, "rows_per_image": data.shape[0]},
+                                (data.shape[1], data.shape[0], 1))
+    mip = "linear" if len(texture.levels) > 1 else "nearest"
+    sampler = dev.create_sampler(address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
+                                 min_filter="linear", mipmap_filter=mip, lod_max_clamp=32.0)
+    return tex, sampler
+
+
+class Resources:
+    """What a draw binds in group 0: uniform buffers by binding and textures with their samplers."""
+
+    def __init__(self):
+        self.uniforms: list[tuple[int, bytes]] = []
+        self.textures: list[tuple[int, int, TextureData]] = []  # (texture binding, sampler binding, data)
+
+    def entries(self, dev):
+        import wgpu
+
+        entries, keep = [], []
+        for binding, data in self.uniforms:
+            buffer = dev.create_buffer_with_data(data=data, usage=wgpu.BufferUsage.UNIFORM)
+            keep.append(buffer)
+            entries.append({"binding": binding, "resource": {"buffer": buffer, "offset": 0, "size": len(data)}})
+        for binding, sampler_binding, texture in self.textures:
+            tex, sampler = _texture(dev, texture)
+            keep += [tex, sampler]
+            entries.append({"binding": binding, "resource": tex.create_view()})
+            entries.append({"binding": sampler_binding, "resource": sampler})
+        return sorted(entries, key=lambda e: e["binding"]), keep
+
+
+def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray], count: int, width: int,
+            height: int, index: np.ndarray | None = None) -> np.ndarray:
+    import wgpu
+
+    target = dev.create_texture(size=(width, height, 1), format="rgba32float",
+                                usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+    entries, _keep = resources.entries(dev)
+    encoder = dev.create_command_encoder()
+    rpass = encoder.begin_render_pass(color_attachments=[{
+        "view": target.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}])
+    rpass.set_pipeline(pipeline)
+    if entries:
+        rpass.set_bind_group(0, dev.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=entries))
+    buffers = []
+    for slot, data in enumerate(vertex_buffers):
+        buffer = dev.create_buffer_with_data(data=np.ascontiguousarray(data, dtype=np.float32).tobytes(),
+                                             usage=wgpu.BufferUsage.VERTEX)
+        buffers.append(buffer)
+        rpass.set_vertex_buffer(slot, buffer)
+    if index is not None:
+        ibuf = dev.create_buffer_with_data(data=np.ascontiguousarray(index, dtype=np.uint32).tobytes(),
+                                           usage=wgpu.BufferUsage.INDEX)
+        rpass.set_index_buffer(ibuf, "uint32")
+        rpass.draw_indexed(index.size)
+    else:
+        rpass.draw(count)
+    rpass.end()
+    dev.queue.submit([encoder.finish()])
+    data = dev.queue.read_texture({"texture": target, "mip_level": 0, "origin": (0, 0, 0)},
+                                  {"offset": 0, "bytes_per_row": width * 16, "rows_per_image": height},
+                                  (width, height, 1))
+    # WebGPU's framebuffer row 0 is the top; flip so row 0 is window y = 0 as in GL
+    return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4)[::-1].astype(np.float64)
+
+
+def _buffer_layout(location: int, t: str) -> dict:
+    return {"array_stride": 4 * _SIZES[t], "step_mode": "vertex",
+            "attributes": [{"format": _FORMATS[t], "offset": 0, "shader_location": location}]}
+
+
+def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], resources: Resources,
+                 inputs: Mapping[str, object], n: int) -> np.ndarray:
+    """Run a fragment entry point on n samples. `varyings`: [{"name", "type", "location"}] as the
+    fragment stage reads them; `inputs[name]` their (n, k) values. Returns (n, 4) float64."""
+    dev = device()
+    vertex_module = load_module(passthrough_vertex_wgsl(varyings), "passthrough.wgsl")
+    layouts = [_buffer_layout(0, "vec2")] + [_buffer_layout(i + 1, v["type"]) for i, v in enumerate(varyings)]
+    try:
+        pipeline = dev.create_render_pipeline(
+            layout="auto",
+            vertex={"module": vertex_module, "entry_point": "vs_main", "buffers": layouts},
+            primitive={"topology": "point-list"},
+            fragment={"module": fragment_module, "entry_point": entry_point, "targets": [{"format": "rgba32float"}]})
+    except Exception as err:
+        raise ValidationError(f"wgpu render pipeline: {' '.join(str(err).split())}") from None
+    columns = [np.asarray(inputs[v["name"]], dtype=np.float64).reshape(n, _SIZES[v["type"]]) for v in varyings]
+    width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
+    out = np.empty((n, 4))
+    for start in range(0, n, width * height):
+        stop = min(n, start + width * height)
+        i = np.arange(stop - start)
+        x = ((i % width) + 0.5) / width * 2.0 - 1.0
+        y = ((i // width) + 0.5) / height * 2.0 - 1.0
+        pixels = np.stack([x, y], axis=1)
+        image = _render(dev, pipeline, resources, [pixels] + [c[start:stop] for c in columns], stop - start,
+                        width, height)
+        out[start:stop] = image.reshape(-1, 4)[:stop - start]
+    return out
+
+
+def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mipmapped: set[str]) -> Resources:
+    """Group 0 of emitted WGSL stages (backends/wgsl.py's reflection), filled from the inputs."""
+    resources = Resources()
+    for b in bindings:
+        members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+        if members:
+            resources.uniforms.append((b["uniforms"][0]["binding"], uniform_block_bytes(members)))
+        for t in b["textures"]:
+            data = inputs[t["name"]]
+            if not isinstance(data, TextureData):
+                data = TextureData(t["name"], data, t["name"] in mipmapped)
+            resources.textures.append((t["binding"], t["sampler_binding"], data))
+    return resources
+
+
+def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
+                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl") -> np.ndarray:
+    """The emitted WGSL's fs_main on n samples (inputs as dsl.interp.evaluate takes them)."""
+    module = load_module(text, filename)
+    varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
+    return run_fragment(module, bindings.get("entry_point", "fs_main"), varyings,
+                        wgsl_resources([bindings], inputs, mipmapped), inputs, n)
+
+
+def render_wgsl(text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,
+                attributes: Mapping[str, np.ndarray], triangles: np.ndarray, uniforms: Mapping[str, object],
+                width: int, height: int, mipmapped: set[str] = frozenset()) -> np.ndarray:
+    """Both emitted entry points on indexed triangles: (height, width, 4), row 0 at window y = 0."""
+    dev = device()
+    module = load_module(text, "shader.wgsl")
+    inputs = vertex_bindings["inputs"]
+    pipeline = dev.create_render_pipeline(
+        layout="auto",
+        vertex={"module": module, "entry_point": vertex_bindings.get("entry_point", "vs_main"),
+                "buffers": [_buffer_layout(d["location"], d["type"]) for d in inputs]},
+        primitive={"topology": "triangle-list"},
+        fragment={"module": module, "entry_point": fragment_bindings.get("entry_point", "fs_main"),
+                  "targets": [{"format": "rgba32float"}]})
+    resources = wgsl_resources([vertex_bindings, fragment_bindings], uniforms, mipmapped)
+    return _render(dev, pipeline, resources, [attributes[d["name"]] for d in inputs], 0, width, height,
+                   index=np.asarray(triangles).reshape(-1))

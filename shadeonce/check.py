@@ -1,0 +1,330 @@
+"""`shadeonce check`: each target's emitted fragment stage, read back and run on a real driver, against the fp64 interpreter.
+
+For every target two columns: "text", the emitted text parsed and evaluated in fp32 NumPy
+(backends.readback.evaluate_stage_text), and "driver", the emitted code run on a software GPU:
+GLSL on Mesa llvmpipe (OSMesa, 3.3 core), ARB on Mesa's ARB_fragment_program (OSMesa
+compatibility context), WGSL on lavapipe through wgpu, HLSL compiled by glslang to SPIR-V and
+run through wgpu (naga) on lavapipe, or, where naga refuses HLSL's cbuffer packing, on Mesa
+llvmpipe through GL_ARB_gl_spirv (the driver's name says which and why). The reference is the
+interpreter in fp64 on the same inputs (shadeonce/samples.py: random in-domain batches plus an
+extreme batch).
+
+Tolerance, per sample i and output component: |got - ref| <= OPS * 4u * (1 + |ref_i|) + K * e32_i,
+with u = 2^-24 (fp32's unit roundoff), OPS the number of operations of the stage, K = 8, and e32_i the
+error of the interpreter's own fp32 run on that sample. The reasoning:
+* every fp32 operation a conforming implementation performs is within 4u relatively of the exact
+  result: +, -, * and dot products correctly rounded or fused (<= 1u per rounding, GLSL 4.x
+  section 4.7.1 allows a*b+c fused), inversesqrt and RSQ at 2 ULP (GLSL's bound; ARB_fragment_program
+  leaves RSQ/RCP to the implementation and Mesa computes them in full fp32 (~2^-22 relative at worst),
+  texture filtering in fp32 (llvmpipe blends rgba32float with fp32 weights: a texture of texels 0
+  and 1 sampled anywhere reads back the exact bilinear weight to ~1e-7, far finer than the 8 bits of
+  weight GL requires), so OPS * 4u * (1 + |ref|) bounds the rounding a well-conditioned sample sees;
+* where the formula amplifies rounding (normalizing a perturbed normal that nearly cancels the map's
+  normal; saturate and max at their kinks are continuous and do not), the amplification is the
+  same for every implementation that evaluates the same formula, and the fp32 interpreter
+  measures it on that very sample: e32_i. Its per-op bound is 0.5u where a driver's is up to 2u or
+  4u, and a driver may order a dot product differently, so K = 8 covers the ratio with a factor 2
+  to spare.
+A wrong swizzle, operator, binding or packed component makes errors of order one, far above.
+A difference above tolerance makes the command exit 1, with one line per failing sample (at most
+MAX_REPORTED per target and column) giving the sample's index, batch, inputs and both values.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+
+import backends
+from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
+from dsl.host import prepare_inputs
+from dsl.interp import TextureData, evaluate, mipmapped_textures
+from dsl.ir import Program
+
+from . import compile as compiler
+from .samples import Batch, fragment_batches
+
+UNIT_ROUNDOFF = 2.0 ** -24
+PER_OP = 4.0  # units of roundoff one conforming fp32 operation may add
+K = 8.0
+MAX_REPORTED = 10
+DEFAULT_SAMPLES = 100_000
+
+
+def add_arguments(parser) -> None:
+    compiler.add_effect_arguments(parser)
+    compiler.add_target_argument(parser)
+    parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
+                        help=f"random in-domain samples (default {DEFAULT_SAMPLES}); the extreme cases come on top")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random samples (default 0)")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+
+# ----- drivers ----------------------------------------------------------------------------------
+
+def _index(binding: str) -> int:
+    return int(binding.split("[", 1)[1].split("]", 1)[0])
+
+
+def _textures_of(bindings, inputs, mipmapped, key) -> dict[int, TextureData]:
+    return {key(t): TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped) for t in bindings["textures"]}
+
+
+def _run_glsl(emitted: Emitted, inputs, n, mipmapped, notes):
+    from backends import run_gl
+
+    code = emitted.stages["fragment"]
+    notes.setdefault("name", run_gl.driver_name())
+    return run_gl.run_glsl_fragment(code.text, code.bindings, inputs, n, mipmapped)
+
+
+def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes):
+    from backends import run_wgpu
+
+    code = emitted.stages["fragment"]
+    notes.setdefault("name", run_wgpu.driver_name())
+    return run_wgpu.run_wgsl_fragment(code.text, code.bindings, inputs, n, mipmapped)
+
+
+def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
+    from backends import run_gl, run_wgpu
+    from backends.hlsl import BACKEND as HLSL
+
+    code = emitted.stages["fragment"]
+    b = code.bindings
+    entry = b.get("entry_point", "ps_main")
+    varyings = [dict(d, location=i) for i, d in enumerate(b["inputs"])]
+    members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+    if "wgpu_refused" not in notes:
+        try:
+            module = run_wgpu.load_module(HLSL.compile(code.text, "fragment", "shader.hlsl"), "shader.hlsl")
+            resources = run_wgpu.Resources()
+            if members:  # glslang: b<r> at binding 32 + r, t<i> at i, s<i> at 16 + i (backends/hlsl.py)
+                resources.uniforms.append((32 + int(b["uniforms"][0]["register"][1:]), uniform_block_bytes(members)))
+            for t in b["textures"]:
+                i = int(t["register"][1:])
+                resources.textures.append((i, 16 + int(t["sampler_register"][1:]),
+                                           TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped)))
+            notes.setdefault("name", run_wgpu.driver_name() + ", HLSL through glslang SPIR-V")
+            return run_wgpu.run_fragment(module, entry, varyings, resources, inputs, n)
+        except run_wgpu.DriverUnavailable as err:
+            notes["wgpu_refused"] = str(err)
+    notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
+                     + ", HLSL through glslang SPIR-V")
+    spirv = run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"]))
+    blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
+    textures = _textures_of(b, inputs, mipmapped, lambda t: int(t["register"][1:]))
+    return run_gl.run_spirv_fragment(spirv, entry, varyings, blocks, textures, inputs, n)
+
+
+def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes):
+    from backends import run_gl
+    from backends.arb import fill_locals
+
+    code = emitted.stages["fragment"]
+    b = code.bindings
+    notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "ARB_fragment_program"))
+    texcoords = {_index(d["binding"]): inputs[d["name"]] for d in b["inputs"]}
+    textures = _textures_of(b, inputs, mipmapped, lambda t: _index(t["binding"]))
+    return run_gl.run_arb_fragment(code.text, texcoords, fill_locals(b, inputs), textures, n)
+
+
+DRIVERS: dict[str, Callable] = {"glsl": _run_glsl, "hlsl": _run_hlsl, "wgsl": _run_wgsl, "arb": _run_arb}
+
+
+def _text_evaluator():
+    """backends.readback.evaluate_stage_text, or None with the reason it is unavailable."""
+    try:
+        from backends.readback import evaluate_stage_text
+    except ImportError as err:
+        return None, f"backends.readback is not available ({err})"
+    return evaluate_stage_text, ""
+
+
+# ----- comparison -------------------------------------------------------------------------------
+
+@dataclass
+class Column:
+    """One target's text or driver results over all batches."""
+
+    name: str = ""
+    max_abs_err: float = 0.0
+    worst_ratio: float = 0.0  # largest error / tolerance
+    failures: list[str] = field(default_factory=list)
+    failed: int = 0
+    worst: str = ""  # the failure line of the sample furthest beyond tolerance
+    worst_failed_ratio: float = 0.0
+    unavailable: str = ""
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        d = {"max_abs_err": self.max_abs_err, "worst_err_over_tolerance": self.worst_ratio,
+             "failed_samples": self.failed}
+        if self.name:
+            d = {"name": self.name, **d}
+        if self.unavailable:
+            d = {"unavailable": self.unavailable}
+        if self.note:
+            d["note"] = self.note
+        return d
+
+
+def stage_ops(program: Program) -> int:
+    return sum(1 for node in program.fragment.nodes() if not node.is_input and not node.is_const)
+
+
+def tolerance(ref: np.ndarray, fp32: np.ndarray, ops: int) -> np.ndarray:
+    """The per-sample, per-component bound of the module docstring."""
+    floor = ops * PER_OP * UNIT_ROUNDOFF * (1.0 + np.abs(ref).max(axis=1, keepdims=True))
+    return floor + K * np.abs(fp32 - ref)
+
+
+def _describe(batch: Batch, inputs: Mapping, i: int, program: Program) -> str:
+    parts = []
+    for node in program.fragment.inputs:
+        role, name = node.attr
+        value = inputs[name]
+        if role == "varying":
+            v = np.asarray(value).reshape(batch.n, -1)[i]
+            parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})")
+        elif role == "uniform":
+            v = np.asarray(value, dtype=np.float64).reshape(-1)
+            parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})" if v.size > 1 else f"{name}={v[0]:.9g}")
+        else:
+            parts.append(f"{name}=texture {'x'.join(map(str, np.asarray(value).shape[:2]))}")
+    return " ".join(parts)
+
+
+def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.ndarray, tol: np.ndarray,
+             batch: Batch, inputs, offset: int, program: Program) -> None:
+    got = np.asarray(got, dtype=np.float64).reshape(ref.shape)
+    with np.errstate(invalid="ignore"):
+        err = np.abs(got - ref)
+        err = np.where(np.isnan(got) | np.isnan(ref), np.where(np.isnan(got) & np.isnan(ref), 0.0, np.inf), err)
+    column.max_abs_err = max(column.max_abs_err, float(err.max()))
+    column.worst_ratio = max(column.worst_ratio, float((err / tol).max()))
+    bad = np.nonzero((err > tol).any(axis=1))[0]
+    column.failed += len(bad)
+    def line(i):
+        fmt = lambda a: "(" + ", ".join(f"{x:.9g}" for x in a) + ")"  # noqa: E731
+        return (f"{target} {kind}: sample {offset + i} ({batch.name} #{i}): expected {fmt(ref[i])} got "
+                f"{fmt(got[i])}, |err| {err[i].max():.3g} > tolerance {tol[i][err[i].argmax()]:.3g}; inputs: "
+                f"{_describe(batch, inputs, i, program)}")
+
+    for i in bad[:max(0, MAX_REPORTED - len(column.failures))]:
+        column.failures.append(line(i))
+    if len(bad):
+        ratios = (err[bad] / tol[bad]).max(axis=1)
+        if ratios.max() > column.worst_failed_ratio:
+            column.worst_failed_ratio = float(ratios.max())
+            column.worst = line(bad[int(ratios.argmax())])
+
+
+@dataclass
+class Report:
+    effect: str
+    scene: str
+    samples: int
+    targets: dict[str, dict[str, Column]]
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return all(c.failed == 0 and not (c.unavailable and c.unavailable.startswith("error"))
+                   for cols in self.targets.values() for c in cols.values())
+
+    def failures(self) -> list[str]:
+        return [line for cols in self.targets.values() for c in cols.values() for line in c.failures]
+
+    def as_dict(self) -> dict:
+        return {"ok": self.ok, "effect": self.effect, "scene": self.scene, "samples": self.samples,
+                "seconds": round(self.seconds, 2),
+                "tolerance": f"ops * {PER_OP:g} * 2^-24 * (1 + |ref|) + {K:g} * |fp32 interpreter - fp64|",
+                "targets": {t: {k: c.as_dict() for k, c in cols.items()} for t, cols in self.targets.items()}}
+
+
+def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEFAULT_SAMPLES, seed: int = 0,
+            columns=("text", "driver")) -> Report:
+    """Every target of `emitted` against the fp64 interpreter on fragment_batches(program, samples)."""
+    start = time.perf_counter()
+    batches = fragment_batches(program, samples, seed)
+    ops = stage_ops(program)
+    mipmapped = mipmapped_textures(program.fragment)
+    evaluate_text, text_missing = _text_evaluator()
+    report = Report(program.name, program.scene, sum(b.n for b in batches),
+                    {t: {c: Column() for c in columns} for t in emitted})
+    notes = {t: {} for t in emitted}
+    offset = 0
+    for batch in batches:
+        inputs = prepare_inputs(program, "fragment", batch.given)
+        ref = evaluate(program.fragment, inputs, "fp64", n=batch.n)["color"]
+        fp32 = evaluate(program.fragment, inputs, "fp32", n=batch.n)["color"].astype(np.float64)
+        tol = tolerance(ref, fp32, ops)
+        for target, code in emitted.items():
+            cols = report.targets[target]
+            if "text" in cols:
+                col = cols["text"]
+                if evaluate_text is None:
+                    col.unavailable = text_missing
+                elif not col.unavailable:
+                    try:
+                        got = evaluate_text(target, code, "fragment", inputs, "fp32")["color"]
+                        _compare(col, target, "text", got, ref, tol, batch, inputs, offset, program)
+                    except Exception as err:  # a reader that cannot read the text is a failure to report
+                        col.unavailable = f"error: {type(err).__name__}: {err}"
+            if "driver" in cols:
+                col = cols["driver"]
+                if col.unavailable:
+                    continue
+                try:
+                    got = DRIVERS[target](code, inputs, batch.n, mipmapped, notes[target])
+                except ToolMissing:
+                    raise
+                except ValidationError as err:
+                    col.unavailable = f"error: {err}"
+                    continue
+                col.name = notes[target].get("name", "")
+                if "wgpu_refused" in notes[target]:
+                    col.note = notes[target]["wgpu_refused"]
+                _compare(col, target, "driver", got, ref, tol, batch, inputs, offset, program)
+        offset += batch.n
+    report.seconds = time.perf_counter() - start
+    return report
+
+
+def table(report: Report) -> str:
+    lines = [f"{report.effect} ({report.scene}): {report.samples} samples, fp64 interpreter as reference, "
+             f"{report.seconds:.1f} s", f"{'target':8} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
+    for target, cols in report.targets.items():
+        for kind, c in cols.items():
+            if c.unavailable:
+                lines.append(f"{target:8} {kind:7} {'-':>11} {'-':>8} {'-':>7}  unavailable: {c.unavailable}")
+                continue
+            lines.append(f"{target:8} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
+            if c.note:
+                lines.append(f"{'':17}note: {c.note}")
+    lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance")
+    return "\n".join(lines) + "\n"
+
+
+def run(args) -> int:
+    if args.samples < 1:
+        raise compiler.UserError(f"--samples {args.samples}: give a positive number of samples")
+    program = compiler.program_for(args)
+    targets = compiler.resolve_targets(args.target)
+    emitted = compiler.emit_targets(program, targets, validate=False)
+    try:
+        report = compare(program, emitted, args.samples, args.seed)
+    except ToolMissing as err:
+        raise compiler.UserError(str(err)) from None
+    for line in report.failures():
+        sys.stderr.write(line + "\n")
+    if args.json:
+        sys.stdout.write(json.dumps(report.as_dict(), indent=2) + "\n")
+    else:
+        sys.stdout.write(table(report))
+    return 0 if report.ok else 1

@@ -1,0 +1,118 @@
+"""Inputs for comparing backends: in-domain random samples plus extreme ones, per fragment stage.
+
+Samples come in batches; a batch is one draw, so its uniforms and textures are shared and its
+varyings are per sample. Random batches draw every input from dsl/domain.py (the same domain
+the stability analysis and the guard pass use). The extreme batch crosses axis-aligned and
+grazing directions for every interpolated vec3 varying (the view and the light: (+-1, 0, 0),
+(0, 0, 1), 1e-3 off the surface, ...) at short, unit and long lengths, reads textures at texel
+centres and edges of a map whose texels are exactly 0 and 1, and sets uniforms to their domain's
+ends. A stage that takes derivatives or an implicit level of detail gets each sample four
+times, as one 2x2 quad, so neighbours in a quad agree (a point per sample has no neighbours
+on a driver either).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsl.domain import input_domain, random_value
+from dsl.host import user_inputs
+from dsl.ir import Program
+from dsl.ops import DERIVATIVE_OPS
+
+BATCH = 32768  # samples per random batch: one draw of a 512 x 64 target
+
+
+@dataclass
+class Batch:
+    name: str  # "random 0", "extreme"
+    given: dict  # the user's inputs for the stage (dsl.host.prepare_inputs takes them)
+    n: int
+
+
+def needs_quads(program: Program) -> bool:
+    stage = program.fragment
+    return any(node.op in DERIVATIVE_OPS or node.op == "sample_bias" for node in stage.nodes())
+
+
+def _directions() -> np.ndarray:
+    axes = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
+    grazing = [(1, 0, 1e-3), (0, 1, 1e-3), (-1, 0, 1e-3), (0.7071, 0.7071, 1e-4), (1, 0, -1e-3),
+               (1, 1, 1), (1e-3, 0, 1)]
+    d = np.array(axes + grazing, dtype=np.float64)
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _uniform_extremes(domain):
+    lo, hi = domain.low, domain.high
+    ends = [v for v in (lo, hi) if math.isfinite(v)]
+    if not ends:
+        ends = list(domain.typical)
+    return ends
+
+
+def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
+    nodes = user_inputs(program, "fragment")
+    vectors = [n for n in nodes if n.attr[0] == "varying" and input_domain(n).interpolated_vector]
+    directions = _directions()
+    lengths = np.array([1e-2, 1.0, 100.0])
+    per_vector = [(d, s) for d in range(len(directions)) for s in range(len(lengths))]
+    # every pair of directions for the first two vectors; lengths cycle so all of them appear
+    combos = list(itertools.product(range(len(directions)), repeat=min(2, len(vectors)) or 1))
+    uv_points = np.array([[0.5 / 8, 0.5 / 8], [0.0, 0.0], [0.5, 0.5], [1.0 - 0.5 / 8, 3.5 / 8]])
+    n = len(combos) * len(uv_points)
+    given: dict = {}
+    for node in nodes:
+        role, name = node.attr
+        domain = input_domain(node)
+        t = node.type
+        if role == "varying":
+            if node in vectors[:2]:
+                k = vectors.index(node)
+                idx = np.repeat([c[k] for c in combos], len(uv_points))
+                length = lengths[np.arange(n) % len(lengths)] if k == 0 else lengths[(np.arange(n) // 3) % 3]
+                given[name] = directions[idx] * length[:, None]
+            elif node in vectors:
+                given[name] = directions[np.arange(n) % len(directions)] * 1.0
+            elif t.size == 2:
+                given[name] = np.tile(uv_points, (len(combos), 1))
+            else:
+                given[name] = random_value(domain, n, rng)
+        elif role == "texture":
+            # 8x8 texels, each channel exactly 0 or 1 (a normal map's most extreme normals)
+            bits = (np.arange(64)[:, None] >> np.arange(4)[None, :]) & 1
+            given[name] = bits.reshape(8, 8, 4).astype(np.float64)
+        elif t.is_matrix or t.size > 1 and domain.unit:
+            given[name] = random_value(domain, 1, rng)
+        else:
+            ends = _uniform_extremes(domain)
+            value = ends[-1]
+            given[name] = np.full(t.shape, value, dtype=np.float64) if t.shape else np.float64(value)
+    del per_vector
+    return Batch("extreme", given, n)
+
+
+def random_batch(program: Program, n: int, rng: np.random.Generator, name: str) -> Batch:
+    given = {node.attr[1]: random_value(input_domain(node), n, rng) for node in user_inputs(program, "fragment")}
+    return Batch(name, given, n)
+
+
+def _as_quads(batch: Batch, program: Program) -> Batch:
+    per_sample = {n.attr[1] for n in user_inputs(program, "fragment") if n.attr[0] == "varying"}
+    given = {k: (np.repeat(np.asarray(v), 4, axis=0) if k in per_sample else v) for k, v in batch.given.items()}
+    return Batch(batch.name, given, batch.n * 4)
+
+
+def fragment_batches(program: Program, samples: int, seed: int = 0) -> list[Batch]:
+    """At least `samples` random samples in batches of up to BATCH, then the extreme batch."""
+    rng = np.random.default_rng(seed)
+    quads = needs_quads(program)
+    wanted = -(-samples // 4) if quads else samples
+    batches = []
+    for i, start in enumerate(range(0, wanted, BATCH)):
+        batches.append(random_batch(program, min(BATCH, wanted - start), rng, f"random {i}"))
+    batches.append(extreme_batch(program, rng))
+    return [_as_quads(b, program) for b in batches] if quads else batches

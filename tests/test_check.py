@@ -1,0 +1,81 @@
+"""`shadeonce check` and shadeonce.testing.assert_backends_agree."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import backends
+from dsl import DEFAULT_SCENE
+from dsl.pipeline import build
+from shadeonce import cli
+from shadeonce.check import tolerance
+from shadeonce.samples import fragment_batches
+from shadeonce.testing import assert_backends_agree
+
+from conftest import FLAGSHIP
+
+
+def test_check_json(capsys):
+    code = cli.main(["check", str(FLAGSHIP), "--json", "--samples", "3000", "--target", "glsl,wgsl,hlsl,arb"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["samples"] >= 3000
+    assert set(out["targets"]) == {"glsl", "wgsl", "hlsl", "arb"}
+    for target, columns in out["targets"].items():
+        driver = columns["driver"]
+        assert driver["name"] and driver["max_abs_err"] < 1e-3, (target, driver)
+        assert "text" in columns
+    drivers_ok = all(c["driver"]["failed_samples"] == 0 for c in out["targets"].values())
+    assert drivers_ok
+    assert code == (0 if out["ok"] else 1)
+
+
+def test_check_rejects_bad_sample_count(capsys):
+    assert cli.main(["check", str(FLAGSHIP), "--samples", "0"]) == 1
+    err = capsys.readouterr().err
+    assert "--samples 0" in err and len(err.strip().splitlines()) == 1
+
+
+def test_samples_cover_the_extremes(flagship):
+    program = build(flagship, DEFAULT_SCENE)
+    batches = fragment_batches(program, 1000, seed=3)
+    assert sum(b.n for b in batches[:-1]) == 1000
+    extreme = batches[-1]
+    assert extreme.name == "extreme"
+    view = extreme.given["view_ts"] / np.linalg.norm(extreme.given["view_ts"], axis=1, keepdims=True)
+    assert (np.abs(view[:, 2]) < 2e-3).any()  # grazing
+    assert (np.abs(view[:, 2]) == 1).any() and (np.abs(view[:, 0]) == 1).any()  # axis-aligned
+    texels = extreme.given["normal_map"]
+    assert set(np.unique(texels)) == {0.0, 1.0}
+    # the same seed gives the same samples
+    again = fragment_batches(program, 1000, seed=3)
+    assert np.array_equal(again[0].given["view_ts"], batches[0].given["view_ts"])
+
+
+def test_tolerance_grows_with_the_fp32_error():
+    ref = np.array([[1.0, 0.0], [1.0, 0.0]])
+    fp32 = np.array([[1.0, 0.0], [1.0 + 1e-3, 0.0]])
+    tol = tolerance(ref, fp32, 40)
+    assert tol[0, 0] < 1e-4 and tol[1, 0] > 8 * 1e-3 * 0.99
+
+
+def test_assert_backends_agree_passes(flagship):
+    report = assert_backends_agree(flagship, samples=1024, columns=("driver",))
+    assert report["ok"] and set(report["targets"]) == set(backends.TARGETS)
+
+
+def test_assert_backends_agree_names_the_worst_sample(flagship):
+    program = build(flagship, DEFAULT_SCENE)
+    emitted = backends.get_backend("wgsl").emit(program, spirv_counts=False)
+    code = emitted.stages["fragment"]
+    wrong_text = code.text.replace("ambient + ", "ambient * ", 1)
+    assert wrong_text != code.text
+    wrong = dataclasses.replace(emitted, stages=dict(emitted.stages, fragment=dataclasses.replace(code, text=wrong_text)),
+                                files={".wgsl": wrong_text})
+    with pytest.raises(AssertionError) as raised:
+        assert_backends_agree(flagship, samples=1024, emitted={"wgsl": wrong}, columns=("driver",))
+    message = str(raised.value)
+    assert "wgsl driver" in message and "worst: wgsl driver: sample" in message
+    assert "expected (" in message and "got (" in message and "ambient=(" in message
