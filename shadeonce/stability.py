@@ -22,7 +22,7 @@ import backends
 from dsl import Program, Scene
 from dsl.domain import PRECISIONS, input_domain, random_inputs
 from dsl.host import prepare_inputs, user_inputs
-from dsl.interp import evaluate_node_values
+from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Node, Stage
 from dsl.passes import PIPELINE, specialize
 from dsl.passes.guards import Guard, apply_guards, find_guards
@@ -542,10 +542,33 @@ def guard_costs(effect, scene: Scene) -> dict:
 # ----- the drivers at the extremes (item 4 of issue 6) --------------------------------------------------
 
 def run_cases_on_drivers(program: Program, cases: Iterable[Case], targets: Iterable[str]) -> list[dict]:
-    """Hook for the equivalence harness: run these same cases through each target's real driver
-    and compare with the interpreter (NaN, Inf or large error in one and not the other). The
-    harness that owns the drivers fills this in; until then it says so instead of pretending."""
-    raise NotImplementedError("the driver runs at the extremes come with the equivalence harness")
+    """The same cases through each target's real driver (shadeonce.check's runners), compared
+    with the interpreter in fp32: where one gives NaN or Inf and the other does not, and the
+    largest difference where both are finite. In-domain cases only; fp16 has no driver here."""
+    from backends import get_backend
+
+    from .check import DRIVERS
+
+    emitted = {t: get_backend(t).emit(program) for t in targets}
+    mipmapped = mipmapped_textures(program.fragment)
+    rows = []
+    for case in cases:
+        if "fp32" in case.out_of_domain:
+            continue
+        inputs = prepare_inputs(program, "fragment", case.inputs)
+        n = len(next(v for k, v in case.inputs.items() if np.ndim(v) == 2))
+        ref = interp_evaluate(program.fragment, inputs, "fp32", n=n)["color"].astype(np.float64)
+        for target, code in emitted.items():
+            got = np.asarray(DRIVERS[target](code, inputs, n, mipmapped, {}), dtype=np.float64)
+            bad_driver = ~np.isfinite(got)
+            bad_interp = ~np.isfinite(ref)
+            both = ~bad_driver & ~bad_interp
+            rows.append({"case": case.name, "target": target,
+                         "driver_nan": int(np.isnan(got).sum()), "driver_inf": int(np.isinf(got).sum()),
+                         "interp_nonfinite": int(bad_interp.sum()),
+                         "disagree_nonfinite": int((bad_driver != bad_interp).sum()),
+                         "max_abs_diff": _round(float(np.max(np.abs(got - ref)[both]))) if both.any() else None})
+    return rows
 
 
 # ----- the report --------------------------------------------------------------------------------------
@@ -645,6 +668,8 @@ def add_arguments(parser) -> None:
     compiler.add_effect_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random cases and the search (default 0)")
+    parser.add_argument("--drivers", action="store_true",
+                        help="also run the in-domain fixed cases on every target's real driver")
 
 
 def run(args) -> int:
@@ -655,6 +680,10 @@ def run(args) -> int:
     scene = compiler.load_scene_arg(args.scene)
     try:
         report = stability_report(effect, scene, seed=args.seed)
+        if args.drivers:
+            from backends import TARGETS
+            program = build_with_guards(effect, scene)
+            report["drivers"] = run_cases_on_drivers(program, fixed_cases(program, args.seed), TARGETS)
     except DSLError as err:
         raise compiler.UserError(str(err)) from None
     if args.json:

@@ -213,3 +213,18 @@ def test_cli_stability_json(capsys):
         assert set(guard["cost"]) >= {"glsl", "hlsl", "wgsl"} - set(report["unavailable"])
         assert all(isinstance(c, int) and c >= 0 for c in guard["cost"].values())
     assert math.isfinite(report["summary"]["cases"]["fp32"]["in_domain_max_abs_err"])
+
+
+def test_drivers_at_the_extremes_give_no_nan_where_the_interpreter_gives_none(flagship):
+    """Issue 6 item 4: the in-domain fixed cases on every target's real driver."""
+    from backends import TARGETS
+    from dsl import DEFAULT_SCENE
+    from shadeonce.stability import build_with_guards, fixed_cases, run_cases_on_drivers
+
+    program = build_with_guards(flagship, DEFAULT_SCENE)
+    cases = [c for c in fixed_cases(program, 0) if "fp32" not in c.out_of_domain][:10]
+    rows = run_cases_on_drivers(program, cases, TARGETS)
+    assert {r["target"] for r in rows} == set(TARGETS) and len(rows) == len(cases) * len(TARGETS)
+    for r in rows:
+        assert r["driver_nan"] == 0 and r["driver_inf"] == 0 and r["disagree_nonfinite"] == 0, r
+        assert r["max_abs_diff"] is not None and r["max_abs_diff"] < 1e-4, r
