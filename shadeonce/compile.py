@@ -102,7 +102,7 @@ def build_program(effect: Effect, scene: Scene, effect_path: str | None = None) 
     shown = effect_path
     try:
         return build(effect, scene)
-    except DSLError as err:
+    except (DSLError, SceneError) as err:  # SceneError: e.g. [constants] names a uniform the effect lacks
         raise UserError(str(err)) from None
     except Exception as err:
         if shown is None:

@@ -1,38 +1,68 @@
-"""`shadeonce count`: each target's instruction counts per stage, as a table or as JSON."""
+"""`shadeonce count`: each target's instruction counts per stage, next to the uber-shader's, as a table or as JSON.
+
+With --scene (or --uber) the scene's counts stand beside those of the uber-shader (every feature
+on, every constant a uniform: shadeonce.savings.UBER_SCENE, the settings of
+examples/scenes/everything.toml) and the difference, uber minus scene. The JSON keeps DESIGN.md's
+shape under "targets" and adds "uber" ({"scene", "targets"}) and "saved" ({TARGET: {STAGE: ...}})
+beside it.
+"""
 from __future__ import annotations
 
 from . import compile as compiler
+from . import savings
 
 BASE_COLUMNS = ("total", "alu", "tex", "temporaries")
+UBER_COLUMNS = ("total", "alu", "tex")
 
 
 def add_arguments(parser) -> None:
     compiler.add_effect_arguments(parser)
     compiler.add_target_argument(parser)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument("--uber", action="store_true",
+                        help="compare with the uber-shader even without --scene (--scene always does)")
 
 
 def counts_report(args) -> dict:
-    """{"effect", "scene", "targets": {TARGET: {STAGE: {"total", "alu", "tex", "temporaries", ...}}}}"""
-    program = compiler.program_for(args)
+    """{"effect", "scene", "targets": {TARGET: {STAGE: {"total", "alu", "tex", "temporaries", ...}}}},
+    and with a scene named (or --uber) "uber": {"scene", "targets"} and "saved" beside it."""
+    effect = compiler.load_effect(args.effect)
+    scene = compiler.load_scene_arg(args.scene)
+    program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
     emitted = compiler.emit_targets(program, targets, validate=False)
-    return {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
+    report = {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
+    if args.scene is not None or getattr(args, "uber", False):
+        uber = compiler.build_program(effect, savings.UBER_SCENE, args.effect)
+        uber_counts = compiler.counts_table(compiler.emit_targets(uber, targets, validate=False))
+        report["uber"] = {"scene": uber.scene, "targets": uber_counts}
+        report["saved"] = savings.saved_table(report["targets"], uber_counts)
+    return report
 
 
 def table_text(report: dict) -> str:
-    """A fixed-width table: one row per target and stage; extra columns (e.g. SPIR-V) where a target has them."""
+    """A fixed-width table: one row per target and stage; extra columns (e.g. SPIR-V) where a target
+    has them; then, when compared with the uber-shader, its total/alu/tex and what the scene saves."""
     extra: list[str] = []
     for stages in report["targets"].values():
         for row in stages.values():
             extra.extend(k for k in row if k not in BASE_COLUMNS and k not in extra)
-    header = ("target", "stage", *BASE_COLUMNS, *extra)
+    compared = "uber" in report
+    uber_header = tuple(f"{kind}_{k}" for kind in ("uber", "saved") for k in UBER_COLUMNS) if compared else ()
+    header = ("target", "stage", *BASE_COLUMNS, *extra, *uber_header)
     rows = [header]
     for target, stages in report["targets"].items():
         for stage, row in stages.items():
-            rows.append((target, stage, *(_cell(row.get(k)) for k in (*BASE_COLUMNS, *extra))))
+            cells = [_cell(row.get(k)) for k in (*BASE_COLUMNS, *extra)]
+            if compared:
+                cells += [_cell(report["uber"]["targets"][target][stage][k]) for k in UBER_COLUMNS]
+                cells += [_cell(report["saved"][target][stage][k]) for k in UBER_COLUMNS]
+            rows.append((target, stage, *cells))
     widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
-    lines = [f"{report['effect']}, scene {report['scene']}"]
+    title = f"{report['effect']}, scene {report['scene']}"
+    if compared:
+        title += f"; uber-shader: scene {report['uber']['scene']} (every feature on, every constant a uniform)"
+    lines = [title]
     for r in rows:
         lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip())
     return "\n".join(lines) + "\n"

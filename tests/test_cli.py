@@ -175,7 +175,8 @@ def test_emit_names_files_after_a_non_default_scene(capsys, tmp_path):
                        "--out", tmp_path, "--no-validate")
     assert code == 0, err
     assert {p.name for p in tmp_path.iterdir()} == \
-        {"view_dependent_bump.beach" + s for s in SUFFIXES[target]} | {"view_dependent_bump.beach.json"}
+        {"view_dependent_bump.beach" + s for s in SUFFIXES[target]} | {"view_dependent_bump.beach.json",
+                                                                        "view_dependent_bump.beach.savings.txt"}
     assert json.loads((tmp_path / "view_dependent_bump.beach.json").read_text())["scene"] == "beach"
 
 
