@@ -200,6 +200,10 @@ class StageWriter:
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
         self.varying_order = varying_order
         outputs = {}
+        colors = [o for o in stage.outputs if o.role == "color"]
+        if len(colors) > 1:  # without OPTION ARB_draw_buffers there is one result.color
+            raise BackendError(f"{colors[1].node.loc or '<no effect line>'}: the arb target cannot write more than "
+                               f"one colour output (got {', '.join(o.name for o in colors)})")
         for o in stage.outputs:
             if o.role == "color":
                 outputs[o.name] = "result.color"

@@ -299,7 +299,11 @@ class ExpressionWriter:
             return template.format(text), UNARY
         # a call: operands are separated by commas, so they need no parentheses; scalars among
         # vector operands are widened, since not every target's built-ins broadcast them
-        args = [strip_parentheses(self.operand(node, a, True)[0]) for a in node.args]
+        operands = [self.operand(node, a, True) for a in node.args]
+        if template.startswith("(") and "?" not in template:  # "(1.0 / {0})", "({0} * {1})": operands bind tighter
+            args = [text if prec >= PRIMARY else f"({text})" for text, prec in operands]
+        else:
+            args = [strip_parentheses(text) for text, _prec in operands]
         return template.format(*args), PRIMARY if _CALL.match(template) else 0
 
     # ---- statements

@@ -3,9 +3,19 @@
 This runs the text that was written, not the IR it came from, so a wrong swizzle, write mask,
 packed component or register reuse shows up as a numeric difference. Instructions follow the
 ARB_vertex_program / ARB_fragment_program specs: RSQ and LG2 take the absolute value of their
-operand, RCP/RSQ/EX2/LG2/POW/SIN/COS are scalar and replicate, CMP picks by `src0 < 0`, LRP is
-`t * a + (1 - t) * b`, and _SAT clamps the result to [0, 1]. Parsing also counts the program
-(instructions without END, ALU, texture, temporaries) as a second source for the backend's counts.
+operand, RCP/RSQ/EX2/LG2/POW/SIN/COS read .x of their operands and replicate, CMP picks by
+`src0 < 0`, LRP is `t * a + (1 - t) * b`, and _SAT clamps the result to [0, 1]. Where an
+instruction means a DSL op, the op row's NumPy function computes it (the table `ARB_OPS`), so
+the reader and the interpreter share their semantics.
+
+What the spec leaves undefined reads as NaN, so that using it shows: a temporary's component
+before it is written, a component of fragment.texcoord[i] the vertex stage does not write, a
+program.local component the reflection lists as unused, and an output component no instruction
+writes. Vertex attributes fill missing components with (0, 0, 0, 1), as GL does.
+
+`evaluate` feeds a program its IR inputs through the ARB backend's reflection (fragment.texcoord[i],
+vertex.attrib[i], program.local[i] with packed scalars and host-set constants, texture[i]).
+Parsing also counts the program (instructions without END, ALU, texture, temporaries).
 """
 from __future__ import annotations
 
@@ -13,17 +23,23 @@ import re
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 from lark import Lark, Token, Tree
+from lark.exceptions import LarkError
 
-from dsl.interp import TextureData
+from dsl.interp import DTYPES, Context, TextureData
+from dsl.ops import OPS
+from dsl.types import BY_NAME
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 _SWIZZLE = re.compile(r"^([xyzw]{1,4}|[rgba]{1,4})$")
-_SCALAR_OPS = {"RCP", "RSQ", "EX2", "LG2", "POW", "SIN", "COS"}
 TEXTURE_OPS = {"TEX", "TXB", "TXP", "KIL"}
+# ARB instructions that are exactly one DSL op applied per component (vector) or to .x, replicated (scalar)
+ARB_OPS = {"ADD": "add", "SUB": "sub", "MUL": "mul", "MIN": "min", "MAX": "max", "ABS": "abs", "FLR": "floor",
+           "FRC": "fract", "RCP": "rcp", "EX2": "exp2", "POW": "pow", "SIN": "sin", "COS": "cos", "XPD": "cross"}
+SCALAR_OPS = {"RCP", "RSQ", "EX2", "LG2", "POW", "SIN", "COS"}
 
 
 class ArbReadError(ValueError):
@@ -60,7 +76,7 @@ class ArbProgram:
     instructions: list[Instruction]
     temps: list[str]
     aliases: dict[str, str] = field(default_factory=dict)
-    bindings: dict[str, str] = field(default_factory=dict)  # ATTRIB / OUTPUT / PARAM name -> binding
+    bindings: dict[str, str] = field(default_factory=dict)  # ATTRIB / OUTPUT name -> binding
     params: dict[str, list] = field(default_factory=dict)  # PARAM name -> list of binding or literal entries
 
     @property
@@ -77,18 +93,29 @@ def _components(letters: str) -> tuple[int, ...]:
 
 
 def _split_ref(tree: Tree) -> tuple[str, str | None]:
-    """`R0.xyz` -> ("R0", "xyz"); `program.local[2].x` -> ("program.local[2]", "x")."""
+    """`R0.xyz` -> ("R0", "xyz"); `program.local[2].x` -> ("program.local[2]", "x");
+    `program.local[0..3]` -> ("program.local[0..3]", None)."""
     parts: list[str] = []
     for child in tree.children:
         if isinstance(child, Token) and child.type == "NAME":
             parts.append("." + str(child))
-        elif isinstance(child, Token) and child.type == "INT":
-            parts.append(f"[{child}]")
+        elif isinstance(child, Tree) and child.data == "index":
+            parts.append(f"[{child.children[0]}]")
+        elif isinstance(child, Tree) and child.data == "span":
+            parts.append(f"[{child.children[0]}..{child.children[1]}]")
     text = "".join(parts)[1:]
     head, dot, last = text.rpartition(".")
-    if dot and _SWIZZLE.match(last) and not last.startswith("["):
+    if dot and _SWIZZLE.match(last) and not head.endswith("."):
         return head, last
     return text, None
+
+
+def _entries(ref: str) -> list[str]:
+    """A PARAM array entry: one binding, or a span of consecutive ones."""
+    m = re.fullmatch(r"(.*)\[(\d+)\.\.(\d+)\]", ref)
+    if m is None:
+        return [ref]
+    return [f"{m.group(1)}[{i}]" for i in range(int(m.group(2)), int(m.group(3)) + 1)]
 
 
 def _literal(tree: Tree) -> tuple[float, ...]:
@@ -102,12 +129,13 @@ def _literal(tree: Tree) -> tuple[float, ...]:
     return tuple(values + [0.0, 0.0, 0.0, 1.0][len(values):])
 
 
+@lru_cache(maxsize=256)
 def parse(text: str, filename: str = "<arb>") -> ArbProgram:
     try:
         tree = parser().parse(text)
-    except Exception as err:  # lark's errors carry line and column
+    except LarkError as err:  # lark's errors carry line and column
         line = getattr(err, "line", "?")
-        raise ArbReadError(f"{filename}:{line}: cannot read ARB assembly: {str(err).splitlines()[0]}") from None
+        raise ArbReadError(f"{filename}:{line}: cannot read ARB assembly: {str(err).strip().splitlines()[0]}") from None
     header = tree.children[0]
     program = ArbProgram("fragment" if "fp" in str(header) else "vertex", [], [])
     for stmt in tree.children[1:]:
@@ -124,12 +152,15 @@ def parse(text: str, filename: str = "<arb>") -> ArbProgram:
                                                      else _split_ref(value)[0]]
         elif kind == "param_array":
             name = str(stmt.children[0])
-            items = [c for c in stmt.children[1:] if isinstance(c, Tree)]
-            program.params[name] = [_literal(v) if v.data == "vector" else _split_ref(v)[0] for v in items]
+            declared = [c for c in stmt.children[1:] if isinstance(c, Token) and c.type == "INT"]
+            items = []
+            for v in (c for c in stmt.children[1:] if isinstance(c, Tree)):
+                items.extend([_literal(v)] if v.data == "vector" else _entries(_split_ref(v)[0]))
+            if declared and int(declared[0]) != len(items):
+                raise ArbReadError(f"{filename}:{stmt.meta.line}: PARAM {name}[{declared[0]}] lists {len(items)} entries")
+            program.params[name] = items
         elif kind == "instruction":
             program.instructions.append(_instruction(stmt, filename))
-        elif kind in ("option", "address"):
-            continue
     return program
 
 
@@ -165,131 +196,237 @@ def _instruction(stmt: Tree, filename: str) -> Instruction:
 
 # ----- running -----------------------------------------------------------------------------
 
-def run(program: ArbProgram, bindings: Mapping[str, object], n: int, dtype=np.float32) -> dict[str, np.ndarray]:
+def mipmapped_units(program: ArbProgram) -> set[int]:
+    """Texture units sampled with a bias: they get mip chains, as the interpreter gives them."""
+    return {i.texture for i in program.instructions if i.opcode == "TXB"}
+
+
+def run(program: ArbProgram, bindings: Mapping[str, object], n: int, dtype=np.float32,
+        filename: str = "<arb>") -> dict[str, np.ndarray]:
     """Execute on n samples. `bindings` maps binding strings to values: "fragment.texcoord[0]" or
     "vertex.attrib[0]" -> (n, 4), "program.local[3]" / "program.env[0]" -> (4,), "texture[0]" ->
-    TextureData (or an (H, W, 4) array). Returns every written result binding -> (n, 4)."""
+    TextureData (or an (H, W, 4) array). Returns every written result binding -> (n, 4), NaN
+    where no instruction wrote."""
     regs: dict[str, np.ndarray] = {}
+    ctx = Context(dtype, n)
+    undefined = np.full((n, 4), np.nan, dtype=dtype)
+
+    def where(ins: Instruction) -> str:
+        return f"{filename}:{ins.line}"
 
     def resolve(name: str) -> str:
         while name in program.aliases:
             name = program.aliases[name]
         return name
 
-    def binding_value(binding: str) -> np.ndarray:
+    def binding_value(binding: str, ins: Instruction) -> np.ndarray:
         if binding not in bindings:
-            raise ArbReadError(f"the program reads {binding}, which was not given")
+            raise ArbReadError(f"{where(ins)}: the program reads {binding}, which was not given")
         value = np.asarray(bindings[binding], dtype=dtype)
         return np.broadcast_to(value, (n, 4))
 
-    def read(op: Operand) -> np.ndarray:
+    def entry_value(entry, ins) -> np.ndarray:
+        if isinstance(entry, tuple):
+            return np.broadcast_to(np.asarray(entry, dtype=dtype), (n, 4))
+        return binding_value(entry, ins)
+
+    def read(op: Operand, ins: Instruction) -> np.ndarray:
         if op.literal is not None:
             value = np.broadcast_to(np.asarray(op.literal, dtype=dtype), (n, 4))
         else:
             name = resolve(op.name)
+            m = re.fullmatch(r"(\w+)\[(\d+)\]", name)
             if name in regs:
                 value = regs[name]
+            elif name in program.temps:
+                value = undefined  # read before any write: undefined by the spec
             elif name in program.params:
-                entries = program.params[name]
-                entry = entries[0]
-                value = (np.broadcast_to(np.asarray(entry, dtype=dtype), (n, 4)) if isinstance(entry, tuple)
-                         else binding_value(entry))
+                value = entry_value(program.params[name][0], ins)
             elif name in program.bindings:
-                value = binding_value(program.bindings[name])
+                value = binding_value(program.bindings[name], ins)
+            elif m and m.group(1) in program.params:
+                entries = program.params[m.group(1)]
+                if int(m.group(2)) >= len(entries):
+                    raise ArbReadError(f"{where(ins)}: {name} is past the end of PARAM {m.group(1)}[{len(entries)}]")
+                value = entry_value(entries[int(m.group(2))], ins)
             else:
-                m = re.fullmatch(r"(\w+)\[(\d+)\]", name)
-                if m and m.group(1) in program.params:
-                    entry = program.params[m.group(1)][int(m.group(2))]
-                    value = (np.broadcast_to(np.asarray(entry, dtype=dtype), (n, 4)) if isinstance(entry, tuple)
-                             else binding_value(entry))
-                elif name in program.temps:
-                    value = np.zeros((n, 4), dtype=dtype)  # reading an unwritten temporary
-                else:
-                    value = binding_value(name)
+                value = binding_value(name, ins)
         value = value[:, list(op.swizzle)]
         return -value if op.negate else value
 
-    def texture(unit: int) -> TextureData:
+    def texture(unit: int, ins: Instruction) -> TextureData:
         tex = bindings.get(f"texture[{unit}]")
         if tex is None:
-            raise ArbReadError(f"the program samples texture[{unit}], which was not given")
-        return tex if isinstance(tex, TextureData) else TextureData(f"texture[{unit}]", np.asarray(tex), False)
+            raise ArbReadError(f"{where(ins)}: the program samples texture[{unit}], which was not given")
+        return tex if isinstance(tex, TextureData) else TextureData(f"texture[{unit}]", np.asarray(tex),
+                                                                    unit in mipmapped_units(program))
 
     results: dict[str, np.ndarray] = {}
     with np.errstate(all="ignore"):
         for ins in program.instructions:
-            s = [read(o) for o in ins.srcs]
-            value = _execute(ins, s, texture, n, dtype)
+            s = [read(o, ins) for o in ins.srcs]
+            value = _execute(ins, s, lambda unit: texture(unit, ins), ctx, dtype, where(ins))
             if ins.saturate:
-                value = np.clip(value, 0, 1)
+                value = np.minimum(np.maximum(value, 0), 1)
             dst = resolve(ins.dst)
-            target = program.bindings.get(dst, dst)
-            store = regs if dst in program.temps else results
-            key = dst if dst in program.temps else target
-            old = store.get(key)
-            if old is None:
-                old = np.zeros((n, 4), dtype=dtype)
-            new = old.copy()
+            if dst in program.temps:
+                store, key = regs, dst
+            elif dst.startswith("result.") or program.bindings.get(dst, "").startswith("result."):
+                store, key = results, program.bindings.get(dst, dst)
+            else:
+                raise ArbReadError(f"{where(ins)}: {ins.opcode} writes {dst}, which is neither a TEMP nor a result")
+            new = store.get(key, undefined).copy()
             new[:, list(ins.mask)] = value.astype(dtype)[:, list(ins.mask)]
             store[key] = new
     return results
 
 
-def _scalar(x: np.ndarray) -> np.ndarray:
-    return x[:, :1]
+def _row(op: str, ctx, *operands: np.ndarray) -> np.ndarray:
+    """An elementwise op row on whole (n, 4) operands: one 'component' holding all four."""
+    return OPS[op].numpy(ctx, None, *[(x,) for x in operands])[0]
 
 
-def _execute(ins: Instruction, s: list[np.ndarray], texture, n: int, dtype) -> np.ndarray:
+def _columns(x: np.ndarray, k: int) -> tuple:
+    return tuple(x[:, i] for i in range(k))
+
+
+def _replicate(x: np.ndarray) -> np.ndarray:
+    return np.repeat(x.reshape(-1, 1), 4, axis=1)
+
+
+def _execute(ins: Instruction, s: list[np.ndarray], texture, ctx: Context, dtype, where: str) -> np.ndarray:
     op = ins.opcode
-    rep = lambda x: np.repeat(x, 4, axis=1)  # noqa: E731 - scalar results replicate
-    if op == "MOV": return s[0]
-    if op == "ABS": return np.abs(s[0])
-    if op == "ADD": return s[0] + s[1]
-    if op == "SUB": return s[0] - s[1]
-    if op == "MUL": return s[0] * s[1]
-    if op == "MAD": return s[0] * s[1] + s[2]
-    if op == "MIN": return np.minimum(s[0], s[1])
-    if op == "MAX": return np.maximum(s[0], s[1])
-    if op == "SGE": return (s[0] >= s[1]).astype(dtype)
-    if op == "SLT": return (s[0] < s[1]).astype(dtype)
-    if op == "CMP": return np.where(s[0] < 0, s[1], s[2])
-    if op == "LRP": return s[0] * s[1] + (1 - s[0]) * s[2]
-    if op == "FLR": return np.floor(s[0])
-    if op == "FRC": return s[0] - np.floor(s[0])
-    if op == "DP3": return rep(np.sum(s[0][:, :3] * s[1][:, :3], axis=1, keepdims=True))
-    if op == "DP4": return rep(np.sum(s[0] * s[1], axis=1, keepdims=True))
-    if op == "DPH": return rep(np.sum(s[0][:, :3] * s[1][:, :3], axis=1, keepdims=True) + s[1][:, 3:4])
+    if op == "MOV":
+        return s[0]
+    if op in SCALAR_OPS:
+        x = [v[:, :1] for v in s]
+        if op == "RSQ":  # the spec's RSQ and LG2 read |x|
+            return _replicate(_row("rsqrt", ctx, np.abs(x[0])))
+        if op == "LG2":
+            return _replicate(_row("log2", ctx, np.abs(x[0])))
+        return _replicate(_row(ARB_OPS[op], ctx, *x))
     if op == "XPD":
-        a, b = s[0], s[1]
-        out = np.zeros_like(a)
-        out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-        out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-        out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        out = np.full_like(s[0], np.nan)
+        for i, c in enumerate(OPS["cross"].numpy(ctx, None, _columns(s[0], 3), _columns(s[1], 3))):
+            out[:, i] = c
         return out
-    if op == "RCP": return rep(1 / _scalar(s[0]))
-    if op == "RSQ": return rep(1 / np.sqrt(np.abs(_scalar(s[0]))))
-    if op == "EX2": return rep(np.exp2(_scalar(s[0])))
-    if op == "LG2": return rep(np.log2(np.abs(_scalar(s[0]))))
-    if op == "POW": return rep(np.power(_scalar(s[0]), _scalar(s[1])))
-    if op == "SIN": return rep(np.sin(_scalar(s[0])))
-    if op == "COS": return rep(np.cos(_scalar(s[0])))
+    if op in ARB_OPS:
+        return _row(ARB_OPS[op], ctx, *s)
+    if op == "MAD":
+        return _row("add", ctx, _row("mul", ctx, s[0], s[1]), s[2])
+    if op == "SGE":  # s0 >= s1 is step(s1, s0)
+        return _row("step", ctx, s[1], s[0])
+    if op == "SLT":
+        return _row("lt", ctx, s[0], s[1]).astype(dtype)
+    if op == "CMP":
+        return _row("select", ctx, s[0] < 0, s[1], s[2])
+    if op == "LRP":  # t * a + (1 - t) * b is mix(b, a, t)
+        return _row("mix", ctx, s[2], s[1], s[0])
+    if op in ("DP3", "DP4"):
+        k = 3 if op == "DP3" else 4
+        return _replicate(OPS["dot"].numpy(ctx, None, _columns(s[0], k), _columns(s[1], k))[0])
+    if op == "DPH":
+        return _replicate(OPS["dot"].numpy(ctx, None, _columns(s[0], 3), _columns(s[1], 3))[0] + s[1][:, 3])
     if op == "SCS":
-        out = np.zeros((n, 4), dtype=dtype)
-        out[:, 0], out[:, 1] = np.cos(s[0][:, 0]), np.sin(s[0][:, 0])
+        out = np.full_like(s[0], np.nan)
+        out[:, 0], out[:, 1] = _row("cos", ctx, s[0][:, 0]), _row("sin", ctx, s[0][:, 0])
         return out
     if op in ("TEX", "TXB", "TXP"):
         tex = texture(ins.texture)
-        coord = s[0].astype(np.float64)
+        coord = s[0]
         u, v = coord[:, 0], coord[:, 1]
         if op == "TXP":
             u, v = u / coord[:, 3], v / coord[:, 3]
         if op == "TXB":
-            raise ArbReadError(f"line {ins.line}: TXB needs the level of detail of a 2x2 quad, which "
-                               f"the text reader does not model; check TXB programs on the driver")
-        rows = tex.bilinear(0, u, v) if len(tex.levels) == 1 else _level0_error(ins)
-        return rows.astype(dtype)
-    raise ArbReadError(f"line {ins.line}: the reader does not run {op}")
+            rgba = OPS["sample_bias"].numpy(ctx, None, tex, (u, v), (coord[:, 3],))
+        else:
+            rgba = OPS["sample"].numpy(ctx, None, tex, (u, v))
+        return np.stack(rgba, axis=1).astype(dtype)
+    raise ArbReadError(f"{where}: the reader does not run {op}")
 
 
-def _level0_error(ins: Instruction):
-    raise ArbReadError(f"line {ins.line}: plain TEX of a mipmapped texture depends on the 2x2 quad's level of detail")
+# ----- feeding a program its IR inputs through the backend's reflection --------------------------------
+
+_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
+
+
+def local_values(locals_: Mapping[str, list[str]], inputs: Mapping[str, Any], filename: str) -> dict[str, np.ndarray]:
+    """program.local[i] -> (4,) from the reflection's terms ("ambient.x", "-strength",
+    "model[0][3]" = row 0 column 3, "1.0", "unused" = NaN) and the uniforms by IR name."""
+    out = {}
+    for binding, terms in locals_.items():
+        values = []
+        for term in terms:
+            if term == "unused":
+                values.append(np.nan)
+                continue
+            m = _TERM.fullmatch(term)
+            if m is None:
+                try:
+                    values.append(float(term))
+                except ValueError:
+                    raise ArbReadError(f"{filename}: {binding} holds {term!r}, which the reader cannot compute") from None
+                continue
+            sign, name, comp, row, col = m.groups()
+            if name not in inputs:
+                raise ArbReadError(f"{filename}: {binding} needs uniform {name}, which was not given")
+            arr = np.asarray(inputs[name], dtype=np.float64)
+            if comp is not None:
+                v = arr.reshape(-1)["xyzw".index(comp)]
+            elif row is not None:
+                v = arr[int(row), int(col)]
+            else:
+                if arr.size != 1:
+                    raise ArbReadError(f"{filename}: {binding} holds {term!r}, but {name} is not a scalar")
+                v = arr.reshape(-1)[0]
+            values.append(-v if sign else v)
+        out[binding] = np.asarray(values, dtype=np.float64)
+    return out
+
+
+def evaluate(text: str, reflection: Mapping, inputs: Mapping[str, Any], precision: str = "fp32",
+             filename: str = "<arb>", varying_types: Mapping[str, str] | None = None,
+             n: int | None = None) -> dict[str, np.ndarray]:
+    """Run an emitted ARB stage on its IR inputs (by IR name), bound as the reflection says;
+    returns {output name: (N, k)} with k the output's size."""
+    if precision not in ("fp32", "fp64"):
+        raise ArbReadError(f"precision {precision!r}: the text reader runs fp32 or fp64")
+    dtype = DTYPES[precision]
+    program = parse(text, filename)
+    expected = [e["name"] for group in ("inputs", "uniforms", "textures") for e in reflection.get(group, [])]
+    missing = [k for k in expected if k not in inputs]
+    if missing:
+        raise ArbReadError(f"{filename}: missing inputs {', '.join(missing)}; the stage reads {', '.join(expected)}")
+    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in reflection.get("inputs", [])}
+    if len(sizes) > 1:
+        raise ArbReadError(f"{filename}: per-sample inputs disagree on the number of samples: {sorted(sizes)}")
+    n = (sizes.pop() if sizes else 1) if n is None else n
+    bound: dict[str, Any] = {}
+    for entry in reflection.get("inputs", []):
+        size = BY_NAME[entry["type"]].size
+        value = np.asarray(inputs[entry["name"]], dtype=np.float64).reshape(n, size)
+        # vertex attributes default to (0, 0, 0, 1); interpolants the vertex stage leaves unwritten are undefined
+        fill = [0.0, 0.0, 0.0, 1.0] if entry["binding"].startswith("vertex.") else [np.nan] * 4
+        padded = np.tile(np.asarray(fill), (n, 1))
+        padded[:, :size] = value
+        bound[entry["binding"]] = padded
+    bound.update(local_values(reflection.get("locals", {}), inputs, filename))
+    units = mipmapped_units(program)
+    for entry in reflection.get("textures", []):
+        unit = int(re.fullmatch(r"texture\[(\d+)\]", entry["binding"]).group(1))
+        bound[entry["binding"]] = TextureData(entry["name"], inputs[entry["name"]], unit in units)
+    results = run(program, bound, n, dtype, filename)
+    outputs = {}
+    for entry in reflection.get("outputs", []):
+        binding = entry["binding"]
+        written = results.get(binding)
+        if written is None:
+            raise ArbReadError(f"{filename}: no instruction writes {binding} (output {entry['name']})")
+        if binding in ("result.color", "result.position"):
+            size = 4
+        elif varying_types and entry["name"] in varying_types:
+            size = BY_NAME[varying_types[entry["name"]]].size
+        else:  # a varying the fragment stage does not read: as many components as were written
+            size = int(np.max(np.nonzero(~np.isnan(written).all(axis=0))[0], initial=0)) + 1
+        outputs[entry["name"]] = np.ascontiguousarray(written[:, :size])
+    return outputs

@@ -1,0 +1,60 @@
+"""Differential fuzzing at scale: thousands of random programs (dsl/fuzz.py) through all four
+targets and the parsed-text evaluator, checked against the interpreter as tests/test_fuzz.py does.
+
+    .venv/bin/python benchmarks/fuzz.py [--programs 5000] [--seed 0] [--validate-every 0]
+
+Prints programs per second, how each target fared (agreed, refused by the ARB target) and every
+failure with its recipe and seed, which tests/test_fuzz.py can keep as an @example.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
+
+import conftest  # noqa: E402,F401  - the environment the drivers and wgpu need
+from test_fuzz import check_program  # noqa: E402
+
+from dsl import fuzz  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--programs", type=int, default=5000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--validate-every", type=int, default=0, help="run the validators on every k-th program")
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    outcomes: collections.Counter = collections.Counter()
+    failures = []
+    start = time.perf_counter()
+    for i in range(args.programs):
+        recipe = [(fuzz.KINDS[rng.integers(len(fuzz.KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
+                  for _ in range(rng.integers(3, 31))]
+        seed = int(rng.integers(2 ** 32))
+        validate = bool(args.validate_every) and i % args.validate_every == 0
+        try:
+            for target, result in check_program(recipe, seed, validate=validate).items():
+                outcomes[f"{target} {'agrees' if result == 'agrees' else 'refused'}"] += 1
+        except Exception as err:  # a failure of any kind is a finding: keep it
+            failures.append((recipe, seed, f"{type(err).__name__}: {str(err).splitlines()[0][:300]}"))
+    elapsed = time.perf_counter() - start
+    print(f"{args.programs} programs in {elapsed:.1f} s: {args.programs / elapsed:.1f} programs/s, "
+          f"{len(failures)} failures")
+    for key in sorted(outcomes):
+        print(f"  {key}: {outcomes[key]}")
+    for recipe, seed, words in failures:
+        print(f"FAILURE seed={seed} recipe={recipe}\n  {words}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,160 @@
+"""Random well-typed DSL programs for differential fuzzing, as a hypothesis strategy.
+
+A recipe is a list of steps of plain integers (so hypothesis can shrink it); `recipe_effect` turns
+it into an Effect whose fragment stage traces values from varyings, uniforms, constants and a
+texture through every op of dsl.ops.OPS (values are reused, so programs are DAGs, not trees).
+`random_inputs` gives in-domain inputs for it. The builder is a copy of the one in
+tests/test_passes.py, widened to every op (rcp, bool selects, texture levels, derivatives).
+"""
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from . import trace
+from .effect import Effect, FragmentStage
+from .trace import (abs_, clamp, cos, cross, dFdx, dFdy, dot, exp2, floor, fract, length, log2, max_, min_, mix,
+                    normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
+                    texture_bias, texture_lod, vec2, vec3, vec4, mat3, mat4)
+
+CTOR = {1: lambda *p: p[0], 2: vec2, 3: vec3, 4: vec4}
+CONSTANTS = [0.0, 1.0, -1.0, 2.0, 0.5, 0.25, 3.0, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0),
+             (0.0, 0.0, 0.0, 1.0), (0.0, 2.0, 0.0), (1.0, 1.0, 1.0, 1.0), (0.5, 0.0)]
+UNARY = {"abs": abs_, "sign": sign, "sqrt": sqrt, "rsqrt": rsqrt, "exp2": exp2, "log2": log2, "sin": sin,
+         "cos": cos, "floor": floor, "fract": fract, "saturate": saturate, "neg": lambda x: -x,
+         "rcp": lambda x: trace.apply("rcp", x)}
+BINARY = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b,
+          "div": lambda a, b: a / b, "min": min_, "max": max_, "pow": pow_, "step": step}
+TERNARY = {"clamp": clamp, "mix": mix, "smoothstep": smoothstep}
+COMPARE = {"lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, b: a > b,
+           "ge": lambda a, b: a >= b, "eq": trace.equal, "ne": trace.not_equal}
+KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot", "cross", "normalize", "length",
+         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const"])
+# ops the recipes reach (besides input and const); tests check this covers the table
+REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
+           {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
+            "sample", "sample_lod", "sample_bias", "dfdx", "dfdy"})
+
+Step = st.tuples(st.sampled_from(KINDS), st.integers(0, 2 ** 16), st.integers(0, 2 ** 16),
+                 st.integers(0, 2 ** 16), st.integers(0, 2 ** 16))
+recipes = st.lists(Step, min_size=3, max_size=30)
+
+
+class Builder:
+    """Turns a recipe into well-typed traced values."""
+
+    def __init__(self, f: FragmentStage, derivatives: bool = True, levels: bool = True):
+        self.values = [f.varying("a1", float), f.varying("a2", vec2), f.varying("a3", vec3),
+                       f.varying("a4", vec4), f.uniform("s", float), f.uniform("k", float),
+                       f.uniform("u3", vec3)]
+        self.bools = []
+        self.m3 = f.uniform("m3", mat3)
+        self.m4 = f.uniform("m4", mat4)
+        self.tex = f.texture("tex")
+        self.derivatives = derivatives
+        self.levels = levels
+
+    def of_size(self, size: int, pick: int):
+        candidates = [v for v in self.values if v.type.size == size]
+        return candidates[pick % len(candidates)]
+
+    def any(self, pick: int):
+        return self.values[pick % len(self.values)]
+
+    def partner(self, a, pick: int):
+        """An operand that broadcasts with a: the same size, or (every third pick) a float."""
+        return self.of_size(1 if pick % 3 == 0 else a.type.size, pick // 3)
+
+    def step(self, kind: str, p0: int, p1: int, p2: int, p3: int) -> None:
+        a = self.any(p0)
+        size = a.type.size
+        vectors = [v for v in self.values if v.type.size > 1]
+        if kind == "unary":
+            value = list(UNARY.values())[p1 % len(UNARY)](a)
+        elif kind == "binary":
+            b = self.partner(a, p2)
+            first, second = (a, b) if p3 % 2 else (b, a)
+            value = list(BINARY.values())[p1 % len(BINARY)](first, second)
+        elif kind == "ternary":
+            value = list(TERNARY.values())[p1 % len(TERNARY)](self.partner(a, p3), self.partner(a, p2), a)
+        elif kind == "compare":
+            self.bools.append(list(COMPARE.values())[p1 % len(COMPARE)](a, self.partner(a, p2)))
+            return
+        elif kind == "select":
+            conds = [c for c in self.bools if c.type.size in (1, size)]
+            cond = conds[p1 % len(conds)] if conds else a > self.partner(a, p1)
+            value = select(cond, a, self.partner(a, p2) if cond.type.size == size else self.of_size(size, p2))
+        elif kind in ("dot", "reflect", "normalize", "length"):
+            v = vectors[p0 % len(vectors)]
+            w = self.of_size(v.type.size, p1)
+            value = {"dot": lambda: dot(v, w), "reflect": lambda: reflect(v, normalize(w)),
+                     "normalize": lambda: normalize(v), "length": lambda: length(v)}[kind]()
+        elif kind == "cross":
+            value = cross(self.of_size(3, p0), self.of_size(3, p1))
+        elif kind == "swizzle":
+            v = vectors[p0 % len(vectors)]
+            count = p1 % 4 + 1
+            letters = ("xyzw", "rgba")[p3 % 2]
+            name = "".join(letters[(p2 >> (2 * i)) % v.type.size] for i in range(count))
+            value = getattr(v, name)
+        elif kind == "construct":
+            target = p1 % 3 + 2
+            parts, left, pick = [], target, p2
+            while left:
+                width = min(left, pick % 3 + 1)
+                parts.append(self.of_size(width, pick // 3))
+                left -= width
+                pick = pick // 7 + p3
+            value = CTOR[target](*parts)
+        elif kind == "matmul":
+            value = self.m3 * self.of_size(3, p1) if p0 % 2 else self.m4 * self.of_size(4, p1)
+        elif kind == "texture":
+            uv = self.of_size(2, p1)
+            level = self.of_size(1, p2)
+            forms = (texture(self.tex, uv), texture_lod(self.tex, uv, level), texture_bias(self.tex, uv, level))
+            value = forms[p3 % 3] if self.levels else forms[0]
+            if p0 % 2:
+                value = value.xyz
+        elif kind == "derivative" and self.derivatives:
+            value = (dFdx, dFdy)[p1 % 2](a)
+        else:
+            c = CONSTANTS[p1 % len(CONSTANTS)]
+            value = CTOR[len(c)](*c) if isinstance(c, tuple) else trace.lift(c)
+        self.values.append(value)
+
+
+def as_vec4(v):
+    return {1: lambda: vec4(v), 2: lambda: vec4(v, v.yx), 3: lambda: vec4(v, 1.0), 4: lambda: v}[v.type.size]()
+
+
+def recipe_effect(recipe, derivatives: bool = True, levels: bool = True, extra: bool = True,
+                  name: str = "random") -> Effect:
+    """The recipe's program: its last value (and with `extra`, one more) as colours.
+    derivatives/levels/extra=False leaves out what the ARB target cannot express (dFdx, dFdy,
+    explicit texture levels, a second colour output)."""
+
+    def vertex(v, scene):
+        v.position(vec4(v.attribute("position", vec3), 1.0))
+        for varying, value_type in (("a1", float), ("a2", vec2), ("a3", vec3), ("a4", vec4)):
+            v.out(varying, v.attribute("attr_" + varying, value_type))
+
+    def fragment(f, scene):
+        b = Builder(f, derivatives, levels)
+        for step in recipe:
+            b.step(*step)
+        f.out("color", as_vec4(b.values[-1]))
+        if extra:
+            f.out("extra", as_vec4(b.any(recipe[0][4])))
+
+    return Effect(name, vertex, fragment)
+
+
+def random_inputs(seed: int, n: int = 64) -> dict:
+    """Inputs for every user input of a recipe's fragment stage (n a multiple of 4: 2x2 quads)."""
+    rng = np.random.default_rng(seed)
+    return {
+        "a1": rng.uniform(-2, 2, n), "a2": rng.uniform(-2, 2, (n, 2)), "a3": rng.uniform(-2, 2, (n, 3)),
+        "a4": rng.uniform(-2, 2, (n, 4)), "s": np.float64(rng.uniform(-2, 2)), "k": np.float64(rng.uniform(-2, 2)),
+        "u3": rng.uniform(-2, 2, 3), "m3": rng.uniform(-1, 1, (3, 3)), "m4": rng.uniform(-1, 1, (4, 4)),
+        "tex": rng.uniform(0, 1, (4, 4, 4)),
+    }
