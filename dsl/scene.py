@@ -20,6 +20,7 @@ CHOICES = {
     "view_light": ("full", "tangential"),
     "viewer": ("local", "infinite"),
     "normalize": ("per_pixel", "per_vertex"),
+    "masking": ("off", "per_vertex", "per_pixel"),
 }
 WEIGHTS = ("gloss", "bump", "highpass")
 
@@ -41,6 +42,7 @@ class Scene:
     view_light: str = "full"  # "tangential": dot(v, l) - dot(v, N) * dot(l, N) in place of dot(v, l)
     viewer: str = "local"  # "infinite": eye_pos is the direction to the eye, the same for every vertex
     normalize: str = "per_pixel"  # "per_vertex": view and light normalized in the vertex stage only
+    masking: str = "off"  # the diffuse term times a fitted macro masking-shadowing factor of (v, l)
     front_facing_only: bool = False
     guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
     weights: Weights = field(default_factory=Weights)
@@ -132,6 +134,9 @@ def _check_combination(scene: Scene, path: str) -> None:
     if scene.perturb == "off" and scene.view_light != "full":
         raise SceneError(f"{path}: view_light = {scene.view_light!r} changes the perturbation, which "
                          f"perturb = 'off' removes; accepted with perturb = 'off': view_light = 'full'")
+    if scene.masking != "off" and scene.space == "world":
+        raise SceneError(f"{path}: masking = {scene.masking!r} is written for tangent space; "
+                         f"accepted with space = 'world': masking = 'off'")
     if scene.normalize == "per_vertex" and scene.space == "world":
         raise SceneError(f"{path}: normalize = 'per_vertex' is for tangent space, where view and light are "
                          f"varyings of their own; accepted with space = 'world': normalize = 'per_pixel'")

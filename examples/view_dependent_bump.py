@@ -12,11 +12,13 @@ it, the more the flatter the view:
 then adds PERTURB to the normal from the map and renormalizes. The scene chooses tangent or world
 space, a point or directional light, the perturbation per pixel, per vertex (the note's texture
 coordinate suggestion) or off, the normal from a normal map or from a height map, and the
-artist weights (gloss, bump, high-pass).
+artist weights (gloss, bump, high-pass); and issue 7's variants: the tangential view-light
+product, an infinite viewer, view and light normalized per vertex only, and a fitted macro
+masking-shadowing factor on the diffuse term (per vertex or per pixel).
 """
 import math
 
-from dsl import (Effect, abs_, cos, cross, dot, length, mat3, mat4, max_, named, normalize, saturate, texture,
+from dsl import (Effect, abs_, cos, cross, dot, exp2, length, mat3, mat4, max_, named, normalize, saturate, texture,
                  texture_bias, vec2, vec3, vec4)
 
 TANGENT_SPACE_NORMAL = (0.0, 0.0, 1.0)
@@ -38,7 +40,8 @@ def vertex(v, scene):
     v.position(view_proj * world)
     v.out("uv", uv)
 
-    to_eye = named("to_eye", eye_pos - world.xyz)
+    # an infinite viewer (issue 7's "global or infinite vectors"): eye_pos is the direction to the eye
+    to_eye = named("to_eye", eye_pos if scene.viewer == "infinite" else eye_pos - world.xyz)
     to_light = named("to_light", light_pos.xyz if scene.light == "directional" else light_pos.xyz - world.xyz)
     n = named("normal_ws", normalize(normal_matrix * normal))
     t = named("tangent_ws", normalize((model * vec4(tangent.xyz, 0.0)).xyz))
@@ -59,11 +62,15 @@ def vertex(v, scene):
 
     view_ts = to_tangent(to_eye)
     light_ts = to_tangent(to_light)
+    if scene.normalize == "per_vertex":  # cheaper fragments; the interpolated vectors come out short
+        view_ts, light_ts = normalize(view_ts), normalize(light_ts)
     v.out("view_ts", view_ts)
     v.out("light_ts", light_ts)
     if scene.perturb == "per_vertex":
         flat_normal = vec3(*TANGENT_SPACE_NORMAL)
         v.out("perturb_ts", note_perturbation(v, normalize(view_ts), normalize(light_ts), flat_normal, scene))
+    if scene.masking == "per_vertex":  # a smooth function of view and light: interpolates well
+        v.out("masking", macro_masking(v, normalize(view_ts), normalize(light_ts)))
 
 
 def note_perturbation(stage, view, light, flat_normal, scene):
@@ -73,7 +80,22 @@ def note_perturbation(stage, view, light, flat_normal, scene):
     facing = view_dot_normal if scene.front_facing_only else abs_(view_dot_normal)
     scale = named("scale", saturate(1.0 - facing / cos(threshold)))
     light_proj = named("light_proj", light - flat_normal * dot(flat_normal, light))
-    return named("perturb", stage.uniform("strength", float) * scale * light_proj * dot(view, light))
+    # tangential: dot(v, l) - dot(v, N) * dot(l, N), the tangent-plane parts only, which is dot(v, LIGHTPROJ)
+    view_light = dot(view, light_proj) if scene.view_light == "tangential" else dot(view, light)
+    return named("perturb", stage.uniform("strength", float) * scale * light_proj * view_light)
+
+
+def macro_masking(stage, view, light):
+    """What the bumps' masking and shadowing do to the patch as a whole, as a factor on the diffuse
+    term (tangent space): exp2(bias + retroreflection * (v.l - v.z l.z) / (v.z + l.z)
+    - light_shadowing / l.z). The tangent-plane view-light product makes the sand brighter with
+    the sun behind the eye and darker looking into it; 1 / l.z darkens a grazing sun. The three
+    uniforms are fitted to the ground truth per material (`shadeonce tradeoff --fit`)."""
+    facing = max_(view.z + light.z, 0.01)
+    tangential = dot(view, light) - view.z * light.z
+    exponent = (stage.uniform("masking_bias", float) + stage.uniform("retroreflection", float) * tangential / facing
+                - stage.uniform("light_shadowing", float) / max_(light.z, 0.01))
+    return named("masking", exp2(exponent))
 
 
 def map_normal(f, uv, scene):
@@ -121,7 +143,10 @@ def fragment(f, scene):
         flat_normal = vec3(*TANGENT_SPACE_NORMAL)
         view_in, light_in = f.varying("view_ts", vec3), f.varying("light_ts", vec3)
         surface_normal = n
-    light = named("light", normalize(light_in))  # fragment -> light
+    def unit(x):  # normalize = "per_vertex": the vertex stage did, interpolation shortens them a little
+        return x if scene.normalize == "per_vertex" else normalize(x)
+
+    light = named("light", unit(light_in))  # fragment -> light
 
     if scene.perturb == "off":
         perturbed_normal = normalize(surface_normal)
@@ -129,7 +154,7 @@ def fragment(f, scene):
         if scene.perturb == "per_vertex":
             perturb = f.varying("perturb_ws" if scene.space == "world" else "perturb_ts", vec3)
         else:
-            view = named("view", normalize(view_in))  # fragment -> eye
+            view = named("view", unit(view_in))  # fragment -> eye
             perturb = note_perturbation(f, view, light, flat_normal, scene)
         w = weights(f, uv, n, scene)
         if w is not None:
@@ -138,7 +163,12 @@ def fragment(f, scene):
     perturbed_normal = named("perturbed_normal", perturbed_normal)
 
     albedo = named("albedo", texture(f.texture("albedo_map"), uv))
-    diffuse = named("diffuse", max_(dot(perturbed_normal, light), 0.0))
+    diffuse = max_(dot(perturbed_normal, light), 0.0)
+    if scene.masking == "per_vertex":
+        diffuse = diffuse * f.varying("masking", float)
+    elif scene.masking == "per_pixel":
+        diffuse = diffuse * macro_masking(f, unit(view_in), light)
+    diffuse = named("diffuse", diffuse)
     lit = albedo.rgb * (f.uniform("ambient", vec3) + f.uniform("light_color", vec3) * diffuse)
     f.out("color", vec4(lit, albedo.a))
 

@@ -19,6 +19,8 @@ COMMANDS = {  # command name -> module in shadeonce/; the module's docstring is 
     "eval": "shadeonce.evaluate",
     "stability": "shadeonce.stability",
     "check": "shadeonce.check",
+    "tradeoff": "shadeonce.tradeoff",
+    "render": "shadeonce.render",
 }
 
 

@@ -1,0 +1,714 @@
+"""`shadeonce tradeoff`: each variant's error (against the exact result and a ground truth) against its cost.
+
+Answers the note's "So is this sufficient? I don't know." For every variant of
+shadeonce/variants_catalog.py it measures:
+
+* rms_err_exact, max_err_exact: colour error against the note's per-pixel formula in fp64 on the
+  note's beach (shadeonce/preview.py's camera and sand), looking toward and away from a low sun.
+  The vertex stage really runs, on a grid of vertices one metre apart, and its outputs are
+  interpolated to each pixel's hit point (barycentric in world space, which is what perspective
+  correct interpolation gives), so per-vertex variants show their interpolation error.
+* rms_log_err_truth: over issue 7's sweep (view and light polar angles 0..80 degrees, view toward,
+  away from and side-on to the light), the RMS of log(R_variant / R_truth), where R_variant is
+  the variant's diffuse term averaged over the same Surface the ground truth sees (its baked
+  normal map, albedo white, ambient 0, light colour 1, strength 1), and R_truth is
+  shadeonce/groundtruth.py's horizon-mapped reflectance of that patch; both in R = pi L /
+  (albedo E), the units of the shader's max(dot(n, l), 0). Reflectances are floored at
+  LOG_FLOOR first: a variant that turns a faintly lit patch black is charged log(floor / R).
+* gain: the best constant factor per roughness, log gain = mean(log R_truth - log R_variant),
+  the 1-parameter least-squares fit in log space; reported with the error after it. A gain is
+  free in every target: it is the light colour the host passes.
+* albedo_max: the variant's largest directional albedo over a few views (energy: a white surface
+  reflects at most what it receives), albedo_excess its largest ratio to the truth's minus 1, and
+  reciprocity_err the RMS of log(R(v, l) / l.z) - log(R(l, v) / v.z) over the sweep.
+* counts from each backend, and frame_ratio: the time to render a 1024x1024 frame on llvmpipe
+  (shadeonce/tradeoff_timing.py), median of several runs, over plain normal mapping's.
+
+`--fit` prints only the gain fit for a material: `--roughness R` (a random surface of that RMS
+slope) or `--height-map FILE.npz` (an array `height`, in texels).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+import backends
+from dsl import Program
+from dsl.host import prepare_inputs, user_input_names
+from dsl.interp import evaluate
+from dsl.pipeline import build
+
+from . import compile as compiler
+from . import preview
+from .groundtruth import (SWEEP_POLAR_DEG, SWEEP_RELATIVE_AZIMUTH_DEG, Surface, direction, truth_reflectances,
+                          truth_sweep)
+from .variants_catalog import MASKING_DEFAULTS, PLAIN, REFERENCE, VARIANTS, Variant
+
+ROUGHNESS = (0.25, 0.5, 1.0)  # RMS slopes of the sand patches (Beckmann alpha)
+HEADLINE_ROUGHNESS = 0.5  # the figures without a roughness in their name are for this patch
+PATCH_SIZE = 128  # texels; the truth changes by under 1% from 128 to 256 (measured)
+PATCH_SEED = 7
+LOG_FLOOR = 1e-3  # of the flat surface's reflectance under an overhead light
+ALBEDO_VIEWS_DEG = (0.0, 40.0, 60.0, 80.0)
+ALBEDO_POLAR_POINTS, ALBEDO_AZIMUTH_POINTS = 12, 24  # Gauss-Legendre in cos(polar) x even azimuths
+ALBEDO_TEXEL_STRIDE = 4  # the albedo integrals average every 4th texel each way (1024 of them)
+EXACT_WIDTH, EXACT_HEIGHT = 160, 100  # the beach frames of the exact-error measurement
+VERTEX_SPACING = 1.0  # metres between the plane's vertices
+SAND_SEED = 389
+TARGET_ARB_FRAGMENT = 22  # issue 7's target: at most this many ARB fragment instructions ...
+TARGET_ERROR_SHARE = 1.0 / 3.0  # ... an RMS log error at most this share of plain normal mapping's ...
+TARGET_ALBEDO_EXCESS = 0.02  # ... and a directional albedo at most 2% over the truth's
+CASE_CHUNK_SAMPLES = 1 << 18  # samples per interpreter call: bounds the memory of a sweep
+
+
+class Progress:
+    """A one-line progress bar on stderr (only where stderr is a terminal, or when forced)."""
+
+    def __init__(self, total: int, label: str, enabled: bool | None = None):
+        self.total, self.done, self.label = max(total, 1), 0, label
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.start = time.monotonic()
+
+    def step(self, what: str = "") -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        width = 30
+        filled = int(width * self.done / self.total)
+        elapsed = time.monotonic() - self.start
+        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} "
+                         f"{elapsed:5.0f}s {what[:28]:28s}")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+# ----- running a variant ------------------------------------------------------------------------
+
+IDENTITY4 = np.eye(4)
+IDENTITY3 = np.eye(3)
+
+
+def effect_uniforms(masking: Mapping[str, float] | None = None) -> dict[str, object]:
+    """The uniforms the report fixes: strength 1 (the note as written) and the masking factor's."""
+    values: dict[str, object] = {"strength": np.float64(1.0)}
+    values.update({k: np.float64(v) for k, v in (masking or MASKING_DEFAULTS).items()})
+    return values
+
+
+def build_variant(effect, variant: Variant) -> Program:
+    return build(effect, variant.scene, guards=variant.guards)
+
+
+def _given(program: Program, kind: str, values: Mapping[str, object]) -> dict[str, object]:
+    names = user_input_names(program, kind)
+    return prepare_inputs(program, kind, {k: values[k] for k in names})
+
+
+def vertex_varyings(program: Program, variant: Variant, attributes: Mapping[str, np.ndarray],
+                    eye: np.ndarray, light: np.ndarray, view_proj: np.ndarray = IDENTITY4,
+                    masking: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """The vertex stage's varyings (fp64 outputs of an fp32 stage, as a GPU gives them) at the
+    given vertices of a plane with identity model matrix. eye: the eye point (local viewer) or
+    the direction to it (infinite); light: the light point (point light) or direction."""
+    directional = variant.scene.light == "directional"
+    values = dict(attributes)
+    values.update(effect_uniforms(masking))
+    values.update({"model": IDENTITY4, "normal_matrix": IDENTITY3, "view_proj": view_proj,
+                   "eye_pos": np.asarray(eye, dtype=np.float64),
+                   "light_pos": np.append(np.asarray(light, dtype=np.float64), 0.0 if directional else 1.0)})
+    out = evaluate(program.vertex, _given(program, "vertex", values), "fp32")
+    return {name: array.astype(np.float64) for name, array in out.items() if name != "position"}
+
+
+def plane_attributes(points: np.ndarray, uv: np.ndarray) -> dict[str, np.ndarray]:
+    """Vertex attributes of the z = 0 plane (tangent +X, bitangent +Y, normal +Z) at points (N, 3)."""
+    n = len(points)
+    return {"position": points, "normal": np.tile([0.0, 0.0, 1.0], (n, 1)),
+            "tangent": np.tile([1.0, 0.0, 0.0, 1.0], (n, 1)), "uv": uv}
+
+
+def fragment_colour(program: Program, variant: Variant, varyings: Mapping[str, np.ndarray],
+                    textures: Mapping[str, np.ndarray], uniforms: Mapping[str, object],
+                    precision: str | None = None) -> np.ndarray:
+    values = dict(textures)
+    values.update(varyings)
+    values.update(uniforms)
+    out = evaluate(program.fragment, _given(program, "fragment", values), precision or variant.precision)
+    return out["color"].astype(np.float64)
+
+
+# ----- error against the exact result: the beach --------------------------------------------------
+
+@dataclass
+class Beach:
+    """Per sample of both beach views: hit points, uv, the camera's eye and forward, the sun."""
+
+    hits: list[np.ndarray]
+    forwards: list[np.ndarray]
+    eye: np.ndarray
+    sun: np.ndarray
+    textures: dict[str, np.ndarray]
+
+
+def beach(width: int = EXACT_WIDTH, height: int = EXACT_HEIGHT, seed: int = SAND_SEED) -> Beach:
+    hits, forwards = [], []
+    eye = np.array([0.0, 0.0, preview.EYE_HEIGHT])
+    for _name, yaw in preview.VIEWS:
+        varyings = preview.view_varyings(yaw, width, height)
+        hits.append(eye[None, :] - varyings["view_ts"])
+        pitch, yaw_r = math.radians(preview.PITCH_DEG), math.radians(yaw)
+        forwards.append(np.array([math.cos(pitch) * math.cos(yaw_r), math.cos(pitch) * math.sin(yaw_r),
+                                  math.sin(pitch)]))
+    elevation = math.radians(preview.SUN_ELEVATION_DEG)
+    sun = preview.SUN_DISTANCE * np.array([math.cos(elevation), 0.0, math.sin(elevation)])
+    textures = preview.sand_textures(seed)
+    textures["gloss_map"] = np.zeros((4, 4, 4))
+    return Beach(hits, forwards, eye, sun, textures)
+
+
+def interpolated_varyings(program: Program, variant: Variant, hits: np.ndarray, eye: np.ndarray,
+                          sun: np.ndarray, forward: np.ndarray,
+                          masking: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """Run the vertex stage on a grid of plane vertices covering the hits, and interpolate its
+    outputs linearly over the triangles (two per grid square) to every hit."""
+    lo = np.floor(hits[:, :2].min(axis=0) / VERTEX_SPACING) - 1
+    hi = np.ceil(hits[:, :2].max(axis=0) / VERTEX_SPACING) + 1
+    nx, ny = int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1
+    gx, gy = np.meshgrid(lo[0] + np.arange(nx), lo[1] + np.arange(ny))  # (ny, nx), in grid units
+    points = np.stack([gx.ravel() * VERTEX_SPACING, gy.ravel() * VERTEX_SPACING, np.zeros(gx.size)], axis=1)
+    directional = variant.scene.light == "directional"
+    light = sun / np.linalg.norm(sun) if directional else sun
+    eye_value = -forward if variant.scene.viewer == "infinite" else eye
+    outs = vertex_varyings(program, variant, plane_attributes(points, points[:, :2] / preview.TEXTURE_METRES),
+                           eye_value, light, masking=masking)
+    cell = hits[:, :2] / VERTEX_SPACING - lo
+    i0 = np.clip(np.floor(cell).astype(np.int64), 0, [nx - 2, ny - 2])
+    f = cell - i0
+    upper = f[:, 0] + f[:, 1] > 1  # the square's diagonal from (1, 0) to (0, 1)
+    corner = lambda dx, dy: (i0[:, 1] + dy) * nx + (i0[:, 0] + dx)  # noqa: E731
+    # lower triangle (0,0) (1,0) (0,1); upper (1,1) (0,1) (1,0)
+    a = np.where(upper, corner(1, 1), corner(0, 0))
+    b, c = corner(1, 0), corner(0, 1)
+    wa = np.where(upper, f[:, 0] + f[:, 1] - 1, 1 - f[:, 0] - f[:, 1])
+    wb = np.where(upper, 1 - f[:, 1], f[:, 0])
+    wc = np.where(upper, 1 - f[:, 0], f[:, 1])
+    return {name: values[a] * wa[:, None] + values[b] * wb[:, None] + values[c] * wc[:, None]
+            for name, values in outs.items()}
+
+
+def beach_colours(program: Program, variant: Variant, scene: Beach, precision: str | None = None,
+                  masking: Mapping[str, float] | None = None) -> np.ndarray:
+    """Colour of every sample of both views, (2N, 4)."""
+    uniforms = effect_uniforms(masking)
+    uniforms.update({"ambient": np.array(preview.AMBIENT), "light_color": np.array(preview.SUN_COLOR)})
+    colours = []
+    for hits, forward in zip(scene.hits, scene.forwards):
+        varyings = interpolated_varyings(program, variant, hits, scene.eye, scene.sun, forward, masking)
+        colours.append(fragment_colour(program, variant, varyings, scene.textures, uniforms, precision))
+    return np.concatenate(colours)
+
+
+def colour_error(colours: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
+    """(RMS, max) of the RGB difference; NaN (an unguarded variant's) counts as an error of 1."""
+    diff = np.abs(colours[:, :3] - reference[:, :3])
+    diff = np.where(np.isfinite(diff), diff, 1.0)
+    return float(np.sqrt(np.mean(diff ** 2))), float(diff.max())
+
+
+# ----- error against the ground truth -------------------------------------------------------------
+
+def sweep_directions(polar_deg=SWEEP_POLAR_DEG, azimuths=SWEEP_RELATIVE_AZIMUTH_DEG):
+    """(views, lights) of the sweep in truth_sweep's order, flattened [view polar, light polar, azimuth]."""
+    views, lights = [], []
+    for tv in polar_deg:
+        for tl in polar_deg:
+            for azimuth in azimuths.values():
+                views.append(direction(tv, azimuth))
+                lights.append(direction(tl, 0.0))
+    return np.array(views), np.array(lights)
+
+
+def albedo_lights(view: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lights of the directional-albedo quadrature for a view, and each one's weight:
+    albedo = sum(weight * R), exactly 1 for flat Lambert (R = l.z)."""
+    nodes, weights = np.polynomial.legendre.leggauss(ALBEDO_POLAR_POINTS)
+    mu, mu_weight = (nodes + 1) / 2, weights / 2
+    start = math.atan2(view[1], view[0])
+    lights, w = [], []
+    for m, mw in zip(mu, mu_weight):
+        s = math.sqrt(1 - m * m)
+        for k in range(ALBEDO_AZIMUTH_POINTS):
+            phi = start + 2 * math.pi * k / ALBEDO_AZIMUTH_POINTS
+            lights.append([s * math.cos(phi), s * math.sin(phi), m])
+            w.append(2 * mw / ALBEDO_AZIMUTH_POINTS)
+    return np.array(lights), np.array(w)
+
+
+def albedo_cases() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(views, lights, weights) of every view's quadrature, flattened view-major."""
+    views, lights, weights = [], [], []
+    for polar in ALBEDO_VIEWS_DEG:
+        v = direction(polar, 0.0)
+        ls, ws = albedo_lights(v)
+        views.extend([v] * len(ls))
+        lights.extend(ls)
+        weights.extend(ws)
+    return np.array(views), np.array(lights), np.array(weights)
+
+
+def case_varyings(program: Program, variant: Variant, views: np.ndarray, lights: np.ndarray,
+                  masking: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """The vertex stage's varyings (except uv) for one vertex at the origin of the patch, per case:
+    the eye and the light one unit away along view and light (or at infinity along them)."""
+    attributes = plane_attributes(np.zeros((1, 3)), np.zeros((1, 2)))
+    rows: dict[str, list] = {}
+    for v, l in zip(views, lights):
+        for name, value in vertex_varyings(program, variant, attributes, v, l, masking=masking).items():
+            rows.setdefault(name, []).append(value[0])
+    rows.pop("uv", None)
+    return {name: np.array(value) for name, value in rows.items()}
+
+
+def patch_uv(size: int, stride: int = 1) -> np.ndarray:
+    """Texel centres of a size x size patch (every stride-th texel), in the interpreter's convention."""
+    centres = (np.arange(0, size, stride) + 0.5) / size
+    u, v = np.meshgrid(centres, centres)
+    return np.stack([u.ravel(), v.ravel()], axis=1)
+
+
+def patch_reflectance(program: Program, variant: Variant, normal_map: np.ndarray, varyings: Mapping[str, np.ndarray],
+                      stride: int = 1, progress: Callable[[], None] | None = None,
+                      masking: Mapping[str, float] | None = None) -> np.ndarray:
+    """R of the variant per case: its diffuse term max(dot(n2, l), 0) averaged over the patch's
+    texel centres, with white albedo, no ambient and a white light of strength 1."""
+    uv = patch_uv(normal_map.shape[0], stride)
+    cases = len(next(iter(varyings.values())))
+    textures = {"normal_map": normal_map, "albedo_map": np.ones((4, 4, 4)), "gloss_map": np.zeros((4, 4, 4))}
+    uniforms = effect_uniforms(masking)
+    uniforms.update({"ambient": np.zeros(3), "light_color": np.ones(3)})
+    per_chunk = max(1, CASE_CHUNK_SAMPLES // len(uv))
+    out = np.empty(cases)
+    for start in range(0, cases, per_chunk):
+        stop = min(cases, start + per_chunk)
+        chunk = {name: np.repeat(values[start:stop], len(uv), axis=0) for name, values in varyings.items()}
+        chunk["uv"] = np.tile(uv, (stop - start, 1))
+        colour = fragment_colour(program, variant, chunk, textures, uniforms)
+        red = np.where(np.isfinite(colour[:, 0]), colour[:, 0], 0.0)
+        out[start:stop] = red.reshape(stop - start, len(uv)).mean(axis=1)
+        if progress:
+            progress()
+    return out
+
+
+def log_errors(reflectance: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.log(np.maximum(reflectance, LOG_FLOOR)) - np.log(np.maximum(truth, LOG_FLOOR))
+
+
+def fit_gain(reflectance: np.ndarray, truth: np.ndarray) -> tuple[float, float, float]:
+    """(gain, RMS log error at gain 1, RMS log error at the gain): the least-squares gain in log space."""
+    err = log_errors(reflectance, truth)
+    log_gain = -float(np.mean(err))
+    return math.exp(log_gain), float(np.sqrt(np.mean(err ** 2))), float(np.sqrt(np.mean((err + log_gain) ** 2)))
+
+
+def reciprocity_error(sweep: np.ndarray, polar_deg=SWEEP_POLAR_DEG) -> float:
+    """RMS over the sweep's swapped pairs of log(R(v, l) / l.z) - log(R(l, v) / v.z); sweep is
+    [view polar, light polar, azimuth]."""
+    cos = np.cos(np.radians(np.asarray(polar_deg, dtype=np.float64)))
+    f = np.log(np.maximum(sweep, LOG_FLOOR)) - np.log(cos)[None, :, None]
+    i, j = np.triu_indices(len(polar_deg), 1)
+    d = f[i, j, :] - f[j, i, :]
+    return float(np.sqrt(np.mean(d ** 2)))
+
+
+def albedos(reflectance: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Directional albedo per view of ALBEDO_VIEWS_DEG from R over albedo_cases()."""
+    return (reflectance * weights).reshape(len(ALBEDO_VIEWS_DEG), -1).sum(axis=1)
+
+
+@dataclass
+class Material:
+    """A ground-truth patch and its truth over the sweep and the albedo quadrature."""
+
+    label: str
+    surface: Surface
+    normal_map: np.ndarray
+    truth_sweep: np.ndarray  # flat, sweep_directions() order
+    truth_albedo: np.ndarray  # per ALBEDO_VIEWS_DEG
+
+
+def material(surface: Surface, label: str, with_albedo: bool = True) -> Material:
+    sweep = truth_sweep(surface).ravel()  # [view polar, light polar, azimuth]: sweep_directions' order
+    truth_albedo = np.zeros(len(ALBEDO_VIEWS_DEG))
+    if with_albedo:
+        for i, polar in enumerate(ALBEDO_VIEWS_DEG):
+            v = direction(polar, 0.0)
+            ls, ws = albedo_lights(v)
+            truth_albedo[i] = float(np.sum(truth_reflectances(surface, [v], ls)[0] * ws))
+    return Material(label, surface, surface.normal_map_texture(), sweep, truth_albedo)
+
+
+def masking_features(views: np.ndarray, lights: np.ndarray) -> np.ndarray:
+    """Per case, the terms of macro_masking's exponent: 1, the tangential product over
+    (v.z + l.z), and -1 / l.z, with the effect's own guards."""
+    vz, lz = views[:, 2], lights[:, 2]
+    tangential = np.sum(views * lights, axis=1) - vz * lz
+    return np.stack([np.ones_like(vz), tangential / np.maximum(vz + lz, 0.01), -1.0 / np.maximum(lz, 0.01)], axis=1)
+
+
+def fit_masking(plain_sweep: np.ndarray, truth: np.ndarray, plain_albedo: np.ndarray | None = None,
+                truth_albedo: np.ndarray | None = None) -> dict[str, float]:
+    """The masking factor's uniforms that best turn plain normal mapping into the truth over the
+    sweep: least squares of log2(truth / plain) on masking_features (exact, as the factor is
+    constant over a patch and multiplies the diffuse term). Given plain normal mapping's R over
+    albedo_cases() and the truth's albedo per view, the bias is then lowered (never raised) until
+    no view's directional albedo exceeds the truth's by more than TARGET_ALBEDO_EXCESS: the log
+    fit weighs the grazing cases of the sweep, the albedo the whole hemisphere."""
+    views, lights = sweep_directions()
+    y = (np.log(np.maximum(truth, LOG_FLOOR)) - np.log(np.maximum(plain_sweep, LOG_FLOOR))) / math.log(2)
+    coefficients, *_ = np.linalg.lstsq(masking_features(views, lights), y, rcond=None)
+    if plain_albedo is not None and truth_albedo is not None:
+        a_views, a_lights, a_weights = albedo_cases()
+        masked = plain_albedo * np.exp2(masking_features(a_views, a_lights) @ coefficients)
+        excess = float(np.max(albedos(masked, a_weights) / truth_albedo))
+        if excess > 1 + TARGET_ALBEDO_EXCESS:
+            # a hair inside the limit, so the rounding below cannot carry it over
+            coefficients[0] -= math.log2(excess / (1 + TARGET_ALBEDO_EXCESS)) + 1e-3
+    return {name: round(float(c), 4) for name, c in zip(MASKING_DEFAULTS, coefficients)}
+
+
+# ----- the report ---------------------------------------------------------------------------------
+
+def counts_of(program: Program) -> dict[str, dict[str, dict]]:
+    out = {}
+    for target in backends.TARGETS:
+        emitted = backends.get_backend(target).emit(program)
+        out[target] = {stage: code.counts.as_dict() for stage, code in emitted.stages.items()}
+    return out
+
+
+def roughness_key(r: float) -> str:
+    return f"{r:g}"
+
+
+def measure(effect, variants: Sequence[Variant] = VARIANTS, roughness: Sequence[float] = ROUGHNESS,
+            runs: int = 5, timing: bool = True, progress: bool | None = None,
+            patch_size: int = PATCH_SIZE, exact_size: tuple[int, int] = (EXACT_WIDTH, EXACT_HEIGHT)) -> dict:
+    """Every figure of the report, as a JSON-ready dict (see the module docstring)."""
+    roughness = list(roughness)
+    headline = HEADLINE_ROUGHNESS if HEADLINE_ROUGHNESS in roughness else roughness[0]
+    steps = len(roughness) + len(variants) * (1 + len(roughness)) + (runs + 1 if timing else 0)
+    bar = Progress(steps, "tradeoff", progress)
+    materials = {}
+    for r in roughness:
+        materials[r] = material(Surface.random(patch_size, r, PATCH_SEED), roughness_key(r))
+        bar.step(f"truth, roughness {r:g}")
+    sweep_views, sweep_lights = sweep_directions()
+    albedo_views, albedo_lights_, albedo_weights = albedo_cases()
+    scene = beach(*exact_size)
+    by_name = {v.name: v for v in variants}
+    reference = by_name.get(REFERENCE) or next(v for v in VARIANTS if v.name == REFERENCE)
+    reference_colours = beach_colours(build_variant(effect, reference), reference, scene, "fp64")
+    rows, programs, sweeps = [], {}, {}
+    for variant in variants:
+        program = build_variant(effect, variant)
+        programs[variant.name] = program
+        colours = beach_colours(program, variant, scene)
+        rms_exact, max_exact = colour_error(colours, reference_colours)
+        sweep_varyings = case_varyings(program, variant, sweep_views, sweep_lights)
+        albedo_varyings = case_varyings(program, variant, albedo_views, albedo_lights_)
+        per_roughness = {}
+        for r in roughness:
+            m = materials[r]
+            reflectance = patch_reflectance(program, variant, m.normal_map, sweep_varyings)
+            sweeps[(variant.name, r)] = reflectance
+            gain, err1, errg = fit_gain(reflectance, m.truth_sweep)
+            albedo_reflectance = patch_reflectance(program, variant, m.normal_map, albedo_varyings,
+                                                   stride=ALBEDO_TEXEL_STRIDE)
+            sweeps[(variant.name, r, "albedo")] = albedo_reflectance
+            albedo = albedos(albedo_reflectance, albedo_weights)
+            per_roughness[roughness_key(r)] = {
+                "rms_log_err_truth": round(err1, 4), "gain": round(gain, 4), "rms_log_err_truth_fitted": round(errg, 4),
+                "albedo": [round(float(a), 4) for a in albedo],
+                "albedo_excess": round(float(np.max(albedo / m.truth_albedo) - 1), 4),
+                "reciprocity_err": round(reciprocity_error(reflectance.reshape(len(SWEEP_POLAR_DEG), len(SWEEP_POLAR_DEG), -1)), 4),
+            }
+            bar.step(f"{variant.name} {r:g}")
+        main = per_roughness[roughness_key(headline)]
+        rows.append({
+            "name": variant.name, "doc": variant.doc, "precision": variant.precision, "guards": variant.guards,
+            "rms_err_exact": round(rms_exact, 5), "max_err_exact": round(max_exact, 5),
+            "rms_log_err_truth": main["rms_log_err_truth"], "rms_log_err_truth_fitted": main["rms_log_err_truth_fitted"],
+            "gain": main["gain"], "albedo_max": round(max(main["albedo"]), 4), "albedo_excess": main["albedo_excess"],
+            "reciprocity_err": main["reciprocity_err"], "per_roughness": per_roughness,
+            "counts": counts_of(program),
+        })
+        bar.step(f"{variant.name} counts")
+    if timing:
+        _measure_frames(effect, rows, programs, variants, runs, bar)
+    else:
+        for row in rows:
+            row["frame_seconds"] = {}
+            row["frame_ratio"] = {t: None for t in backends.TARGETS}
+            row["frame_ratio_reason"] = {t: "timing skipped (--no-timing)" for t in backends.TARGETS}
+    masking_fit = {}
+    if PLAIN in by_name:
+        views, lights = sweep_views, sweep_lights
+        for r in roughness:
+            m = materials[r]
+            coefficients = fit_masking(sweeps[(PLAIN, r)], m.truth_sweep, sweeps[(PLAIN, r, "albedo")], m.truth_albedo)
+            refit = sweeps[(PLAIN, r)] * np.exp2(masking_features(views, lights) @ np.array(list(coefficients.values())))
+            masked_albedo = sweeps[(PLAIN, r, "albedo")] * np.exp2(
+                masking_features(albedo_views, albedo_lights_) @ np.array(list(coefficients.values())))
+            masking_fit[roughness_key(r)] = dict(
+                coefficients, rms_log_err_truth=round(fit_gain(refit, m.truth_sweep)[1], 4),
+                albedo_excess=round(float(np.max(albedos(masked_albedo, albedo_weights) / m.truth_albedo) - 1), 4))
+    report = {
+        "effect": effect.name, "headline_roughness": headline,
+        "patch": {"size": patch_size, "seed": PATCH_SEED, "log_floor": LOG_FLOOR},
+        "sweep": {"polar_deg": list(SWEEP_POLAR_DEG), "relative_azimuth_deg": dict(SWEEP_RELATIVE_AZIMUTH_DEG)},
+        "truth": {roughness_key(r): {"albedo": [round(float(a), 4) for a in materials[r].truth_albedo]}
+                  for r in roughness},
+        "albedo_views_deg": list(ALBEDO_VIEWS_DEG),
+        "masking_defaults": dict(MASKING_DEFAULTS), "masking_fit": masking_fit,
+        "variants": rows,
+    }
+    report["target"] = target_verdict(rows, masking_fit.get(roughness_key(headline)))
+    return report
+
+
+def _measure_frames(effect, rows, programs, variants, runs, bar) -> None:
+    from . import tradeoff_timing as timing
+
+    textures = beach().textures
+    renderers: dict[str, dict[str, object]] = {t: {} for t in timing.TIMED_TARGETS}
+    failures: dict[tuple[str, str], str] = {}
+    for variant in variants:
+        program = programs[variant.name]
+        inputs = timing.frame_inputs(program, textures, effect_uniforms(), variant.scene.light == "directional",
+                                     variant.scene.viewer == "infinite")
+        for target in timing.TIMED_TARGETS:
+            try:
+                emitted = backends.get_backend(target).emit(program)
+                renderers[target][variant.name] = timing.frame_renderer(target, emitted, program, inputs)
+            except Exception as err:  # a driver refusing one variant must not hide the others' figures
+                failures[(variant.name, target)] = compiler.one_line(f"{type(err).__name__}: {err}")
+    bar.step("frames: warm-up")
+    medians = {t: timing.median_times(r, runs) for t, r in renderers.items()}
+    for _ in range(runs):
+        bar.step("frames")
+    for row in rows:
+        row["frame_seconds"], row["frame_ratio"], row["frame_ratio_reason"] = {}, {}, {}
+        for target in backends.TARGETS:
+            seconds = medians.get(target, {}).get(row["name"])
+            base = medians.get(target, {}).get(PLAIN)
+            if seconds is not None and base:
+                row["frame_seconds"][target] = round(seconds, 5)
+                row["frame_ratio"][target] = round(seconds / base, 3)
+            else:
+                row["frame_ratio"][target] = None
+                row["frame_ratio_reason"][target] = failures.get((row["name"], target)) or \
+                    timing.UNTIMED_REASON.get(target, f"plain normal mapping was not timed on {target}")
+
+
+def target_verdict(rows: Sequence[dict], masking_refit: Mapping[str, float] | None = None) -> dict:
+    """Issue 7's target: which variants meet it, measured in this run with the catalog's uniforms;
+    and, apart, whether masking_per_vertex meets it with its uniforms refitted to this very patch
+    (what `--fit` gives a user for their own material: an in-sample figure)."""
+    plain = next((r for r in rows if r["name"] == PLAIN), None)
+    if plain is None:
+        return {"met": None, "reason": f"{PLAIN} was not measured"}
+    limit = plain["rms_log_err_truth"] * TARGET_ERROR_SHARE
+    meeting = [r["name"] for r in rows
+               if r["counts"]["arb"]["fragment"]["total"] <= TARGET_ARB_FRAGMENT
+               and r["rms_log_err_truth"] <= limit and r["albedo_excess"] <= TARGET_ALBEDO_EXCESS]
+    meeting.sort(key=lambda name: next(r["rms_log_err_truth"] for r in rows if r["name"] == name))
+    refit = None
+    masking_row = next((r for r in rows if r["name"] == "masking_per_vertex"), None)
+    if masking_refit is not None and masking_row is not None:
+        refit = {"variant": "masking_per_vertex", "uniforms": {k: masking_refit[k] for k in MASKING_DEFAULTS},
+                 "rms_log_err_truth": masking_refit["rms_log_err_truth"], "albedo_excess": masking_refit["albedo_excess"],
+                 "met": masking_row["counts"]["arb"]["fragment"]["total"] <= TARGET_ARB_FRAGMENT
+                 and masking_refit["rms_log_err_truth"] <= limit and masking_refit["albedo_excess"] <= TARGET_ALBEDO_EXCESS}
+    return {"met": bool(meeting), "variants": meeting, "best": meeting[0] if meeting else None,
+            "with_uniforms_fitted_to_this_patch": refit,
+            "max_arb_fragment": TARGET_ARB_FRAGMENT, "max_rms_log_err_truth": round(limit, 4),
+            "max_albedo_excess": TARGET_ALBEDO_EXCESS}
+
+
+def table_text(report: dict) -> str:
+    head = ("variant", "ARB", "GLSL", "rms_exact", "max_exact", "log_err", "fitted", "gain", "albedo_max",
+            "excess", "recip", "glsl_x", "wgsl_x")
+    lines = [head]
+    for r in report["variants"]:
+        ratio = lambda t: "-" if r["frame_ratio"].get(t) is None else f"{r['frame_ratio'][t]:.2f}"  # noqa: E731
+        lines.append((r["name"], str(r["counts"]["arb"]["fragment"]["total"]), str(r["counts"]["glsl"]["fragment"]["total"]),
+                      f"{r['rms_err_exact']:.4f}", f"{r['max_err_exact']:.3f}", f"{r['rms_log_err_truth']:.3f}",
+                      f"{r['rms_log_err_truth_fitted']:.3f}", f"{r['gain']:.3f}", f"{r['albedo_max']:.3f}",
+                      f"{r['albedo_excess']:+.3f}", f"{r['reciprocity_err']:.3f}", ratio("glsl"), ratio("wgsl")))
+    widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
+    text = [f"{report['effect']}: error against cost; ground truth at RMS slope {report['headline_roughness']:g} "
+            f"(fragment instruction counts; frame ratios over {PLAIN})"]
+    text += ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) for row in lines]
+    t = report["target"]
+    if t.get("met") is None:
+        text.append(f"target: not evaluated ({t['reason']})")
+    else:
+        text.append(f"target (ARB fragment <= {t['max_arb_fragment']}, log error <= {t['max_rms_log_err_truth']:.3f}, "
+                    f"albedo excess <= {t['max_albedo_excess']:.0%}): "
+                    + (f"met by {', '.join(t['variants'])}" if t["met"] else "not met by any variant"))
+        refit = t.get("with_uniforms_fitted_to_this_patch")
+        if refit:
+            text.append(f"  {refit['variant']} with its uniforms fitted to this patch ({', '.join(f'{k} = {v}' for k, v in refit['uniforms'].items())}): "
+                        f"log error {refit['rms_log_err_truth']:.3f}, albedo excess {refit['albedo_excess']:+.3f}: "
+                        + ("meets it (in sample)" if refit["met"] else "misses it"))
+    return "\n".join(text) + "\n"
+
+
+def pareto(points: Sequence[tuple[float, float, str]]) -> list[tuple[float, float, str]]:
+    """The points no other point beats in both cost (x) and error (y), by increasing cost."""
+    front, best = [], math.inf
+    for x, y, name in sorted(points):
+        if y < best:
+            front.append((x, y, name))
+            best = y
+    return front
+
+
+def write_plot(report: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = report["variants"]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    panels = [("ARB fragment instructions", lambda r: r["counts"]["arb"]["fragment"]["total"]),
+              ("GLSL frame time / plain normal mapping (1024x1024, llvmpipe)", lambda r: r["frame_ratio"].get("glsl"))]
+    for ax, (label, cost) in zip(axes, panels):
+        points = [(cost(r), r["rms_log_err_truth"], r["name"]) for r in rows if cost(r) is not None]
+        for x, y, name in points:
+            ax.scatter([x], [y], color="tab:blue", s=18)
+            ax.annotate(name, (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        front = pareto(points)
+        if front:
+            ax.plot([p[0] for p in front], [p[1] for p in front], color="tab:red", marker="o", lw=1.2,
+                    label="Pareto front")
+            ax.legend(loc="upper right")
+        ax.set_xlabel(label)
+        ax.set_ylabel(f"RMS log error against the ground truth (RMS slope {report['headline_roughness']:g})")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{report['effect']}: error against cost")
+    fig.tight_layout()
+    staging = Path(path).with_name(f".{Path(path).name}.partial.png")
+    fig.savefig(staging, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    staging.replace(path)
+
+
+# ----- the command --------------------------------------------------------------------------------
+
+def add_arguments(parser) -> None:
+    parser.add_argument("effect", help="the effect file (the flagship: examples/view_dependent_bump.py)")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("--plot", metavar="PNG", help="also write error against cost as a PNG")
+    parser.add_argument("--runs", type=int, default=5, help="timed frames per variant and target (median; default 5)")
+    parser.add_argument("--no-timing", action="store_true", help="skip the frame timing (deterministic output)")
+    parser.add_argument("--variants", help="comma-separated variant names (default: all)")
+    parser.add_argument("--fit", action="store_true",
+                        help="only fit each variant's gain (and the masking factor) to a material's ground truth")
+    parser.add_argument("--roughness", type=float, help="--fit: a random sand patch of this RMS slope")
+    parser.add_argument("--height-map", metavar="NPZ", help="--fit: a periodic height field, array `height` in texels")
+    parser.add_argument("--seed", type=int, default=PATCH_SEED, help="--fit: seed of the random patch")
+
+
+def _selected(spec: str | None) -> list[Variant]:
+    if not spec:
+        return list(VARIANTS)
+    names = [n.strip() for n in spec.split(",") if n.strip()]
+    known = {v.name: v for v in VARIANTS}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise compiler.UserError(f"--variants: unknown {', '.join(unknown)}; accepted: {', '.join(known)}")
+    return [known[n] for n in names]
+
+
+def load_height_map(path: str) -> Surface:
+    try:
+        with np.load(path) as data:
+            if "height" not in data:
+                raise compiler.UserError(f"{path}: no array `height`; it holds: {', '.join(data.files) or 'nothing'}")
+            height = np.asarray(data["height"], dtype=np.float64)
+    except (OSError, ValueError) as err:
+        raise compiler.UserError(f"{path}: not a readable npz file ({err})") from None
+    if height.ndim != 2 or min(height.shape) < 8 or not np.isfinite(height).all():
+        raise compiler.UserError(f"{path}: height must be a finite 2-D array at least 8x8, got shape {height.shape}")
+    return Surface(height)
+
+
+def fit_report(effect, variants: Sequence[Variant], surface: Surface, label: str) -> dict:
+    """Each variant's best gain for one material, and the masking factor's uniforms for it."""
+    m = material(surface, label)
+    views, lights = sweep_directions()
+    out = {"material": label, "rms_slope": round(surface.rms_slope, 4), "variants": []}
+    plain_sweep = plain_albedo = None
+    for variant in variants:
+        program = build_variant(effect, variant)
+        reflectance = patch_reflectance(program, variant, m.normal_map, case_varyings(program, variant, views, lights))
+        if variant.name == PLAIN:
+            plain_sweep = reflectance
+            a_views, a_lights, _weights = albedo_cases()
+            plain_albedo = patch_reflectance(program, variant, m.normal_map,
+                                             case_varyings(program, variant, a_views, a_lights), stride=ALBEDO_TEXEL_STRIDE)
+        gain, err1, errg = fit_gain(reflectance, m.truth_sweep)
+        out["variants"].append({"name": variant.name, "gain": round(gain, 4), "rms_log_err_truth": round(err1, 4),
+                                "rms_log_err_truth_fitted": round(errg, 4)})
+    if plain_sweep is not None:
+        out["masking"] = fit_masking(plain_sweep, m.truth_sweep, plain_albedo, m.truth_albedo)
+    return out
+
+
+def run(args) -> int:
+    effect = compiler.load_effect(args.effect)
+    variants = _selected(args.variants)
+    if args.runs < 1:
+        raise compiler.UserError(f"--runs {args.runs}: must be at least 1")
+    if args.fit:
+        if (args.roughness is None) == (args.height_map is None):
+            raise compiler.UserError("--fit needs exactly one of --roughness R or --height-map FILE.npz")
+        if args.roughness is not None:
+            if not 0 < args.roughness <= 2:
+                raise compiler.UserError(f"--roughness {args.roughness}: accepted is an RMS slope in (0, 2]")
+            surface, label = Surface.random(PATCH_SIZE, args.roughness, args.seed), f"random, RMS slope {args.roughness:g}"
+        else:
+            surface, label = load_height_map(args.height_map), args.height_map
+        result = fit_report(effect, variants if args.variants else list(VARIANTS), surface, label)
+        if args.json:
+            print(json.dumps(result, indent=2, sort_keys=False))
+        else:
+            print(f"{result['material']} (measured RMS slope {result['rms_slope']:g})")
+            for v in result["variants"]:
+                print(f"  {v['name']:22s} gain {v['gain']:.4f}  log error {v['rms_log_err_truth']:.4f} -> "
+                      f"{v['rms_log_err_truth_fitted']:.4f}")
+            if "masking" in result:
+                print("  masking uniforms: " + ", ".join(f"{k} = {v}" for k, v in result["masking"].items()))
+        return 0
+    started = time.monotonic()
+    with warnings.catch_warnings():
+        # note_fp16's 1e5 m sun overflows half precision: the report shows it as that variant's error
+        warnings.simplefilter("ignore", RuntimeWarning)
+        report = measure(effect, variants, runs=args.runs, timing=not args.no_timing)
+    if args.plot:
+        write_plot(report, args.plot)
+    print(json.dumps(report, indent=2) if args.json else table_text(report), end="\n" if args.json else "")
+    print(f"shadeonce tradeoff: {len(variants)} variants in {time.monotonic() - started:.0f} s", file=sys.stderr)
+    return 0
