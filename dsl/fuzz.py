@@ -3,8 +3,8 @@
 A recipe is a list of steps of plain integers (so hypothesis can shrink it); `recipe_effect` turns
 it into an Effect whose fragment stage traces values from varyings, uniforms, constants and a
 texture through every op of dsl.ops.OPS (values are reused, so programs are DAGs, not trees).
-`random_inputs` gives in-domain inputs for it. The builder is a copy of the one in
-tests/test_passes.py, widened to every op (rcp, bool selects, texture levels, derivatives).
+`random_inputs` gives in-domain inputs for it. The passes' property tests (tests/test_passes.py)
+and the differential fuzzer (tests/test_fuzz.py, benchmarks/fuzz.py) both draw from it.
 """
 from __future__ import annotations
 

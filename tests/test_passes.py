@@ -8,7 +8,6 @@ Each pass must keep the fp64 results wherever the original program computes only
 """
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -17,9 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dsl
-from dsl import (Effect, FragmentStage, abs_, clamp, cos, cross, dFdx, dFdy, dot, exp2, floor, fract, length, log2,
-                 mat3, mat4, max_, min_, mix, normalize, pow_, reflect, rsqrt, saturate, select, sign, sin,
-                 smoothstep, sqrt, step, texture, texture_bias, texture_lod, vec2, vec3, vec4)
+from dsl import (Effect, FragmentStage, abs_, cos, dot, exp2, log2, mat4, normalize, pow_, saturate, sin, sqrt,
+                 texture, vec2, vec3, vec4)
+from dsl import fuzz
 from dsl import ops as ops_table
 from dsl.host import prepare_inputs, user_input_names
 from dsl.interp import evaluate, evaluate_node_values
@@ -27,141 +26,18 @@ from dsl.ir import Node, const, topological, use_counts, validate
 from dsl.passes import dce, fold, optimize, simplify, specialize
 from dsl.pipeline import build
 from dsl.scene import Scene, SceneError
-from dsl.types import FLOAT, VEC2, VEC3
+from dsl.types import VEC2
 
-# ----- random programs ------------------------------------------------------------------------
+# ----- random programs: dsl/fuzz.py's recipes, shared with the differential fuzzer --------------
 
-SIZES = (1, 2, 3, 4)
-CTOR = {1: lambda *p: p[0], 2: vec2, 3: vec3, 4: vec4}
-CONSTANTS = [0.0, 1.0, -1.0, 2.0, 0.5, 0.25, 3.0, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0),
-             (0.0, 0.0, 0.0, 1.0), (0.0, 2.0, 0.0), (1.0, 1.0, 1.0, 1.0), (0.5, 0.0)]
-UNARY = {"abs": abs_, "sign": sign, "sqrt": sqrt, "rsqrt": rsqrt, "exp2": exp2, "log2": log2, "sin": sin,
-         "cos": cos, "floor": floor, "fract": fract, "saturate": saturate, "neg": lambda x: -x}
-BINARY = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b,
-          "div": lambda a, b: a / b, "min": min_, "max": max_, "pow": pow_, "step": step}
-TERNARY = {"clamp": clamp, "mix": mix, "smoothstep": smoothstep}
-COMPARE = {"lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, b: a > b,
-           "ge": lambda a, b: a >= b, "eq": dsl.equal, "ne": dsl.not_equal}
-KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot", "cross", "normalize", "length",
-         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const"])
-
-Step = st.tuples(st.sampled_from(KINDS), st.integers(0, 2 ** 16), st.integers(0, 2 ** 16),
-                 st.integers(0, 2 ** 16), st.integers(0, 2 ** 16))
-Recipe = st.lists(Step, min_size=3, max_size=30)
-
-
-class Builder:
-    """Turns a recipe (plain integers, so hypothesis can shrink it) into well-typed traced values."""
-
-    def __init__(self, f: FragmentStage):
-        self.values = [f.varying("a1", float), f.varying("a2", vec2), f.varying("a3", vec3),
-                       f.varying("a4", vec4), f.uniform("s", float), f.uniform("k", float),
-                       f.uniform("u3", vec3)]
-        self.bools = []
-        self.m3 = f.uniform("m3", mat3)
-        self.m4 = f.uniform("m4", mat4)
-        self.tex = f.texture("tex")
-
-    def of_size(self, size: int, pick: int):
-        candidates = [v for v in self.values if v.type.size == size]
-        return candidates[pick % len(candidates)]
-
-    def any(self, pick: int):
-        return self.values[pick % len(self.values)]
-
-    def partner(self, a, pick: int):
-        """An operand that broadcasts with a: the same size, or (every third pick) a float."""
-        return self.of_size(1 if pick % 3 == 0 else a.type.size, pick // 3)
-
-    def step(self, kind: str, p0: int, p1: int, p2: int, p3: int) -> None:
-        a = self.any(p0)
-        size = a.type.size
-        vectors = [v for v in self.values if v.type.size > 1]
-        if kind == "unary":
-            value = list(UNARY.values())[p1 % len(UNARY)](a)
-        elif kind == "binary":
-            b = self.partner(a, p2)
-            first, second = (a, b) if p3 % 2 else (b, a)
-            value = list(BINARY.values())[p1 % len(BINARY)](first, second)
-        elif kind == "ternary":
-            value = list(TERNARY.values())[p1 % len(TERNARY)](self.partner(a, p3), self.partner(a, p2), a)
-        elif kind == "compare":
-            self.bools.append(list(COMPARE.values())[p1 % len(COMPARE)](a, self.partner(a, p2)))
-            return
-        elif kind == "select":
-            conds = [c for c in self.bools if c.type.size in (1, size)]
-            cond = conds[p1 % len(conds)] if conds else a > self.partner(a, p1)
-            value = select(cond, a, self.partner(a, p2) if cond.type.size == size else self.of_size(size, p2))
-        elif kind in ("dot", "reflect", "normalize", "length"):
-            v = vectors[p0 % len(vectors)]
-            w = self.of_size(v.type.size, p1)
-            value = {"dot": lambda: dot(v, w), "reflect": lambda: reflect(v, normalize(w)),
-                     "normalize": lambda: normalize(v), "length": lambda: length(v)}[kind]()
-        elif kind == "cross":
-            value = cross(self.of_size(3, p0), self.of_size(3, p1))
-        elif kind == "swizzle":
-            v = vectors[p0 % len(vectors)]
-            count = p1 % 4 + 1
-            letters = ("xyzw", "rgba", "stpq")[p3 % 3]
-            name = "".join(letters[(p2 >> (2 * i)) % v.type.size] for i in range(count))
-            value = getattr(v, name)
-        elif kind == "construct":
-            target = p1 % 3 + 2
-            parts, left, pick = [], target, p2
-            while left:
-                width = min(left, pick % 3 + 1)
-                parts.append(self.of_size(width, pick // 3))
-                left -= width
-                pick = pick // 7 + p3
-            value = CTOR[target](*parts)
-        elif kind == "matmul":
-            value = self.m3 * self.of_size(3, p1) if p0 % 2 else self.m4 * self.of_size(4, p1)
-        elif kind == "texture":
-            uv = self.of_size(2, p1)
-            level = self.of_size(1, p2)
-            value = (texture(self.tex, uv), texture_lod(self.tex, uv, level),
-                     texture_bias(self.tex, uv, level))[p3 % 3]
-            if p0 % 2:
-                value = value.xyz
-        elif kind == "derivative":
-            value = (dFdx, dFdy)[p1 % 2](a)
-        else:
-            c = CONSTANTS[p1 % len(CONSTANTS)]
-            value = CTOR[len(c)](*c) if isinstance(c, tuple) else dsl.trace.lift(c)
-        self.values.append(value)
-
-
-def as_vec4(v):
-    return {1: lambda: vec4(v), 2: lambda: vec4(v, v.yx), 3: lambda: vec4(v, 1.0), 4: lambda: v}[v.type.size]()
-
-
-def recipe_effect(recipe) -> Effect:
-    def vertex(v, scene):
-        v.position(vec4(v.attribute("position", vec3), 1.0))
-        for name, value_type in (("a1", float), ("a2", vec2), ("a3", vec3), ("a4", vec4)):
-            v.out(name, v.attribute("attr_" + name, value_type))
-
-    def fragment(f, scene):
-        b = Builder(f)
-        for step in recipe:
-            b.step(*step)
-        f.out("color", as_vec4(b.values[-1]))
-        f.out("extra", as_vec4(b.any(recipe[0][4])))
-
-    return Effect("random", vertex, fragment)
+Recipe = fuzz.recipes
 
 
 N = 64  # whole 2x2 quads, for derivatives and implicit levels of detail
 
 
 def random_inputs(seed: int) -> dict:
-    rng = np.random.default_rng(seed)
-    return {
-        "a1": rng.uniform(-2, 2, N), "a2": rng.uniform(-2, 2, (N, 2)), "a3": rng.uniform(-2, 2, (N, 3)),
-        "a4": rng.uniform(-2, 2, (N, 4)), "s": np.array(rng.uniform(-2, 2)), "k": np.array(0.0),
-        "u3": rng.uniform(-2, 2, 3), "m3": rng.uniform(-1, 1, (3, 3)), "m4": rng.uniform(-1, 1, (4, 4)),
-        "tex": rng.uniform(0, 1, (4, 4, 4)),
-    }
+    return fuzz.random_inputs(seed, N)
 
 
 def finite_everywhere(stage, inputs) -> np.ndarray:
@@ -237,13 +113,13 @@ def test_passes_keep_results_on_a_fixed_sweep(batch):
     """Hypothesis favours small examples; this sweep adds 50 long recipes per batch, the same every run."""
     rng = np.random.default_rng(batch)
     for i in range(50):
-        recipe = [(KINDS[rng.integers(len(KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
+        recipe = [(fuzz.KINDS[rng.integers(len(fuzz.KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
                   for _ in range(rng.integers(8, 30))]
         check_recipe(recipe, int(rng.integers(2 ** 32)), K_VALUES[i % len(K_VALUES)])
 
 
 def check_recipe(recipe, seed, k):
-    program = recipe_effect(recipe).trace()
+    program = fuzz.recipe_effect(recipe).trace()
     validate(program)
     given = random_inputs(seed)
     given["k"] = np.array(k)
@@ -270,24 +146,24 @@ def check_recipe(recipe, seed, k):
 def test_random_graphs_are_dags():
     """The recipe builder reuses values, so the property test sees shared nodes, not only trees."""
     recipe = [("binary", 7, 0, 0, 1), ("binary", 7, 2, 1, 1), ("normalize", 2, 0, 0, 0), ("dot", 9, 9, 0, 0)]
-    program = recipe_effect(recipe).trace()
+    program = fuzz.recipe_effect(recipe).trace()
     counts = use_counts(program.fragment)
     shared = [n for n in program.fragment.nodes() if not n.is_input and counts[id(n)] > 1]
     assert shared, dsl.program_text(program)
 
 
 def test_property_builder_covers_the_float_ops():
-    """Every float op of the table (but the internal rcp) is reachable from the recipe builder."""
+    """Every float op of the table is reachable from the recipe builder."""
     seen = set()
-    for kind in set(KINDS):
+    for kind in set(fuzz.KINDS):
         for p1 in range(16):
             for p3 in range(3):
                 f = FragmentStage()
-                b = Builder(f)
+                b = fuzz.Builder(f)
                 b.step(kind, p1, p1, p1 + 1, p3)
                 b.step("select", p1, 0, 1, 0)
                 seen |= {n.op for n in topological([v.node for v in b.values + b.bools])}
-    wanted = set(ops_table.OPS) - {"rcp", "input", "const"}
+    wanted = set(ops_table.OPS) - {"input", "const"}
     assert wanted <= seen, sorted(wanted - seen)
 
 
