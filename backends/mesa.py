@@ -2,9 +2,8 @@
 
 Assembles `!!ARBvp1.0` / `!!ARBfp1.0` text with glProgramStringARB (an error comes back as Mesa's
 message with its position turned into a line number), reads the counts Mesa reports with
-glGetProgramivARB, and runs a fragment program: one point per sample, each pixel of a tiny
-RGBA32F framebuffer, with that sample's fragment.texcoord[i] values, program.local values set
-and textures uploaded as GL_RGBA32F with GL_LINEAR filtering and GL_REPEAT wrapping.
+glGetProgramivARB, and the native limits. Running programs is backends/run_gl.py's
+(run_arb_fragment), which uses this module's context and assembler.
 
 PYOPENGL_PLATFORM must be "osmesa" before PyOpenGL is first imported; this module sets it
 when nothing else has chosen a platform, and refuses loudly if another platform was chosen.
@@ -17,9 +16,7 @@ import re
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
-
-import numpy as np
+from typing import Mapping
 
 from .common import ToolMissing, ValidationError
 
@@ -191,80 +188,3 @@ def native_limits(kind: str) -> dict[str, int]:
         limits.update(_query(ctx, target, _FRAGMENT_LIMIT_NAMES))
     return limits
 
-
-def run_fragment(text: str, texcoords: Mapping[int, np.ndarray], locals_: Mapping[int, Sequence[float]],
-                 textures: Mapping[int, np.ndarray], filename: str = "<arb>") -> np.ndarray:
-    """Run an ARB fragment program on N samples; returns result.color as an (N, 4) float array.
-
-    texcoords: unit -> (N, k) values of fragment.texcoord[unit]; locals_: index -> 4 floats of
-    program.local[index]; textures: unit -> (H, W, 4) texels (row i is v = (i + 0.5) / H).
-    """
-    ctx = context()
-    GL, fp = ctx.GL, ctx.fp
-    n = max((len(np.asarray(v)) for v in texcoords.values()), default=1)
-    width = min(n, 64)
-    height = -(-n // width)
-    program, _info = assemble(text, filename)
-    fbo = GL.glGenFramebuffers(1)
-    colour = GL.glGenRenderbuffers(1)
-    names = []
-    try:
-        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, colour)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA32F, width, height)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, colour)
-        if GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) != GL.GL_FRAMEBUFFER_COMPLETE:
-            raise ValidationError("Mesa: the RGBA32F framebuffer is incomplete")
-        GL.glViewport(0, 0, width, height)
-        GL.glClampColor(GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_FALSE)
-        GL.glClampColor(GL.GL_CLAMP_READ_COLOR, GL.GL_FALSE)
-        GL.glDisable(GL.GL_DEPTH_TEST)
-        GL.glDisable(GL.GL_BLEND)
-        GL.glDisable(GL.GL_DITHER)
-        GL.glClearColor(0, 0, 0, 0)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
-        GL.glMatrixMode(GL.GL_PROJECTION)
-        GL.glLoadIdentity()
-        GL.glMatrixMode(GL.GL_MODELVIEW)
-        GL.glLoadIdentity()
-        for unit, texels in sorted(textures.items()):
-            texels = np.ascontiguousarray(texels, dtype=np.float32)
-            name = GL.glGenTextures(1)
-            names.append(name)
-            GL.glActiveTexture(GL.GL_TEXTURE0 + unit)
-            GL.glBindTexture(GL.GL_TEXTURE_2D, name)
-            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR)
-            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR)
-            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_WRAP_S, GL.GL_REPEAT)
-            GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_WRAP_T, GL.GL_REPEAT)
-            GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA32F, texels.shape[1], texels.shape[0], 0, GL.GL_RGBA,
-                            GL.GL_FLOAT, texels)
-        GL.glActiveTexture(GL.GL_TEXTURE0)
-        fp.glBindProgramARB(fp.GL_FRAGMENT_PROGRAM_ARB, program)
-        for index, value in sorted(locals_.items()):
-            x, y, z, w = (float(c) for c in value)
-            fp.glProgramLocalParameter4fARB(fp.GL_FRAGMENT_PROGRAM_ARB, index, x, y, z, w)
-        GL.glEnable(fp.GL_FRAGMENT_PROGRAM_ARB)
-        coords = {unit: np.asarray(v, dtype=np.float64).reshape(n, -1) for unit, v in texcoords.items()}
-        GL.glBegin(GL.GL_POINTS)
-        for i in range(n):
-            for unit, values in coords.items():
-                row = list(values[i]) + [0.0] * (4 - values.shape[1])
-                if values.shape[1] < 4:
-                    row[3] = 1.0
-                GL.glMultiTexCoord4f(GL.GL_TEXTURE0 + unit, *row[:4])
-            px, py = i % width, i // width
-            GL.glVertex2f((px + 0.5) / width * 2 - 1, (py + 0.5) / height * 2 - 1)
-        GL.glEnd()
-        GL.glFinish()
-        pixels = GL.glReadPixels(0, 0, width, height, GL.GL_RGBA, GL.GL_FLOAT)
-        out = np.asarray(pixels, dtype=np.float64).reshape(height, width, 4).reshape(-1, 4)[:n]
-        return out
-    finally:
-        GL.glDisable(fp.GL_FRAGMENT_PROGRAM_ARB)
-        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
-        GL.glDeleteFramebuffers(1, [fbo])
-        GL.glDeleteRenderbuffers(1, [colour])
-        if names:
-            GL.glDeleteTextures(names)
-        fp.glDeleteProgramsARB(1, [program])

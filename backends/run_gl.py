@@ -137,6 +137,48 @@ class _Target:
         GL.glDeleteRenderbuffers(1, [self.colour])
 
 
+def points_target(GL, n: int) -> _Target:
+    """A target with a pixel for each of n samples, up to POINTS_WIDTH x POINTS_HEIGHT per draw."""
+    return _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)))
+
+
+def draw_points(GL, target: _Target, n: int, bind_batch) -> np.ndarray:
+    """The n samples as 1-pixel points, as many per draw as the target has pixels;
+    bind_batch(start, stop) binds one batch's vertex data. Returns the (n, 4) colours."""
+    out = np.empty((n, 4))
+    for start, stop in batches(n, target.width * target.height):
+        bind_batch(start, stop)
+        target.clear()
+        GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
+        out[start:stop] = target.read()[:stop - start]
+    return out
+
+
+class _SampleAttributes:
+    """Vertex attribute 0 is each point's pixel centre, attributes 1.. the samples' varyings
+    (`columns`, (n, k) arrays), uploaded one batch at a time."""
+
+    def __init__(self, GL, target: _Target, columns: Sequence[np.ndarray]):
+        self.GL, self.target, self.columns = GL, target, columns
+        self.buffers: list[int] = []
+
+    def _delete(self) -> None:
+        for b in self.buffers:
+            self.GL.glDeleteBuffers(1, [b])
+        self.buffers = []
+
+    def bind(self, start: int, stop: int) -> None:
+        self._delete()
+        self.buffers = [_attribute_buffer(self.GL, 0, pixel_centres(stop - start, self.target.width,
+                                                                    self.target.height))]
+        self.buffers += [_attribute_buffer(self.GL, i + 1, c[start:stop]) for i, c in enumerate(self.columns)]
+
+    def close(self) -> None:
+        for i in range(len(self.columns) + 1):
+            self.GL.glDisableVertexAttribArray(i)
+        self._delete()
+
+
 def upload_texture(GL, unit: int, texture: TextureData) -> int:
     """GL_RGBA32F texture on `unit` with the interpreter's sampling rules; returns its name."""
     name = GL.glGenTextures(1)
@@ -265,30 +307,17 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
     GL = ctx.GL
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     program = link(GL, passthrough_vertex_glsl(varyings), fragment_text, filenames=("passthrough.vert", filename))
-    width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
-    target = _Target(GL, width, height)
-    buffers, textures = [], []
-    out = np.empty((n, 4))
+    target = points_target(GL, n)
+    columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
+    attributes = _SampleAttributes(GL, target, columns)
+    textures = []
     try:
         GL.glUseProgram(program)
         set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
         textures = _textures(GL, program, bindings["textures"], inputs, mipmapped)
-        columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
-        per_draw = width * height
-        for start, stop in batches(n, per_draw):
-            for b in buffers:
-                GL.glDeleteBuffers(1, [b])
-            buffers = [_attribute_buffer(GL, 0, pixel_centres(stop - start, width, height))]
-            buffers += [_attribute_buffer(GL, i + 1, c[start:stop]) for i, c in enumerate(columns)]
-            target.clear()
-            GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
-            out[start:stop] = target.read()[:stop - start]
-        return out
+        return draw_points(GL, target, n, attributes.bind)
     finally:
-        for i in range(len(varyings) + 1):
-            GL.glDisableVertexAttribArray(i)
-        for b in buffers:
-            GL.glDeleteBuffers(1, [b])
+        attributes.close()
         if textures:
             GL.glDeleteTextures(textures)
         GL.glUseProgram(0)
@@ -338,15 +367,13 @@ def run_arb_fragment(text: str, texcoords: Mapping[int, np.ndarray], locals_: Ma
                      textures: Mapping[int, TextureData], n: int, filename: str = "shader.fp") -> np.ndarray:
     """An ARB fragment program on n samples, through backends/mesa.py's context and assembler:
     fragment.texcoord[unit] from `texcoords` ((n, k) arrays), program.local[i] from `locals_`,
-    texture[unit] from `textures`. Like mesa.run_fragment, but the points go in vertex arrays,
-    batched, so 100,000 samples take a fraction of a second. Returns (n, 4) float64."""
+    texture[unit] from `textures`. The points go in vertex arrays, batched, so 100,000 samples
+    take a fraction of a second. Returns (n, 4) float64."""
     ctx = mesa.context()
     GL, fp = ctx.GL, ctx.fp
     program, _info = mesa.assemble(text, filename)
-    width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
-    target = _Target(GL, width, height)
+    target = points_target(GL, n)
     names = []
-    out = np.empty((n, 4))
     try:
         GL.glClampColor(GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_FALSE)
         GL.glClampColor(GL.GL_CLAMP_READ_COLOR, GL.GL_FALSE)
@@ -376,19 +403,18 @@ def run_arb_fragment(text: str, texcoords: Mapping[int, np.ndarray], locals_: Ma
             coords[unit] = full
         GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
         GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
-        for start, stop in batches(n, width * height):
-            positions = pixel_centres(stop - start, width, height)
-            GL.glVertexPointer(2, GL.GL_FLOAT, 0, positions)
-            chunks = {}
+        arrays = []  # client arrays must outlive the draw that reads them
+
+        def bind_batch(start: int, stop: int) -> None:
+            arrays[:] = [pixel_centres(stop - start, target.width, target.height)]
+            GL.glVertexPointer(2, GL.GL_FLOAT, 0, arrays[0])
             for unit, full in coords.items():
-                chunks[unit] = np.ascontiguousarray(full[start:stop])
+                arrays.append(np.ascontiguousarray(full[start:stop]))
                 GL.glClientActiveTexture(GL.GL_TEXTURE0 + unit)
                 GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
-                GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, chunks[unit])
-            target.clear()
-            GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
-            out[start:stop] = target.read()[:stop - start]
-        return out
+                GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, arrays[-1])
+
+        return draw_points(GL, target, n, bind_batch)
     finally:
         for unit in texcoords:
             GL.glClientActiveTexture(GL.GL_TEXTURE0 + unit)
@@ -472,10 +498,10 @@ def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dic
         log = GL.glGetProgramInfoLog(program).decode(errors="replace")
         GL.glDeleteProgram(program)
         raise ValidationError(f"passthrough.vert + {filename}: Mesa's SPIR-V linker: {' '.join(log.split())}")
-    width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
-    target = _Target(GL, width, height)
-    buffers, names, ubos = [], [], []
-    out = np.empty((n, 4))
+    target = points_target(GL, n)
+    columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
+    attributes = _SampleAttributes(GL, target, columns)
+    names, ubos = [], []
     try:
         GL.glUseProgram(program)
         for binding, data in sorted(uniform_blocks.items()):
@@ -486,20 +512,10 @@ def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dic
             GL.glBindBufferBase(GL.GL_UNIFORM_BUFFER, binding, ubo)
         names = [upload_texture(GL, unit, tex) for unit, tex in sorted(textures.items())]
         GL.glActiveTexture(GL.GL_TEXTURE0)
-        columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
-        for start, stop in batches(n, width * height):
-            for b in buffers:
-                GL.glDeleteBuffers(1, [b])
-            buffers = [_attribute_buffer(GL, 0, pixel_centres(stop - start, width, height))]
-            buffers += [_attribute_buffer(GL, i + 1, c[start:stop]) for i, c in enumerate(columns)]
-            target.clear()
-            GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
-            out[start:stop] = target.read()[:stop - start]
-        return out
+        return draw_points(GL, target, n, attributes.bind)
     finally:
-        for i in range(len(varyings) + 1):
-            GL.glDisableVertexAttribArray(i)
-        for b in buffers + ubos:
+        attributes.close()
+        for b in ubos:
             GL.glDeleteBuffers(1, [b])
         if names:
             GL.glDeleteTextures(names)

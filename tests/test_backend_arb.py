@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from backends import arb_lower as L
-from backends import mesa
+from backends import mesa, run_gl
 from backends.arb import ArbBackend, BACKEND, fill_locals
 from backends.common import BackendError, ValidationError
 from dsl import (Effect, abs_, clamp, dFdx, dot, length, mix, normalize, reflect, saturate, select, sign,
                  smoothstep, sqrt, texture, texture_lod, vec2, vec3, vec4)
-from dsl.interp import evaluate
+from dsl.interp import TextureData, evaluate, mipmapped_textures
 from dsl.ir import Output, Stage, input_node
 from dsl.passes.rewrite import Rewriter
 from dsl.pipeline import build
@@ -202,9 +202,11 @@ def run_on_mesa(program, emitted, n: int = 256):
     code = emitted.stages["fragment"]
     index = lambda binding: int(re.search(r"\[(\d+)\]", binding).group(1))  # noqa: E731
     texcoords = {index(x["binding"]): inputs[x["name"]] for x in code.bindings["inputs"]}
-    textures = {index(t["binding"]): inputs[t["name"]] for t in code.bindings["textures"]}
+    mipmapped = mipmapped_textures(stage)
+    textures = {index(t["binding"]): TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped)
+                for t in code.bindings["textures"]}
     uniforms = {n_.attr[1]: inputs[n_.attr[1]] for n_ in stage.inputs_of("uniform")}
-    got = mesa.run_fragment(code.text, texcoords, fill_locals(code.bindings, uniforms), textures)
+    got = run_gl.run_arb_fragment(code.text, texcoords, fill_locals(code.bindings, uniforms), textures, n)
     return got, want
 
 
