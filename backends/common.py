@@ -222,3 +222,35 @@ def uniform_block_bytes(members) -> bytes:
             flat = value.reshape(-1)
             data[at:at + flat.size] = flat
     return data.tobytes()
+
+
+# ----- wgpu on lavapipe -------------------------------------------------------------------------
+
+_WGPU_DEVICES: dict = {}
+
+
+def wgpu_device(features: tuple[str, ...] = ()):
+    """A wgpu device on the CPU adapter (lavapipe) with these features, made once per feature set:
+    creating one takes most of a second. wgpu needs XDG_RUNTIME_DIR; a private folder is made
+    when it is unset."""
+    device = _WGPU_DEVICES.get(features)
+    if device is not None:
+        return device
+    if not os.environ.get("XDG_RUNTIME_DIR"):
+        runtime = os.path.join(tempfile.gettempdir(), f"shadeonce-xdg-{os.getuid()}")
+        os.makedirs(runtime, mode=0o700, exist_ok=True)
+        os.environ["XDG_RUNTIME_DIR"] = runtime
+    try:
+        import wgpu
+
+        adapter = wgpu.gpu.request_adapter_sync(power_preference="low-power")
+    except Exception as err:
+        raise ToolMissing(f"wgpu found no adapter ({err}); the setup installs PyPI wgpu and Debian "
+                          f"mesa-vulkan-drivers (lavapipe)") from None
+    missing = [f for f in features if f not in adapter.features]
+    if missing:
+        raise ToolMissing(f"the wgpu adapter {adapter.info.get('device', '?')} lacks {', '.join(missing)}; "
+                          f"lavapipe (Debian mesa-vulkan-drivers) has it")
+    device = adapter.request_device_sync(required_features=list(features))
+    _WGPU_DEVICES[features] = device
+    return device

@@ -18,15 +18,13 @@ through GL_ARB_gl_spirv instead, backends/run_gl.py).
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from dsl.interp import TextureData
 
-from .common import ToolMissing, ValidationError, uniform_block_bytes
+from .common import ValidationError, uniform_block_bytes, wgpu_device
 
 POINTS_WIDTH = 512
 POINTS_HEIGHT = 256
@@ -39,29 +37,9 @@ class DriverUnavailable(RuntimeError):
     """The driver cannot run this code at all (not a numeric disagreement): names why."""
 
 
-_DEVICE = None
-
-
 def device():
-    """A wgpu device on lavapipe with float32 textures filterable, made once."""
-    global _DEVICE
-    if _DEVICE is None:
-        if not os.environ.get("XDG_RUNTIME_DIR"):
-            runtime = os.path.join(tempfile.gettempdir(), f"shadeonce-xdg-{os.getuid()}")
-            os.makedirs(runtime, mode=0o700, exist_ok=True)
-            os.environ["XDG_RUNTIME_DIR"] = runtime
-        try:
-            import wgpu
-
-            adapter = wgpu.gpu.request_adapter_sync(power_preference="low-power")
-        except Exception as err:
-            raise ToolMissing(f"wgpu found no adapter ({err}); the setup installs PyPI wgpu and Debian "
-                              f"mesa-vulkan-drivers (lavapipe)") from None
-        if "float32-filterable" not in adapter.features:
-            raise ToolMissing(f"the wgpu adapter {adapter.info.get('device', '?')} cannot filter rgba32float "
-                              f"textures; lavapipe (Debian mesa-vulkan-drivers) can")
-        _DEVICE = adapter.request_device_sync(required_features=["float32-filterable"])
-    return _DEVICE
+    """A wgpu device on lavapipe with float32 textures filterable (the interpreter filters them)."""
+    return wgpu_device(("float32-filterable",))
 
 
 def driver_name() -> str:

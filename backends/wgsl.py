@@ -8,15 +8,13 @@ render pipeline, so that entry points, vertex buffers and the stage interface ar
 """
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 
 from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import Emitted, StageCode, ToolMissing, ValidationError
+from .common import Emitted, StageCode, ValidationError, wgpu_device
 
 KEYWORDS = """
 alias break case const const_assert continue continuing default diagnostic discard else enable false fn for
@@ -215,27 +213,12 @@ class WGSLBackend:
 
 _SIZE = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
 _FORMAT = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
-_DEVICE = None
 _LINE = re.compile(r"wgsl:(\d+):(\d+)")
 
 
 def _device():
-    """One wgpu device on the CPU adapter (lavapipe), made once: creating it takes most of a second."""
-    global _DEVICE
-    if _DEVICE is None:
-        if not os.environ.get("XDG_RUNTIME_DIR"):
-            runtime = os.path.join(tempfile.gettempdir(), f"shadeonce-xdg-{os.getuid()}")
-            os.makedirs(runtime, mode=0o700, exist_ok=True)
-            os.environ["XDG_RUNTIME_DIR"] = runtime
-        try:
-            import wgpu
-
-            adapter = wgpu.gpu.request_adapter_sync(power_preference="low-power")
-            _DEVICE = adapter.request_device_sync()
-        except Exception as err:
-            raise ToolMissing(f"wgpu found no adapter ({err}); the setup installs PyPI wgpu and Debian "
-                              f"mesa-vulkan-drivers (lavapipe)") from None
-    return _DEVICE
+    """The validator's device: no optional features, so code that needs one is refused."""
+    return wgpu_device()
 
 
 def _naga_message(report: str, filename: str, who: str) -> str:
