@@ -387,34 +387,52 @@ def check_limits(kind: str, counts: Counts, limits: Mapping[str, int], source: s
                                f"({have[key] - limit} too many)")
 
 
-def fill_locals(bindings: Mapping[str, Any], uniforms: Mapping[str, Any]) -> dict[int, tuple[float, ...]]:
-    """The program.local values a stage's reflection asks for, computed from the user's uniforms
-    (arrays shaped as `eval` takes them: (), (3,), (4, 4) with [row][column])."""
+_LOCAL_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
+
+
+def local_values(locals_: Mapping[str, list[str]], uniforms: Mapping[str, Any],
+                 unused: float = 0.0) -> dict[str, tuple[float, ...]]:
+    """program.local[i] (the reflection's key) -> its 4 values, from the reflection's terms:
+    "ambient.x", "-strength", "model[0][3]" (row 0, column 3), a number such as "1.0", or
+    "unused" (given the value `unused`), and the user's uniforms (arrays shaped as `eval` takes
+    them: (), (3,), (4, 4) with [row][column]). A term it cannot compute is a ValueError, a
+    missing uniform a KeyError, each naming the local."""
     values = {}
-    for key, terms in bindings["locals"].items():
-        index = int(re.fullmatch(r"program\.local\[(\d+)\]", key).group(1))
+    for binding, terms in locals_.items():
         out = []
-        for t in terms:
-            if t == "unused":
-                out.append(0.0)
+        for term in terms:
+            if term == "unused":
+                out.append(unused)
                 continue
-            m = re.fullmatch(r"(-?)([A-Za-z]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?", t)
+            m = _LOCAL_TERM.fullmatch(term)
             if m is None:
-                out.append(float(t))
+                try:
+                    out.append(float(term))
+                except ValueError:
+                    raise ValueError(f"{binding} holds {term!r}, which is no uniform term or number") from None
                 continue
             sign, name, comp, row, col = m.groups()
             if name not in uniforms:
-                raise KeyError(f"program.local[{index}] needs uniform {name}, which was not given")
+                raise KeyError(f"{binding} needs uniform {name}, which was not given")
             arr = np.asarray(uniforms[name], dtype=np.float64)
             if comp is not None:
                 v = arr.reshape(-1)[XYZW.index(comp)]
             elif row is not None:
                 v = arr[int(row), int(col)]
             else:
+                if arr.size != 1:
+                    raise ValueError(f"{binding} holds {term!r}, but {name} is not a scalar")
                 v = arr.reshape(-1)[0]
             out.append(-float(v) if sign else float(v))
-        values[index] = tuple(out)
+        values[binding] = tuple(out)
     return values
+
+
+def fill_locals(bindings: Mapping[str, Any], uniforms: Mapping[str, Any]) -> dict[int, tuple[float, ...]]:
+    """The program.local values a stage's reflection asks for, by index, as the host sets them
+    (unused components 0)."""
+    return {int(re.fullmatch(r"program\.local\[(\d+)\]", key).group(1)): value
+            for key, value in local_values(bindings["locals"], uniforms).items()}
 
 
 class ArbBackend:

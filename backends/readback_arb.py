@@ -33,6 +33,8 @@ from dsl.interp import DTYPES, Context, TextureData
 from dsl.ops import OPS
 from dsl.types import BY_NAME
 
+from .arb import local_values as arb_local_values
+
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 _SWIZZLE = re.compile(r"^([xyzw]{1,4}|[rgba]{1,4})$")
 TEXTURE_OPS = {"TEX", "TXB", "TXP", "KIL"}
@@ -347,41 +349,15 @@ def _execute(ins: Instruction, s: list[np.ndarray], texture, ctx: Context, dtype
 
 # ----- feeding a program its IR inputs through the backend's reflection --------------------------------
 
-_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
-
-
 def local_values(locals_: Mapping[str, list[str]], inputs: Mapping[str, Any], filename: str) -> dict[str, np.ndarray]:
-    """program.local[i] -> (4,) from the reflection's terms ("ambient.x", "-strength",
-    "model[0][3]" = row 0 column 3, "1.0", "unused" = NaN) and the uniforms by IR name."""
-    out = {}
-    for binding, terms in locals_.items():
-        values = []
-        for term in terms:
-            if term == "unused":
-                values.append(np.nan)
-                continue
-            m = _TERM.fullmatch(term)
-            if m is None:
-                try:
-                    values.append(float(term))
-                except ValueError:
-                    raise ArbReadError(f"{filename}: {binding} holds {term!r}, which the reader cannot compute") from None
-                continue
-            sign, name, comp, row, col = m.groups()
-            if name not in inputs:
-                raise ArbReadError(f"{filename}: {binding} needs uniform {name}, which was not given")
-            arr = np.asarray(inputs[name], dtype=np.float64)
-            if comp is not None:
-                v = arr.reshape(-1)["xyzw".index(comp)]
-            elif row is not None:
-                v = arr[int(row), int(col)]
-            else:
-                if arr.size != 1:
-                    raise ArbReadError(f"{filename}: {binding} holds {term!r}, but {name} is not a scalar")
-                v = arr.reshape(-1)[0]
-            values.append(-v if sign else v)
-        out[binding] = np.asarray(values, dtype=np.float64)
-    return out
+    """program.local[i] -> (4,), computed from the uniforms by IR name as the ARB reflection says
+    (backends/arb.py's local_values), except that "unused" components read as NaN: the spec leaves
+    them undefined, and a program that reads one must show it."""
+    try:
+        values = arb_local_values(locals_, inputs, unused=np.nan)
+    except (KeyError, ValueError) as err:
+        raise ArbReadError(f"{filename}: {err.args[0]}") from None
+    return {binding: np.asarray(v, dtype=np.float64) for binding, v in values.items()}
 
 
 def evaluate(text: str, reflection: Mapping, inputs: Mapping[str, Any], precision: str = "fp32",
