@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import contextlib
 import os
 import runpy
 import shutil
@@ -240,6 +241,22 @@ def write_files(out_dir: str, files: Mapping[str, bytes]) -> list[str]:
     return [str(out / filename) for filename in files]
 
 
+@contextlib.contextmanager
+def replacing(path: Path, suffix: str = ""):
+    """A temporary file beside `path` to write; when the block ends well it replaces `path` in one
+    step (mode 0644), so a reader never sees half a file; when it fails it is removed."""
+    fd, staging = tempfile.mkstemp(prefix=f".{path.name}.partial-", suffix=suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(staging)
+        os.chmod(staging, 0o644)
+        os.replace(staging, path)
+    except BaseException:
+        if os.path.exists(staging):
+            os.unlink(staging)
+        raise
+
+
 def write_npz(path: str, arrays: Mapping[str, np.ndarray]) -> None:
     """An npz with fixed member dates, so the same arrays give the same bytes; written via a temp file."""
     target = Path(path)
@@ -248,20 +265,12 @@ def write_npz(path: str, arrays: Mapping[str, np.ndarray]) -> None:
         raise UserError(f"--out {path}: no such folder {folder}")
     if target.is_dir():
         raise UserError(f"--out {path}: is a folder; give a file name ending in .npz")
-    fd, staging = tempfile.mkstemp(prefix=f".{target.name}.partial-", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_STORED) as archive:
-            for key, array in arrays.items():
-                info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                info.external_attr = 0o644 << 16
-                with archive.open(info, "w", force_zip64=True) as member:
-                    np.lib.format.write_array(member, np.ascontiguousarray(array), allow_pickle=False)
-        os.chmod(staging, 0o644)
-        os.replace(staging, target)
-    except BaseException:
-        if os.path.exists(staging):
-            os.unlink(staging)
-        raise
+    with replacing(target) as staging, zipfile.ZipFile(staging, "w", zipfile.ZIP_STORED) as archive:
+        for key, array in arrays.items():
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.external_attr = 0o644 << 16
+            with archive.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.ascontiguousarray(array), allow_pickle=False)
 
 
 # ----- what every command shares ------------------------------------------------------------------

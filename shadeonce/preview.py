@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -139,16 +137,8 @@ def comparison(program: Program, textures: dict, yaw_deg: float, width: int, hei
 
 def write_png(path: Path, image: np.ndarray) -> None:
     """Through a temporary file in the same folder, so a reader never sees half a PNG."""
-    fd, staging = tempfile.mkstemp(prefix=f".{path.name}.partial-", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
+    with compiler.replacing(path, suffix=".png") as staging:
         matplotlib.image.imsave(staging, (image * 255 + 0.5).astype(np.uint8), format="png")
-        os.chmod(staging, 0o644)
-        os.replace(staging, path)
-    except BaseException:
-        if os.path.exists(staging):
-            os.unlink(staging)
-        raise
 
 
 VIEWS = (("toward_light", 0.0), ("away_from_light", 180.0))

@@ -609,10 +609,11 @@ def write_plot(report: dict, path: str) -> None:
         ax.grid(alpha=0.3)
     fig.suptitle(f"{report['effect']}: error against cost")
     fig.tight_layout()
-    staging = Path(path).with_name(f".{Path(path).name}.partial.png")
-    fig.savefig(staging, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    staging.replace(path)
+    try:
+        with compiler.replacing(Path(path), suffix=".png") as staging:
+            fig.savefig(staging, dpi=110, metadata={"Software": None})
+    finally:
+        plt.close(fig)
 
 
 # ----- the command --------------------------------------------------------------------------------

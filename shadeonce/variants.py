@@ -23,7 +23,6 @@ import json
 import multiprocessing
 import os
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -178,10 +177,8 @@ class Cache:
         path = self._path(key)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            fd, staging = tempfile.mkstemp(prefix=f".{key}.partial-", dir=path.parent)
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            with compiler.replacing(path) as staging, open(staging, "w", encoding="utf-8") as fh:
                 json.dump(entry, fh, sort_keys=True)
-            os.replace(staging, path)
         except OSError as err:
             return f"cache {self.folder}: not stored: {err.strerror or err}"
         return None
