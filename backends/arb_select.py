@@ -9,7 +9,7 @@ step as SGE, M*v as one DP4 (DPH for vec4(p, 1), DP3 for vec4(d, 0)) per row of 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from dsl.ir import Node, Stage, use_counts
@@ -77,12 +77,6 @@ class Instr:
 
 def _const_ref(v: float) -> Ref:
     return Ref("c", float(v))
-
-
-@dataclass
-class Selected:
-    instrs: list[Instr]
-    outputs: list[tuple[str, list[Ref]]] = field(default_factory=list)
 
 
 class Selector:

@@ -14,7 +14,6 @@ from typing import Any, Protocol
 
 from dsl.ir import Program
 
-STAGES = ("vertex", "fragment")
 
 
 class BackendError(Exception):

@@ -21,13 +21,12 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-from lark import Lark, Token, Tree
+from lark import Lark, Tree
 from lark.exceptions import LarkError
 
 from dsl.interp import DTYPES, Context, TextureData
 from dsl.ops import OPS, OpTypeError, infer
-from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type, bool_type,
-                       float_type)
+from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type)
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
@@ -66,10 +65,6 @@ class ReaderDialect:
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
     cast_widens: bool = False  # HLSL: `(float3)x` widens a scalar
-
-
-def _types(**spelled: Type) -> dict[str, Type]:
-    return dict(spelled)
 
 
 GLSL = ReaderDialect(
@@ -176,10 +171,6 @@ class Module:
 
 def _keys_text(keys: Mapping[str, Any]) -> str:
     return ", ".join(f"{k} {v}" for k, v in keys.items())
-
-
-def _tokens(tree: Tree) -> list[str]:
-    return [str(t) for t in tree.children if isinstance(t, Token)]
 
 
 def _type_text(tree) -> str:

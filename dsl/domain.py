@@ -58,7 +58,6 @@ class InputDomain:
     invertible: bool = False  # a matrix that maps nonzero vectors to nonzero vectors
     affine: bool = False  # a mat4 whose last row is (0, 0, 0, 1)
     interpolated_vector: bool = False  # a direction times a length that may be zero
-    choices: tuple[float, ...] = ()  # a scalar that takes only these values (tangent.w = +-1)
     note: str = ""
 
     def range(self) -> tuple[float, float]:
@@ -108,10 +107,6 @@ def input_domain(node: Node) -> InputDomain:
         facts.setdefault("interpolated_vector", True)
         facts.setdefault("note", "interpolated vector: any direction, any length including zero")
     return InputDomain(role, name, t, **facts)
-
-
-def stage_domain(inputs) -> dict[str, InputDomain]:
-    return {n.attr[1]: input_domain(n) for n in inputs}
 
 
 # ----- sampling ---------------------------------------------------------------------------------

@@ -140,8 +140,8 @@ def recipe_effect(recipe, derivatives: bool = True, levels: bool = True, extra: 
 
     def fragment(f, scene):
         b = Builder(f, derivatives, levels)
-        for step in recipe:
-            b.step(*step)
+        for recipe_step in recipe:
+            b.step(*recipe_step)
         f.out("color", as_vec4(b.values[-1]))
         if extra:
             f.out("extra", as_vec4(b.any(recipe[0][4])))

@@ -208,11 +208,6 @@ def trilinear_channels(tex: TextureData, u, v, lod, dtype=np.float64) -> tuple[n
     return tuple(out)
 
 
-def trilinear(tex: TextureData, u, v, lod) -> np.ndarray:
-    """trilinear_channels as an (N, 4) float64 array."""
-    return np.stack(trilinear_channels(tex, u, v, lod), axis=1)
-
-
 def mipmapped_textures(stage: Stage) -> set[str]:
     """Textures sampled with a bias or an explicit level anywhere in the stage."""
     return {n.args[0].attr[1] for n in stage.nodes() if n.op in ("sample_bias", "sample_lod")}

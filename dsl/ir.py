@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass, field, replace
-from typing import Any, Iterable, Iterator
+from typing import Any, Iterable
 
 from . import ops as ops_
-from .types import BY_NAME, Type
+from .types import Type
 
 _INTERNED: "weakref.WeakValueDictionary[tuple, Node]" = weakref.WeakValueDictionary()
 _serial = 0
@@ -73,9 +73,6 @@ class Node:
     @property
     def is_input(self) -> bool:
         return self.op == "input"
-
-    def const_value(self) -> tuple[float, ...] | None:
-        return self.attr if self.op == "const" else None
 
     def is_splat(self, value: float) -> bool:
         """A constant whose every component equals `value`."""
@@ -322,6 +319,3 @@ def validate(program: Program) -> None:
         if written[name] != node.type:
             raise IRError(f"varying {name} is written as {written[name].name} and read as {node.type.name}")
 
-
-def parse_type(name: str) -> Type:
-    return BY_NAME[name]

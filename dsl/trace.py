@@ -15,7 +15,7 @@ from typing import Any
 
 from . import ir
 from .ops import OpTypeError
-from .types import BOOL, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type
+from .types import BOOL, FLOAT, MAT3, MAT4, VEC2, VEC3, VEC4, Type
 
 _DSL_DIR = os.path.dirname(os.path.abspath(__file__))
 
@@ -310,5 +310,3 @@ def as_type(spec: Any) -> Type:
         return spec.type
     raise fail(f"{spec!r} is not a shader type; accepted: float, bool, vec2, vec3, vec4, mat3, mat4")
 
-
-TEXTURE = TEXTURE2D

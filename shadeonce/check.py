@@ -39,7 +39,6 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-import backends
 from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
 from dsl.host import prepare_inputs
 from dsl.interp import TextureData, evaluate, mipmapped_textures

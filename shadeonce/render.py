@@ -18,7 +18,6 @@ one behind it along the ray) is not drawn: the masking decides visibility, not p
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +32,6 @@ AZIMUTH_STEP_DEG = 5.0
 SAND_COLOUR = np.array(preview.SAND)
 PATCH_METRES = 1.0  # one repeat of the sand patch; bumps are patch size / correlation = ~12 cm
 ROWS = ("ground truth", PLAIN, REFERENCE)
-VIEW_YAWS = {"toward": 0.0, "away": 180.0}
 BEST_DEFAULT = "masking_per_vertex"
 
 

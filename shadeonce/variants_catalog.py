@@ -22,10 +22,6 @@ class Variant:
     precision: str = "fp32"  # what the interpreter evaluates it in ("fp16": a half-precision GPU)
     guards: bool = True
 
-    @property
-    def perturbs(self) -> bool:
-        return self.scene.perturb != "off"
-
 
 def _variant(name: str, doc: str, precision: str = "fp32", guards: bool = True, threshold: float = 0.0,
              **keys) -> Variant:

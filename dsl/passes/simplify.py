@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from ..ir import Node, Program, const
 from ..ops import OPS
-import math
-
 from ..types import FLOAT, float_type
 from .fold import fold_node
 from .ranges import value_range
