@@ -129,10 +129,17 @@ class Effect:
         """Run both stage functions for `scene` and check that their interface agrees."""
         vb, fb = VertexStage(), FragmentStage()
         names: dict = {}
-        with naming(names):
+        locations: dict = {}
+        with naming(names, locations):
             self.vertex(vb, scene)
             self.fragment(fb, scene)
-        vertex, fragment = vb.stage(), fb.stage()
+            vertex, fragment = vb.stage(), fb.stage()
+            self._check_interface(vertex, fragment)
+        program = ir.Program(self.name, scene.name, vertex, fragment, names=names, locations=locations)
+        ir.validate(program)
+        return program
+
+    def _check_interface(self, vertex: ir.Stage, fragment: ir.Stage) -> None:
         if not any(o.role == "position" for o in vertex.outputs):
             raise DSLError(f"effect {self.name}: the vertex stage never calls v.position(...)")
         if not fragment.outputs:
@@ -147,6 +154,3 @@ class Effect:
             if out.node.type != node.type:
                 raise DSLError(f"{node.loc}: varying {name} is read as {node.type.name} but written as "
                                f"{out.node.type.name} at {out.node.loc}")
-        program = ir.Program(self.name, scene.name, vertex, fragment, names=names)
-        ir.validate(program)
-        return program

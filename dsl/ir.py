@@ -7,6 +7,8 @@ was first made (`loc`), which does not take part in its identity.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import weakref
 from dataclasses import dataclass, field, replace
@@ -26,17 +28,31 @@ def _attr_key(op: str, attr: Any) -> Any:
     return attr
 
 
+# Where the effect made each value belongs to one trace, as its names do (dsl.trace.naming): equal
+# nodes are shared by every effect traced in the process, so a node's own `first_loc` is only
+# where anything first made it. Inside a trace's scope (tracing, passes, emitting, reports on its
+# program) `loc` is where that trace made it, or None where it made it with no line; a program
+# built by hand, with no trace, has no scope and answers with `first_loc`.
+_LOCATIONS: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_locations", default=None)
+
+
 class Node:
     """One value of the IR. Build with `Node.make`; never mutate."""
 
-    __slots__ = ("op", "args", "type", "attr", "loc", "serial", "__weakref__")
+    __slots__ = ("op", "args", "type", "attr", "first_loc", "serial", "__weakref__")
 
     op: str
     args: tuple["Node", ...]
     type: Type
     attr: Any
-    loc: str | None
+    first_loc: str | None
     serial: int
+
+    @property
+    def loc(self) -> str | None:
+        """file:line of the effect where the current trace made this value (see _LOCATIONS)."""
+        scope = _LOCATIONS.get()
+        return self.first_loc if scope is None else scope.get(self)
 
     @staticmethod
     def make(op: str, args: Iterable["Node"] = (), type: Type | None = None, attr: Any = None,
@@ -47,16 +63,19 @@ class Node:
         key = (op, args, type, _attr_key(op, attr))
         node = _INTERNED.get(key)
         if node is not None:
-            if node.loc is None and loc is not None:
-                object.__setattr__(node, "loc", loc)
-            return node
-        global _serial
-        _serial += 1
-        node = object.__new__(Node)
-        for name, value in (("op", op), ("args", args), ("type", type), ("attr", attr), ("loc", loc),
-                            ("serial", _serial)):
-            object.__setattr__(node, name, value)
-        _INTERNED[key] = node
+            if node.first_loc is None and loc is not None:
+                object.__setattr__(node, "first_loc", loc)
+        else:
+            global _serial
+            _serial += 1
+            node = object.__new__(Node)
+            for name, value in (("op", op), ("args", args), ("type", type), ("attr", attr), ("first_loc", loc),
+                                ("serial", _serial)):
+                object.__setattr__(node, name, value)
+            _INTERNED[key] = node
+        scope = _LOCATIONS.get()
+        if scope is not None and loc is not None:
+            scope.setdefault(node, loc)
         return node
 
     def __setattr__(self, name, value):
@@ -152,9 +171,10 @@ class Program:
     # uniforms the host computes from the user's uniforms (preshaders): (name, expression) where the
     # expression's inputs are the user's uniforms; the stages read `name` as an ordinary uniform
     derived: tuple[tuple[str, Node], ...] = field(default=())
-    # the domain names the trace gave values (dsl.trace.named), shared by the programs passes
-    # derive from it; not part of the program's meaning
+    # the domain names the trace gave values (dsl.trace.named) and where it made them, shared by
+    # the programs passes derive from it; not part of the program's meaning
     names: dict = field(default_factory=dict, compare=False, repr=False)
+    locations: dict | None = field(default=None, compare=False, repr=False)
 
     @property
     def stages(self) -> tuple[Stage, Stage]:
@@ -246,7 +266,22 @@ def stage_text(stage: Stage, with_locations: bool = False) -> str:
     return "\n".join(lines) + "\n"
 
 
+@contextlib.contextmanager
+def locations_in(locations: dict | None):
+    """Node.loc answers from, and Node.make records into, one trace's `locations`, for the duration."""
+    token = _LOCATIONS.set(locations)
+    try:
+        yield
+    finally:
+        _LOCATIONS.reset(token)
+
+
 def program_text(program: Program, with_locations: bool = False) -> str:
+    with locations_in(program.locations):
+        return _program_text(program, with_locations)
+
+
+def _program_text(program: Program, with_locations: bool) -> str:
     head = f"program {program.name} scene {program.scene}\n"
     derived = "".join(f"derived uniform {name}: {node.type.name} = {expression_text(node)}\n"
                       for name, node in program.derived)

@@ -63,20 +63,27 @@ def give_name(node: ir.Node, name: str) -> None:
 
 
 @contextlib.contextmanager
-def naming(names: dict):
-    """Look names up in, and give them to, `names` (a program's) for the duration."""
+def naming(names: dict, locations: dict | None):
+    """Look names up in, and give them to, `names`, and locations in `locations` (one trace's,
+    see ir._LOCATIONS), for the duration."""
     token = _SCOPE.set(names)
     try:
-        yield names
+        with ir.locations_in(locations):
+            yield names
     finally:
         _SCOPE.reset(token)
 
 
+def in_trace_of(program: ir.Program):
+    """The scope of the trace `program` came from: its names and where it made its values."""
+    return naming(program.names, program.locations)
+
+
 def names_of_program(method):
-    """Decorate a backend's emit(self, program, ...) so names come from that program's trace."""
+    """Decorate a backend's emit(self, program, ...) so names and lines come from that program's trace."""
     @functools.wraps(method)
     def emit(self, program, *args, **kwargs):
-        with naming(program.names):
+        with in_trace_of(program):
             return method(self, program, *args, **kwargs)
     return emit
 

@@ -24,8 +24,9 @@ from dsl.domain import PRECISIONS, input_domain, random_inputs
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Node, Stage
-from dsl.passes import PIPELINE, specialize
-from dsl.passes.guards import Guard, apply_guards, find_guards
+from dsl.passes import optimize, specialize
+from dsl.trace import in_trace_of
+from dsl.passes.guards import Guard
 
 LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
@@ -36,15 +37,9 @@ FP16_EXPLAIN = 1e-2  # fp16 errors above this get an explanation
 # ----- building programs with chosen guards ---------------------------------------------------------
 
 def build_with_guards(effect, scene: Scene, choose: Callable[[list[Guard]], list[Guard]] | None = None) -> Program:
-    """dsl.pipeline.build, with the guard pass applying choose(all guards found) (None: all of them)."""
-    program = specialize(effect.trace(scene), scene)
-    for name, run in PIPELINE:
-        if name == "guards":
-            found = find_guards(program)
-            program = apply_guards(program, found if choose is None else choose(found))
-        else:
-            program = run(program)
-    return program
+    """dsl.pipeline.build with the guards on whatever the scene says, the guard pass applying
+    choose(all guards found) (None: all of them)."""
+    return optimize(specialize(effect.trace(scene), scene), guards=True if choose is None else choose)
 
 
 def guard_list(effect, scene: Scene) -> list[Guard]:
@@ -582,17 +577,20 @@ def stability_report(effect, scene: Scene, seed: int = 0, search_restarts: int =
     unguarded = build_with_guards(effect, scene, lambda found: [])
     cases = fixed_cases(unguarded, seed)
     report = {"effect": guarded.name, "scene": guarded.scene, "seed": seed}
-    for key, program in (("cases", guarded), ("unguarded_cases", unguarded)):
-        rows = []
-        for case in cases:
-            for precision in LOW_PRECISIONS:
-                row = evaluate(program, case, precision).as_dict()
-                for k in ("max_abs_err", "max_rel_err", "amplification"):
-                    row[k] = None if math.isinf(row[k]) else _round(row[k])
-                rows.append(row)
-        report[key] = rows
-    for key, program in (("search", guarded), ("unguarded_search", unguarded)):
-        found = [search(program, p, seed, restarts=search_restarts).as_dict() for p in LOW_PRECISIONS]
+    searches = {}
+    for name, program in (("", guarded), ("unguarded_", unguarded)):
+        with in_trace_of(program):  # the ops' lines are where this program's trace made them
+            rows = []
+            for case in cases:
+                for precision in LOW_PRECISIONS:
+                    row = evaluate(program, case, precision).as_dict()
+                    for k in ("max_abs_err", "max_rel_err", "amplification"):
+                        row[k] = None if math.isinf(row[k]) else _round(row[k])
+                    rows.append(row)
+            report[name + "cases"] = rows
+            searches[name + "search"] = [search(program, p, seed, restarts=search_restarts).as_dict()
+                                         for p in LOW_PRECISIONS]
+    for key, found in searches.items():
         for row in found:
             if row["max_abs_err"] is not None:
                 row["max_abs_err"] = _round(row["max_abs_err"])

@@ -1,11 +1,13 @@
 """Passes: pure functions Program -> Program, one per file, and the standard pipeline."""
 from __future__ import annotations
 
+from typing import Callable
+
 from ..ir import Program, validate
-from ..trace import naming
+from ..trace import in_trace_of
 from .dce import dce
 from .fold import fold
-from .guards import guard
+from .guards import Guard, apply_guards, find_guards, guard
 from .preshade import preshade
 from .simplify import simplify
 from .specialize import specialize
@@ -14,13 +16,24 @@ from .specialize import specialize
 PIPELINE = (("fold", fold), ("simplify", simplify), ("guards", guard), ("preshade", preshade), ("dce", dce))
 
 
-def optimize(program: Program, check: bool = False, guards: bool = True) -> Program:
+def _choosing_guards(choose: Callable[[list[Guard]], list[Guard]]):
+    def guard_pass(program: Program) -> Program:
+        return apply_guards(program, choose(find_guards(program)))
+    return guard_pass
+
+
+def optimize(program: Program, check: bool = False,
+             guards: bool | Callable[[list[Guard]], list[Guard]] = True) -> Program:
     """Fold, simplify, guard, preshade and drop dead declarations; with check, validate the IR
-    after every pass. guards=False leaves the dangerous ops unguarded (see passes/guards.py)."""
-    with naming(program.names):
+    after every pass. guards=False leaves the dangerous ops unguarded (see passes/guards.py); a
+    function instead applies the guards it picks from all those found (the stability report's
+    with-and-without comparisons)."""
+    with in_trace_of(program):
         for name, run in PIPELINE:
-            if name == "guards" and not guards:
-                continue
+            if name == "guards" and guards is not True:
+                if guards is False:
+                    continue
+                run = _choosing_guards(guards)
             program = run(program)
             if check:
                 validate(program)

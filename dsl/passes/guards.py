@@ -37,10 +37,15 @@ class Guard:
     op: str
     nodes: tuple[Node, ...]
     reason: str
+    locs: tuple[str, ...] = ()  # the effect lines of `nodes`, taken when the guard is found (in its trace)
+
+    def __post_init__(self):
+        if not self.locs:
+            object.__setattr__(self, "locs", tuple(n.loc or "<no line>" for n in self.nodes))
 
     @property
     def where(self) -> str:
-        locs = [n.loc or "<no line>" for n in self.nodes]
+        locs = self.locs
         files = {loc.rsplit(":", 1)[0] for loc in locs}
         if len(locs) > 1 and len(files) == 1:
             return f"{files.pop()}:{','.join(loc.rsplit(':', 1)[-1] for loc in locs)}"

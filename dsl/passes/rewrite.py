@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Callable, Iterable, Mapping
 
 from ..ir import Node, Program, Stage, topological
-from ..trace import give_name, name_of, naming
+from ..trace import give_name, in_trace_of, name_of
 
 Rule = Callable[[Node], "Node | None"]
 Rules = Mapping[str, Iterable[Rule]]
@@ -56,5 +56,5 @@ def rewrite_program(program: Program, rules: Rules) -> Program:
     from dataclasses import replace
 
     rewriter = Rewriter(rules)
-    with naming(program.names):
+    with in_trace_of(program):
         return replace(program, vertex=rewriter.stage(program.vertex), fragment=rewriter.stage(program.fragment))
