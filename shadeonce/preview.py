@@ -79,7 +79,14 @@ def sand_textures(seed: int, size: int = TEXTURE_SIZE) -> dict[str, np.ndarray]:
     return {"normal_map": normal_map, "albedo_map": albedo_map}
 
 
-def view_varyings(yaw_deg: float, width: int, height: int) -> dict[str, np.ndarray]:
+def sun_direction(elevation_deg: float = SUN_ELEVATION_DEG) -> np.ndarray:
+    """Toward the sun, at azimuth 0 (+x), `elevation_deg` above the horizon."""
+    elevation = math.radians(elevation_deg)
+    return np.array([math.cos(elevation), 0.0, math.sin(elevation)])
+
+
+def view_varyings(yaw_deg: float, width: int, height: int, sun_elevation_deg: float = SUN_ELEVATION_DEG,
+                  texture_metres: float = TEXTURE_METRES) -> dict[str, np.ndarray]:
     """uv, view_ts, light_ts for every sample of a camera turned `yaw_deg` from the sun's azimuth.
 
     Samples come in 2x2 quads (sample 4q + x + 2y), as the interpreter expects for derivatives.
@@ -102,9 +109,8 @@ def view_varyings(yaw_deg: float, width: int, height: int) -> dict[str, np.ndarr
     if (rays[:, 2] >= 0).any():
         raise ValueError("the camera sees the sky; pitch it further down")
     hit = eye[None, :] + rays * (-EYE_HEIGHT / rays[:, 2])[:, None]
-    elevation = math.radians(SUN_ELEVATION_DEG)
-    sun = SUN_DISTANCE * np.array([math.cos(elevation), 0.0, math.sin(elevation)])
-    return {"uv": hit[:, :2] / TEXTURE_METRES, "view_ts": eye[None, :] - hit, "light_ts": sun[None, :] - hit}
+    sun = SUN_DISTANCE * sun_direction(sun_elevation_deg)
+    return {"uv": hit[:, :2] / texture_metres, "view_ts": eye[None, :] - hit, "light_ts": sun[None, :] - hit}
 
 
 def _from_quads(samples: np.ndarray, width: int, height: int) -> np.ndarray:

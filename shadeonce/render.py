@@ -48,21 +48,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--height", type=int, default=200)
 
 
-class _Sun:
-    """preview's module constants, with the sun's elevation as asked."""
-
-    def __init__(self, elevation_deg: float):
-        self.elevation = elevation_deg
-
-    def __enter__(self):
-        self.saved = preview.SUN_ELEVATION_DEG, preview.TEXTURE_METRES
-        preview.SUN_ELEVATION_DEG, preview.TEXTURE_METRES = self.elevation, PATCH_METRES
-        return self
-
-    def __exit__(self, *exc):
-        preview.SUN_ELEVATION_DEG, preview.TEXTURE_METRES = self.saved
-
-
 def truth_image(surface: Surface, hits: np.ndarray, eye: np.ndarray, sun: np.ndarray) -> np.ndarray:
     """Per sample, R of the texel under it, masked and shadowed (see the module docstring)."""
     size = surface.height.shape[0]
@@ -96,27 +81,26 @@ def frames(effect, variant_name: str, roughness: float, sun_elevation: float, wi
                 "albedo_map": np.concatenate([np.tile(SAND_COLOUR, (4, 4, 1)), np.ones((4, 4, 1))], axis=-1),
                 "gloss_map": np.zeros((4, 4, 4))}
     out: dict[str, dict[str, np.ndarray]] = {}
-    with _Sun(sun_elevation):
-        scene = tradeoff.beach(width, height)
-        scene.textures = textures
-        rows = [*ROWS, variant_name]
-        for row in rows:
-            out[row] = {}
-            for k, (view, _yaw) in enumerate(zip(("toward", "away"), (0, 1))):
-                hits = scene.hits[k]
-                if row == "ground truth":
-                    r = truth_image(surface, hits, scene.eye, scene.sun)
-                    rgb = SAND_COLOUR[None, :] * (np.array(preview.AMBIENT)[None, :] + np.array(preview.SUN_COLOR)[None, :] * r[:, None])
-                    samples = np.concatenate([rgb, np.ones((len(r), 1))], axis=1)
-                else:
-                    variant = BY_NAME[row]
-                    program = tradeoff.build_variant(effect, variant)
-                    varyings = tradeoff.interpolated_varyings(program, variant, hits, scene.eye, scene.sun,
-                                                              scene.forwards[k])
-                    uniforms = tradeoff.effect_uniforms()
-                    uniforms.update({"ambient": np.array(preview.AMBIENT), "light_color": np.array(preview.SUN_COLOR)})
-                    samples = tradeoff.fragment_colour(program, variant, varyings, textures, uniforms)
-                out[row][view] = np.clip(preview._from_quads(samples, width, height)[..., :3], 0.0, 1.0)
+    scene = tradeoff.beach(width, height, sun_elevation_deg=sun_elevation)
+    scene.textures = textures
+    rows = [*ROWS, variant_name]
+    for row in rows:
+        out[row] = {}
+        for k, (view, _yaw) in enumerate(zip(("toward", "away"), (0, 1))):
+            hits = scene.hits[k]
+            if row == "ground truth":
+                r = truth_image(surface, hits, scene.eye, scene.sun)
+                rgb = SAND_COLOUR[None, :] * (np.array(preview.AMBIENT)[None, :] + np.array(preview.SUN_COLOR)[None, :] * r[:, None])
+                samples = np.concatenate([rgb, np.ones((len(r), 1))], axis=1)
+            else:
+                variant = BY_NAME[row]
+                program = tradeoff.build_variant(effect, variant)
+                varyings = tradeoff.interpolated_varyings(program, variant, hits, scene.eye, scene.sun,
+                                                          scene.forwards[k], texture_metres=PATCH_METRES)
+                uniforms = tradeoff.effect_uniforms()
+                uniforms.update({"ambient": np.array(preview.AMBIENT), "light_color": np.array(preview.SUN_COLOR)})
+                samples = tradeoff.fragment_colour(program, variant, varyings, textures, uniforms)
+            out[row][view] = np.clip(preview._from_quads(samples, width, height)[..., :3], 0.0, 1.0)
     return out
 
 

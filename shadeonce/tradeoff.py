@@ -159,7 +159,8 @@ class Beach:
     textures: dict[str, np.ndarray]
 
 
-def beach(width: int = EXACT_WIDTH, height: int = EXACT_HEIGHT, seed: int = SAND_SEED) -> Beach:
+def beach(width: int = EXACT_WIDTH, height: int = EXACT_HEIGHT, seed: int = SAND_SEED,
+          sun_elevation_deg: float = preview.SUN_ELEVATION_DEG) -> Beach:
     hits, forwards = [], []
     eye = np.array([0.0, 0.0, preview.EYE_HEIGHT])
     for _name, yaw in preview.VIEWS:
@@ -168,16 +169,15 @@ def beach(width: int = EXACT_WIDTH, height: int = EXACT_HEIGHT, seed: int = SAND
         pitch, yaw_r = math.radians(preview.PITCH_DEG), math.radians(yaw)
         forwards.append(np.array([math.cos(pitch) * math.cos(yaw_r), math.cos(pitch) * math.sin(yaw_r),
                                   math.sin(pitch)]))
-    elevation = math.radians(preview.SUN_ELEVATION_DEG)
-    sun = preview.SUN_DISTANCE * np.array([math.cos(elevation), 0.0, math.sin(elevation)])
+    sun = preview.SUN_DISTANCE * preview.sun_direction(sun_elevation_deg)
     textures = preview.sand_textures(seed)
     textures["gloss_map"] = np.zeros((4, 4, 4))
     return Beach(hits, forwards, eye, sun, textures)
 
 
 def interpolated_varyings(program: Program, variant: Variant, hits: np.ndarray, eye: np.ndarray,
-                          sun: np.ndarray, forward: np.ndarray,
-                          masking: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+                          sun: np.ndarray, forward: np.ndarray, masking: Mapping[str, float] | None = None,
+                          texture_metres: float = preview.TEXTURE_METRES) -> dict[str, np.ndarray]:
     """Run the vertex stage on a grid of plane vertices covering the hits, and interpolate its
     outputs linearly over the triangles (two per grid square) to every hit."""
     lo = np.floor(hits[:, :2].min(axis=0) / VERTEX_SPACING) - 1
@@ -188,7 +188,7 @@ def interpolated_varyings(program: Program, variant: Variant, hits: np.ndarray, 
     directional = variant.scene.light == "directional"
     light = sun / np.linalg.norm(sun) if directional else sun
     eye_value = -forward if variant.scene.viewer == "infinite" else eye
-    outs = vertex_varyings(program, variant, plane_attributes(points, points[:, :2] / preview.TEXTURE_METRES),
+    outs = vertex_varyings(program, variant, plane_attributes(points, points[:, :2] / texture_metres),
                            eye_value, light, masking=masking)
     cell = hits[:, :2] / VERTEX_SPACING - lo
     i0 = np.clip(np.floor(cell).astype(np.int64), 0, [nx - 2, ny - 2])

@@ -80,8 +80,7 @@ def stage_uniforms(program: Program, given: Mapping[str, object]) -> dict[str, o
 
 def frame_inputs(program: Program, textures: Mapping[str, np.ndarray], uniforms: Mapping[str, object],
                  directional: bool, infinite_viewer: bool) -> dict[str, object]:
-    elevation = math.radians(preview.SUN_ELEVATION_DEG)
-    sun_dir = np.array([math.cos(elevation), 0.0, math.sin(elevation)])
+    sun_dir = preview.sun_direction()
     eye = np.array([0.0, 0.0, preview.EYE_HEIGHT])
     pitch = math.radians(preview.PITCH_DEG)
     given = dict(textures)
