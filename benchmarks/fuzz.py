@@ -1,5 +1,5 @@
 """Differential fuzzing at scale: thousands of random programs (dsl/fuzz.py) through all four
-targets and the parsed-text evaluator, checked against the interpreter as tests/test_fuzz.py does.
+targets and the parsed-text evaluator, checked against the interpreter (shadeonce/fuzzing.py).
 
     .venv/bin/python benchmarks/fuzz.py [--programs 5000] [--seed 0] [--validate-every 0]
 
@@ -17,13 +17,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
-import conftest  # noqa: E402,F401  - the environment the drivers and wgpu need
-from test_fuzz import check_program  # noqa: E402
-
 from dsl import fuzz  # noqa: E402
+from shadeonce.fuzzing import check_program  # noqa: E402
 
 
 def main() -> int:
@@ -37,8 +34,7 @@ def main() -> int:
     failures = []
     start = time.perf_counter()
     for i in range(args.programs):
-        recipe = [(fuzz.KINDS[rng.integers(len(fuzz.KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
-                  for _ in range(rng.integers(3, 31))]
+        recipe = fuzz.random_recipe(rng, 3, 31)
         seed = int(rng.integers(2 ** 32))
         validate = bool(args.validate_every) and i % args.validate_every == 0
         try:

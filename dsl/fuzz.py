@@ -40,6 +40,12 @@ Step = st.tuples(st.sampled_from(KINDS), st.integers(0, 2 ** 16), st.integers(0,
 recipes = st.lists(Step, min_size=3, max_size=30)
 
 
+def random_recipe(rng: np.random.Generator, low: int, high: int) -> list[tuple]:
+    """A recipe of low to high - 1 steps drawn from `rng`, for fixed sweeps outside hypothesis."""
+    return [(KINDS[rng.integers(len(KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
+            for _ in range(rng.integers(low, high))]
+
+
 class Builder:
     """Turns a recipe into well-typed traced values."""
 

@@ -113,8 +113,7 @@ def test_passes_keep_results_on_a_fixed_sweep(batch):
     """Hypothesis favours small examples; this sweep adds 50 long recipes per batch, the same every run."""
     rng = np.random.default_rng(batch)
     for i in range(50):
-        recipe = [(fuzz.KINDS[rng.integers(len(fuzz.KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
-                  for _ in range(rng.integers(8, 30))]
+        recipe = fuzz.random_recipe(rng, 8, 30)
         check_recipe(recipe, int(rng.integers(2 ** 32)), K_VALUES[i % len(K_VALUES)])
 
 
