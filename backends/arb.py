@@ -75,6 +75,15 @@ def _term(ref: Ref, flip: bool = False) -> str:
     return ("-" if ref.neg != flip else "") + text
 
 
+def _same_source(ref: Ref, first: Ref, where) -> bool:
+    """ref can be written in the same ARB operand as first: one register, one sign."""
+    if ref.kind != first.kind or ref.neg != first.neg:
+        return False
+    if ref.kind == "t":
+        return where[ref.key.id][0] == where[first.key.id][0]
+    return ref.key[0] is first.key[0]
+
+
 @dataclass
 class Local:
     kind: str  # "vector" (home of one vector uniform), "matrix" (one row), "pack" (scalars), "derived"
@@ -229,6 +238,12 @@ class StageWriter:
         if not live:
             raise BackendError("an instruction operand reads nothing")
         first = live[0]
+        per_register = first.kind == "t" or (first.kind == "i" and first.key[0].attr[0] != "uniform")
+        if per_register and not all(_same_source(r, first, where) for r in live):
+            # the allocator gathers an operand's scalars into one register with one sign; reaching
+            # here means it did not, and writing the operand would drop a sign or a register
+            raise BackendError(f"internal: an operand reads {len(live)} scalars from more than one "
+                               f"register or with mixed signs: {live}")
         if first.kind == "t":
             neg = first.neg
             comps = [where[r.key.id][1] if r is not None else None for r in refs]

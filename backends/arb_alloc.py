@@ -158,6 +158,10 @@ def _gather(operand, groups, when, alloc, occupant, free, new_register, last) ->
     for key in temp_groups:
         reg = key[1]
         outside = [r for r in distinct if _group_key(r, alloc.where) != key]
+        if key[2] and outside:
+            # ARB negates a whole operand: a negated group kept in place cannot share it with
+            # the gathered scalars, which the MOVs hold with their own signs
+            continue
         if sum(1 for c in range(4) if free(reg, c, when)) >= len(outside):
             target, keep = reg, key
             break

@@ -30,6 +30,10 @@ def test_recipes_reach_every_op():
 # operator, so matmul(m4, matmul(m4, v)) was written `m4 * m4 * v` (a matrix-matrix product)
 # and rcp(a + b) would have been `1.0 / a + b`
 MATMUL_CHAIN = [("matmul", 0, 0, 0, 0), ("matmul", 0, 1, 0, 0), ("matmul", 0, 2, 0, 0)]
+# backends/arb_alloc.py gathered an operand's other scalars around a negated group it kept in
+# place, so DP3 read (-k, step, -a1) against (-k, -step, -a1): ARB negates whole operands only
+NEGATED_GATHER = [('binary', 49692, 61742, 3184, 23927), ('reflect', 6913, 33427, 41229, 50068), ('derivative', 26858, 28860, 31077, 62560), ('binary', 32761, 3265, 27867, 61952), ('reflect', 22912, 65214, 39567, 62189), ('unary', 30149, 54719, 49658, 26705), ('cross', 27540, 34689, 15089, 51497), ('unary', 27174, 18472, 48135, 49105), ('swizzle', 60585, 61083, 12101, 7532), ('binary', 47776, 63591, 60779, 43793), ('const', 57099, 963, 7814, 56599), ('unary', 64303, 54222, 62731, 23614), ('binary', 33873, 63742, 24066, 58322), ('compare', 53895, 15045, 31456, 21420), ('binary', 58503, 52552, 9152, 60524), ('const', 17441, 27946, 35319, 43063), ('dot', 9749, 61015, 45352, 2654), ('construct', 47972, 12010, 40263, 32877), ('unary', 60778, 47134, 20330, 1048), ('unary', 49673, 9787, 33604, 58897), ('derivative', 17558, 4330, 32432, 55136), ('reflect', 4370, 42609, 22564, 14825), ('select', 57232, 63311, 9244, 36846), ('construct', 16964, 17868, 15838, 13737), ('texture', 14327, 14802, 8221, 8162), ('construct', 18896, 52558, 38412, 56256), ('normalize', 50080, 53065, 3999, 36731)]
+NEGATED_GATHER_SEED = 1952717349
 # backends/arb.py wrote every colour output to result.color, so the last one won (now refused)
 TWO_COLOURS = [("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0)]
 
@@ -38,6 +42,7 @@ TWO_COLOURS = [("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 
 @given(recipe=fuzz.recipes, seed=st.integers(0, 2 ** 32 - 1))
 @example(recipe=MATMUL_CHAIN, seed=0)
 @example(recipe=TWO_COLOURS, seed=0)
+@example(recipe=NEGATED_GATHER, seed=NEGATED_GATHER_SEED)
 def test_random_programs_agree_on_every_target(recipe, seed):
     check_program(recipe, seed)
 
