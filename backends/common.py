@@ -42,6 +42,10 @@ class Counts:
     def total(self) -> int:
         return self.alu + self.tex
 
+    def with_extra(self, extra: dict[str, Any]) -> "Counts":
+        """These counts with more per-target columns."""
+        return Counts(self.alu, self.tex, self.temporaries, {**self.extra, **extra})
+
     def as_dict(self) -> dict[str, Any]:
         d = {"total": self.total, "alu": self.alu, "tex": self.tex, "temporaries": self.temporaries}
         d.update(self.extra)

@@ -15,7 +15,7 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import (Counts, Emitted, StageCode, ValidationError, compile_spirv, glslang_errors,
+from .common import (Emitted, StageCode, ValidationError, compile_spirv, glslang_errors,
                      optimized_spirv_counts, run_tool)
 
 KEYWORDS = """
@@ -158,8 +158,7 @@ class GLSLBackend:
             counts = body.counts
             if spirv_counts:
                 spirv = compile_spirv(text, "shader" + SUFFIXES[kind], SPIRV_ARGS)
-                counts = Counts(counts.alu, counts.tex, counts.temporaries,
-                                optimized_spirv_counts(spirv, "shader" + SUFFIXES[kind]))
+                counts = counts.with_extra(optimized_spirv_counts(spirv, "shader" + SUFFIXES[kind]))
             files[SUFFIXES[kind]] = text
             stages[kind] = StageCode(SUFFIXES[kind], text, counts,
                                      clike.reflection(inputs, unis, textures, outputs, body.temporaries))

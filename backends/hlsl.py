@@ -16,7 +16,7 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import (Counts, Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool)
+from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool)
 
 KEYWORDS = """
 AppendStructuredBuffer asm asm_fragment BlendState bool break Buffer ByteAddressBuffer case cbuffer centroid
@@ -193,8 +193,7 @@ class HLSLBackend:
             counts = body.counts
             if spirv_counts:
                 spirv = self.compile(text, kind, "shader" + SUFFIX)
-                counts = Counts(counts.alu, counts.tex, counts.temporaries,
-                                optimized_spirv_counts(spirv, f"shader{SUFFIX} ({ENTRY[kind][0]})"))
+                counts = counts.with_extra(optimized_spirv_counts(spirv, f"shader{SUFFIX} ({ENTRY[kind][0]})"))
             bindings = clike.reflection(info["inputs"], info["uniforms"], info["textures"], info["outputs"],
                                         body.temporaries)
             bindings["entry_point"] = ENTRY[kind][0]
