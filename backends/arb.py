@@ -31,7 +31,7 @@ from dsl.ir import Program, Stage, format_number
 
 from .arb_alloc import allocate
 from .arb_lower import lower_program
-from .arb_select import SCALAR, VECTOR, Instr, Ref, Selector, schedule
+from .arb_select import SCALAR, VECTOR, Instr, Ref, Selector, schedule, schedule_by_texture_level
 from .common import BackendError, Counts, Emitted, StageCode, ValidationError
 
 XYZW = "xyzw"
@@ -295,10 +295,20 @@ class StageWriter:
         # another effect in the same process would lend its name and the text would depend on history
         return f"{opcode} {dest}, {', '.join(operands)};"
 
+    def _allocated(self, order) -> tuple:
+        """The selected instructions in `order`, allocated; with their texture indirections."""
+        alloc = allocate(order(Selector(self.stage, self.textures, self.output_bindings).finish()))
+        return alloc, texture_indirections(alloc.instrs, alloc.where)
+
     def write(self) -> tuple[str, Counts, dict]:
-        selector = Selector(self.stage, self.textures, self.output_bindings)
-        instrs = schedule(selector.finish())
-        alloc = allocate(instrs)
+        alloc, indirections = self._allocated(schedule)
+        if indirections > 1:
+            # fetches whose coordinates are computed: grouping them by texture level may save
+            # indirections (a hard limit) at the price of registers; keep whichever is better
+            limit = SPEC_LIMITS[self.kind]["indirections"]
+            other, fewer = self._allocated(schedule_by_texture_level)
+            if (fewer > limit, len(other.instrs), fewer) < (indirections > limit, len(alloc.instrs), indirections):
+                alloc, indirections = other, fewer
         instrs = alloc.instrs
         body = [self.instruction(ins, alloc.where) for ins in instrs]
         tex = sum(1 for i in instrs if i.is_texture)
@@ -331,7 +341,6 @@ class StageWriter:
         text_body = [re.sub(r"\0(\d+)\0", lambda m: local_names[int(m.group(1))], line) for line in body]
         lines.extend(text_body)
         lines.append("END")
-        indirections = texture_indirections(instrs, alloc.where)
         extra = {"indirections": indirections, "parameters": len(self.locals.locals) + len(self.pool.entries),
                  "attributes": len(self.used_attribs)}
         counts = Counts(alu, tex, alloc.registers, extra)

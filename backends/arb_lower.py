@@ -12,7 +12,10 @@ Two kinds of rules, each a pure function Node -> Node | None for `dsl.passes.rew
   register); `a * (1 - x)` becomes `a - a * x` (one MAD); `vec4(a.rgb * X, a.a)` becomes
   `a * vec4(X, 1)`; and a constant appended to an affine expression of uniforms moves into the
   uniforms (`vec4(ambient + light_color * d, 1) = vec4(ambient, 1) + vec4(light_color, 0) * d`),
-  whose spare components the host sets, so that the writer can emit one MAD and one MUL.
+  whose spare components the host sets, so that the writer can emit one MAD and one MUL; a
+  vector assembled from one vector's components plus uniform offsets is that vector plus a
+  vector of the offsets (`vec2(uv.x + t.x, uv.y) = uv + vec2(t.x, 0)`), so no gathering MOVs
+  come between a texture coordinate and its fetch.
 
 Every rule keeps the value (for finite inputs) and the type; tests interpret the IR before and
 after each one on random inputs. Cost rules that depend on how often a value is used read the
@@ -247,6 +250,35 @@ def extend_into_uniforms(node: Node) -> Node | None:
     return _extend(e, c.attr[0])
 
 
+def _offset_of(part: Node, index: int) -> tuple[Node, Node] | None:
+    """(x, u) when part is x[index] + u, x[index] - u (u negated) or x[index] (u = 0), with u a
+    uniform-only scalar."""
+    if part.op == "swizzle" and part.attr == (index,):
+        return part.args[0], _zero(part.loc)
+    if part.op in ("add", "sub") and part.type.is_scalar:
+        a, b = part.args
+        for component, u, negate in ((a, b, part.op == "sub"), (b, a, False) if part.op == "add" else (None, None, 0)):
+            if component is not None and component.op == "swizzle" and component.attr == (index,) and is_uniform_only(u):
+                return component.args[0], (_make("neg", u, loc=part.loc) if negate else u)
+    return None
+
+
+def offset_vector(node: Node) -> Node | None:
+    """vec2(uv.x + t.x, uv.y) -> uv + vec2(t.x, 0.0): one vector ADD whose second operand is a
+    local the host fills, instead of a scalar ADD and the MOVs that gather the coordinate into one
+    register (ARB reads an operand from one register) -- each gather right before a texture fetch
+    would cost a texture indirection, as the height map's four offset fetches did."""
+    if not all(p.type.is_scalar for p in node.args):
+        return None
+    pieces = [_offset_of(p, i) for i, p in enumerate(node.args)]
+    if any(p is None for p in pieces):
+        return None
+    base = pieces[0][0]
+    if base.type.size != len(pieces) or any(x is not base for x, _ in pieces) or all(u.is_splat(0.0) for _, u in pieces):
+        return None
+    return _make("add", base, _make("construct", *(u for _, u in pieces), loc=node.loc), loc=node.loc)
+
+
 def cost_passes() -> list[Callable[[dict[int, int]], dict[str, list[Rule]]]]:
     """The rules whose profit depends on how often a value is used, one pass each: a pass reads
     the use counts of the stage as it was when the pass began (rebuilt nodes have none)."""
@@ -314,7 +346,10 @@ def cost_passes() -> list[Callable[[dict[int, int]], dict[str, list[Rule]]]]:
     def scalars_first(uses):
         return complement_and_scalars(uses)[1]
 
-    return [scale_by_complement, scalars_first, widen_product]
+    def gathered_offsets(uses):
+        return {"construct": [offset_vector]}
+
+    return [scale_by_complement, scalars_first, widen_product, gathered_offsets]
 
 
 def _scaled(node: Node) -> tuple[Node, Node] | None:

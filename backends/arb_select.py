@@ -332,3 +332,22 @@ def schedule(instrs: list[Instr]) -> list[Instr]:
     registers are never ones an ALU instruction wrote in the same phase."""
     first = [i for i in instrs if i.is_texture and not any(r is not None and r.kind == "t" for s in i.srcs for r in s)]
     return first + [i for i in instrs if i not in first]
+
+
+def schedule_by_texture_level(instrs: list[Instr]) -> list[Instr]:
+    """Order by texture level: every fetch whose coordinate is ready at level k runs together,
+    before the ALU work that needs its result, so a program has as few texture indirections as
+    its dependences allow. A fetch is one level above what it reads; other instructions are at
+    the level of what they read, after that level's fetches; ties keep the selector's order,
+    which is already a valid one. It can need more registers (and so gathers) than `schedule`."""
+    producer: dict[int, int] = {}
+    levels: list[int] = []
+    for index, ins in enumerate(instrs):
+        reads = [levels[producer[r.key.id]] for src in ins.srcs for r in src
+                 if r is not None and r.kind == "t" and r.key.id in producer]
+        levels.append(max(reads, default=0) + (1 if ins.is_texture else 0))
+        for atom in ins.dests:
+            if atom is not None:
+                producer[atom.id] = index
+    order = sorted(range(len(instrs)), key=lambda i: (levels[i], 0 if instrs[i].is_texture else 1, i))
+    return [instrs[i] for i in order]

@@ -3,6 +3,7 @@ against Mesa's own, golden files assembled by Mesa, and Mesa runs compared with 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -355,3 +356,20 @@ def test_explicit_lod_is_refused():
 def test_mesa_error_names_file_and_line():
     with pytest.raises(ValidationError, match=r"broken\.fp:3: Mesa's ARB assembler"):
         mesa.program_info("!!ARBfp1.0\nTEMP a;\nFOO a, a;\nEND\n", "broken.fp")
+
+
+def test_height_map_offset_fetches_fit_the_indirection_limit(flagship):
+    """The four offset fetches of normal_source = "height_map": each coordinate is one vector ADD
+    of uv and a host-filled local (arb_lower.offset_vector), and the fetches are grouped by
+    texture level, so the program stays within ARBfp1.0's 4 indirections and Mesa runs it right."""
+    from dsl import load_scene
+
+    scene = load_scene(str(Path(__file__).resolve().parent.parent / "examples" / "scenes" / "height_map.toml"))
+    program = build(flagship, scene)
+    emitted = BACKEND.emit(program)
+    BACKEND.validate(emitted, "height_map")
+    counts = emitted.stages["fragment"].counts
+    assert counts.tex == 5 and counts.extra["indirections"] <= 4, counts.as_dict()
+    assert not any(line.startswith("MOV") and "uv" in line for line in emitted.stages["fragment"].text.splitlines())
+    got, want = run_on_mesa(program, emitted)
+    np.testing.assert_allclose(got, want, atol=2e-5)

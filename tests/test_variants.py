@@ -144,8 +144,7 @@ def test_every_example_scene_emits_for_every_target_validated(capsys, tmp_path):
     Mesa's ARB assembler each accept every variant."""
     present = compiler.available_targets()
     assert present == ["glsl", "hlsl", "wgsl", "arb"], present
-    # height_map is not yet within ARB's texture-indirection limit: see the test below
-    scenes = sorted(p for p in SCENES.glob("*.toml") if p.stem != "height_map")
+    scenes = sorted(SCENES.glob("*.toml"))
     out = tmp_path / "out"
     code, _, err = cli(capsys, "emit", FLAGSHIP, "--scene", *scenes, "--target", "all", "--jobs", "2",
                        "--no-cache", "--out", out)
@@ -164,19 +163,3 @@ def test_every_example_scene_emits_for_every_target_validated(capsys, tmp_path):
                        (l.strip() for l in report.splitlines())), (scene.name, target)
     assert os.cpu_count() is not None
 
-
-def test_height_map_scene_exceeds_the_arb_indirection_limit_with_a_clear_error(capsys, tmp_path):
-    """A known gap, kept visible: the allocator gathers each offset coordinate just before its
-    fetch, so the four height fetches are four indirections (5 > 4). The C-like targets emit it;
-    ARB refuses with the limit and the excess. When the ARB scheduling is fixed, this test fails
-    and height_map joins the test above."""
-    scene = SCENES / "height_map.toml"
-    out = tmp_path / "out"
-    code, _, err = cli(capsys, "emit", FLAGSHIP, "--scene", scene, "--target", "glsl,hlsl,wgsl",
-                       "--no-cache", "--out", out)
-    assert code == 0, err
-    code, _, err = cli(capsys, "emit", FLAGSHIP, "--scene", scene, "--target", "arb", "--no-cache",
-                       "--out", tmp_path / "arb")
-    assert code != 0
-    assert "5 indirections exceed the 4 allowed by ARBfp1.0 (1 too many)" in err, err
-    assert not (tmp_path / "arb").exists() or not any((tmp_path / "arb").iterdir())
