@@ -50,7 +50,7 @@ from . import compile as compiler
 from . import preview
 from .groundtruth import (SWEEP_POLAR_DEG, SWEEP_RELATIVE_AZIMUTH_DEG, Surface, direction, truth_reflectances,
                           truth_sweep)
-from .variants_catalog import MASKING_DEFAULTS, PLAIN, REFERENCE, VARIANTS, Variant
+from .variants_catalog import BY_NAME, MASKING_DEFAULTS, PLAIN, REFERENCE, VARIANTS, Variant
 
 ROUGHNESS = (0.25, 0.5, 1.0)  # RMS slopes of the sand patches (Beckmann alpha)
 HEADLINE_ROUGHNESS = 0.5  # the figures without a roughness in their name are for this patch
@@ -367,22 +367,36 @@ def masking_features(views: np.ndarray, lights: np.ndarray) -> np.ndarray:
 
 def fit_masking(plain_sweep: np.ndarray, truth: np.ndarray, plain_albedo: np.ndarray | None = None,
                 truth_albedo: np.ndarray | None = None) -> dict[str, float]:
+    """The masking factor's uniforms for one patch: fit_masking_patches of that patch alone."""
+    albedo = None if plain_albedo is None or truth_albedo is None else [(plain_albedo, truth_albedo)]
+    return fit_masking_patches([(plain_sweep, truth)], albedo)
+
+
+def fit_masking_patches(sweeps: Sequence[tuple[np.ndarray, np.ndarray]],
+                        albedo: Sequence[tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, float]:
     """The masking factor's uniforms that best turn plain normal mapping into the truth over the
-    sweep: least squares of log2(truth / plain) on masking_features (exact, as the factor is
-    constant over a patch and multiplies the diffuse term). Given plain normal mapping's R over
-    albedo_cases() and the truth's albedo per view, the bias is then lowered (never raised) until
-    no view's directional albedo exceeds the truth's by more than TARGET_ALBEDO_EXCESS: the log
-    fit weighs the grazing cases of the sweep, the albedo the whole hemisphere."""
+    sweep of every patch: least squares of log2(truth / plain) on masking_features (exact, as the
+    factor is constant over a patch and multiplies the diffuse term). Given, per patch, plain
+    normal mapping's R over albedo_cases() and the truth's albedo per view, the bias is then
+    lowered (never raised) until no view's directional albedo on any patch exceeds the truth's
+    by more than TARGET_ALBEDO_EXCESS less the patches' own spread of truth albedo: the log fit
+    weighs the grazing cases of the sweep, the albedo the whole hemisphere, and a patch the fit
+    has not seen differs from those it has by about that spread."""
     views, lights = sweep_directions()
-    y = (np.log(np.maximum(truth, LOG_FLOOR)) - np.log(np.maximum(plain_sweep, LOG_FLOOR))) / math.log(2)
-    coefficients, *_ = np.linalg.lstsq(masking_features(views, lights), y, rcond=None)
-    if plain_albedo is not None and truth_albedo is not None:
+    features = masking_features(views, lights)
+    y = np.concatenate([(np.log(np.maximum(t, LOG_FLOOR)) - np.log(np.maximum(p, LOG_FLOOR))) / math.log(2)
+                        for p, t in sweeps])
+    coefficients, *_ = np.linalg.lstsq(np.concatenate([features] * len(sweeps)), y, rcond=None)
+    if albedo:
+        truths = np.array([t for _, t in albedo])
+        spread = float(np.max(truths.max(axis=0) / truths.min(axis=0) - 1))
+        allowed = max(TARGET_ALBEDO_EXCESS - spread, 0.0)
         a_views, a_lights, a_weights = albedo_cases()
-        masked = plain_albedo * np.exp2(masking_features(a_views, a_lights) @ coefficients)
-        excess = float(np.max(albedos(masked, a_weights) / truth_albedo))
-        if excess > 1 + TARGET_ALBEDO_EXCESS:
+        factor = np.exp2(masking_features(a_views, a_lights) @ coefficients)
+        excess = max(float(np.max(albedos(p * factor, a_weights) / t)) for p, t in albedo)
+        if excess > 1 + allowed:
             # a hair inside the limit, so the rounding below cannot carry it over
-            coefficients[0] -= math.log2(excess / (1 + TARGET_ALBEDO_EXCESS)) + 1e-3
+            coefficients[0] -= math.log2(excess / (1 + allowed)) + 1e-3
     return {name: round(float(c), 4) for name, c in zip(MASKING_DEFAULTS, coefficients)}
 
 
@@ -629,7 +643,10 @@ def add_arguments(parser) -> None:
                         help="only fit each variant's gain (and the masking factor) to a material's ground truth")
     parser.add_argument("--roughness", type=float, help="--fit: a random sand patch of this RMS slope")
     parser.add_argument("--height-map", metavar="NPZ", help="--fit: a periodic height field, array `height` in texels")
-    parser.add_argument("--seed", type=int, default=PATCH_SEED, help="--fit: seed of the random patch")
+    parser.add_argument("--seed", type=int, default=PATCH_SEED, help="--fit: seed of the (first) random patch")
+    parser.add_argument("--patches", type=int, default=1,
+                        help="--fit --roughness: fit the masking factor over this many random patches, seeds "
+                             "SEED, SEED+1, ...; its albedo margin shrinks by their own spread")
 
 
 def _selected(spec: str | None) -> list[Variant]:
@@ -656,25 +673,36 @@ def load_height_map(path: str) -> Surface:
     return Surface(height)
 
 
-def fit_report(effect, variants: Sequence[Variant], surface: Surface, label: str) -> dict:
-    """Each variant's best gain for one material, and the masking factor's uniforms for it."""
-    m = material(surface, label)
+def fit_report(effect, variants: Sequence[Variant], surfaces: Sequence[Surface], label: str) -> dict:
+    """Each variant's best gain for the first patch of a material, and the masking factor's
+    uniforms fitted over all its patches."""
     views, lights = sweep_directions()
-    out = {"material": label, "rms_slope": round(surface.rms_slope, 4), "variants": []}
-    plain_sweep = plain_albedo = None
+    a_views, a_lights, _weights = albedo_cases()
+    first = surfaces[0]
+    out = {"material": label, "rms_slope": round(first.rms_slope, 4), "patches": len(surfaces), "variants": []}
+    m = material(first, label)
+    plain_sweep = None
     for variant in variants:
         program = build_variant(effect, variant)
         reflectance = patch_reflectance(program, variant, m.normal_map, case_varyings(program, variant, views, lights))
         if variant.name == PLAIN:
             plain_sweep = reflectance
-            a_views, a_lights, _weights = albedo_cases()
-            plain_albedo = patch_reflectance(program, variant, m.normal_map,
-                                             case_varyings(program, variant, a_views, a_lights), stride=ALBEDO_TEXEL_STRIDE)
         gain, err1, errg = fit_gain(reflectance, m.truth_sweep)
         out["variants"].append({"name": variant.name, "gain": round(gain, 4), "rms_log_err_truth": round(err1, 4),
                                 "rms_log_err_truth_fitted": round(errg, 4)})
     if plain_sweep is not None:
-        out["masking"] = fit_masking(plain_sweep, m.truth_sweep, plain_albedo, m.truth_albedo)
+        plain = BY_NAME[PLAIN]
+        program = build_variant(effect, plain)
+        sweeps, albedo = [], []
+        for i, surface in enumerate(surfaces):
+            patch = m if i == 0 else material(surface, f"{label}, patch {i + 1}")
+            reflectance = plain_sweep if i == 0 else patch_reflectance(
+                program, plain, patch.normal_map, case_varyings(program, plain, views, lights))
+            sweeps.append((reflectance, patch.truth_sweep))
+            albedo.append((patch_reflectance(program, plain, patch.normal_map,
+                                             case_varyings(program, plain, a_views, a_lights),
+                                             stride=ALBEDO_TEXEL_STRIDE), patch.truth_albedo))
+        out["masking"] = fit_masking_patches(sweeps, albedo)
     return out
 
 
@@ -689,10 +717,13 @@ def run(args) -> int:
         if args.roughness is not None:
             if not 0 < args.roughness <= 2:
                 raise compiler.UserError(f"--roughness {args.roughness}: accepted is an RMS slope in (0, 2]")
-            surface, label = Surface.random(PATCH_SIZE, args.roughness, args.seed), f"random, RMS slope {args.roughness:g}"
+            if args.patches < 1:
+                raise compiler.UserError(f"--patches {args.patches}: must be at least 1")
+            surfaces = [Surface.random(PATCH_SIZE, args.roughness, args.seed + i) for i in range(args.patches)]
+            label = f"random, RMS slope {args.roughness:g}"
         else:
-            surface, label = load_height_map(args.height_map), args.height_map
-        result = fit_report(effect, variants if args.variants else list(VARIANTS), surface, label)
+            surfaces, label = [load_height_map(args.height_map)], args.height_map
+        result = fit_report(effect, variants if args.variants else list(VARIANTS), surfaces, label)
         if args.json:
             print(json.dumps(result, indent=2, sort_keys=False))
         else:

@@ -61,10 +61,11 @@ VARIANTS: tuple[Variant, ...] = (
 )
 
 # The masking factor's uniforms (examples/view_dependent_bump.py, macro_masking), fitted by
-# `shadeonce tradeoff EFFECT --fit --roughness 0.5 --seed 1` (bias capped so the albedo stays within 2%
-# of the truth's): a different patch from the report's, so
-# the report measures them out of sample.
-MASKING_DEFAULTS = {"masking_bias": 0.0867, "retroreflection": 0.7322, "light_shadowing": 0.1211}
+# `shadeonce tradeoff EFFECT --fit --roughness 0.5 --seed 1 --patches 4` over four random patches
+# (seeds 1 to 4), the bias capped so that the albedo stays within 2%, less those patches' own
+# spread, of the truth's: none of them is the report's patch (PATCH_SEED = 7), so the report
+# measures them out of sample.
+MASKING_DEFAULTS = {"masking_bias": 0.0726, "retroreflection": 0.7327, "light_shadowing": 0.1248}
 
 BY_NAME = {v.name: v for v in VARIANTS}
 

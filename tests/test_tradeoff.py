@@ -85,6 +85,28 @@ def test_the_masking_fit_recovers_known_uniforms():
     np.testing.assert_allclose(list(fitted.values()), known, atol=1e-4)
 
 
+def test_the_masking_fit_over_patches_keeps_the_albedo_margin_their_spread_asks_for():
+    """Two patches whose truth albedos differ by 1% leave 2% - 1% for the fit's albedo excess."""
+    views, lights = tradeoff.sweep_directions()
+    a_views, a_lights, a_weights = tradeoff.albedo_cases()
+    rng = np.random.default_rng(5)
+    known = np.array([0.3, 0.6, 0.1])
+    plain_albedo = rng.uniform(0.05, 1.0, len(a_views))
+    sweeps, albedo = [], []
+    for scale in (1.0, 1.01):  # the two patches' truths differ by 1% in every view
+        plain = rng.uniform(0.05, 1.0, len(views))
+        sweeps.append((plain, plain * np.exp2(tradeoff.masking_features(views, lights) @ known)))
+        albedo.append((plain_albedo, tradeoff.albedos(plain_albedo, a_weights) * scale))
+    fitted = tradeoff.fit_masking_patches(sweeps, albedo)
+    np.testing.assert_allclose(list(fitted.values())[1:], known[1:], atol=1e-4)
+    assert fitted["masking_bias"] < known[0]
+    factor = np.exp2(tradeoff.masking_features(a_views, a_lights) @ np.array(list(fitted.values())))
+    excess = max(float(np.max(tradeoff.albedos(p * factor, a_weights) / t)) for p, t in albedo) - 1
+    assert excess == pytest.approx(0.02 - 0.01, abs=2e-3)
+    one = tradeoff.fit_masking_patches(sweeps[:1], albedo[:1])  # one patch: no spread, the whole 2%
+    assert one["masking_bias"] > fitted["masking_bias"]
+
+
 def test_the_masking_shader_is_the_model_the_fit_assumes(effect):
     # masking_per_vertex's R over cases must be plain's R times 2^(features . uniforms)
     surface = Surface.random(32, 0.5, seed=2)
