@@ -319,9 +319,7 @@ class StageWriter:
             name = node.attr[1]
             if name in self.used_attribs:
                 lines.append(f"ATTRIB {arb_name(name)} = {self.attribs[name]};")
-        local_names = []
-        for i, local in enumerate(self.locals.locals):
-            local_names.append(local.name)
+        local_names = [local.name for local in self.locals.locals]
         matrices = {}
         for i, local in enumerate(self.locals.locals):
             if local.kind == "matrix":
