@@ -428,6 +428,50 @@ def run_arb_fragment(text: str, texcoords: Mapping[int, np.ndarray], locals_: Ma
         target.close()
 
 
+def render_arb(vertex_text: str, fragment_text: str, vertex_locals: Mapping[int, Sequence[float]],
+               fragment_locals: Mapping[int, Sequence[float]], attributes: Mapping[int, np.ndarray],
+               textures: Mapping[int, TextureData], triangles: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Both emitted ARB programs on indexed triangles, in Mesa's compatibility context:
+    vertex.attrib[i] from `attributes` ((count, k) arrays), program.local[i] of each program from
+    its locals (arb.fill_locals), texture[unit] from `textures`. Returns the (height, width, 4)
+    colour target, row 0 at the bottom, pixels not covered left at 0."""
+    ctx = mesa.context()
+    GL, fp, vp = ctx.GL, ctx.fp, ctx.vp
+    vertex_program, _ = mesa.assemble(vertex_text, "shader.vp")
+    fragment_program, _ = mesa.assemble(fragment_text, "shader.fp")
+    target = _Target(GL, width, height)
+    names = []
+    arrays = {unit: np.ascontiguousarray(a, dtype=np.float32) for unit, a in attributes.items()}
+    try:
+        GL.glClampColor(GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_FALSE)
+        GL.glClampColor(GL.GL_CLAMP_READ_COLOR, GL.GL_FALSE)
+        names = [upload_texture(GL, unit, tex) for unit, tex in sorted(textures.items())]
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for kind, program, locals_ in ((vp.GL_VERTEX_PROGRAM_ARB, vertex_program, vertex_locals),
+                                       (fp.GL_FRAGMENT_PROGRAM_ARB, fragment_program, fragment_locals)):
+            fp.glBindProgramARB(kind, program)
+            for index, value in sorted(locals_.items()):
+                fp.glProgramLocalParameter4fARB(kind, index, *(float(c) for c in value))
+            GL.glEnable(kind)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+        for index, data in arrays.items():  # generic attributes: vertex.attrib[index]
+            GL.glVertexAttribPointer(index, data.shape[1], GL.GL_FLOAT, GL.GL_FALSE, 0, data)
+            GL.glEnableVertexAttribArray(index)
+        index = np.ascontiguousarray(triangles, dtype=np.uint32).reshape(-1)
+        target.clear()
+        GL.glDrawElements(GL.GL_TRIANGLES, index.size, GL.GL_UNSIGNED_INT, index)
+        return target.read().reshape(height, width, 4)
+    finally:
+        for index in arrays:
+            GL.glDisableVertexAttribArray(index)
+        GL.glDisable(vp.GL_VERTEX_PROGRAM_ARB)
+        GL.glDisable(fp.GL_FRAGMENT_PROGRAM_ARB)
+        if names:
+            GL.glDeleteTextures(names)
+        fp.glDeleteProgramsARB(2, [vertex_program, fragment_program])
+        target.close()
+
+
 # ----- SPIR-V (HLSL through glslang), through GL_ARB_gl_spirv ------------------------------------------
 
 # glslang's HLSL front end writes Vulkan SPIR-V with separate textures and samplers; GL's SPIR-V

@@ -120,16 +120,24 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     return run_gl.run_spirv_fragment(spirv, entry, varyings, blocks, textures, inputs, n)
 
 
-def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes):
-    from backends import run_gl
+def arb_stage_inputs(bindings, inputs, mipmapped, per_sample: bool = True):
+    """An ARB stage's inputs as its program binds them, from the IR's: per-vertex or per-fragment
+    values by vertex.attrib / fragment.texcoord index (per_sample=False: none, as when a vertex
+    program writes the fragment program's), program.local values, textures by unit."""
     from backends.arb import fill_locals
 
+    by_index = {_index(d["binding"]): inputs[d["name"]] for d in bindings["inputs"]} if per_sample else {}
+    textures = _textures_of(bindings, inputs, mipmapped, lambda t: _index(t["binding"]))
+    return by_index, fill_locals(bindings, inputs), textures
+
+
+def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes):
+    from backends import run_gl
+
     code = emitted.stages["fragment"]
-    b = code.bindings
     notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "ARB_fragment_program"))
-    texcoords = {_index(d["binding"]): inputs[d["name"]] for d in b["inputs"]}
-    textures = _textures_of(b, inputs, mipmapped, lambda t: _index(t["binding"]))
-    return run_gl.run_arb_fragment(code.text, texcoords, fill_locals(b, inputs), textures, n)
+    texcoords, locals_, textures = arb_stage_inputs(code.bindings, inputs, mipmapped)
+    return run_gl.run_arb_fragment(code.text, texcoords, locals_, textures, n)
 
 
 DRIVERS: dict[str, Callable] = {"glsl": _run_glsl, "hlsl": _run_hlsl, "wgsl": _run_wgsl, "arb": _run_arb}

@@ -48,8 +48,8 @@ from dsl.pipeline import build
 
 from . import compile as compiler
 from . import preview
-from .groundtruth import (SWEEP_POLAR_DEG, SWEEP_RELATIVE_AZIMUTH_DEG, Surface, direction, truth_reflectances,
-                          truth_sweep)
+from .groundtruth import (SWEEP_POLAR_DEG, SWEEP_RELATIVE_AZIMUTH_DEG, Surface, direction, oren_nayar,
+                          smith_reflectance, truth_reflectances, truth_sweep)
 from .variants_catalog import BY_NAME, MASKING_DEFAULTS, PLAIN, REFERENCE, VARIANTS, Variant
 
 ROUGHNESS = (0.25, 0.5, 1.0)  # RMS slopes of the sand patches (Beckmann alpha)
@@ -495,9 +495,44 @@ def measure(effect, variants: Sequence[Variant] = VARIANTS, roughness: Sequence[
         "albedo_views_deg": list(ALBEDO_VIEWS_DEG),
         "masking_defaults": dict(MASKING_DEFAULTS), "masking_fit": masking_fit,
         "variants": rows,
+        "references": reference_rows(materials, headline),
     }
     report["target"] = target_verdict(rows, masking_fit.get(roughness_key(headline)))
     return report
+
+
+REFERENCES = (
+    ("oren_nayar", "Oren-Nayar's qualitative model, sigma the patch's RMS facet tilt (Surface.oren_nayar_sigma)",
+     lambda surface, v, l: oren_nayar(surface.oren_nayar_sigma, v, l)),
+    ("smith_microfacet", "Lambertian microfacets with Smith masking-shadowing for the patch's Gaussian slopes",
+     lambda surface, v, l: smith_reflectance(surface.rms_slope, v, l)),
+)
+
+
+def reference_rows(materials: Mapping[float, "Material"], headline: float) -> list[dict]:
+    """The analytic references against the same truth, sweep and albedo quadrature as the
+    variants: what a closed-form model of the same surface gets, for scale. No shader, no counts."""
+    views, lights = sweep_directions()
+    a_views, a_lights, a_weights = albedo_cases()
+    rows = []
+    for name, doc, model in REFERENCES:
+        per_roughness = {}
+        for r, m in materials.items():
+            sweep = np.array([model(m.surface, v, l) for v, l in zip(views, lights)])
+            gain, err1, errg = fit_gain(sweep, m.truth_sweep)
+            albedo = albedos(np.array([model(m.surface, v, l) for v, l in zip(a_views, a_lights)]), a_weights)
+            per_roughness[roughness_key(r)] = {
+                "rms_log_err_truth": round(err1, 4), "gain": round(gain, 4), "rms_log_err_truth_fitted": round(errg, 4),
+                "albedo": [round(float(a), 4) for a in albedo],
+                "albedo_excess": round(float(np.max(albedo / m.truth_albedo) - 1), 4),
+                "reciprocity_err": round(reciprocity_error(sweep.reshape(len(SWEEP_POLAR_DEG), len(SWEEP_POLAR_DEG), -1)), 4),
+            }
+        main = per_roughness[roughness_key(headline)]
+        rows.append({"name": name, "doc": doc, "rms_log_err_truth": main["rms_log_err_truth"],
+                     "rms_log_err_truth_fitted": main["rms_log_err_truth_fitted"], "gain": main["gain"],
+                     "albedo_max": round(max(main["albedo"]), 4), "albedo_excess": main["albedo_excess"],
+                     "reciprocity_err": main["reciprocity_err"], "per_roughness": per_roughness})
+    return rows
 
 
 def _measure_frames(effect, rows, programs, variants, runs, bar) -> None:
@@ -573,6 +608,12 @@ def table_text(report: dict) -> str:
     text = [f"{report['effect']}: error against cost; ground truth at RMS slope {report['headline_roughness']:g} "
             f"(fragment instruction counts; frame ratios over {PLAIN})"]
     text += ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) for row in lines]
+    references = report.get("references", [])
+    if references:
+        text.append("analytic references of the same surface (no shader): "
+                    + "; ".join(f"{r['name']} log error {r['rms_log_err_truth']:.3f} (fitted {r['rms_log_err_truth_fitted']:.3f}), "
+                                f"albedo excess {r['albedo_excess']:+.3f}, reciprocity {r['reciprocity_err']:.3f}"
+                                for r in references))
     t = report["target"]
     if t.get("met") is None:
         text.append(f"target: not evaluated ({t['reason']})")

@@ -1,14 +1,13 @@
 """Frame times of the trade-off report: one 1024x1024 frame of the beach plane per variant and target
-on the real software drivers (GLSL through OSMesa/llvmpipe, WGSL through wgpu/lavapipe), with
-backends/run_gl.py's and backends/run_wgpu.py's full-pipeline renderers.
+on the real software drivers (GLSL and ARB through OSMesa/llvmpipe, WGSL through wgpu/lavapipe),
+with backends/run_gl.py's and backends/run_wgpu.py's full-pipeline renderers.
 
 What is timed is one whole render call: compile/link, texture upload, the draw of two triangles
 covering the frame (every pixel runs the fragment stage once) and the read-back of the RGBA32F
 target. The fixed part is the same for every variant, so a variant's time over plain normal
 mapping's, measured in the same run, understates how much slower its fragments are: it is the
-ratio a user sees for a frame, not a per-fragment ratio. ARB programs have no full-pipeline
-renderer in backends/ (run_gl.py runs them one point per sample), so their frame ratio is null
-with that reason rather than a number from a different kind of draw.
+ratio a user sees for a frame, not a per-fragment ratio. HLSL has no D3D driver here, so its
+frame ratio is null with that reason rather than a number from a different kind of draw.
 """
 from __future__ import annotations
 
@@ -28,9 +27,8 @@ from dsl.interp import mipmapped_textures
 from . import preview
 
 FRAME = 1024
-TIMED_TARGETS = ("glsl", "wgsl")
-UNTIMED_REASON = {"arb": "no full-pipeline ARB renderer in backends/ (run_gl.py runs ARB one point per sample)",
-                  "hlsl": "HLSL has no D3D driver here; its SPIR-V is not timed"}
+TIMED_TARGETS = ("glsl", "wgsl", "arb")
+UNTIMED_REASON = {"hlsl": "HLSL has no D3D driver here; its SPIR-V is not timed"}
 PLANE_HALF_SIZE = 60.0  # metres: the frame sees sand only (preview's pitch keeps the horizon out)
 
 
@@ -113,6 +111,17 @@ def frame_renderer(target: str, emitted, program: Program, inputs: Mapping[str, 
         def once():
             return run_wgpu.render_wgsl(emitted.files[".wgsl"], vb, fb, attributes, triangles, inputs,
                                         FRAME, FRAME, mipmapped)
+    elif target == "arb":
+        from backends import run_gl
+
+        from .check import arb_stage_inputs
+
+        attribs, vertex_locals, _ = arb_stage_inputs(vb, {**attributes, **inputs}, mipmapped)
+        _, fragment_locals, textures = arb_stage_inputs(fb, inputs, mipmapped, per_sample=False)
+
+        def once():
+            return run_gl.render_arb(emitted.stages["vertex"].text, emitted.stages["fragment"].text, vertex_locals,
+                                     fragment_locals, attribs, textures, triangles, FRAME, FRAME)
     else:
         raise ValueError(f"target {target}: {UNTIMED_REASON.get(target, 'not timed')}")
     image = once()

@@ -12,7 +12,7 @@ from backends import run_gl, run_wgpu
 from dsl import DEFAULT_SCENE, load_scene
 from dsl.interp import evaluate
 from dsl.pipeline import build
-from shadeonce.check import compare
+from shadeonce.check import arb_stage_inputs, compare
 
 ROOT = Path(__file__).resolve().parent.parent
 BEACH = ROOT / "examples" / "scenes" / "beach.toml"
@@ -128,7 +128,7 @@ def interpreted_plane(program, attributes, uniforms):
 PLANE_TOLERANCE = 1e-4
 
 
-@pytest.mark.parametrize("target", ["glsl", "wgsl"])
+@pytest.mark.parametrize("target", ["glsl", "wgsl", "arb"])
 def test_full_pipeline_plane(programs, target):
     program = programs["default"]
     attributes, uniforms = plane_inputs(program, np.random.default_rng(7))
@@ -138,8 +138,14 @@ def test_full_pipeline_plane(programs, target):
     if target == "glsl":
         got = run_gl.render_glsl(e.stages["vertex"].text, e.stages["fragment"].text, vb, fb, attributes, TRIANGLES,
                                  uniforms, WIDTH, HEIGHT)
-    else:
+    elif target == "wgsl":
         got = run_wgpu.render_wgsl(e.files[".wgsl"], vb, fb, attributes, TRIANGLES, uniforms, WIDTH, HEIGHT)
+    else:
+        given = {**attributes, **uniforms}
+        vertex_attribs, vertex_locals, _ = arb_stage_inputs(vb, given, set())
+        _, fragment_locals, textures = arb_stage_inputs(fb, given, set(), per_sample=False)
+        got = run_gl.render_arb(e.stages["vertex"].text, e.stages["fragment"].text, vertex_locals, fragment_locals,
+                                vertex_attribs, textures, TRIANGLES, WIDTH, HEIGHT)
     assert np.abs(expected).max() > 0.05  # the scene is lit, not black
     err = np.abs(got - expected)
     worst = np.unravel_index(err.argmax(), err.shape)

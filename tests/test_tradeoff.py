@@ -153,6 +153,13 @@ def test_the_report_has_the_promised_shape(effect):
             assert row["frame_ratio"][target] is None and row["frame_ratio_reason"][target]
     assert rows[REFERENCE]["rms_err_exact"] == 0.0
     assert rows[PLAIN]["rms_err_exact"] > 0.0
+    references = {r["name"]: r for r in report["references"]}
+    assert set(references) == {"oren_nayar", "smith_microfacet"}
+    for ref in references.values():
+        assert all(math.isfinite(ref[k]) for k in ("rms_log_err_truth", "albedo_excess", "reciprocity_err"))
+        assert ref["reciprocity_err"] < 1e-6  # both models are reciprocal by construction
+    # Smith's model describes the very statistics the random patch is drawn from
+    assert references["smith_microfacet"]["rms_log_err_truth"] < rows[PLAIN]["rms_log_err_truth"]
     assert rows[PLAIN]["rms_log_err_truth"] > 0.0
     assert report["target"]["met"] in (True, False)
     assert "0.5" in report["masking_fit"]
@@ -169,9 +176,20 @@ def test_a_frame_renders_on_llvmpipe_and_is_timed(effect):
     program = tradeoff.build_variant(effect, variant)
     textures = tradeoff.beach(16, 10).textures
     inputs = timing.frame_inputs(program, textures, tradeoff.effect_uniforms(), False, False)
-    once = timing.frame_renderer("glsl", backends.get_backend("glsl").emit(program), program, inputs)
-    seconds = timing.median_times({PLAIN: once}, 1)[PLAIN]
-    assert seconds > 0.0
+    for target in timing.TIMED_TARGETS:  # frame_renderer checks the frame is finite and lit
+        once = timing.frame_renderer(target, backends.get_backend(target).emit(program), program, inputs)
+        seconds = timing.median_times({PLAIN: once}, 1)[PLAIN]
+        assert seconds > 0.0, target
+
+
+def test_the_arb_frame_shows_what_the_glsl_frame_shows(effect):
+    """The timed ARB frame is the same picture: both programs on llvmpipe, compared pixel by pixel."""
+    variant = BY_NAME["masking_per_vertex"]
+    program = tradeoff.build_variant(effect, variant)
+    inputs = timing.frame_inputs(program, tradeoff.beach(16, 10).textures, tradeoff.effect_uniforms(), False, False)
+    frames = {t: timing.frame_renderer(t, backends.get_backend(t).emit(program), program, inputs)()
+              for t in ("glsl", "arb")}
+    assert float(np.abs(frames["glsl"] - frames["arb"]).max()) < 1e-3
 
 
 def test_fit_command_needs_one_material(capsys):
