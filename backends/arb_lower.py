@@ -29,7 +29,7 @@ from typing import Callable
 from dsl.ir import Node, Program, Stage, const, use_counts
 from dsl.passes.fold import fold_node
 from dsl.passes.rewrite import Rewriter
-from dsl.passes.simplify import construct_rules, swizzle_rules
+from dsl.passes.simplify import construct_rules, select_rules, swizzle_rules
 from dsl.trace import give_name, name_of
 from dsl.types import FLOAT
 
@@ -185,10 +185,11 @@ _SHARED_MATH = {
     "sign": [lower_sign],
 }
 
-FRAGMENT_MATH = {**_SHARED_MATH, "select": [canonical_select],
+# a condition the lowering itself folds to a constant is a plain choice (simplify.select_rules)
+FRAGMENT_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select],
                  "dfdx": [refuse_derivative], "dfdy": [refuse_derivative], "sample_lod": [refuse_lod]}
 
-VERTEX_MATH = {**_SHARED_MATH, "select": [canonical_select, vertex_select], "mix": [vertex_mix],
+VERTEX_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select, vertex_select], "mix": [vertex_mix],
                "sin": [unsupported("ARBvp1.0", "vertex programs have no SIN")],
                "cos": [unsupported("ARBvp1.0", "vertex programs have no COS")],
                "sample": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],

@@ -34,6 +34,10 @@ MATMUL_CHAIN = [("matmul", 0, 0, 0, 0), ("matmul", 0, 1, 0, 0), ("matmul", 0, 2,
 # place, so DP3 read (-k, step, -a1) against (-k, -step, -a1): ARB negates whole operands only
 NEGATED_GATHER = [('binary', 49692, 61742, 3184, 23927), ('reflect', 6913, 33427, 41229, 50068), ('derivative', 26858, 28860, 31077, 62560), ('binary', 32761, 3265, 27867, 61952), ('reflect', 22912, 65214, 39567, 62189), ('unary', 30149, 54719, 49658, 26705), ('cross', 27540, 34689, 15089, 51497), ('unary', 27174, 18472, 48135, 49105), ('swizzle', 60585, 61083, 12101, 7532), ('binary', 47776, 63591, 60779, 43793), ('const', 57099, 963, 7814, 56599), ('unary', 64303, 54222, 62731, 23614), ('binary', 33873, 63742, 24066, 58322), ('compare', 53895, 15045, 31456, 21420), ('binary', 58503, 52552, 9152, 60524), ('const', 17441, 27946, 35319, 43063), ('dot', 9749, 61015, 45352, 2654), ('construct', 47972, 12010, 40263, 32877), ('unary', 60778, 47134, 20330, 1048), ('unary', 49673, 9787, 33604, 58897), ('derivative', 17558, 4330, 32432, 55136), ('reflect', 4370, 42609, 22564, 14825), ('select', 57232, 63311, 9244, 36846), ('construct', 16964, 17868, 15838, 13737), ('texture', 14327, 14802, 8221, 8162), ('construct', 18896, 52558, 38412, 56256), ('normalize', 50080, 53065, 3999, 36731)]
 NEGATED_GATHER_SEED = 1952717349
+# a select whose condition the ARB lowering folded to a constant reached canonical_select, which
+# refused it ("select on a const condition"); the lowering now resolves it with simplify.select_rules
+CONSTANT_CHOICE = [('unary', 13303, 54017, 63337, 12603), ('matmul', 1588, 53075, 59465, 35664), ('derivative', 43980, 42672, 52462, 24192), ('binary', 11646, 46126, 50481, 59538), ('unary', 42187, 1836, 28886, 45245), ('binary', 26032, 19500, 11204, 20010), ('ternary', 24679, 48312, 34998, 48823), ('length', 27554, 38264, 11006, 22615), ('reflect', 49593, 15158, 50901, 45248), ('reflect', 32101, 240, 26816, 35023), ('unary', 20919, 50807, 20106, 17674), ('derivative', 3133, 55718, 3986, 61379), ('ternary', 29083, 30601, 60565, 54156), ('normalize', 1417, 52912, 60936, 59029), ('derivative', 50300, 8300, 33795, 24895), ('derivative', 33315, 11720, 31293, 50719), ('ternary', 37361, 21067, 43968, 28429), ('binary', 34925, 6056, 17293, 3878), ('const', 49290, 22386, 52262, 6923), ('unary', 18607, 34462, 45686, 1193)]
+CONSTANT_CHOICE_SEED = 3350039443
 # backends/arb.py wrote every colour output to result.color, so the last one won (now refused)
 TWO_COLOURS = [("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0)]
 
@@ -43,6 +47,7 @@ TWO_COLOURS = [("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 
 @example(recipe=MATMUL_CHAIN, seed=0)
 @example(recipe=TWO_COLOURS, seed=0)
 @example(recipe=NEGATED_GATHER, seed=NEGATED_GATHER_SEED)
+@example(recipe=CONSTANT_CHOICE, seed=CONSTANT_CHOICE_SEED)
 def test_random_programs_agree_on_every_target(recipe, seed):
     check_program(recipe, seed)
 

@@ -346,3 +346,18 @@ def test_passes_are_pure(flagship):
 def test_optimize_twice_changes_nothing(flagship):
     once = build(flagship, dsl.DEFAULT_SCENE)
     assert dsl.program_text(optimize(once)) == dsl.program_text(once)
+
+
+def test_select_with_a_constant_condition_per_component_picks_each_component():
+    def color(f):
+        a, b = f.varying("l", vec3), f.varying("n", vec3)
+        return vec4(dsl.select(vec3(1.0, -1.0, 1.0) > vec3(0.0, 0.0, 0.0), a, b), 1.0)
+
+    program = fragment_program(color)
+    optimized = optimize(program, guards=False)
+    ops = {n.op for n in optimized.fragment.nodes()}
+    assert "select" not in ops and "gt" not in ops, dsl.program_text(optimized)
+    rng = np.random.default_rng(3)
+    given = {"l": rng.normal(size=(8, 3)), "n": rng.normal(size=(8, 3))}
+    got = evaluate(optimized.fragment, given, "fp64", n=8)["color"]
+    np.testing.assert_array_equal(got[:, :3], np.c_[given["l"][:, 0], given["n"][:, 1], given["l"][:, 2]])

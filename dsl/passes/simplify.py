@@ -265,6 +265,11 @@ def select_rules(node: Node) -> Node | None:
     cond, a, b = node.args
     if cond.is_const and len(set(cond.attr)) == 1:
         return _keep(a if cond.attr[0] else b, node)
+    if cond.is_const and node.type.is_float:
+        # a constant choice per component: each component is the operand it picks
+        def component(x: Node, i: int) -> Node:
+            return x if x.type.is_scalar else _swizzle(x, (i,))
+        return _make("construct", *(component(a if c else b, i) for i, c in enumerate(cond.attr)), loc=node.loc)
     if a is b:
         return _keep(a, node)
     return None
