@@ -222,19 +222,29 @@ def link(GL, vertex_text: str, fragment_text: str, attribute_locations: Mapping[
     """A linked GL program of the two texts; attributes without a layout get the given locations."""
     vs = _compile(GL, GL.GL_VERTEX_SHADER, vertex_text, filenames[0])
     fs = _compile(GL, GL.GL_FRAGMENT_SHADER, fragment_text, filenames[1])
+
+    def bind(program: int) -> None:
+        for name, location in dict(attribute_locations).items():
+            GL.glBindAttribLocation(program, location, name)
+        GL.glBindFragDataLocation(program, 0, "color")
+
+    return _link_shaders(GL, vs, fs, " + ".join(filenames), "GLSL", bind)
+
+
+def _link_shaders(GL, vs: int, fs: int, shown: str, kind: str, before_link=None) -> int:
+    """A program of two compiled shaders (which it frees); ValidationError with Mesa's log."""
     program = GL.glCreateProgram()
     GL.glAttachShader(program, vs)
     GL.glAttachShader(program, fs)
-    for name, location in dict(attribute_locations).items():
-        GL.glBindAttribLocation(program, location, name)
-    GL.glBindFragDataLocation(program, 0, "color")
+    if before_link is not None:
+        before_link(program)
     GL.glLinkProgram(program)
     GL.glDeleteShader(vs)
     GL.glDeleteShader(fs)
     if not GL.glGetProgramiv(program, GL.GL_LINK_STATUS):
         log = GL.glGetProgramInfoLog(program).decode(errors="replace")
         GL.glDeleteProgram(program)
-        raise ValidationError(f"{' + '.join(filenames)}: Mesa's GLSL linker: {' '.join(log.split())}")
+        raise ValidationError(f"{shown}: Mesa's {kind} linker: {' '.join(log.split())}")
     return program
 
 
@@ -532,16 +542,7 @@ def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dic
     vertex_spirv = compile_glsl_spirv(passthrough_vertex_spirv_source(varyings), "passthrough.vert")
     vs = _spirv_shader(GL, GL.GL_VERTEX_SHADER, vertex_spirv, "main", "passthrough.vert")
     fs = _spirv_shader(GL, GL.GL_FRAGMENT_SHADER, fragment_spirv, entry, filename)
-    program = GL.glCreateProgram()
-    GL.glAttachShader(program, vs)
-    GL.glAttachShader(program, fs)
-    GL.glLinkProgram(program)
-    GL.glDeleteShader(vs)
-    GL.glDeleteShader(fs)
-    if not GL.glGetProgramiv(program, GL.GL_LINK_STATUS):
-        log = GL.glGetProgramInfoLog(program).decode(errors="replace")
-        GL.glDeleteProgram(program)
-        raise ValidationError(f"passthrough.vert + {filename}: Mesa's SPIR-V linker: {' '.join(log.split())}")
+    program = _link_shaders(GL, vs, fs, f"passthrough.vert + {filename}", "SPIR-V")
     target = points_target(GL, n)
     columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)
