@@ -11,6 +11,7 @@ import json
 import contextlib
 import os
 import runpy
+import sys
 import shutil
 import tempfile
 import traceback
@@ -68,13 +69,36 @@ def _python_error(err: BaseException, effect_path: Path, shown: str) -> UserErro
     return UserError(f"{_where(err, effect_path, shown)}: {type(err).__name__}: {err}")
 
 
+OWN_PACKAGES = ("dsl", "backends", "shadeonce", "templates")
+
+
+@contextlib.contextmanager
+def _importing_beside(effect_path: Path):
+    """While an effect file runs, the modules beside it can be imported; afterwards the ones it
+    imported from its folder are forgotten, so the next load in this process reads them anew."""
+    folder = str(effect_path.resolve().parent)
+    before = set(sys.modules)
+    sys.path.insert(0, folder)
+    try:
+        yield
+    finally:
+        if folder in sys.path:
+            sys.path.remove(folder)
+        for name in set(sys.modules) - before:
+            origin = getattr(sys.modules[name], "__file__", None) or ""
+            ours = name.split(".", 1)[0] in OWN_PACKAGES  # an effect beside the project's own packages
+            if not ours and os.path.abspath(origin).startswith(folder + os.sep):
+                del sys.modules[name]
+
+
 def load_effect(path: str) -> Effect:
     """Run an effect file and return the `Effect` it defines as `effect`."""
     effect_path = Path(path)
     if not effect_path.is_file():
         raise UserError(f"{path}: no such effect file" if not effect_path.exists() else f"{path}: not a file")
     try:
-        namespace = runpy.run_path(str(effect_path), run_name="__shadeonce_effect__")
+        with _importing_beside(effect_path):
+            namespace = runpy.run_path(str(effect_path), run_name="__shadeonce_effect__")
     except Exception as err:  # the user's Python: any exception is a mistake in their file
         raise _python_error(err, effect_path, path) from None
     if "effect" not in namespace:

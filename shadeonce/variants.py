@@ -9,9 +9,14 @@ are the same bytes whatever the order of the scenes or the number of workers.
 
 The cache keeps each variant's files under `<cache>/<key[:2]>/<key>.json`, where `<cache>` is
 `--cache DIR`, else `$XDG_CACHE_HOME/shadeonce`, else `~/.cache/shadeonce`. The key is the SHA-256
-of: the effect file's bytes and the path it is shown as (emitted notes name it), the scene file's
-bytes and path, the target list, the validate and report flags, and the hash of shadeonce's own
-source tree (dsl/, backends/, shadeonce/, templates/), so any change to the code is a new key.
+of what the output is made from, never of the effect file's bytes: the program as traced for the
+scene (its IR text with the lines that made each value, and the names the trace gave), the scene's
+resolved settings, and, when the saving report is written, the traced programs of the uber scene
+and of every scene the report rebuilds (one or two settings put back to the uber values). To
+those it adds the path the effect is shown as (emitted notes name it), the target list, the
+validate and report flags, and the hash of shadeonce's own source tree (dsl/, backends/,
+shadeonce/, templates/), so any change to the code is a new key. Because the key is traced, a
+change in a module the effect imports, or in an environment variable it reads, is a new key too.
 A result is stored under the hash of the code that built it: the tree as hashed when the building
 process imported shadeonce, and only if the tree is still the same when the build ends; so a
 process running older code never stores under a newer key, and edits made while building store nothing.
@@ -19,6 +24,7 @@ process running older code never stores under a newer key, and edits made while 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import multiprocessing
 import os
@@ -29,10 +35,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
+from dsl.ir import Program, program_text
+
 from . import compile as compiler
 from . import savings
 
-SOURCE_DIRS = ("dsl", "backends", "shadeonce", "templates")
+SOURCE_DIRS = compiler.OWN_PACKAGES
 SOURCE_SUFFIXES = (".py", ".lark", ".j2", ".jinja", ".jinja2", ".tmpl", ".txt", ".toml", ".json")
 CACHE_FORMAT = 1  # bump when the layout of a cache entry changes
 
@@ -66,6 +74,27 @@ def shown_path(path: str) -> str:
     return os.path.abspath(path) if shown.startswith("..") else shown
 
 
+def traced_fingerprint(program: Program) -> str:
+    """A traced program as text that changes whenever its output could: the IR with each value's
+    line, and the names the trace gave values (they become the emitted temporaries' names)."""
+    order = {}
+    for stage in program.stages:
+        for node in stage.nodes():
+            order.setdefault(node, f"{stage.kind}:{len(order)}")
+    names = sorted(f"{order[node]} {name}" for node, name in program.names.items() if node in order)
+    return program_text(program, with_locations=True) + "names " + ",".join(names) + "\n"
+
+
+def _report_scenes(scene):
+    """The scenes a saving report rebuilds: its settings put back to the uber values one or two at a time."""
+    keys = savings.differing_keys(scene, savings.UBER_SCENE)
+    for size in (1, 2):
+        for combo in itertools.combinations(keys, size):
+            changed = savings.with_uber_values(scene, savings.UBER_SCENE, combo)
+            if changed is not None:
+                yield changed
+
+
 @dataclass(frozen=True)
 class Job:
     """One variant to build: the effect, a scene file (None: the default scene's settings) and how."""
@@ -76,14 +105,32 @@ class Job:
     validate: bool
     report: bool  # write NAME.savings.txt
 
-    def cache_key(self, tree_hash: str) -> str:
+    def trace_digest(self) -> str:
+        """SHA-256 of every traced program this variant's files are made from (a user mistake in
+        the effect or the scene is a UserError, as it would be when building)."""
+        effect = compiler.load_effect(self.effect_path)
+        scene = compiler.load_scene_arg(self.scene_path)
+        scenes = [scene]
+        if self.report:
+            scenes += [savings.UBER_SCENE, *_report_scenes(scene)]
         digest = hashlib.sha256()
-        effect = Path(self.effect_path).read_bytes()
-        scene = Path(self.scene_path).read_bytes() if self.scene_path is not None else b""
+        for each in scenes:
+            try:
+                traced = effect.trace(each)
+            except Exception:  # noqa: BLE001 - the build names the mistake; its text is in the key
+                traced = None
+            if traced is None:
+                part = f"scene {each!r} does not trace".encode()
+            else:
+                part = (repr(each) + "\n" + traced_fingerprint(traced)).encode()
+            digest.update(len(part).to_bytes(8, "little") + part)
+        return digest.hexdigest()
+
+    def cache_key(self, tree_hash: str, trace_digest: str) -> str:
+        digest = hashlib.sha256()
         for part in (str(CACHE_FORMAT).encode(), tree_hash.encode(), shown_path(self.effect_path).encode(),
-                     hashlib.sha256(effect).digest(),
-                     (shown_path(self.scene_path) if self.scene_path else "").encode(),
-                     hashlib.sha256(scene).digest(), ",".join(self.targets).encode(),
+                     trace_digest.encode(), (shown_path(self.scene_path) if self.scene_path else "").encode(),
+                     ",".join(self.targets).encode(),
                      b"validate" if self.validate else b"no-validate", b"report" if self.report else b"no-report"):
             digest.update(len(part).to_bytes(8, "little") + part)
         return digest.hexdigest()
@@ -97,6 +144,7 @@ class Built:
     name: str
     files: dict[str, bytes]
     tree_hash: str | None
+    trace_digest: str = ""  # what the building process traced (Job.trace_digest), for its cache key
 
 
 # ----- building one variant (in a worker or here) ---------------------------------------------
@@ -119,6 +167,7 @@ def _uber(effect, job: Job):
 
 def build_variant(job: Job) -> Built:
     """Every file `emit` writes for one scene; a user mistake is a UserError."""
+    traced = job.trace_digest()  # before building: an edit made meanwhile gives a key nobody asks for
     effect = compiler.load_effect(job.effect_path)
     scene = compiler.load_scene_arg(job.scene_path)
     program = compiler.build_program(effect, scene, job.effect_path)
@@ -135,7 +184,7 @@ def build_variant(job: Job) -> Built:
                                    uber_counts, builder=rebuild)
         files[name + ".savings.txt"] = text.encode("utf-8")
     # the code that built this is the code hashed at import only if nothing changed since
-    return Built(name, files, TREE_HASH_AT_IMPORT if source_tree_hash() == TREE_HASH_AT_IMPORT else None)
+    return Built(name, files, TREE_HASH_AT_IMPORT if source_tree_hash() == TREE_HASH_AT_IMPORT else None, traced)
 
 
 def _build_in_worker(job: Job):
@@ -217,7 +266,7 @@ def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets:
     scene_names = list(names)
     all_jobs = [Job(effect_path, path, tuple(targets), validate, report) for path in unique]
     cache = Cache(cache_dir)
-    keys = [job.cache_key(TREE_HASH_AT_IMPORT) for job in all_jobs]
+    keys = [job.cache_key(TREE_HASH_AT_IMPORT, job.trace_digest()) for job in all_jobs]
     results: dict[int, Built | str] = {}
     sources: dict[int, str] = {}
     total = len(all_jobs)
@@ -260,7 +309,7 @@ def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets:
         built = results[i]
         if sources[i] == "built" and not isinstance(built, str) and built.tree_hash is not None:
             # keyed by the code that ran: a worker started after an edit stores under the new tree's key
-            warning = cache.put(all_jobs[i].cache_key(built.tree_hash), built)
+            warning = cache.put(all_jobs[i].cache_key(built.tree_hash, built.trace_digest), built)
             if warning and progress is not None:
                 progress(warning)
     if failures:

@@ -80,17 +80,27 @@ def test_an_unchanged_variant_is_not_rebuilt(capsys, tmp_path, steady_tree):
     assert "threshold_deg = 30.0" in (tmp_path / "edited" / "view_dependent_bump.beach.savings.txt").read_text()
 
 
-def test_the_cache_key_covers_effect_scene_targets_flags_and_code(tmp_path):
-    job = variants.Job(str(FLAGSHIP), str(SOME[1]), ("wgsl", "arb"), True, True)
-    key = job.cache_key("tree-a")
-    assert key == variants.Job(str(FLAGSHIP), str(SOME[1]), ("wgsl", "arb"), True, True).cache_key("tree-a")
-    assert key != job.cache_key("tree-b")  # a change to shadeonce's own source
-    assert key != variants.Job(str(FLAGSHIP), str(SOME[1]), ("wgsl",), True, True).cache_key("tree-a")
-    assert key != variants.Job(str(FLAGSHIP), str(SOME[1]), ("wgsl", "arb"), False, True).cache_key("tree-a")
-    assert key != variants.Job(str(FLAGSHIP), str(SOME[2]), ("wgsl", "arb"), True, True).cache_key("tree-a")
-    copy = tmp_path / "effect.py"
-    copy.write_bytes(FLAGSHIP.read_bytes() + b"\n# edited\n")
-    assert key != variants.Job(str(copy), str(SOME[1]), ("wgsl", "arb"), True, True).cache_key("tree-a")
+def test_the_cache_key_covers_the_traced_program_scene_targets_flags_and_code(tmp_path):
+    def key(effect=FLAGSHIP, scene=SOME[1], targets=("wgsl", "arb"), validate=True, tree="tree-a"):
+        job = variants.Job(str(effect), str(scene), targets, validate, True)
+        return job.cache_key(tree, job.trace_digest())
+
+    first = key()
+    assert first == key()
+    assert first != key(tree="tree-b")  # a change to shadeonce's own source
+    assert first != key(targets=("wgsl",))
+    assert first != key(validate=False)
+    assert first != key(scene=SOME[2])
+    copy = tmp_path / FLAGSHIP.name
+    job = variants.Job(str(copy), str(SOME[1]), ("wgsl",), True, False)
+    copy.write_bytes(FLAGSHIP.read_bytes())
+    original = job.trace_digest()
+    copy.write_bytes(FLAGSHIP.read_bytes() + b"\n# a comment changes nothing that is traced\n")
+    assert job.trace_digest() == original
+    edited = FLAGSHIP.read_text().replace('named("scale", ', 'named("scale_factor", ', 1)
+    assert edited != FLAGSHIP.read_text()
+    copy.write_text(edited)  # a renamed value is a different output
+    assert job.trace_digest() != original
     before = variants.source_tree_hash()
     assert before == variants.source_tree_hash() and len(before) == 64
     tree = tmp_path / "tree"
@@ -163,3 +173,54 @@ def test_every_example_scene_emits_for_every_target_validated(capsys, tmp_path):
                        (l.strip() for l in report.splitlines())), (scene.name, target)
     assert os.cpu_count() is not None
 
+
+
+SIBLING_EFFECT = """\
+import os
+from dsl import Effect, vec2, vec4, texture
+import shade_helpers
+
+def vertex(v, scene):
+    v.position(vec4(v.attribute("position", vec2), 0.0, 1.0))
+    v.out("uv", v.attribute("uv", vec2))
+
+def fragment(f, scene):
+    gain = float(os.environ.get("SHADEONCE_TEST_GAIN", "1.0"))
+    f.out("color", texture(f.texture("albedo_map"), f.varying("uv", vec2)) * (shade_helpers.GAIN * gain))
+
+effect = Effect("sibling", vertex, fragment)
+"""
+
+
+def test_a_changed_imported_module_or_environment_variable_is_not_served_from_the_cache(
+        capsys, tmp_path, monkeypatch, steady_tree):
+    """The effect imports a module beside it (no PYTHONPATH) and reads an environment variable;
+    changing either gives new shaders although the effect file's bytes are the same."""
+    folder = tmp_path / "effects"
+    folder.mkdir()
+    effect = folder / "sibling.py"
+    effect.write_text(SIBLING_EFFECT)
+    (folder / "shade_helpers.py").write_text("GAIN = 2.0\n")
+    cache = tmp_path / "cache"
+    scene = folder / "plain.toml"
+    scene.write_text('name = "plain"\n')  # the default scene fixes the flagship's threshold_deg (issue 11)
+    monkeypatch.delenv("SHADEONCE_TEST_GAIN", raising=False)
+
+    def emitted(name: str) -> tuple[str, str]:
+        out = tmp_path / name
+        code, _, err = cli(capsys, "emit", effect, "--scene", scene, "--target", "wgsl", "--no-validate",
+                           "--cache", cache, "--out", out)
+        assert code == 0, err
+        return (out / "sibling.plain.wgsl").read_text(), err
+
+    first, _ = emitted("first")
+    assert "2.0" in first
+    again, _ = emitted("again")
+    assert again == first
+    (folder / "shade_helpers.py").write_text("GAIN = 3.0\n")
+    changed_module, _ = emitted("module")
+    assert "3.0" in changed_module and "2.0" not in changed_module
+    monkeypatch.setenv("SHADEONCE_TEST_GAIN", "0.5")
+    changed_env, _ = emitted("env")
+    assert "1.5" in changed_env
+    assert not any(name.startswith("shade_helpers") for name in __import__("sys").modules)
