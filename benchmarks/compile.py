@@ -39,7 +39,7 @@ def main() -> None:
     args = parser.parse_args()
 
     effect = runpy.run_path(str(FLAGSHIP))["effect"]
-    scene = dsl.DEFAULT_SCENE
+    scene = effect.default_scene
     try:
         from backends import get_backend
 

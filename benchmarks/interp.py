@@ -105,7 +105,7 @@ def main() -> None:
     args = parser.parse_args()
 
     effect = runpy.run_path(str(FLAGSHIP))["effect"]
-    stage = build(effect, dsl.DEFAULT_SCENE).fragment
+    stage = build(effect, effect.default_scene).fragment
     inputs = make_inputs(args.fragments)
 
     evaluate(stage, inputs, "fp32")  # warm: plans, mip chains and caches are built once

@@ -19,7 +19,7 @@ import re
 from typing import Any, Callable
 
 from . import ir
-from .scene import DEFAULT, Scene
+from .scene import DEFAULT, Scene, SceneError, SceneSettings, Setting, resolve_settings, scene_from_dict
 from .trace import DSLError, Texture, Value, as_type, fail, lift, naming, user_location
 from .types import TEXTURE2D, Type
 
@@ -112,27 +112,62 @@ class FragmentStage(_StageBuilder):
 
 
 class Effect:
-    """An effect written once: `vertex(v, scene)` and `fragment(f, scene)` trace its two stages."""
+    """An effect written once: `vertex(v, scene)` and `fragment(f, scene)` trace its two stages.
 
-    def __init__(self, name: str, vertex: Callable, fragment: Callable, doc: str = ""):
+    settings: the effect's own scene keys, {key: Setting} (a dotted key such as "weights.gloss"
+    is read as scene.weights.gloss); check(scene) returns a message for an impossible combination
+    of them, or None. default_scene: the scene, in a scene file's form ({"constants": {...},
+    "settings": {...}}), used when a command names none; without it, a scene that fixes nothing.
+    """
+
+    def __init__(self, name: str, vertex: Callable, fragment: Callable, doc: str = "",
+                 settings: dict | None = None, check: Callable | None = None, default_scene: dict | None = None):
         if not _NAME.match(name):
             raise DSLError(f"effect name {name!r}: letters, digits and _, starting with a letter")
         self.name = name
         self.vertex = vertex
         self.fragment = fragment
         self.doc = doc
+        self.settings = dict(settings or {})
+        for key, setting in self.settings.items():
+            if not isinstance(setting, Setting) or not setting.accepts(setting.default) \
+                    or not setting.accepts(setting.uber_value):
+                raise DSLError(f"effect {name}: setting {key}: declare it as Setting(default, choices), "
+                               f"with the default and the uber value among the values accepted")
+        self.check = check
+        data = {"name": DEFAULT.name, **(default_scene or {})}
+        try:
+            self.default_scene = scene_from_dict(data, f"<effect {name}: its default scene>")
+        except SceneError as err:
+            raise DSLError(str(err)) from None
 
     def __repr__(self) -> str:
         return f"Effect({self.name})"
 
+    def settings_for(self, scene: Scene) -> SceneSettings:
+        """The effect's settings for `scene`, checked: an unknown key, a value not accepted or an
+        impossible combination is a SceneError naming the scene's file."""
+        view = SceneSettings(scene, resolve_settings(self.settings, scene, self.name))
+        message = self.check(view) if self.check is not None else None
+        if message:
+            raise SceneError(f"{scene.source}: {message}")
+        return view
+
+    def uber_scene(self) -> Scene:
+        """Every feature on, every constant a uniform: the uber-shader that reports compare with."""
+        values = tuple((key, s.uber_value) for key, s in self.settings.items() if s.uber_value != s.default)
+        return Scene(name="everything", constants=(), settings=values,
+                     source=f"<effect {self.name}: the uber scene, every feature on, every constant a uniform>")
+
     def trace(self, scene: Scene = DEFAULT) -> ir.Program:
         """Run both stage functions for `scene` and check that their interface agrees."""
+        settings = self.settings_for(scene)
         vb, fb = VertexStage(), FragmentStage()
         names: dict = {}
         locations: dict = {}
         with naming(names, locations):
-            self.vertex(vb, scene)
-            self.fragment(fb, scene)
+            self.vertex(vb, settings)
+            self.fragment(fb, settings)
             vertex, fragment = vb.stage(), fb.stage()
             self._check_interface(vertex, fragment)
         program = ir.Program(self.name, scene.name, vertex, fragment, names=names, locations=locations)

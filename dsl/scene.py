@@ -1,61 +1,121 @@
-"""Scenes: what one use of an effect needs, read from TOML and checked key by key."""
+"""Scenes: what one use of an effect needs, read from TOML and checked key by key.
+
+A scene file has the same keys for every effect (name, guards, [constants]) and a [settings]
+table with the effect's own keys, which the effect declares (Setting: a default and the values
+accepted) and which are checked when the effect is built for the scene:
+
+    name = "beach"
+    [settings]
+    light = "directional"
+    [settings.weights]          # a dotted group: the effect reads scene.weights.gloss
+    gloss = true
+    [constants]                 # uniforms fixed for this scene, folded away
+    threshold_deg = 45.0
+"""
 from __future__ import annotations
 
 import math
 import os
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 
 
 class SceneError(Exception):
     """A scene file is wrong: the message names the file, the key and what is accepted."""
 
 
-CHOICES = {
-    "space": ("tangent", "world"),
-    "light": ("point", "directional"),
-    "perturb": ("off", "per_pixel", "per_vertex"),
-    "normal_source": ("normal_map", "height_map"),
-    # issue 7's variants: the view-light product, where the eye is, where view and light are normalized
-    "view_light": ("full", "tangential"),
-    "viewer": ("local", "infinite"),
-    "normalize": ("per_pixel", "per_vertex"),
-    "masking": ("off", "per_vertex", "per_pixel"),
-}
-WEIGHTS = ("gloss", "bump", "highpass")
-
-
-@dataclass(frozen=True)
-class Weights:
-    gloss: bool = False
-    bump: bool = False
-    highpass: bool = False
+GENERIC_KEYS = ("name", "guards", "constants", "settings")
 
 
 @dataclass(frozen=True)
 class Scene:
+    """One use of an effect. The generic keys are the same for every effect; `settings` holds the
+    file's [settings] table as (dotted key, value) pairs, checked against the settings the effect
+    declares when the effect is built for the scene (Effect.settings_for)."""
+
     name: str = "default"
-    space: str = "tangent"
-    light: str = "point"
-    perturb: str = "per_pixel"
-    normal_source: str = "normal_map"
-    view_light: str = "full"  # "tangential": dot(v, l) - dot(v, N) * dot(l, N) in place of dot(v, l)
-    viewer: str = "local"  # "infinite": eye_pos is the direction to the eye, the same for every vertex
-    normalize: str = "per_pixel"  # "per_vertex": view and light normalized in the vertex stage only
-    masking: str = "off"  # the diffuse term times a fitted macro masking-shadowing factor of (v, l)
-    front_facing_only: bool = False
     guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
-    weights: Weights = field(default_factory=Weights)
-    constants: tuple[tuple[str, object], ...] = (("threshold_deg", 0.0),)
+    constants: tuple[tuple[str, object], ...] = ()
+    settings: tuple[tuple[str, object], ...] = ()
     source: str = "<built-in default scene>"
 
     @property
     def constant_map(self) -> dict[str, object]:
         return dict(self.constants)
 
+    @property
+    def setting_map(self) -> dict[str, object]:
+        return dict(self.settings)
 
-DEFAULT = Scene()
 
+DEFAULT = Scene()  # the scene of an effect that declares no default scene: it fixes nothing
+
+_UNSET = object()
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A setting an effect declares: its default, the values accepted (strings) or else the
+    default's type (true/false, a number, an integer), and its value in the uber-shader (every
+    feature on; the default unless given)."""
+
+    default: object
+    choices: tuple | None = None
+    uber: object = _UNSET
+    doc: str = ""
+
+    @property
+    def uber_value(self):
+        return self.default if self.uber is _UNSET else self.uber
+
+    def accepted(self) -> str:
+        if self.choices is not None:
+            return ", ".join(map(repr, self.choices))
+        if isinstance(self.default, bool):
+            return "true or false"
+        return "an integer" if isinstance(self.default, int) else "a number"
+
+    def accepts(self, value) -> bool:
+        if self.choices is not None:
+            return value in self.choices and type(value) is type(self.default)
+        if isinstance(self.default, bool) or isinstance(value, bool):
+            return isinstance(self.default, bool) and isinstance(value, bool)
+        if isinstance(self.default, int):
+            return isinstance(value, int)
+        return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def resolve_settings(declared: dict, scene: Scene, effect_name: str) -> dict[str, object]:
+    """Every declared setting's value for `scene`, in declaration order: the scene's, else the default."""
+    given = scene.setting_map
+    for key, value in given.items():
+        if key not in declared:
+            accepted = ", ".join(declared) if declared else f"none: effect {effect_name} declares no settings"
+            raise SceneError(f"{scene.source}: [settings] unknown key {key!r}; accepted keys: {accepted}")
+        if not declared[key].accepts(value):
+            raise SceneError(f"{scene.source}: [settings] {key} = {value!r}; accepted: {declared[key].accepted()}")
+    return {key: given.get(key, setting.default) for key, setting in declared.items()}
+
+
+class SceneSettings:
+    """What an effect's stage functions see as `scene`: its settings as attributes (scene.space;
+    a dotted group as scene.weights.gloss), and the scene's generic keys (name, guards, constants)."""
+
+    def __init__(self, scene: Scene, values: dict[str, object], prefix: str = ""):
+        self._scene, self._values, self._prefix = scene, values, prefix
+
+    def __getattr__(self, key: str):
+        if key.startswith("_"):
+            raise AttributeError(key)
+        if not self._prefix and key in ("name", "guards", "constants", "constant_map", "source"):
+            return getattr(self._scene, key)
+        full = self._prefix + key
+        if full in self._values:
+            return self._values[full]
+        if any(k.startswith(full + ".") for k in self._values):
+            return SceneSettings(self._scene, self._values, full + ".")
+        raise AttributeError(f"scene setting {full!r} is not declared by the effect; "
+                             f"declared: {', '.join(self._values) or 'none'}")
 
 def _type_name(value) -> str:
     return {bool: "a boolean", str: "a string", int: "an integer", float: "a number",
@@ -86,64 +146,40 @@ def load_scene(path: str) -> Scene:
     return scene_from_dict(data, path)
 
 
+def _flatten(path: str, table: dict, prefix: str = "") -> list[tuple[str, object]]:
+    pairs = []
+    for key, value in table.items():
+        if isinstance(value, dict):
+            pairs += _flatten(path, value, f"{prefix}{key}.")
+        elif isinstance(value, list):
+            raise SceneError(f"{path}: [settings] {prefix}{key}: accepted are strings, booleans and numbers")
+        else:
+            pairs.append((prefix + key, value))
+    return pairs
+
+
 def scene_from_dict(data: dict, path: str = "<scene>") -> Scene:
-    known = {"name", "front_facing_only", "guards", "weights", "constants", *CHOICES}
     values: dict[str, object] = {"source": path}
     for key, value in data.items():
-        if key not in known:
-            raise SceneError(f"{path}: unknown key {key!r}; accepted keys: {', '.join(sorted(known))}")
-        if key in CHOICES:
-            if value not in CHOICES[key]:
-                raise SceneError(f"{path}: {key} = {value!r}; accepted: {', '.join(map(repr, CHOICES[key]))}")
-            values[key] = value
-        elif key == "name":
+        if key not in GENERIC_KEYS:
+            raise SceneError(f"{path}: unknown key {key!r}; accepted keys: {', '.join(GENERIC_KEYS)} "
+                             f"(an effect's own keys go in the [settings] table)")
+        if key == "name":
             if not isinstance(value, str) or not value.replace("_", "").replace("-", "").isalnum():
                 raise SceneError(f"{path}: name = {value!r}: accepted is a string of letters, digits, _ and -")
             values[key] = value
-        elif key in ("front_facing_only", "guards"):
+        elif key == "guards":
             if not isinstance(value, bool):
                 raise SceneError(f"{path}: {key} is {_type_name(value)}; accepted: true or false")
             values[key] = value
-        elif key == "weights":
+        elif key == "settings":
             if not isinstance(value, dict):
-                raise SceneError(f"{path}: weights must be a table [weights]")
-            for wkey, wvalue in value.items():
-                if wkey not in WEIGHTS:
-                    raise SceneError(f"{path}: unknown key weights.{wkey}; accepted: {', '.join(WEIGHTS)}")
-                if not isinstance(wvalue, bool):
-                    raise SceneError(f"{path}: weights.{wkey} is {_type_name(wvalue)}; accepted: true or false")
-            values[key] = Weights(**value)
+                raise SceneError(f"{path}: settings must be a table [settings]")
+            values[key] = tuple(sorted(_flatten(path, value)))
         elif key == "constants":
             if not isinstance(value, dict):
                 raise SceneError(f"{path}: constants must be a table [constants]")
             values[key] = tuple(sorted((k, _number_or_vector(path, k, v)) for k, v in value.items()))
-    if "constants" not in values:
-        values["constants"] = ()
     if "name" not in values:
         values["name"] = os.path.splitext(os.path.basename(path))[0]
-    scene = Scene(**values)
-    _check_combination(scene, path)
-    return scene
-
-
-def _check_combination(scene: Scene, path: str) -> None:
-    w = scene.weights
-    if scene.perturb == "off" and (w.gloss or w.bump or w.highpass):
-        raise SceneError(f"{path}: weights scale the perturbation, which perturb = 'off' removes; "
-                         f"set the weights to false or choose perturb = 'per_pixel' or 'per_vertex'")
-    if scene.perturb == "off" and scene.view_light != "full":
-        raise SceneError(f"{path}: view_light = {scene.view_light!r} changes the perturbation, which "
-                         f"perturb = 'off' removes; accepted with perturb = 'off': view_light = 'full'")
-    if scene.masking != "off" and scene.space == "world":
-        raise SceneError(f"{path}: masking = {scene.masking!r} is written for tangent space; "
-                         f"accepted with space = 'world': masking = 'off'")
-    if scene.normalize == "per_vertex" and scene.space == "world":
-        raise SceneError(f"{path}: normalize = 'per_vertex' is for tangent space, where view and light are "
-                         f"varyings of their own; accepted with space = 'world': normalize = 'per_pixel'")
-    if scene.normal_source == "height_map" and w.highpass:
-        raise SceneError(f"{path}: weights.highpass filters the normal map, which normal_source = 'height_map' "
-                         f"does not sample; accepted with height_map: weights.gloss and weights.bump")
-
-
-def scene_fields() -> list[str]:
-    return [f.name for f in fields(Scene)]
+    return Scene(**values)

@@ -18,7 +18,7 @@ masking-shadowing factor on the diffuse term (per vertex or per pixel).
 """
 import math
 
-from dsl import (Effect, abs_, cos, cross, dot, exp2, length, mat3, mat4, max_, named, normalize, saturate, texture,
+from dsl import (Effect, Setting, abs_, cos, cross, dot, exp2, length, mat3, mat4, max_, named, normalize, saturate, texture,
                  texture_bias, vec2, vec3, vec4)
 
 TANGENT_SPACE_NORMAL = (0.0, 0.0, 1.0)
@@ -173,4 +173,44 @@ def fragment(f, scene):
     f.out("color", vec4(lit, albedo.a))
 
 
-effect = Effect("view_dependent_bump", vertex, fragment, doc=__doc__)
+# the scene keys of this effect ([settings] in a scene file); uber: the value in the uber-shader
+SETTINGS = {
+    "space": Setting("tangent", ("tangent", "world"), uber="world"),
+    "light": Setting("point", ("point", "directional")),
+    "perturb": Setting("per_pixel", ("off", "per_pixel", "per_vertex")),
+    "normal_source": Setting("normal_map", ("normal_map", "height_map")),  # height_map: normal from height differences
+    "view_light": Setting("full", ("full", "tangential")),  # tangential: dot(v, l) - dot(v, N) * dot(l, N)
+    "viewer": Setting("local", ("local", "infinite")),  # infinite: eye_pos is the direction to the eye
+    "normalize": Setting("per_pixel", ("per_pixel", "per_vertex")),  # per_vertex: the vertex stage normalizes
+    "masking": Setting("off", ("off", "per_vertex", "per_pixel")),  # a fitted macro masking-shadowing factor
+    "front_facing_only": Setting(False),  # true: the viewer is never below the surface, so |v.N| = v.N
+    "weights.gloss": Setting(False, uber=True),
+    "weights.bump": Setting(False, uber=True),
+    "weights.highpass": Setting(False, uber=True),
+}
+
+
+def impossible(scene):
+    """The settings that contradict each other, as a scene file would be told."""
+    w = scene.weights
+    if scene.perturb == "off" and (w.gloss or w.bump or w.highpass):
+        return ("weights scale the perturbation, which perturb = 'off' removes; "
+                "set the weights to false or choose perturb = 'per_pixel' or 'per_vertex'")
+    if scene.perturb == "off" and scene.view_light != "full":
+        return (f"view_light = {scene.view_light!r} changes the perturbation, which "
+                f"perturb = 'off' removes; accepted with perturb = 'off': view_light = 'full'")
+    if scene.masking != "off" and scene.space == "world":
+        return (f"masking = {scene.masking!r} is written for tangent space; "
+                f"accepted with space = 'world': masking = 'off'")
+    if scene.normalize == "per_vertex" and scene.space == "world":
+        return ("normalize = 'per_vertex' is for tangent space, where view and light are "
+                "varyings of their own; accepted with space = 'world': normalize = 'per_pixel'")
+    if scene.normal_source == "height_map" and w.highpass:
+        return ("weights.highpass filters the normal map, which normal_source = 'height_map' "
+                "does not sample; accepted with height_map: weights.gloss and weights.bump")
+    return None
+
+
+# the note's basic effect when no scene is named: SCALE = 1 - |v.N|, the threshold folded to 0
+effect = Effect("view_dependent_bump", vertex, fragment, doc=__doc__, settings=SETTINGS, check=impossible,
+                default_scene={"constants": {"threshold_deg": 0.0}})

@@ -39,7 +39,8 @@ def flagship_glsl() -> str:
 
     if "glsl" not in compiler.available_targets():
         return GLSL_MISSING
-    program = compiler.build_program(compiler.load_effect(str(FLAGSHIP)), compiler.load_scene_arg(None))
+    flagship = compiler.load_effect(str(FLAGSHIP))
+    program = compiler.build_program(flagship, compiler.load_scene_arg(None, flagship))
     fragment = compiler.emit_targets(program, ["glsl"], validate=False)["glsl"].files[".frag"]
     return "```glsl\n" + fragment.rstrip("\n") + "\n```"
 

@@ -28,7 +28,6 @@ from dsl.ir import expression_text
 from dsl.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_SCENE_FILE = ROOT / "examples" / "scenes" / "default.toml"
 FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
 _DSL_DIR = str(ROOT / "dsl") + os.sep
 
@@ -109,14 +108,18 @@ def load_effect(path: str) -> Effect:
     return effect
 
 
-def load_scene_arg(path: str | None) -> Scene:
-    """The scene a command runs for: the named file, or examples/scenes/default.toml's settings."""
-    if path is None:
-        if not DEFAULT_SCENE_FILE.is_file():  # installed without the examples: the same settings, built in
-            return DEFAULT_SCENE
-        path = str(DEFAULT_SCENE_FILE)
+def load_scene_arg(path: str | None, effect: Effect | None = None) -> Scene:
+    """The scene a command runs for: the named file, else the effect's default scene (without an
+    effect, or for an effect that declares none: a scene that fixes nothing). With the effect, the
+    scene's [settings] are checked against the ones it declares."""
     try:
-        return load_scene(path)
+        if path is None:
+            scene = effect.default_scene if effect is not None else DEFAULT_SCENE
+        else:
+            scene = load_scene(path)
+        if effect is not None:
+            effect.settings_for(scene)
+        return scene
     except SceneError as err:
         raise UserError(str(err)) from None
 
@@ -302,7 +305,8 @@ def write_npz(path: str, arrays: Mapping[str, np.ndarray]) -> None:
 def add_effect_arguments(parser) -> None:
     parser.add_argument("effect", metavar="EFFECT", help="a Python file that defines `effect`")
     parser.add_argument("--scene", metavar="S", default=None,
-                        help="a scene file (TOML); default: examples/scenes/default.toml's settings")
+                        help="a scene file (TOML); default: the effect's default scene (one that fixes nothing "
+                             "unless the effect declares its own)")
 
 
 def add_target_argument(parser) -> None:
@@ -314,5 +318,5 @@ def add_target_argument(parser) -> None:
 def program_for(args) -> Program:
     """The optimized Program of the command's EFFECT for its --scene."""
     effect = load_effect(args.effect)
-    scene = load_scene_arg(args.scene)
+    scene = load_scene_arg(args.scene, effect)
     return build_program(effect, scene, args.effect)

@@ -1,8 +1,8 @@
 """`shadeonce count`: each target's instruction counts per stage, next to the uber-shader's, as a table or as JSON.
 
 With --scene (or --uber) the scene's counts stand beside those of the uber-shader (every feature
-on, every constant a uniform: shadeonce.savings.UBER_SCENE, the settings of
-examples/scenes/everything.toml) and the difference, uber minus scene. The JSON keeps DESIGN.md's
+on, every constant a uniform: the effect's uber scene, Effect.uber_scene; for the flagship the
+settings of examples/scenes/everything.toml) and the difference, uber minus scene. The JSON keeps DESIGN.md's
 shape under "targets" and adds "uber" ({"scene", "targets"}) and "saved" ({TARGET: {STAGE: ...}})
 beside it.
 """
@@ -27,13 +27,13 @@ def counts_report(args) -> dict:
     """{"effect", "scene", "targets": {TARGET: {STAGE: {"total", "alu", "tex", "temporaries", ...}}}},
     and with a scene named (or --uber) "uber": {"scene", "targets"} and "saved" beside it."""
     effect = compiler.load_effect(args.effect)
-    scene = compiler.load_scene_arg(args.scene)
+    scene = compiler.load_scene_arg(args.scene, effect)
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
     emitted = compiler.emit_targets(program, targets, validate=False)
     report = {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
     if args.scene is not None or getattr(args, "uber", False):
-        uber = compiler.build_program(effect, savings.UBER_SCENE, args.effect)
+        uber = compiler.build_program(effect, effect.uber_scene(), args.effect)
         uber_counts = compiler.counts_table(compiler.emit_targets(uber, targets, validate=False))
         report["uber"] = {"scene": uber.scene, "targets": uber_counts}
         report["saved"] = savings.saved_table(report["targets"], uber_counts)

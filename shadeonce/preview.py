@@ -161,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.width < 1 or args.height < 1:
             raise compiler.UserError(f"--width {args.width} --height {args.height}: both must be positive")
-        program = compiler.build_program(compiler.load_effect(args.effect), compiler.load_scene_arg(None), args.effect)
+        effect = compiler.load_effect(args.effect)
+        program = compiler.build_program(effect, compiler.load_scene_arg(None, effect), args.effect)
         textures = sand_textures(args.seed)
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

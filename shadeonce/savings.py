@@ -1,8 +1,9 @@
 """What a scene saves against the uber-shader: the report `emit --scene` writes as NAME.savings.txt.
 
-The uber-shader is the effect built for UBER_SCENE: every feature on, every constant a uniform
-(the settings of examples/scenes/everything.toml, built here in code so that the comparison does
-not depend on a file a user may edit). A scene's program is compared with the uber program item by
+The uber-shader is the effect built for its uber scene (Effect.uber_scene): every setting at the
+value the effect declares for the uber-shader, every constant a uniform; built from the effect's
+declarations, so the comparison does not depend on a file a user may edit, and a user effect's
+report lists that effect's own settings. A scene's program is compared with the uber program item by
 item: attributes, user uniforms, textures and varyings. Each difference is attributed to the scene
 setting that causes it by a small search, not by a table of names: the scene is rebuilt with one
 setting (then, failing that, two) put back to the uber value, and the setting whose change brings
@@ -10,21 +11,15 @@ the item back is the reason. The instructions saved per target come from the bac
 """
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from collections import Counter
 from typing import Callable, Mapping
 
 from dsl import Effect, Program, Scene, SceneError
+from dsl.scene import resolve_settings
 from dsl.host import user_inputs
 from dsl.ir import expression_text
 from dsl.pipeline import build
-from dsl.scene import WEIGHTS, Weights, scene_from_dict
-
-UBER_SCENE = Scene(name="everything", space="world", light="point", perturb="per_pixel",
-                   normal_source="normal_map", front_facing_only=False,
-                   weights=Weights(gloss=True, bump=True, highpass=True), constants=(),
-                   source="<built-in uber scene: every feature on, every constant a uniform>")
 
 # ops that cost nothing at run time: they name, reshape or reuse values
 FREE_OPS = frozenset({"input", "const", "swizzle", "construct"})
@@ -34,54 +29,40 @@ ROLE_ORDER = {"attribute": 0, "uniform": 1, "texture": 2, "varying": 3}
 
 # ----- scene settings as keys ------------------------------------------------------------------
 
-def settings(scene: Scene) -> dict[str, object]:
-    """Every setting of a scene as `key -> value`: each top-level key (space, perturb, ...),
-    weights.W for each weight, and `[constants] NAME` for each constant the scene fixes."""
-    keys: dict[str, object] = {}
-    for f in dataclasses.fields(Scene):
-        if f.name in ("name", "source"):
-            continue
-        if f.name == "weights":
-            keys.update({f"weights.{w}": getattr(scene.weights, w) for w in WEIGHTS})
-        elif f.name == "constants":
-            keys.update({f"[constants] {name}": value for name, value in scene.constants})
-        else:
-            keys[f.name] = getattr(scene, f.name)
+def settings(effect: Effect, scene: Scene) -> dict[str, object]:
+    """Every setting of a scene as `key -> value`: guards, each of the effect's own settings
+    (space, weights.gloss, ...; its default where the scene says nothing), and
+    `[constants] NAME` for each constant the scene fixes."""
+    keys: dict[str, object] = {"guards": scene.guards}
+    keys.update(resolve_settings(effect.settings, scene, effect.name))
+    keys.update({f"[constants] {name}": value for name, value in scene.constants})
     return keys
 
 
-def _scene_dict(keys: Mapping[str, object], name: str) -> dict:
-    data: dict = {"name": name, "weights": {}, "constants": {}}
-    for key, value in keys.items():
-        if key.startswith("weights."):
-            data["weights"][key.split(".", 1)[1]] = value
-        elif key.startswith("[constants] "):
-            data["constants"][key.split(" ", 1)[1]] = list(value) if isinstance(value, tuple) else value
-        else:
-            data[key] = value
-    return data
-
-
-def differing_keys(scene: Scene, uber: Scene) -> list[str]:
+def differing_keys(effect: Effect, scene: Scene, uber: Scene) -> list[str]:
     """The settings where the scene differs from the uber scene, in settings() order."""
-    mine, theirs = settings(scene), settings(uber)
+    mine, theirs = settings(effect, scene), settings(effect, uber)
     keys = [k for k in mine if mine[k] != theirs.get(k)]
     return keys + [k for k in theirs if k not in mine]
 
 
-def with_uber_values(scene: Scene, uber: Scene, keys: tuple[str, ...]) -> Scene | None:
+def with_uber_values(effect: Effect, scene: Scene, uber: Scene, keys: tuple[str, ...]) -> Scene | None:
     """The scene with `keys` put back to the uber values (a constant the uber lacks is dropped),
     or None when that combination is not a valid scene."""
-    mine, theirs = settings(scene), settings(uber)
+    mine, theirs = settings(effect, scene), settings(effect, uber)
     for key in keys:
         if key in theirs:
             mine[key] = theirs[key]
         else:
             mine.pop(key, None)
+    constants = tuple(sorted((k.split(" ", 1)[1], v) for k, v in mine.items() if k.startswith("[constants] ")))
+    own = tuple(sorted((k, v) for k, v in mine.items() if k in effect.settings))
+    changed = Scene(name=scene.name, guards=mine["guards"], constants=constants, settings=own, source=scene.source)
     try:
-        return scene_from_dict(_scene_dict(mine, scene.name), scene.source)
+        effect.settings_for(changed)
     except SceneError:
         return None
+    return changed
 
 
 def setting_text(key: str, value: object) -> str:
@@ -144,7 +125,7 @@ class _Rebuilds:
 
     def program(self, keys: tuple[str, ...]) -> Program | None:
         if keys not in self._programs:
-            changed = with_uber_values(self.scene, self.uber, keys)
+            changed = with_uber_values(self.effect, self.scene, self.uber, keys)
             self._programs[keys] = None if changed is None else self.builder(self.effect, changed)
         return self._programs[keys]
 
@@ -177,10 +158,11 @@ def _reason(combos: list[tuple[str, ...]], mine: Mapping[str, object]) -> str:
 
 def report_text(effect: Effect, scene: Scene, program: Program, counts: Mapping[str, Mapping[str, Mapping]],
                 uber_program: Program, uber_counts: Mapping[str, Mapping[str, Mapping]],
-                uber: Scene = UBER_SCENE, builder: Callable[[Effect, Scene], Program] = build) -> str:
+                uber: Scene | None = None, builder: Callable[[Effect, Scene], Program] = build) -> str:
     """NAME.savings.txt: what the scene leaves out of the uber-shader and why, and what it saves."""
-    mine, theirs = settings(scene), settings(uber)
-    keys = differing_keys(scene, uber)
+    uber = uber if uber is not None else effect.uber_scene()
+    mine, theirs = settings(effect, scene), settings(effect, uber)
+    keys = differing_keys(effect, scene, uber)
     rebuilds = _Rebuilds(effect, scene, uber, builder)
     ours, uber_items = interface(program), interface(uber_program)
 

@@ -675,7 +675,7 @@ def run(args) -> int:
     from dsl import DSLError
 
     effect = compiler.load_effect(args.effect)
-    scene = compiler.load_scene_arg(args.scene)
+    scene = compiler.load_scene_arg(args.scene, effect)
     try:
         report = stability_report(effect, scene, seed=args.seed)
         if args.drivers:

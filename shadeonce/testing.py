@@ -16,7 +16,6 @@ from typing import Iterable, Mapping
 
 import backends
 from backends.common import Emitted
-from dsl import DEFAULT_SCENE
 from dsl.pipeline import build
 
 from .check import compare
@@ -28,7 +27,7 @@ def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iter
     """Run `effect` (a dsl.Effect) for `scene` (a dsl.Scene; None: the default scene) on every
     target (or `targets`) and raise AssertionError if any result is outside tolerance. `emitted`
     replaces the backends' output (to test a hand-edited shader). Returns the report as a dict."""
-    program = build(effect, scene or DEFAULT_SCENE)
+    program = build(effect, scene or effect.default_scene)
     if emitted is None:
         names = list(targets or backends.TARGETS)
         emitted = {}

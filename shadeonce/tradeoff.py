@@ -119,7 +119,7 @@ def vertex_varyings(program: Program, variant: Variant, attributes: Mapping[str,
     """The vertex stage's varyings (fp64 outputs of an fp32 stage, as a GPU gives them) at the
     given vertices of a plane with identity model matrix. eye: the eye point (local viewer) or
     the direction to it (infinite); light: the light point (point light) or direction."""
-    directional = variant.scene.light == "directional"
+    directional = variant.scene.setting_map.get("light") == "directional"
     values = dict(attributes)
     values.update(effect_uniforms(masking))
     values.update({"model": IDENTITY4, "normal_matrix": IDENTITY3, "view_proj": view_proj,
@@ -185,9 +185,9 @@ def interpolated_varyings(program: Program, variant: Variant, hits: np.ndarray, 
     nx, ny = int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1
     gx, gy = np.meshgrid(lo[0] + np.arange(nx), lo[1] + np.arange(ny))  # (ny, nx), in grid units
     points = np.stack([gx.ravel() * VERTEX_SPACING, gy.ravel() * VERTEX_SPACING, np.zeros(gx.size)], axis=1)
-    directional = variant.scene.light == "directional"
+    directional = variant.scene.setting_map.get("light") == "directional"
     light = sun / np.linalg.norm(sun) if directional else sun
-    eye_value = -forward if variant.scene.viewer == "infinite" else eye
+    eye_value = -forward if variant.scene.setting_map.get("viewer") == "infinite" else eye
     outs = vertex_varyings(program, variant, plane_attributes(points, points[:, :2] / texture_metres),
                            eye_value, light, masking=masking)
     cell = hits[:, :2] / VERTEX_SPACING - lo
@@ -543,8 +543,8 @@ def _measure_frames(effect, rows, programs, variants, runs, bar) -> None:
     failures: dict[tuple[str, str], str] = {}
     for variant in variants:
         program = programs[variant.name]
-        inputs = timing.frame_inputs(program, textures, effect_uniforms(), variant.scene.light == "directional",
-                                     variant.scene.viewer == "infinite")
+        inputs = timing.frame_inputs(program, textures, effect_uniforms(), variant.scene.setting_map.get("light") == "directional",
+                                     variant.scene.setting_map.get("viewer") == "infinite")
         for target in timing.TIMED_TARGETS:
             try:
                 emitted = backends.get_backend(target).emit(program)

@@ -85,12 +85,13 @@ def traced_fingerprint(program: Program) -> str:
     return program_text(program, with_locations=True) + "names " + ",".join(names) + "\n"
 
 
-def _report_scenes(scene):
+def _report_scenes(effect, scene):
     """The scenes a saving report rebuilds: its settings put back to the uber values one or two at a time."""
-    keys = savings.differing_keys(scene, savings.UBER_SCENE)
+    uber = effect.uber_scene()
+    keys = savings.differing_keys(effect, scene, uber)
     for size in (1, 2):
         for combo in itertools.combinations(keys, size):
-            changed = savings.with_uber_values(scene, savings.UBER_SCENE, combo)
+            changed = savings.with_uber_values(effect, scene, uber, combo)
             if changed is not None:
                 yield changed
 
@@ -109,10 +110,10 @@ class Job:
         """SHA-256 of every traced program this variant's files are made from (a user mistake in
         the effect or the scene is a UserError, as it would be when building)."""
         effect = compiler.load_effect(self.effect_path)
-        scene = compiler.load_scene_arg(self.scene_path)
+        scene = compiler.load_scene_arg(self.scene_path, effect)
         scenes = [scene]
         if self.report:
-            scenes += [savings.UBER_SCENE, *_report_scenes(scene)]
+            scenes += [effect.uber_scene(), *_report_scenes(effect, scene)]
         digest = hashlib.sha256()
         for each in scenes:
             try:
@@ -157,7 +158,7 @@ def _uber(effect, job: Job):
            job.targets)
     if key not in _UBER:
         try:
-            program = compiler.build_program(effect, savings.UBER_SCENE, job.effect_path)
+            program = compiler.build_program(effect, effect.uber_scene(), job.effect_path)
         except compiler.UserError as err:
             raise compiler.UserError(f"the uber-shader (every feature on) does not build: {err}") from None
         counts = compiler.counts_table(compiler.emit_targets(program, job.targets, validate=False))
@@ -169,7 +170,7 @@ def build_variant(job: Job) -> Built:
     """Every file `emit` writes for one scene; a user mistake is a UserError."""
     traced = job.trace_digest()  # before building: an edit made meanwhile gives a key nobody asks for
     effect = compiler.load_effect(job.effect_path)
-    scene = compiler.load_scene_arg(job.scene_path)
+    scene = compiler.load_scene_arg(job.scene_path, effect)
     program = compiler.build_program(effect, scene, job.effect_path)
     emitted = compiler.emit_targets(program, job.targets, job.validate)
     files = compiler.output_files(program, emitted)
@@ -246,7 +247,7 @@ def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets:
 
     A variant that fails makes this raise one UserError naming its scene (the first failing scene in
     the order given); `progress` receives one line per finished variant when there are several."""
-    compiler.load_effect(effect_path)  # a broken effect is one error, not one per scene
+    effect = compiler.load_effect(effect_path)  # a broken effect is one error, not one per scene
     if report is None:
         report = any(path is not None for path in scene_paths)
     unique: list[str | None] = []
@@ -258,7 +259,7 @@ def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets:
             unique.append(path)
     names: dict[str, str] = {}
     for path in unique:
-        scene = compiler.load_scene_arg(path)  # a bad scene file is named before anything is built
+        scene = compiler.load_scene_arg(path, effect)  # a bad scene file is named before anything is built
         if scene.name in names:
             raise compiler.UserError(f"{path}: name = {scene.name!r} is also the name of {names[scene.name]}; "
                                      f"the variants' files would have the same names")

@@ -25,8 +25,7 @@ class Variant:
 
 def _variant(name: str, doc: str, precision: str = "fp32", guards: bool = True, threshold: float = 0.0,
              **keys) -> Variant:
-    data = dict(keys)
-    data["name"] = name
+    data = {"name": name, "settings": dict(keys)}
     if keys.get("perturb") != "off":
         data["constants"] = {"threshold_deg": threshold}
     return Variant(name, scene_from_dict(data, f"<variant {name}>"), doc, precision, guards)

@@ -3,6 +3,7 @@ against Mesa's own, golden files assembled by Mesa, and Mesa runs compared with 
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -214,10 +215,11 @@ def run_on_mesa(program, emitted, n: int = 256):
 @pytest.fixture(scope="module")
 def flagship_programs(flagship):
     return {
-        "default": build(flagship, Scene()),
-        "default_unguarded": build(flagship, Scene(), guards=False),
-        "front_facing": build(flagship, Scene(front_facing_only=True), guards=False),
-        "flat": build(flagship, Scene(perturb="off", constants=())),
+        "default": build(flagship, flagship.default_scene),
+        "default_unguarded": build(flagship, flagship.default_scene, guards=False),
+        "front_facing": build(flagship, replace(flagship.default_scene, settings=(("front_facing_only", True),)),
+                              guards=False),
+        "flat": build(flagship, Scene(settings=(("perturb", "off"),))),
     }
 
 
@@ -295,7 +297,7 @@ def test_small_effects_run_on_mesa(make):
 def test_golden(golden, flagship, name):
     effect = {"view_dependent_bump": flagship, "plain_normal_mapping": plain_normal_mapping(),
               "toon_rim": toon_rim()}[name]
-    emitted = BACKEND.emit(build(effect, Scene() if effect is flagship else BARE))
+    emitted = BACKEND.emit(build(effect, flagship.default_scene if effect is flagship else BARE))
     for suffix, text in emitted.files.items():
         golden(f"arb/{name}{suffix}", text)
     BACKEND.validate(emitted, name)

@@ -30,7 +30,7 @@ def _golden_files(golden, emitted, name):
 # ----- golden files, each accepted by glslangValidator -----------------------------------------
 
 def test_flagship_golden(golden, flagship):
-    emitted = _emit_checked(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = _emit_checked(build(flagship, flagship.default_scene))
     assert set(emitted.files) == {".vert", ".frag"}
     _golden_files(golden, emitted, "view_dependent_bump")
 
@@ -49,15 +49,15 @@ def test_assorted_golden(golden):
 
 
 def test_output_is_deterministic(flagship):
-    first = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
-    second = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    first = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
+    second = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     assert first.files == second.files
 
 
 # ----- interface and reflection -------------------------------------------------------------
 
 def test_flagship_layout_and_reflection(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     vert, frag = emitted.files[".vert"], emitted.files[".frag"]
     assert vert.startswith("#version 330 core\n") and frag.startswith("#version 330 core\n")
     locations = re.findall(r"layout\(location = (\d+)\) in \w+ (\w+);", vert)
@@ -108,7 +108,7 @@ def test_every_op_is_spelled_for_every_c_like_dialect():
 
 
 def test_validation_error_names_file_and_line(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     lines = emitted.files[".frag"].splitlines()
     broken = next(i for i, line in enumerate(lines) if "vec3 view =" in line or "vec3 n =" in line)
     lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
@@ -120,7 +120,7 @@ def test_validation_error_names_file_and_line(flagship):
 
 
 def test_link_mismatch_is_caught(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     emitted.files[".frag"] = emitted.files[".frag"].replace("in vec3 view_ts;", "in vec4 view_ts;").replace(
         "normalize(view_ts)", "normalize(view_ts.xyz)").replace("view_ts * ", "view_ts.xyz * ").replace(
         "dot(view_ts, view_ts)", "dot(view_ts.xyz, view_ts.xyz)")
@@ -134,7 +134,7 @@ def test_link_mismatch_is_caught(flagship):
 def test_flagship_counts_and_spirv_target(flagship):
     """Issue 3's target: the fragment shader's SPIR-V after spirv-opt -O has at most 17 ALU and 2
     texture ops, for the effect as the note writes it (no domain guards)."""
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE, guards=False))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene, guards=False))
     frag = emitted.stages["fragment"].counts
     assert frag.extra["spirv_tex"] == 2 and frag.extra["spirv_alu"] <= 17, frag.as_dict()
     assert frag.tex == emitted.files[".frag"].count("texture(") == 2
@@ -147,7 +147,7 @@ def test_flagship_counts_and_spirv_target(flagship):
 
 
 def test_default_build_counts_have_spirv_column(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene))
     for kind, code in emitted.stages.items():
         counts = code.counts.as_dict()
         assert {"total", "alu", "tex", "temporaries", "spirv_alu", "spirv_tex"} <= counts.keys()

@@ -21,7 +21,7 @@ def _emit_checked(program):
 
 
 def test_flagship_golden(golden, flagship):
-    emitted = _emit_checked(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = _emit_checked(build(flagship, flagship.default_scene))
     assert set(emitted.files) == {".hlsl"}
     golden("hlsl/view_dependent_bump.hlsl", emitted.files[".hlsl"])
 
@@ -39,13 +39,13 @@ def test_assorted_golden(golden):
 
 
 def test_output_is_deterministic(flagship):
-    first = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
-    second = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    first = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
+    second = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     assert first.files == second.files
 
 
 def test_flagship_interface(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     text = emitted.files[".hlsl"]
     assert "cbuffer so_VertexUniforms : register(b0)" in text and "cbuffer so_FragmentUniforms : register(b1)" in text
     assert "so_Varyings vs_main(so_VertexInput so_in)" in text and "so_FragmentOutput ps_main(so_Varyings so_in)" in text
@@ -63,7 +63,7 @@ def test_flagship_interface(flagship):
 
 def test_cbuffer_offsets_are_glslangs(flagship):
     """The packoffsets we write and reflect are the offsets glslang lays the cbuffers out with."""
-    program = build(flagship, dsl.DEFAULT_SCENE)
+    program = build(flagship, flagship.default_scene)
     emitted = BACKEND.emit(program, spirv_counts=False)
     for kind, struct in (("vertex", "so_VertexUniforms"), ("fragment", "so_FragmentUniforms")):
         listing = spirv_tool("spirv-dis", BACKEND.compile(emitted.files[".hlsl"], kind, "t.hlsl"), [], "t").stdout
@@ -97,7 +97,7 @@ def test_op_without_spelling_is_refused():
 
 
 def test_validation_error_names_file_and_line(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene), spirv_counts=False)
     lines = emitted.files[".hlsl"].splitlines()
     broken = next(i for i, line in enumerate(lines) if "float3 n = " in line)
     lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
@@ -108,7 +108,7 @@ def test_validation_error_names_file_and_line(flagship):
 
 
 def test_flagship_counts_and_spirv_target(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE, guards=False))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene, guards=False))
     frag = emitted.stages["fragment"].counts
     assert frag.extra["spirv_tex"] == 2 and frag.extra["spirv_alu"] <= 17, frag.as_dict()
     assert frag.tex == emitted.files[".hlsl"].count(".Sample(") == 2

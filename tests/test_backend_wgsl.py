@@ -21,7 +21,7 @@ def _emit_checked(program):
 
 
 def test_flagship_golden(golden, flagship):
-    emitted = _emit_checked(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = _emit_checked(build(flagship, flagship.default_scene))
     assert set(emitted.files) == {".wgsl"}
     golden("wgsl/view_dependent_bump.wgsl", emitted.files[".wgsl"])
 
@@ -39,11 +39,11 @@ def test_assorted_golden(golden):
 
 
 def test_output_is_deterministic(flagship):
-    assert BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE)).files == BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE)).files
+    assert BACKEND.emit(build(flagship, flagship.default_scene)).files == BACKEND.emit(build(flagship, flagship.default_scene)).files
 
 
 def test_flagship_interface(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene))
     text = emitted.files[".wgsl"]
     assert "@vertex\nfn vs_main(so_in: so_VertexInput) -> so_Varyings {" in text
     assert "@fragment\nfn fs_main(so_in: so_Varyings) -> so_FragmentOutput {" in text
@@ -85,7 +85,7 @@ def test_op_without_spelling_is_refused():
 
 
 def test_naga_error_names_file_and_line(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene))
     lines = emitted.files[".wgsl"].splitlines()
     broken = next(i for i, line in enumerate(lines) if "let n = " in line)
     lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
@@ -97,7 +97,7 @@ def test_naga_error_names_file_and_line(flagship):
 
 def test_render_pipeline_checks_the_interface(flagship):
     """A module naga accepts can still disagree with the pipeline: here a vertex buffer is missing."""
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene))
     emitted.stages["vertex"].bindings["inputs"].pop()
     with pytest.raises(ValidationError) as err:
         BACKEND.validate(emitted, "short")
@@ -105,7 +105,7 @@ def test_render_pipeline_checks_the_interface(flagship):
 
 
 def test_flagship_counts(flagship):
-    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE, guards=False))
+    emitted = BACKEND.emit(build(flagship, flagship.default_scene, guards=False))
     frag = emitted.stages["fragment"].counts
     assert (frag.alu, frag.tex) == (17, 2)
     assert frag.tex == emitted.files[".wgsl"].count("textureSample(")

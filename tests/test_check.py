@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import backends
-from dsl import DEFAULT_SCENE
 from dsl.pipeline import build
 from shadeonce import cli
 from shadeonce.check import tolerance
@@ -39,7 +38,7 @@ def test_check_rejects_bad_sample_count(capsys):
 
 
 def test_samples_cover_the_extremes(flagship):
-    program = build(flagship, DEFAULT_SCENE)
+    program = build(flagship, flagship.default_scene)
     batches = fragment_batches(program, 1000, seed=3)
     assert sum(b.n for b in batches[:-1]) == 1000
     extreme = batches[-1]
@@ -67,7 +66,7 @@ def test_assert_backends_agree_passes(flagship):
 
 
 def test_assert_backends_agree_names_the_worst_sample(flagship):
-    program = build(flagship, DEFAULT_SCENE)
+    program = build(flagship, flagship.default_scene)
     emitted = backends.get_backend("wgsl").emit(program, spirv_counts=False)
     code = emitted.stages["fragment"]
     wrong_text = code.text.replace("ambient + ", "ambient * ", 1)

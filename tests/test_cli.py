@@ -75,8 +75,9 @@ def fragment_inputs(program, n: int = 16, seed: int = 7) -> dict[str, np.ndarray
     return made
 
 
-def flagship_program(scene=dsl.DEFAULT_SCENE):
-    return build(compiler.load_effect(str(FLAGSHIP)), scene)
+def flagship_program(scene=None):
+    flagship = compiler.load_effect(str(FLAGSHIP))
+    return build(flagship, scene or flagship.default_scene)
 
 
 # ----- help -----------------------------------------------------------------------------------
@@ -101,14 +102,24 @@ def test_python_dash_m_runs_the_same_command_line():
     assert bad.stdout == ""
 
 
-def test_default_scene_file_is_the_built_in_default():
-    scene = compiler.load_scene_arg(str(SCENES / "default.toml"))
-    assert {k: getattr(scene, k) for k in dsl.scene.scene_fields() if k != "source"} == \
-        {k: getattr(dsl.DEFAULT_SCENE, k) for k in dsl.scene.scene_fields() if k != "source"}
-    assert compiler.load_scene_arg(None).name == "default"
-    with open(SCENES / "default.toml", "rb") as fh:  # exactly DESIGN.md's keys, every one spelled out
-        assert sorted(tomllib.load(fh)) == ["constants", "front_facing_only", "light", "name", "normal_source",
-                                            "perturb", "space", "weights"]
+def test_default_scene_file_is_the_flagships_built_in_default():
+    flagship = compiler.load_effect(str(FLAGSHIP))
+    scene = compiler.load_scene_arg(str(SCENES / "default.toml"), flagship)
+    default = compiler.load_scene_arg(None, flagship)
+    assert default.name == "default" and default.constants == (("threshold_deg", 0.0),)
+    assert default.constants == scene.constants
+    assert flagship.settings_for(scene)._values == flagship.settings_for(default)._values
+    with open(SCENES / "default.toml", "rb") as fh:  # every one of the flagship's own keys spelled out
+        data = tomllib.load(fh)
+    assert sorted(data) == ["constants", "name", "settings"]
+    spelled = {f"{k}.{w}" if isinstance(v, dict) else k for k, v in data["settings"].items()
+               for w in (v if isinstance(v, dict) else [None])}
+    assert spelled == set(flagship.settings)
+
+
+def test_the_generic_default_scene_fixes_nothing():
+    assert dsl.DEFAULT_SCENE.constants == () and dsl.DEFAULT_SCENE.settings == ()
+    assert compiler.load_scene_arg(None).constants == ()
 
 
 # ----- count ----------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ import pytest
 
 import backends
 from backends import run_gl, run_wgpu
-from dsl import DEFAULT_SCENE, load_scene
+from dsl import load_scene
 from dsl.interp import evaluate
 from dsl.pipeline import build
 from shadeonce.check import arb_stage_inputs, compare
@@ -34,7 +34,7 @@ def corrupt(emitted, old: str, new: str):
 
 @pytest.fixture(scope="module")
 def programs(flagship):
-    return {"default": build(flagship, DEFAULT_SCENE), "beach": build(flagship, load_scene(str(BEACH)))}
+    return {"default": build(flagship, flagship.default_scene), "beach": build(flagship, load_scene(str(BEACH)))}
 
 
 @pytest.mark.parametrize("scene", ["default", "beach"])

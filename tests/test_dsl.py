@@ -353,9 +353,9 @@ def test_ir_text_with_locations_names_this_file():
 
 
 def test_flagship_traces_to_a_valid_program(flagship):
-    program = flagship.trace(dsl.DEFAULT_SCENE)
+    program = flagship.trace(flagship.default_scene)
     dsl.validate(program)
     text = program_text(program)
     assert text.startswith("program view_dependent_bump scene default\nstage vertex\n")
     assert "in uniform threshold_deg: float" in text  # tracing alone does not specialize
-    assert program_text(flagship.trace(dsl.DEFAULT_SCENE)) == text
+    assert program_text(flagship.trace(flagship.default_scene)) == text

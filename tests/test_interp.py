@@ -86,7 +86,7 @@ def flagship_inputs(rng, n: int, grazing_view: bool, grazing_light: bool) -> dic
 
 @pytest.fixture(scope="module")
 def flagship_fragment(flagship):
-    return build(flagship, dsl.DEFAULT_SCENE).fragment
+    return build(flagship, flagship.default_scene).fragment
 
 
 CASES = [(seed, gv, gl) for seed in range(3) for gv, gl in ((False, False), (True, False), (False, True), (True, True))]

@@ -12,19 +12,19 @@ from dsl.pipeline import build
 
 
 def test_flagship_ir(golden, flagship):
-    program = build(flagship, dsl.DEFAULT_SCENE, check=True)
+    program = build(flagship, flagship.default_scene, check=True)
     golden("ir/view_dependent_bump.txt", program_text(program))
 
 
 def test_flagship_traced_ir(golden, flagship):
-    program = flagship.trace(dsl.DEFAULT_SCENE)
+    program = flagship.trace(flagship.default_scene)
     golden("ir/view_dependent_bump.traced.txt", program_text(program))
 
 
 def test_flagship_ir_with_locations(golden, flagship):
     # locations belong to the trace (Node.loc in dsl/ir.py): the same text whatever else this
     # process traced before, here after the other tests have traced the flagship and other effects
-    text = program_text(build(flagship, dsl.DEFAULT_SCENE), with_locations=True)
+    text = program_text(build(flagship, flagship.default_scene), with_locations=True)
     assert "# examples/view_dependent_bump.py:" in text
     golden("ir/view_dependent_bump.locations.txt", text)
 

@@ -202,7 +202,7 @@ def test_light_projection_with_flat_normal_folds_to_components():
 
 
 def test_flagship_light_projection_folds(flagship):
-    program = optimize(specialize(flagship.trace(), dsl.DEFAULT_SCENE), check=True, guards=False)
+    program = optimize(specialize(flagship.trace(flagship.default_scene), flagship.default_scene), check=True, guards=False)
     nodes = program.fragment.nodes()
     ops = [n.op for n in nodes]
     assert "cross" not in ops and "sub" in ops
@@ -337,14 +337,14 @@ def test_specialize_rejects_wrong_size_naming_the_scene_file():
 
 
 def test_passes_are_pure(flagship):
-    program = flagship.trace(dsl.DEFAULT_SCENE)
+    program = flagship.trace(flagship.default_scene)
     before = dsl.program_text(program)
-    optimize(specialize(program, dsl.DEFAULT_SCENE))
+    optimize(specialize(program, flagship.default_scene))
     assert dsl.program_text(program) == before
 
 
 def test_optimize_twice_changes_nothing(flagship):
-    once = build(flagship, dsl.DEFAULT_SCENE)
+    once = build(flagship, flagship.default_scene)
     assert dsl.program_text(optimize(once)) == dsl.program_text(once)
 
 

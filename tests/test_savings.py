@@ -2,7 +2,6 @@
 saving report `emit --scene` writes, with every removal attributed to the setting that causes it."""
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 
@@ -30,17 +29,18 @@ def report_for(scene_name: str, targets=("wgsl", "arb")) -> str:
     effect = compiler.load_effect(str(FLAGSHIP))
     scene = dsl.load_scene(str(SCENES / f"{scene_name}.toml"))
     program = build(effect, scene)
-    uber = build(effect, savings.UBER_SCENE)
+    uber = build(effect, effect.uber_scene())
     counts = compiler.counts_table(compiler.emit_targets(program, targets, validate=False))
     uber_counts = compiler.counts_table(compiler.emit_targets(uber, targets, validate=False))
     return savings.report_text(effect, scene, program, counts, uber, uber_counts)
 
 
 def test_the_uber_scene_is_examples_everything():
-    on_disk = dsl.load_scene(str(SCENES / "everything.toml"))
-    assert dataclasses.replace(on_disk, source="") == dataclasses.replace(savings.UBER_SCENE, source="")
-    assert savings.UBER_SCENE.constants == ()  # every constant a uniform
-    assert all(dataclasses.astuple(savings.UBER_SCENE.weights))
+    effect = compiler.load_effect(str(FLAGSHIP))
+    on_disk, uber = dsl.load_scene(str(SCENES / "everything.toml")), effect.uber_scene()
+    assert effect.settings_for(on_disk)._values == effect.settings_for(uber)._values
+    assert uber.constants == () == on_disk.constants  # every constant a uniform
+    assert all(effect.settings_for(uber).weights._values[f"weights.{w}"] for w in ("gloss", "bump", "highpass"))
 
 
 # ----- count --scene ------------------------------------------------------------------------------
@@ -138,12 +138,12 @@ def test_counts_section_agrees_with_the_backends():
     row = next(l.split() for l in text.splitlines() if l.startswith("  arb") and "fragment" in l)
     effect = compiler.load_effect(str(FLAGSHIP))
     mine = compiler.emit_targets(build(effect, dsl.load_scene(str(SCENES / "flat.toml"))), ["arb"], False)
-    uber = compiler.emit_targets(build(effect, savings.UBER_SCENE), ["arb"], False)
+    uber = compiler.emit_targets(build(effect, effect.uber_scene()), ["arb"], False)
     scene_total, uber_total = mine["arb"].stages["fragment"].counts.total, uber["arb"].stages["fragment"].counts.total
     assert row[2:5] == [str(scene_total), str(uber_total), str(uber_total - scene_total)]
 
 
-TOY = '''from dsl import Effect, mat4, texture, vec2, vec3, vec4
+TOY = '''from dsl import Effect, Setting, mat4, texture, vec2, vec3, vec4
 
 
 def vertex(v, scene):
@@ -154,12 +154,12 @@ def vertex(v, scene):
 def fragment(f, scene):
     uv = f.varying("uv", vec2)
     color = texture(f.texture("base"), uv)
-    if scene.weights.bump:
+    if scene.dusty:
         color = color * texture(f.texture("dust"), uv).x
     f.out("color", color * f.uniform("tint", vec4))
 
 
-effect = Effect("toy", vertex, fragment)
+effect = Effect("toy", vertex, fragment, settings={"dusty": Setting(False, uber=True)})
 '''
 
 
@@ -168,11 +168,11 @@ def test_attribution_is_searched_not_a_table_of_names(tmp_path):
     path.write_text(TOY)
     effect = compiler.load_effect(str(path))
     scene = dsl.scene.scene_from_dict({"name": "plain", "constants": {"tint": [1.0, 0.5, 0.5, 1.0]}})
-    program, uber = build(effect, scene), build(effect, savings.UBER_SCENE)
+    program, uber = build(effect, scene), build(effect, effect.uber_scene())
     counts = compiler.counts_table(compiler.emit_targets(program, ["arb"], False))
     uber_counts = compiler.counts_table(compiler.emit_targets(uber, ["arb"], False))
     text = savings.report_text(effect, scene, program, counts, uber, uber_counts)
-    assert "  fragment texture dust: removed, weights.bump = false\n" in text
+    assert "  fragment texture dust: removed, dusty = false\n" in text
     assert "  fragment uniform tint: folded, [constants] tint = [1.0, 0.5, 0.5, 1.0]\n" in text
     assert "base" not in text.split("added (", 1)[0].split("left out", 1)[1]  # kept: not reported
 

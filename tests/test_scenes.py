@@ -21,20 +21,23 @@ def write(tmp_path, text: str) -> str:
 
 
 @pytest.mark.parametrize("text, words", [
-    ('colour = "red"\n', ["unknown key 'colour'", "accepted keys"]),
-    ('space = "screen"\n', ["space = 'screen'", "'tangent'", "'world'"]),
-    ('front_facing_only = "yes"\n', ["front_facing_only", "true or false"]),
-    ('[weights]\nshiny = true\n', ["weights.shiny", "gloss, bump, highpass"]),
-    ('[weights]\ngloss = 1\n', ["weights.gloss", "true or false"]),
-    ('perturb = "off"\n[weights]\ngloss = true\n', ["perturb = 'off'", "weights"]),
-    ('normal_source = "height_map"\n[weights]\nhighpass = true\n', ["weights.highpass", "height_map"]),
+    ('colour = "red"\n', ["unknown key 'colour'", "accepted keys", "[settings]"]),
+    ('space = "world"\n', ["unknown key 'space'", "[settings]"]),  # an effect's key outside [settings]
+    ('[settings]\ncolour = "red"\n', ["[settings] unknown key 'colour'", "space", "weights.gloss"]),
+    ('[settings]\nspace = "screen"\n', ["space = 'screen'", "'tangent'", "'world'"]),
+    ('[settings]\nfront_facing_only = "yes"\n', ["front_facing_only", "true or false"]),
+    ('[settings.weights]\nshiny = true\n', ["weights.shiny", "weights.gloss, weights.bump, weights.highpass"]),
+    ('[settings.weights]\ngloss = 1\n', ["weights.gloss", "true or false"]),
+    ('[settings]\nperturb = "off"\n[settings.weights]\ngloss = true\n', ["perturb = 'off'", "weights"]),
+    ('[settings]\nnormal_source = "height_map"\n[settings.weights]\nhighpass = true\n',
+     ["weights.highpass", "height_map"]),
     ('[constants]\nstrength = "big"\n', ["[constants] strength", "number"]),
     ('space = \n', ["not valid TOML"]),
 ])
-def test_scene_errors_name_file_and_key(tmp_path, text, words):
+def test_scene_errors_name_file_and_key(tmp_path, text, words, flagship):
     path = write(tmp_path, text)
     with pytest.raises(SceneError) as err:
-        load_scene(path)
+        flagship.settings_for(load_scene(path))  # the generic keys are read, the effect's are checked
     message = str(err.value)
     assert message.startswith(path + ":") and "\n" not in message
     for word in words:
@@ -101,8 +104,8 @@ def test_specialized_scene_computes_what_the_unspecialized_trace_does(scene_path
 
 @pytest.mark.parametrize("scene_path", SCENES, ids=lambda p: p.stem)
 def test_scene_inputs_are_only_what_the_scene_needs(scene_path, flagship):
-    scene = load_scene(str(scene_path))
-    program = build(flagship, scene)
+    program = build(flagship, load_scene(str(scene_path)))
+    scene = flagship.settings_for(load_scene(str(scene_path)))
     fragment = {n.attr[1] for n in user_inputs(program, "fragment")}
     assert ("gloss_map" in fragment) == scene.weights.gloss
     assert ("height_map" in fragment) == (scene.normal_source == "height_map")
@@ -113,3 +116,52 @@ def test_scene_inputs_are_only_what_the_scene_needs(scene_path, flagship):
     vertex_outputs = {o.name for o in program.vertex.outputs}
     fragment_varyings = {n.attr[1] for n in program.fragment.inputs_of("varying")}
     assert vertex_outputs - {"position"} == fragment_varyings
+
+
+TONEMAP = """\
+from dsl import Effect, Setting, texture, vec2, vec4
+
+def vertex(v, scene):
+    v.position(vec4(v.attribute("position", vec2), 0.0, 1.0))
+    v.out("uv", v.attribute("uv", vec2))
+
+def fragment(f, scene):
+    hdr = texture(f.texture("hdr_buffer"), f.varying("uv", vec2)).rgb * f.uniform("exposure", float)
+    mapped = hdr / (hdr + 1.0) if scene.tonemap == "reinhard" else hdr
+    f.out("FragColor", vec4(mapped, 1.0))
+
+effect = Effect("tonemap", vertex, fragment, settings={"tonemap": Setting("reinhard", ("reinhard", "none"))})
+"""
+
+
+def test_a_user_effect_works_without_a_scene_and_reads_its_own_settings(tmp_path, capsys):
+    """Issue 11: no --scene fixes nothing for a user effect (not the flagship's threshold_deg), and a
+    scene file carries the effect's own keys in [settings]; an unknown or ill-typed one is one line."""
+    from shadeonce.cli import main
+
+    effect = tmp_path / "tonemap.py"
+    effect.write_text(TONEMAP)
+    out = tmp_path / "out"
+    assert main(["emit", str(effect), "--target", "wgsl,glsl", "--no-validate", "--out", str(out)]) == 0
+    plain = (out / "tonemap.wgsl").read_text()
+    assert "exposure" in plain and " / " in plain.split("fn fs_main", 1)[1]
+    scene = tmp_path / "linear.toml"
+    scene.write_text('[settings]\ntonemap = "none"\n[constants]\nexposure = 2.0\n')
+    assert main(["emit", str(effect), "--scene", str(scene), "--target", "wgsl", "--no-validate",
+                 "--no-cache", "--out", str(out)]) == 0
+    linear = (out / "tonemap.linear.wgsl").read_text().split("fn fs_main", 1)[1]
+    assert "exposure" not in linear and " / " not in linear
+    savings_text = (out / "tonemap.linear.savings.txt").read_text()
+    assert "tonemap = 'none'" in savings_text and "space" not in savings_text
+    capsys.readouterr()
+    for text, words in [('[settings]\ntonemap = "aces"\n', ["tonemap = 'aces'", "'reinhard', 'none'"]),
+                        ('[settings]\nexposure = 1.0\n', ["unknown key 'exposure'", "accepted keys: tonemap"]),
+                        ('tonemap = "none"\n', ["unknown key 'tonemap'", "[settings]"])]:
+        scene.write_text(text)
+        code = main(["emit", str(effect), "--scene", str(scene), "--target", "wgsl", "--no-validate",
+                     "--no-cache", "--out", str(tmp_path / "bad")])
+        err = capsys.readouterr().err
+        assert code == 1 and len(err.splitlines()) == 1 and str(scene) in err, err
+        for word in words:
+            assert word in err, err
+        assert not (tmp_path / "bad").exists()

@@ -218,10 +218,9 @@ def test_cli_stability_json(capsys):
 def test_drivers_at_the_extremes_give_no_nan_where_the_interpreter_gives_none(flagship):
     """Issue 6 item 4: the in-domain fixed cases on every target's real driver."""
     from backends import TARGETS
-    from dsl import DEFAULT_SCENE
     from shadeonce.stability import build_with_guards, fixed_cases, run_cases_on_drivers
 
-    program = build_with_guards(flagship, DEFAULT_SCENE)
+    program = build_with_guards(flagship, flagship.default_scene)
     cases = [c for c in fixed_cases(program, 0) if "fp32" not in c.out_of_domain][:10]
     rows = run_cases_on_drivers(program, cases, TARGETS)
     assert {r["target"] for r in rows} == set(TARGETS) and len(rows) == len(cases) * len(TARGETS)

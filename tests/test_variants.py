@@ -136,7 +136,7 @@ def test_a_failing_variant_is_one_line_naming_its_scene_and_writes_nothing(capsy
 
 def test_two_scenes_with_one_name_are_refused(capsys, tmp_path):
     twin = tmp_path / "other.toml"
-    twin.write_text('name = "flat"\nperturb = "off"\n')
+    twin.write_text('name = "flat"\n[settings]\nperturb = "off"\n')
     code, _, err = cli(capsys, "emit", FLAGSHIP, "--scene", SCENES / "flat.toml", twin, "--target", "wgsl",
                        "--no-validate", "--no-cache", "--out", tmp_path / "out")
     assert code == 1 and len(err.splitlines()) == 1
