@@ -1,14 +1,23 @@
-"""The input domain of a stage: which values each input may take, from its role, type and name.
+"""The input domain of a stage: which values each input may take, declared by the effect.
 
 The guard pass asks it where a dangerous op can meet a bad operand ("can this vector be zero?"),
-and the stability analysis draws in-domain samples from it. Facts come from the names engines
-bind (DESIGN.md's table): `normal` is a unit vector, `model` an invertible affine transform, a
-texture holds values in [0, 1]; an input the table does not name gets what its role and type
-allow. Interpolated vectors (a vec3 varying) are a direction times a length, and the length may
-be zero: a point light on the surface, or vertex vectors that cancel when interpolated.
+and `check`, the stability analysis and the fuzzer draw in-domain samples from it. An effect
+declares an input's domain where it declares the input, as a kind and/or a range:
+
+    v.attribute("normal", vec3, kind="unit")          # a unit vector
+    f.uniform("ambient", vec3, kind="colour")         # components in [0, 1]
+    f.uniform("strength", float, range=(0, 100), typical=(0, 4))
+    f.varying("uv", vec2, kind="texcoord")
+
+A scene's [ranges] narrows a declared range. An input that declares nothing gets what its role
+and type allow, never something read from its name: a texture holds values in [0, 1]; an
+interpolated vec3 varying is a direction times a length, and the length may be zero (a point
+light on the surface, or vertex vectors that cancel when interpolated).
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 from dataclasses import dataclass
 
@@ -58,54 +67,120 @@ class InputDomain:
     invertible: bool = False  # a matrix that maps nonzero vectors to nonzero vectors
     affine: bool = False  # a mat4 whose last row is (0, 0, 0, 1)
     interpolated_vector: bool = False  # a direction times a length that may be zero
+    handedness: bool = False  # a vec4 whose w is +1 or -1 (a tangent's bitangent sign)
+    kind: str = ""
     note: str = ""
 
     def range(self) -> tuple[float, float]:
         return (self.low, self.high)
 
 
-# DESIGN.md's names, with what an engine guarantees about them
-_KNOWN: dict[tuple[str, str], dict] = {
-    ("attribute", "normal"): dict(low=-1.0, high=1.0, unit=(0, 1, 2), note="unit vertex normal"),
-    ("attribute", "tangent"): dict(low=-1.0, high=1.0, unit=(0, 1, 2), note="unit tangent, w = handedness +-1"),
-    ("attribute", "uv"): dict(typical=(0.0, 1.0)),
-    ("attribute", "position"): dict(typical=(-100.0, 100.0)),
-    ("uniform", "model"): dict(invertible=True, affine=True, note="invertible affine transform"),
-    ("uniform", "normal_matrix"): dict(invertible=True, note="inverse transpose of model's 3x3"),
-    ("uniform", "view_proj"): dict(invertible=True),
-    ("uniform", "eye_pos"): dict(typical=(-100.0, 100.0)),
-    ("uniform", "light_pos"): dict(typical=(-100.0, 100.0)),
-    ("varying", "uv"): dict(typical=(0.0, 1.0)),
-    # interpolated unit vectors: no longer than 1, but may shrink to zero between opposite vertices
-    ("varying", "normal_ws"): dict(low=-1.0, high=1.0),
-    ("varying", "tangent_ws"): dict(low=-1.0, high=1.0),
-    ("varying", "bitangent_ws"): dict(low=-1.0, high=1.0),
-    ("uniform", "ambient"): dict(low=0.0, high=1.0, typical=(0.0, 0.5), note="a colour"),
-    ("uniform", "light_color"): dict(low=0.0, high=4.0, typical=(0.0, 2.0), note="a colour, HDR allowed"),
-    ("uniform", "strength"): dict(low=0.0, high=100.0, typical=(0.0, 4.0), note="the perturbation's gain"),
-    ("uniform", "threshold_deg"): dict(low=0.0, high=90.0, typical=(0.0, 89.0),
-                                       note="degrees; SCALE divides by its cosine"),
-    ("uniform", "height_scale"): dict(low=0.0, high=100.0, typical=(0.0, 8.0)),
-    ("uniform", "texel_size"): dict(low=2.0 ** -14, high=1.0, typical=(1 / 1024, 1 / 16)),
+# the kinds an input may declare: the facts each one guarantees, and the types it fits
+KINDS: dict[str, tuple[dict, tuple[str, ...]]] = {
+    "colour": (dict(low=0.0, high=1.0, typical=(0.0, 1.0), note="a colour"), ("float", "vec3", "vec4")),
+    "unit": (dict(low=-1.0, high=1.0, note="a unit vector"), ("vec2", "vec3")),
+    "tangent": (dict(low=-1.0, high=1.0, unit=(0, 1, 2), handedness=True,
+                     note="a unit tangent, w = handedness +-1"), ("vec4",)),
+    "direction": (dict(interpolated_vector=True, note="any direction, any length including zero"),
+                  ("vec2", "vec3", "vec4")),
+    "position": (dict(typical=(-100.0, 100.0), note="a position"), ("vec2", "vec3", "vec4")),
+    "texcoord": (dict(typical=(0.0, 1.0), note="a texture coordinate"), ("float", "vec2", "vec3")),
+    "transform": (dict(invertible=True, affine=True, note="an invertible affine transform"), ("mat3", "mat4")),
+    "invertible": (dict(invertible=True, note="an invertible matrix"), ("mat3", "mat4")),
 }
 
-# vec3 varyings that carry a direction times a length: interpolated, so possibly zero
-INTERPOLATED_VECTORS = frozenset({"view_ts", "light_ts", "view_ws", "light_ws", "normal_ws", "tangent_ws",
-                                  "bitangent_ws"})
+
+_components = range  # the parameter `range` below is the user's word for a declared range
+
+
+class DomainError(ValueError):
+    """A declared domain that cannot be: the message says what is accepted."""
+
+
+def declared_facts(type: Type, kind: str | None = None, range: tuple | None = None,
+                   typical: tuple | None = None) -> dict:
+    """The facts an input's declaration gives (what InputDomain takes), checked against its type."""
+    facts: dict = {}
+    if kind is not None:
+        if kind not in KINDS:
+            raise DomainError(f"kind={kind!r}: accepted kinds are {', '.join(map(repr, KINDS))}")
+        given, types = KINDS[kind]
+        if type.name not in types:
+            raise DomainError(f"kind={kind!r} is for {', '.join(types)}, not {type.name}")
+        facts.update(given, kind=kind)
+        if kind == "unit":
+            facts["unit"] = tuple(_components(type.size))
+        if kind == "transform" and type.name == "mat3":
+            facts["affine"] = False
+    for label, pair in (("range", range), ("typical", typical)):
+        if pair is None:
+            continue
+        if not (isinstance(pair, tuple) and len(pair) == 2 and all(isinstance(x, (int, float)) and
+                                                                    not isinstance(x, bool) for x in pair)
+                and not math.isnan(pair[0]) and not math.isnan(pair[1]) and pair[0] <= pair[1]):
+            raise DomainError(f"{label}={pair!r}: accepted is a pair (low, high) of numbers with low <= high")
+    if range is not None:
+        low, high = float(range[0]), float(range[1])
+        if low < facts.get("low", -INF) or high > facts.get("high", INF):
+            raise DomainError(f"range={range!r} leaves kind={kind!r}'s [{facts['low']}, {facts['high']}]")
+        facts["low"], facts["high"] = low, high
+        if "typical" not in facts:
+            facts["typical"] = (max(low, -10.0), min(high, 10.0)) if low < 10.0 and high > -10.0 else (low, high)
+    if typical is not None:
+        lo, hi = float(typical[0]), float(typical[1])
+        if lo < facts.get("low", -INF) or hi > facts.get("high", INF):
+            raise DomainError(f"typical={typical!r} must lie within the range")
+        facts["typical"] = (lo, hi)
+    return facts
+
+
+# the declared facts of the trace in scope, by (role, name); see dsl.trace.naming
+_DECLARED: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_domains", default=None)
+
+
+@contextlib.contextmanager
+def declared_in(domains: dict | None):
+    token = _DECLARED.set(domains)
+    try:
+        yield
+    finally:
+        _DECLARED.reset(token)
+
+
+def declare(role: str, name: str, facts: dict) -> None:
+    """Record an input's declared facts in the trace in scope; declaring it again must agree."""
+    scope = _DECLARED.get()
+    if scope is None or not facts:
+        return
+    old = scope.get((role, name))
+    if old is not None and old != facts:
+        raise DomainError(f"{role} {name} is declared with another domain before: {old}")
+    scope[(role, name)] = facts
+
+
+def narrowed(facts: dict, type: Type, low: float, high: float) -> dict:
+    """The facts with [low, high] as the range (a scene's [ranges]): it may only narrow."""
+    base = InputDomain("", "", type, **facts)
+    if low < base.low or high > base.high or low > high:
+        raise DomainError(f"[{low}, {high}] must narrow the declared range [{base.low}, {base.high}]")
+    lo, hi = base.typical
+    typical = (max(lo, low), min(hi, high)) if max(lo, low) <= min(hi, high) else (low, high)
+    return {**facts, "low": float(low), "high": float(high), "typical": typical}
 
 
 def input_domain(node: Node) -> InputDomain:
-    """The domain of one input node, from DESIGN.md's names, else from its role and type."""
+    """The domain of one input node: what the effect declared for it (in the trace in scope),
+    else what its role and type allow."""
     role, name = node.attr
     t = node.type
-    facts = dict(_KNOWN.get((role, name), {}))
+    facts: dict = {}
     if role == "texture":
-        facts.setdefault("low", 0.0)
-        facts.setdefault("high", 1.0)
-        facts.setdefault("typical", (0.0, 1.0))
-    if role == "varying" and t.is_vector and (name in INTERPOLATED_VECTORS or t.size == 3):
-        facts.setdefault("interpolated_vector", True)
-        facts.setdefault("note", "interpolated vector: any direction, any length including zero")
+        facts.update(low=0.0, high=1.0, typical=(0.0, 1.0))
+    if role == "varying" and t.is_vector and t.size == 3:
+        facts.update(interpolated_vector=True, note="interpolated vector: any direction, any length including zero")
+    scope = _DECLARED.get()
+    if scope is not None:
+        facts.update(scope.get((role, name), {}))
     return InputDomain(role, name, t, **facts)
 
 
@@ -133,7 +208,7 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
         v = rng.uniform(lo, hi, size=(n if per_sample else 1, t.size))
         k = list(domain.unit)
         v[:, k] = unit_vectors(rng, v.shape[0], len(k))
-        if t.size == 4 and domain.name == "tangent":
+        if domain.handedness:
             v[:, 3] = rng.choice([-1.0, 1.0], size=v.shape[0])
         return v if per_sample else v[0]
     if t.is_matrix:

@@ -19,12 +19,17 @@ import re
 from typing import Any, Callable
 
 from . import ir
+from .domain import DomainError, declare, declared_facts, declared_in, input_domain, narrowed
 from .scene import DEFAULT, Scene, SceneError, SceneSettings, Setting, resolve_settings, scene_from_dict
 from .trace import DSLError, Texture, Value, as_type, fail, lift, naming, user_location
 from .types import TEXTURE2D, Type
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 RESERVED_PREFIX = "so_"  # backends mangle with this prefix; user names may not start with it
+
+
+def _domain(kind, range, typical) -> dict:
+    return {k: v for k, v in (("kind", kind), ("range", range), ("typical", typical)) if v is not None}
 
 
 class _StageBuilder:
@@ -34,7 +39,12 @@ class _StageBuilder:
         self._inputs: dict[str, ir.Node] = {}
         self._outputs: list[ir.Output] = []
 
-    def _declare(self, role: str, name: str, type: Type) -> ir.Node:
+    def _declare(self, role: str, name: str, type: Type, domain: dict | None = None) -> ir.Node:
+        if domain:
+            try:
+                declare(role, name, declared_facts(type, **domain))
+            except DomainError as err:
+                raise fail(f"{role} {name}: {err}") from None
         if not isinstance(name, str) or not _NAME.match(name) or keyword.iskeyword(name) \
                 or name.startswith(RESERVED_PREFIX):
             raise fail(f"{name!r} is not an accepted input name: letters, digits and _, starting with a "
@@ -48,11 +58,13 @@ class _StageBuilder:
         self._inputs[name] = node
         return node
 
-    def uniform(self, name: str, type: Any) -> Value:
+    def uniform(self, name: str, type: Any, kind: str | None = None, range: tuple | None = None,
+                typical: tuple | None = None) -> Value:
+        """A uniform; kind, range and typical declare its domain (dsl.domain)."""
         t = as_type(type)
         if t.is_bool:
             raise fail(f"uniform {name}: bool uniforms are not supported; use a scene setting or a float")
-        return Value(self._declare("uniform", name, t))
+        return Value(self._declare("uniform", name, t, _domain(kind, range, typical)))
 
     def texture(self, name: str) -> Texture:
         return Texture(self._declare("texture", name, TEXTURE2D))
@@ -74,11 +86,13 @@ class VertexStage(_StageBuilder):
 
     kind = "vertex"
 
-    def attribute(self, name: str, type: Any) -> Value:
+    def attribute(self, name: str, type: Any, kind: str | None = None, range: tuple | None = None,
+                  typical: tuple | None = None) -> Value:
+        """A vertex attribute; kind, range and typical declare its domain (dsl.domain)."""
         t = as_type(type)
         if not t.is_float or t.is_matrix:
             raise fail(f"attribute {name}: accepted types are float, vec2, vec3 and vec4, got {t.name}")
-        return Value(self._declare("attribute", name, t))
+        return Value(self._declare("attribute", name, t, _domain(kind, range, typical)))
 
     def position(self, value: Any) -> None:
         """The clip-space position (vec4)."""
@@ -100,8 +114,10 @@ class FragmentStage(_StageBuilder):
 
     kind = "fragment"
 
-    def varying(self, name: str, type: Any) -> Value:
-        return Value(self._declare("varying", name, as_type(type)))
+    def varying(self, name: str, type: Any, kind: str | None = None, range: tuple | None = None,
+                typical: tuple | None = None) -> Value:
+        """A varying written by the vertex stage; kind, range and typical declare its domain."""
+        return Value(self._declare("varying", name, as_type(type), _domain(kind, range, typical)))
 
     def out(self, name: str, value: Any) -> None:
         """Write a fragment output (vec4)."""
@@ -165,14 +181,35 @@ class Effect:
         vb, fb = VertexStage(), FragmentStage()
         names: dict = {}
         locations: dict = {}
-        with naming(names, locations):
+        domains: dict = {}
+        with naming(names, locations, domains):
             self.vertex(vb, settings)
             self.fragment(fb, settings)
             vertex, fragment = vb.stage(), fb.stage()
             self._check_interface(vertex, fragment)
-        program = ir.Program(self.name, scene.name, vertex, fragment, names=names, locations=locations)
+        self._narrow(scene, domains, vertex, fragment)
+        program = ir.Program(self.name, scene.name, vertex, fragment, names=names, locations=locations,
+                             domains=domains)
         ir.validate(program)
         return program
+
+    @staticmethod
+    def _narrow(scene: Scene, domains: dict, vertex: ir.Stage, fragment: ir.Stage) -> None:
+        """The scene's [ranges]: each names an input of either stage and narrows its declared range."""
+        inputs = {n.attr[1]: n for stage in (vertex, fragment) for n in stage.inputs if n.attr[0] != "texture"}
+        for name, (low, high) in scene.ranges:
+            node = inputs.get(name)
+            if node is None:
+                raise SceneError(f"{scene.source}: [ranges] {name}: the effect has no input {name}; its inputs: "
+                                 f"{', '.join(sorted(inputs)) or 'none'}")
+            with declared_in(domains):  # the facts declared so far, with the role's defaults
+                base = input_domain(node)
+            facts = {k: getattr(base, k) for k in ("low", "high", "typical", "unit", "invertible", "affine",
+                                                   "interpolated_vector", "handedness", "kind", "note")}
+            try:
+                domains[tuple(node.attr)] = narrowed(facts, node.type, low, high)
+            except DomainError as err:
+                raise SceneError(f"{scene.source}: [ranges] {name}: {err}") from None
 
     def _check_interface(self, vertex: ir.Stage, fragment: ir.Stage) -> None:
         if not any(o.role == "position" for o in vertex.outputs):

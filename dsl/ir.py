@@ -175,6 +175,9 @@ class Program:
     # the programs passes derive from it; not part of the program's meaning
     names: dict = field(default_factory=dict, compare=False, repr=False)
     locations: dict | None = field(default=None, compare=False, repr=False)
+    # the input domains the effect declared, {(role, name): facts} (dsl.domain): what check,
+    # stability and the guards may assume of each input; not part of the program's meaning
+    domains: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def stages(self) -> tuple[Stage, Stage]:

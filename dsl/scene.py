@@ -11,6 +11,8 @@ accepted) and which are checked when the effect is built for the scene:
     gloss = true
     [constants]                 # uniforms fixed for this scene, folded away
     threshold_deg = 45.0
+    [ranges]                    # inputs' declared ranges, narrowed: what check and stability sample
+    strength = [0.0, 2.0]
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ class SceneError(Exception):
     """A scene file is wrong: the message names the file, the key and what is accepted."""
 
 
-GENERIC_KEYS = ("name", "guards", "constants", "settings")
+GENERIC_KEYS = ("name", "guards", "constants", "ranges", "settings")
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,7 @@ class Scene:
     guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
     constants: tuple[tuple[str, object], ...] = ()
     settings: tuple[tuple[str, object], ...] = ()
+    ranges: tuple[tuple[str, tuple[float, float]], ...] = ()  # inputs' declared ranges, narrowed
     source: str = "<built-in default scene>"
 
     @property
@@ -134,6 +137,13 @@ def _number_or_vector(path: str, key: str, value):
     return float(value)
 
 
+def _range(path: str, key: str, value) -> tuple[float, float]:
+    if not (isinstance(value, list) and len(value) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value) and value[0] <= value[1]):
+        raise SceneError(f"{path}: [ranges] {key} = {value!r}: accepted is [low, high], two numbers with low <= high")
+    return (float(value[0]), float(value[1]))
+
+
 def load_scene(path: str) -> Scene:
     """Read a scene file. Top-level keys it omits keep the default scene's values."""
     try:
@@ -176,6 +186,10 @@ def scene_from_dict(data: dict, path: str = "<scene>") -> Scene:
             if not isinstance(value, dict):
                 raise SceneError(f"{path}: settings must be a table [settings]")
             values[key] = tuple(sorted(_flatten(path, value)))
+        elif key == "ranges":
+            if not isinstance(value, dict):
+                raise SceneError(f"{path}: ranges must be a table [ranges]")
+            values[key] = tuple(sorted((k, _range(path, k, v)) for k, v in value.items()))
         elif key == "constants":
             if not isinstance(value, dict):
                 raise SceneError(f"{path}: constants must be a table [constants]")

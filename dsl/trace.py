@@ -14,6 +14,7 @@ import sys
 from typing import Any
 
 from . import ir
+from .domain import declared_in
 from .ops import OpTypeError
 from .types import BOOL, FLOAT, MAT3, MAT4, VEC2, VEC3, VEC4, Type
 
@@ -63,12 +64,12 @@ def give_name(node: ir.Node, name: str) -> None:
 
 
 @contextlib.contextmanager
-def naming(names: dict, locations: dict | None):
-    """Look names up in, and give them to, `names`, and locations in `locations` (one trace's,
-    see ir._LOCATIONS), for the duration."""
+def naming(names: dict, locations: dict | None, domains: dict | None = None):
+    """Look names up in, and give them to, `names`, locations in `locations` (one trace's, see
+    ir._LOCATIONS) and declared input domains in `domains` (see domain._DECLARED), for the duration."""
     token = _SCOPE.set(names)
     try:
-        with ir.locations_in(locations):
+        with ir.locations_in(locations), declared_in(domains):
             yield names
     finally:
         _SCOPE.reset(token)
@@ -76,7 +77,7 @@ def naming(names: dict, locations: dict | None):
 
 def in_trace_of(program: ir.Program):
     """The scope of the trace `program` came from: its names and where it made its values."""
-    return naming(program.names, program.locations)
+    return naming(program.names, program.locations, program.domains)
 
 
 def names_of_program(method):
@@ -86,6 +87,15 @@ def names_of_program(method):
         with in_trace_of(program):
             return method(self, program, *args, **kwargs)
     return emit
+
+
+def in_program_scope(function):
+    """Decorate function(program, ...) so input domains, names and lines come from that program's trace."""
+    @functools.wraps(function)
+    def scoped(program, *args, **kwargs):
+        with in_trace_of(program):
+            return function(program, *args, **kwargs)
+    return scoped
 
 
 class Value:

@@ -26,15 +26,15 @@ HIGHPASS_BIAS = 2.0  # the coarse normal for the high-pass weight: two mip level
 
 
 def vertex(v, scene):
-    position = v.attribute("position", vec3)
-    normal = v.attribute("normal", vec3)
-    tangent = v.attribute("tangent", vec4)  # w: handedness of the bitangent
-    uv = v.attribute("uv", vec2)
-    model = v.uniform("model", mat4)
-    normal_matrix = v.uniform("normal_matrix", mat3)
-    view_proj = v.uniform("view_proj", mat4)
-    eye_pos = v.uniform("eye_pos", vec3)
-    light_pos = v.uniform("light_pos", vec4)  # w = 0: a direction, w = 1: a point
+    position = v.attribute("position", vec3, kind="position")
+    normal = v.attribute("normal", vec3, kind="unit")
+    tangent = v.attribute("tangent", vec4, kind="tangent")  # w: handedness of the bitangent
+    uv = v.attribute("uv", vec2, kind="texcoord")
+    model = v.uniform("model", mat4, kind="transform")
+    normal_matrix = v.uniform("normal_matrix", mat3, kind="invertible")  # inverse transpose of model's 3x3
+    view_proj = v.uniform("view_proj", mat4, kind="invertible")
+    eye_pos = v.uniform("eye_pos", vec3, kind="position")
+    light_pos = v.uniform("light_pos", vec4, kind="position")  # w = 0: a direction, w = 1: a point
 
     world = named("world", model * vec4(position, 1.0))
     v.position(view_proj * world)
@@ -75,14 +75,16 @@ def vertex(v, scene):
 
 def note_perturbation(stage, view, light, flat_normal, scene):
     """The note's PERTURB, before the per-pixel weights: strength * SCALE * LIGHTPROJ * dot(view, light)."""
-    threshold = stage.uniform("threshold_deg", float) * (math.pi / 180.0)
+    # degrees; SCALE divides by its cosine, so short of 90
+    threshold = stage.uniform("threshold_deg", float, range=(0.0, 90.0), typical=(0.0, 89.0)) * (math.pi / 180.0)
     view_dot_normal = dot(view, flat_normal)
     facing = view_dot_normal if scene.front_facing_only else abs_(view_dot_normal)
     scale = named("scale", saturate(1.0 - facing / cos(threshold)))
     light_proj = named("light_proj", light - flat_normal * dot(flat_normal, light))
     # tangential: dot(v, l) - dot(v, N) * dot(l, N), the tangent-plane parts only, which is dot(v, LIGHTPROJ)
     view_light = dot(view, light_proj) if scene.view_light == "tangential" else dot(view, light)
-    return named("perturb", stage.uniform("strength", float) * scale * light_proj * view_light)
+    strength = stage.uniform("strength", float, range=(0.0, 100.0), typical=(0.0, 4.0))  # the perturbation's gain
+    return named("perturb", strength * scale * light_proj * view_light)
 
 
 def macro_masking(stage, view, light):
@@ -104,8 +106,8 @@ def map_normal(f, uv, scene):
         return named("n", texture(f.texture("normal_map"), uv).xyz * 2.0 - 1.0)
     # central differences one texel apart in texture space: the same fetches in every target
     height = f.texture("height_map")
-    texel = f.uniform("texel_size", vec2)
-    height_scale = f.uniform("height_scale", float)
+    texel = f.uniform("texel_size", vec2, range=(2.0 ** -14, 1.0), typical=(1 / 1024, 1 / 16))
+    height_scale = f.uniform("height_scale", float, range=(0.0, 100.0), typical=(0.0, 8.0))
     du = vec2(texel.x, 0.0)
     dv = vec2(0.0, texel.y)
     slope_u = texture(height, uv + du).x - texture(height, uv - du).x
@@ -131,12 +133,13 @@ def weights(f, uv, n, scene):
 
 
 def fragment(f, scene):
-    uv = f.varying("uv", vec2)
+    uv = f.varying("uv", vec2, kind="texcoord")
     n = map_normal(f, uv, scene)
     if scene.space == "world":
-        flat_normal = named("flat_normal", normalize(f.varying("normal_ws", vec3)))
-        tangent = f.varying("tangent_ws", vec3)
-        bitangent = f.varying("bitangent_ws", vec3)
+        # interpolated unit vectors: no longer than 1, but they may shrink to zero between vertices
+        flat_normal = named("flat_normal", normalize(f.varying("normal_ws", vec3, range=(-1.0, 1.0))))
+        tangent = f.varying("tangent_ws", vec3, range=(-1.0, 1.0))
+        bitangent = f.varying("bitangent_ws", vec3, range=(-1.0, 1.0))
         view_in, light_in = f.varying("view_ws", vec3), f.varying("light_ws", vec3)
         surface_normal = named("n_ws", tangent * n.x + bitangent * n.y + flat_normal * n.z)
     else:
@@ -169,7 +172,9 @@ def fragment(f, scene):
     elif scene.masking == "per_pixel":
         diffuse = diffuse * macro_masking(f, unit(view_in), light)
     diffuse = named("diffuse", diffuse)
-    lit = albedo.rgb * (f.uniform("ambient", vec3) + f.uniform("light_color", vec3) * diffuse)
+    ambient = f.uniform("ambient", vec3, kind="colour", typical=(0.0, 0.5))
+    light_color = f.uniform("light_color", vec3, range=(0.0, 4.0), typical=(0.0, 2.0))  # a colour, HDR allowed
+    lit = albedo.rgb * (ambient + light_color * diffuse)
     f.out("color", vec4(lit, albedo.a))
 
 

@@ -22,6 +22,7 @@ from dsl.domain import input_domain, random_value
 from dsl.host import user_inputs
 from dsl.ir import Program
 from dsl.ops import DERIVATIVE_OPS
+from dsl.trace import in_program_scope
 
 BATCH = 32768  # samples per random batch: one draw of a 512 x 64 target
 
@@ -54,6 +55,7 @@ def _uniform_extremes(domain):
     return ends
 
 
+@in_program_scope
 def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
     nodes = user_inputs(program, "fragment")
     vectors = [n for n in nodes if n.attr[0] == "varying" and input_domain(n).interpolated_vector]
@@ -95,6 +97,7 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
     return Batch("extreme", given, n)
 
 
+@in_program_scope
 def random_batch(program: Program, n: int, rng: np.random.Generator, name: str) -> Batch:
     given = {node.attr[1]: random_value(input_domain(node), n, rng) for node in user_inputs(program, "fragment")}
     return Batch(name, given, n)

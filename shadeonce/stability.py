@@ -25,7 +25,7 @@ from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Node, Stage
 from dsl.passes import optimize, specialize
-from dsl.trace import in_trace_of
+from dsl.trace import in_program_scope, in_trace_of
 from dsl.passes.guards import Guard
 
 LOW_PRECISIONS = ("fp16", "fp32")
@@ -72,6 +72,7 @@ def _direction(theta_deg: float, phi: np.ndarray) -> np.ndarray:
     return np.stack([st * np.cos(phi), st * np.sin(phi), np.full_like(phi, ct)], axis=1)
 
 
+@in_program_scope
 def fixed_cases(program: Program, seed: int = 0) -> list[Case]:
     """The extreme cases, built from the fragment stage's user inputs and their roles; the
     geometric ones use DESIGN.md's names (view_ts, light_ts, normal_map, strength, threshold_deg)."""
@@ -192,6 +193,7 @@ def _samples_texture(node: Node) -> bool:
     return False
 
 
+@in_program_scope
 def _outside(program: Program, inputs: Mapping[str, object]) -> dict[str, str]:
     """Per precision, why the case lies outside that precision's domain ("" keys omitted)."""
     out: dict[str, str] = {}
@@ -368,6 +370,10 @@ class _Space:
     (varyings, and each candidate's own texel through a 1-row texture) and per-batch uniforms."""
 
     def __init__(self, program: Program, precision: str):
+        with in_trace_of(program):  # the domains the effect declared
+            self._declare_space(program, precision)
+
+    def _declare_space(self, program: Program, precision: str) -> None:
         self.program = program
         self.precision = precision
         self.nodes = user_inputs(program, "fragment")
@@ -376,7 +382,8 @@ class _Space:
         self.sample_params = []  # (name, kind, width)
         self.uniform_params = []
         self.length_cap: dict[str, float] = {}
-        uv = next((n for n in program.fragment.inputs if n.attr == ("varying", "uv")), None)
+        uv = next((n for n in program.fragment.inputs  # the texture coordinate, as the effect declares it
+                   if n.attr[0] == "varying" and input_domain(n).kind == "texcoord"), None)
         # one texel per candidate only works where every fetch reads exactly at uv
         self.texel_per_sample = uv is not None and all(
             n.args[1] is uv for n in program.fragment.nodes() if n.op in ("sample", "sample_bias", "sample_lod"))

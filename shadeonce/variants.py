@@ -76,13 +76,16 @@ def shown_path(path: str) -> str:
 
 def traced_fingerprint(program: Program) -> str:
     """A traced program as text that changes whenever its output could: the IR with each value's
-    line, and the names the trace gave values (they become the emitted temporaries' names)."""
+    line, the names the trace gave values (they become the emitted temporaries' names), and the
+    input domains it declared (the guards depend on them)."""
     order = {}
     for stage in program.stages:
         for node in stage.nodes():
             order.setdefault(node, f"{stage.kind}:{len(order)}")
     names = sorted(f"{order[node]} {name}" for node, name in program.names.items() if node in order)
-    return program_text(program, with_locations=True) + "names " + ",".join(names) + "\n"
+    domains = sorted(f"{role} {name} {sorted(facts.items())}" for (role, name), facts in program.domains.items())
+    return (program_text(program, with_locations=True) + "names " + ",".join(names) + "\n"
+            + "domains " + "; ".join(domains) + "\n")
 
 
 def _report_scenes(effect, scene):

@@ -21,7 +21,7 @@ from typing import Iterable
 
 from ..domain import input_domain
 from ..ir import Node, Program, Stage, const, topological
-from ..trace import give_name, name_of
+from ..trace import give_name, in_program_scope, name_of
 from ..types import FLOAT
 from .ranges import domain_range, is_guarded_normalize, square_sum_range
 
@@ -141,6 +141,7 @@ def _bound(x: float) -> str:
 GUARDED_OPS = ("normalize", "div", "rcp", "rsqrt", "log2", "sqrt", "pow")
 
 
+@in_program_scope  # the input domains its effect declared
 def find_guards(program: Program, pack: bool = True) -> list[Guard]:
     """The guards the domain makes necessary, in a stable order (stage, then topological)."""
     analysis = _Analysis(program)
