@@ -323,11 +323,13 @@ def run(args) -> int:
         raise compiler.UserError(f"--samples {args.samples}: give a positive number of samples")
     program = compiler.program_for(args)
     targets = compiler.resolve_targets(args.target)
-    emitted = compiler.emit_targets(program, targets, validate=False)
+    emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target))
     try:
         report = compare(program, emitted, args.samples, args.seed)
     except ToolMissing as err:
         raise compiler.UserError(str(err)) from None
+    for target, reason in refused.items():  # its own column says so; the other targets were checked
+        report.targets[target] = {"text": Column(unavailable=f"refused: {reason}")}
     for line in report.failures():
         sys.stderr.write(line + "\n")
     if args.json:

@@ -177,20 +177,45 @@ def resolve_targets(spec: str) -> list[str]:
     return chosen
 
 
+def refusable_targets(spec: str) -> tuple[str, ...]:
+    """The targets --target asks for only through `all`: one of them that cannot express the
+    program is reported and left out, while the other targets go on. A target named on its own
+    that refuses is an error."""
+    names = {part.strip() for part in spec.split(",")}
+    named = names - {"all"}
+    return tuple(t for t in available_targets() if t not in named) if "all" in names else ()
+
+
+def emit_available(program: Program, targets: Iterable[str], validate: bool,
+                   refusable: Iterable[str] = ()) -> tuple[dict[str, Emitted], dict[str, str]]:
+    """emit_targets, except that a target of `refusable` that refuses the program (a BackendError:
+    something it cannot express) is left out: (emitted, {target: its one-line refusal})."""
+    refusable = set(refusable)
+    emitted: dict[str, Emitted] = {}
+    refused: dict[str, str] = {}
+    for target in targets:
+        try:
+            emitted[target] = _emit_one(program, target, validate)
+        except ValidationError as err:  # emitted but invalid: a bug, never a refusal
+            raise UserError(f"{target}: {err}") from None
+        except (BackendError, ToolMissing) as err:
+            if target not in refusable or isinstance(err, ToolMissing):
+                raise UserError(f"{target}: {err}") from None
+            refused[target] = str(err)
+    return emitted, refused
+
+
+def _emit_one(program: Program, target: str, validate: bool) -> Emitted:
+    backend = backends.get_backend(target)
+    result = backend.emit(program)
+    if validate:
+        backend.validate(result, output_name(program))
+    return result
+
+
 def emit_targets(program: Program, targets: Iterable[str], validate: bool) -> dict[str, Emitted]:
     """Emit (and unless told otherwise validate) every target; a refusal is one line naming it."""
-    emitted: dict[str, Emitted] = {}
-    basename = output_name(program)
-    for target in targets:
-        backend = backends.get_backend(target)
-        try:
-            result = backend.emit(program)
-            if validate:
-                backend.validate(result, basename)
-        except (BackendError, ValidationError, ToolMissing) as err:
-            raise UserError(f"{target}: {err}") from None
-        emitted[target] = result
-    return emitted
+    return emit_available(program, targets, validate)[0]
 
 
 def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
@@ -199,10 +224,12 @@ def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
             for target, result in emitted.items()}
 
 
-def reflection(program: Program, emitted: Mapping[str, Emitted]) -> dict:
+def reflection(program: Program, emitted: Mapping[str, Emitted], refused: Mapping[str, str] | None = None) -> dict:
     """NAME.json: per target its files, and per stage where every input and output binds, and its counts;
-    the uniforms the host computes from the user's (preshaders), and what specialization removed."""
+    the uniforms the host computes from the user's (preshaders), what specialization removed, and
+    the targets that refused the program (with --target all), each with its reason."""
     name = output_name(program)
+    extra = {"refused": dict(refused)} if refused else {}
     return {
         "effect": program.name,
         "scene": program.scene,
@@ -216,6 +243,7 @@ def reflection(program: Program, emitted: Mapping[str, Emitted]) -> dict:
             }
             for target, result in emitted.items()
         },
+        **extra,
     }
 
 
@@ -223,7 +251,8 @@ def json_text(data) -> str:
     return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
 
 
-def output_files(program: Program, emitted: Mapping[str, Emitted]) -> dict[str, bytes]:
+def output_files(program: Program, emitted: Mapping[str, Emitted],
+                 refused: Mapping[str, str] | None = None) -> dict[str, bytes]:
     """Every file `emit` writes, by file name, as bytes."""
     name = output_name(program)
     files: dict[str, bytes] = {}
@@ -233,7 +262,7 @@ def output_files(program: Program, emitted: Mapping[str, Emitted]) -> dict[str, 
             if filename in files:
                 raise RuntimeError(f"{target} writes {filename}, which another target already wrote")
             files[filename] = text.encode("utf-8")
-    files[name + ".json"] = json_text(reflection(program, emitted)).encode("utf-8")
+    files[name + ".json"] = json_text(reflection(program, emitted, refused)).encode("utf-8")
     return files
 
 

@@ -30,11 +30,14 @@ def counts_report(args) -> dict:
     scene = compiler.load_scene_arg(args.scene, effect)
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
-    emitted = compiler.emit_targets(program, targets, validate=False)
+    refusable = compiler.refusable_targets(args.target)
+    emitted, refused = compiler.emit_available(program, targets, False, refusable)
     report = {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
+    if refused:
+        report["refused"] = refused
     if args.scene is not None or getattr(args, "uber", False):
         uber = compiler.build_program(effect, effect.uber_scene(), args.effect)
-        uber_counts = compiler.counts_table(compiler.emit_targets(uber, targets, validate=False))
+        uber_counts = compiler.counts_table(compiler.emit_available(uber, targets, False, refusable)[0])
         report["uber"] = {"scene": uber.scene, "targets": uber_counts}
         report["saved"] = savings.saved_table(report["targets"], uber_counts)
     return report
@@ -55,9 +58,13 @@ def table_text(report: dict) -> str:
         for stage, row in stages.items():
             cells = [_cell(row.get(k)) for k in (*BASE_COLUMNS, *extra)]
             if compared:
-                cells += [_cell(report["uber"]["targets"][target][stage][k]) for k in UBER_COLUMNS]
-                cells += [_cell(report["saved"][target][stage][k]) for k in UBER_COLUMNS]
+                uber = report["uber"]["targets"].get(target, {}).get(stage, {})
+                saved = report["saved"].get(target, {}).get(stage, {})
+                cells += [_cell(uber.get(k)) for k in UBER_COLUMNS]
+                cells += [_cell(saved.get(k)) for k in UBER_COLUMNS]
             rows.append((target, stage, *cells))
+    for target, reason in report.get("refused", {}).items():  # a refused target keeps its row
+        rows.append((target, "refused", *[""] * (len(header) - 2)))
     widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
     title = f"{report['effect']}, scene {report['scene']}"
     if compared:
@@ -65,6 +72,8 @@ def table_text(report: dict) -> str:
     lines = [title]
     for r in rows:
         lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip())
+        if r[1] == "refused":
+            lines[-1] = f"{r[0].ljust(widths[0])}  refused: {report['refused'][r[0]]}"
     return "\n".join(lines) + "\n"
 
 

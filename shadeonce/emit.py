@@ -9,7 +9,9 @@ names its scene, and nothing is written.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import sys
 from pathlib import Path
 
 from . import compile as compiler
@@ -47,7 +49,12 @@ def run(args) -> int:
     targets = compiler.resolve_targets(args.target)
     cache_dir = None if args.no_cache else Path(args.cache) if args.cache else variants.default_cache_dir()
     files = variants.build_variants(args.effect, args.scene or [None], targets, validate=not args.no_validate,
-                                    jobs=args.jobs, cache_dir=cache_dir, progress=variants.stderr_progress)
+                                    jobs=args.jobs, cache_dir=cache_dir, progress=variants.stderr_progress,
+                                    refusable=compiler.refusable_targets(args.target))
     for path in compiler.write_files(args.out, files):
         print(path)
+    for filename, data in files.items():  # --target all: a target that refused, said once per variant
+        if filename.endswith(".json") and not filename.endswith(".host.json"):
+            for target, reason in json.loads(data).get("refused", {}).items():
+                print(f"shadeonce emit: {filename[:-5]}: {target} left out: {reason}", file=sys.stderr)
     return 0

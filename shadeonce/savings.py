@@ -234,13 +234,15 @@ def saved_table(counts: Mapping[str, Mapping[str, Mapping]], uber_counts: Mappin
     """{target: {stage: {key: uber - scene}}} for total, alu, tex and temporaries."""
     return {target: {stage: {k: uber_counts[target][stage][k] - row[k] for k in COUNT_KEYS}
                      for stage, row in stages.items()}
-            for target, stages in counts.items()}
+            for target, stages in counts.items() if target in uber_counts}
 
 
 def counts_lines(counts, uber_counts) -> list[str]:
     saved = saved_table(counts, uber_counts)
     rows = [("target", "stage", "total", "uber", "saved", "alu", "uber", "saved", "tex", "uber", "saved")]
     for target, stages in counts.items():
+        if target not in uber_counts:  # the target refused the uber-shader
+            continue
         for stage, row in stages.items():
             cells = [target, stage]
             for k in ("total", "alu", "tex"):

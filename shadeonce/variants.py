@@ -108,6 +108,7 @@ class Job:
     targets: tuple[str, ...]
     validate: bool
     report: bool  # write NAME.savings.txt
+    refusable: tuple[str, ...] = ()  # targets that may refuse the program and be left out (--target all)
 
     def trace_digest(self) -> str:
         """SHA-256 of every traced program this variant's files are made from (a user mistake in
@@ -134,7 +135,7 @@ class Job:
         digest = hashlib.sha256()
         for part in (str(CACHE_FORMAT).encode(), tree_hash.encode(), shown_path(self.effect_path).encode(),
                      trace_digest.encode(), (shown_path(self.scene_path) if self.scene_path else "").encode(),
-                     ",".join(self.targets).encode(),
+                     ",".join(self.targets).encode(), ",".join(self.refusable).encode(),
                      b"validate" if self.validate else b"no-validate", b"report" if self.report else b"no-report"):
             digest.update(len(part).to_bytes(8, "little") + part)
         return digest.hexdigest()
@@ -164,7 +165,7 @@ def _uber(effect, job: Job):
             program = compiler.build_program(effect, effect.uber_scene(), job.effect_path)
         except compiler.UserError as err:
             raise compiler.UserError(f"the uber-shader (every feature on) does not build: {err}") from None
-        counts = compiler.counts_table(compiler.emit_targets(program, job.targets, validate=False))
+        counts = compiler.counts_table(compiler.emit_available(program, job.targets, False, job.refusable)[0])
         _UBER[key] = (program, counts)
     return _UBER[key]
 
@@ -175,8 +176,8 @@ def build_variant(job: Job) -> Built:
     effect = compiler.load_effect(job.effect_path)
     scene = compiler.load_scene_arg(job.scene_path, effect)
     program = compiler.build_program(effect, scene, job.effect_path)
-    emitted = compiler.emit_targets(program, job.targets, job.validate)
-    files = compiler.output_files(program, emitted)
+    emitted, refused = compiler.emit_available(program, job.targets, job.validate, job.refusable)
+    files = compiler.output_files(program, emitted, refused)
     name = compiler.output_name(program)
     if job.report:
         uber_program, uber_counts = _uber(effect, job)
@@ -245,7 +246,8 @@ def _label(job: Job, scene_name: str) -> str:
 
 def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets: Sequence[str], validate: bool,
                    jobs: int | None = None, cache_dir: Path | None = None, report: bool | None = None,
-                   progress: Callable[[str], None] | None = None) -> dict[str, bytes]:
+                   progress: Callable[[str], None] | None = None,
+                   refusable: Sequence[str] = ()) -> dict[str, bytes]:
     """The files of every variant, by file name, in sorted order; nothing is written here.
 
     A variant that fails makes this raise one UserError naming its scene (the first failing scene in
@@ -268,7 +270,7 @@ def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets:
                                      f"the variants' files would have the same names")
         names[scene.name] = str(path)
     scene_names = list(names)
-    all_jobs = [Job(effect_path, path, tuple(targets), validate, report) for path in unique]
+    all_jobs = [Job(effect_path, path, tuple(targets), validate, report, tuple(refusable)) for path in unique]
     cache = Cache(cache_dir)
     keys = [job.cache_key(TREE_HASH_AT_IMPORT, job.trace_digest()) for job in all_jobs]
     results: dict[int, Built | str] = {}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import runpy
 import subprocess
 import sys
@@ -387,3 +388,48 @@ def test_readme_gives_the_two_commands_that_ci_runs():
     for script in ("setup.sh", "main.sh", "test.sh"):
         check = subprocess.run(["bash", "-n", str(ROOT / "scripts" / script)], capture_output=True, text=True)
         assert check.returncode == 0, check.stderr
+
+
+SLOPE = """\
+from dsl import Effect, dFdx, texture, vec2, vec4
+
+def vertex(v, scene):
+    v.position(vec4(v.attribute("position", vec2), 0.0, 1.0))
+    v.out("uv", v.attribute("uv", vec2))
+
+def fragment(f, scene):
+    uv = f.varying("uv", vec2, kind="texcoord")
+    f.out("color", texture(f.texture("image"), uv) * dFdx(uv.x))
+
+effect = Effect("slope", vertex, fragment)
+"""
+
+
+def test_a_refusing_target_is_left_out_of_all_and_the_others_go_on(tmp_path, capsys):
+    """ARB has no derivatives: with --target all, emit, count and check report it in its own place
+    and do the other targets; named alone, it is a one-line error and nothing is written."""
+    effect = tmp_path / "slope.py"
+    effect.write_text(SLOPE)
+    out = tmp_path / "out"
+    assert main(["emit", str(effect), "--target", "all", "--no-validate", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "slope: arb left out: " in err and "dfdx" in err and f"{effect}:9" in err
+    written = sorted(p.name for p in out.iterdir())
+    assert "slope.wgsl" in written and "slope.frag" in written and not any(p.endswith((".vp", ".fp")) for p in written)
+    reflection = json.loads((out / "slope.json").read_text())
+    assert set(reflection["refused"]) == {"arb"} and "arb" not in reflection["targets"]
+
+    code = main(["emit", str(effect), "--target", "arb", "--no-validate", "--out", str(tmp_path / "alone")])
+    assert_one_line_error(code, capsys.readouterr().err, "arb", "dfdx")
+    assert not (tmp_path / "alone").exists()
+
+    assert main(["count", str(effect), "--target", "all", "--json"]) == 0
+    counted = json.loads(capsys.readouterr().out)
+    assert "arb" in counted["refused"] and counted["targets"]["wgsl"]["fragment"]["tex"] == 1
+    assert main(["count", str(effect)]) == 0
+    assert re.search(r"^arb +refused: .*dfdx", capsys.readouterr().out, re.M)
+
+    assert main(["check", str(effect), "--samples", "256", "--json"]) == 0
+    checked = json.loads(capsys.readouterr().out)
+    assert checked["ok"] and checked["targets"]["arb"]["text"]["unavailable"].startswith("refused: ")
+    assert checked["targets"]["wgsl"]["driver"]["failed_samples"] == 0
