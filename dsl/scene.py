@@ -26,7 +26,7 @@ class SceneError(Exception):
     """A scene file is wrong: the message names the file, the key and what is accepted."""
 
 
-GENERIC_KEYS = ("name", "guards", "constants", "ranges", "settings")
+GENERIC_KEYS = ("name", "guards", "preshade", "constants", "ranges", "settings")
 
 
 @dataclass(frozen=True)
@@ -37,6 +37,7 @@ class Scene:
 
     name: str = "default"
     guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
+    preshade: bool = True  # false: keep the user's uniforms; no work moves to the host (passes/preshade.py)
     constants: tuple[tuple[str, object], ...] = ()
     settings: tuple[tuple[str, object], ...] = ()
     ranges: tuple[tuple[str, tuple[float, float]], ...] = ()  # inputs' declared ranges, narrowed
@@ -178,7 +179,7 @@ def scene_from_dict(data: dict, path: str = "<scene>") -> Scene:
             if not isinstance(value, str) or not value.replace("_", "").replace("-", "").isalnum():
                 raise SceneError(f"{path}: name = {value!r}: accepted is a string of letters, digits, _ and -")
             values[key] = value
-        elif key == "guards":
+        elif key in ("guards", "preshade"):
             if not isinstance(value, bool):
                 raise SceneError(f"{path}: {key} is {_type_name(value)}; accepted: true or false")
             values[key] = value

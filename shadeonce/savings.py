@@ -33,7 +33,7 @@ def settings(effect: Effect, scene: Scene) -> dict[str, object]:
     """Every setting of a scene as `key -> value`: guards, each of the effect's own settings
     (space, weights.gloss, ...; its default where the scene says nothing), and
     `[constants] NAME` for each constant the scene fixes."""
-    keys: dict[str, object] = {"guards": scene.guards}
+    keys: dict[str, object] = {"guards": scene.guards, "preshade": scene.preshade}
     keys.update(resolve_settings(effect.settings, scene, effect.name))
     keys.update({f"[constants] {name}": value for name, value in scene.constants})
     return keys
@@ -57,7 +57,8 @@ def with_uber_values(effect: Effect, scene: Scene, uber: Scene, keys: tuple[str,
             mine.pop(key, None)
     constants = tuple(sorted((k.split(" ", 1)[1], v) for k, v in mine.items() if k.startswith("[constants] ")))
     own = tuple(sorted((k, v) for k, v in mine.items() if k in effect.settings))
-    changed = Scene(name=scene.name, guards=mine["guards"], constants=constants, settings=own, source=scene.source)
+    changed = Scene(name=scene.name, guards=mine["guards"], preshade=mine["preshade"], constants=constants,
+                    settings=own, source=scene.source)
     try:
         effect.settings_for(changed)
     except SceneError:

@@ -39,7 +39,8 @@ FP16_EXPLAIN = 1e-2  # fp16 errors above this get an explanation
 def build_with_guards(effect, scene: Scene, choose: Callable[[list[Guard]], list[Guard]] | None = None) -> Program:
     """dsl.pipeline.build with the guards on whatever the scene says, the guard pass applying
     choose(all guards found) (None: all of them)."""
-    return optimize(specialize(effect.trace(scene), scene), guards=True if choose is None else choose)
+    return optimize(specialize(effect.trace(scene), scene), guards=True if choose is None else choose,
+                    preshade=scene.preshade)
 
 
 def guard_list(effect, scene: Scene) -> list[Guard]:

@@ -165,3 +165,25 @@ def test_a_user_effect_works_without_a_scene_and_reads_its_own_settings(tmp_path
         for word in words:
             assert word in err, err
         assert not (tmp_path / "bad").exists()
+
+
+def test_preshade_false_keeps_the_users_uniforms_and_the_result(flagship):
+    """Issue 11: preshaders belong to the user. The uber scene moves 1 / cos(threshold) to the host
+    as so_pre*; with preshade = false the shader reads threshold_deg itself, and the colour is the same."""
+    from dsl import Scene
+    from dsl.scene import scene_from_dict
+
+    everything = flagship.uber_scene()
+    kept = scene_from_dict({"name": "kept", "preshade": False, "settings": dict(everything.settings)}, "kept.toml")
+    hoisted, own = build(flagship, everything), build(flagship, kept)
+    assert hoisted.derived and not own.derived
+    own_uniforms = {n.attr[1] for n in own.fragment.inputs if n.attr[0] == "uniform"}
+    assert "threshold_deg" in own_uniforms and not any(u.startswith("so_pre") for u in own_uniforms)
+    rng = np.random.default_rng(3)
+    given = random_inputs(flagship.trace(everything).fragment.inputs, 64, rng)
+    colours = []
+    for program in (hoisted, own):
+        user = {n.attr[1]: given[n.attr[1]] for n in user_inputs(program, "fragment")}
+        colours.append(evaluate(program.fragment, prepare_inputs(program, "fragment", user), "fp64")["color"])
+    np.testing.assert_allclose(colours[0], colours[1], rtol=1e-12, atol=1e-12)
+    assert isinstance(kept, Scene) and not kept.preshade

@@ -23,13 +23,16 @@ def _choosing_guards(choose: Callable[[list[Guard]], list[Guard]]):
 
 
 def optimize(program: Program, check: bool = False,
-             guards: bool | Callable[[list[Guard]], list[Guard]] = True) -> Program:
+             guards: bool | Callable[[list[Guard]], list[Guard]] = True, preshade: bool = True) -> Program:
     """Fold, simplify, guard, preshade and drop dead declarations; with check, validate the IR
     after every pass. guards=False leaves the dangerous ops unguarded (see passes/guards.py); a
     function instead applies the guards it picks from all those found (the stability report's
-    with-and-without comparisons)."""
+    with-and-without comparisons). preshade=False keeps every uniform-only computation in the
+    shader, so its uniforms are exactly the user's."""
     with in_trace_of(program):
         for name, run in PIPELINE:
+            if name == "preshade" and not preshade:
+                continue
             if name == "guards" and guards is not True:
                 if guards is False:
                     continue
