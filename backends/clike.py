@@ -187,13 +187,16 @@ class StageBody:
     statements: list[str]
     counts: Counts
     temporaries: list[tuple[str, str]] = field(default_factory=list)  # (name, domain name or "")
+    qualified: set[str] = field(default_factory=set)  # temporaries declared with a qualifier (GLSL ES mediump)
 
 
 class ExpressionWriter:
     """Writes the expressions and statements of one stage in one dialect."""
 
-    def __init__(self, dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str):
+    def __init__(self, dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str,
+                 qualifiers: Mapping[int, str] | None = None):
         self.dialect = dialect
+        self.qualifiers = qualifiers or {}  # node id -> a qualifier before its temporary's type
         self.stage = stage
         self.interface = interface
         self.names = names
@@ -310,17 +313,21 @@ class ExpressionWriter:
     def body(self) -> StageBody:
         statements: list[str] = []
         temps: list[tuple[str, str]] = []
+        qualified: set[str] = set()
         for index, node in enumerate(temporaries(self.stage)):
             value = strip_parentheses(self.expr(node)[0])
             name = self.names.fresh(temporary_base(node, index))
-            statements.append(self.dialect.declare.format(type=self.dialect.type_name(node.type), name=name,
-                                                          value=value))
+            type_name = self.dialect.type_name(node.type)
+            if id(node) in self.qualifiers:
+                type_name = f"{self.qualifiers[id(node)]} {type_name}"
+                qualified.add(name)
+            statements.append(self.dialect.declare.format(type=type_name, name=name, value=value))
             self.bound[id(node)] = name
             temps.append((name, name_of(node) or ""))
         for out in self.stage.outputs:
             value = strip_parentheses(self.expr(out.node)[0])
             statements.append(f"{self.interface.outputs[out.name]} = {value};")
-        return StageBody(statements, count_ops(self.stage), temps)
+        return StageBody(statements, count_ops(self.stage), temps, qualified)
 
 
 def strip_parentheses(text: str) -> str:
@@ -342,8 +349,9 @@ def count_ops(stage: Stage) -> Counts:
     return Counts(alu=len(nodes) - tex, tex=tex, temporaries=len(temporaries(stage)))
 
 
-def write_body(dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str) -> StageBody:
-    return ExpressionWriter(dialect, stage, interface, names, target).body()
+def write_body(dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str,
+               qualifiers: Mapping[int, str] | None = None) -> StageBody:
+    return ExpressionWriter(dialect, stage, interface, names, target, qualifiers).body()
 
 
 def outputs_of(stage: Stage, role: str) -> list[Output]:

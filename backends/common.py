@@ -199,7 +199,36 @@ def optimized_spirv_counts(spirv: bytes, filename: str) -> dict[str, int]:
     return spirv_op_counts(listing)
 
 
-# ----- uniform buffers, shared by the driver runners --------------------------------------------
+# ----- uniform buffers: layouts shared by the backends, bytes shared by the driver runners ---------
+
+# (base alignment, size) in bytes under std140, which WGSL's uniform address space and the
+# strict readers of HLSL's SPIR-V (naga, spirv-val for Vulkan, SPIRV-Cross) share for these types
+STD140 = {"float": (4, 4), "vec2": (8, 8), "vec3": (16, 12), "vec4": (16, 16), "mat3": (16, 48), "mat4": (16, 64),
+          "bool": (4, 4)}
+
+
+@dataclass
+class BufferLayout:
+    """A uniform buffer's members in order: offset, size, array stride (0: not an array) and
+    matrix stride (0: not a matrix), in bytes; `size` is the whole buffer's, padded to 16."""
+
+    members: list[dict[str, int]]
+    size: int
+
+
+def std140_layout(types) -> BufferLayout:
+    """std140 offsets of members of these DSL types (names or Types), in declaration order."""
+    members, cursor = [], 0
+    for t in types:
+        name = getattr(t, "name", t)
+        align, size = STD140[name]
+        offset = -(-cursor // align) * align
+        members.append({"offset": offset, "size": size, "array_stride": 0,
+                        "matrix_stride": 16 if name in ("mat3", "mat4") else 0})
+        cursor = offset + size
+    return BufferLayout(members, max(16, -(-cursor // 16) * 16))
+
+
 
 _SCALARS_OF = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
 

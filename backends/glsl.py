@@ -1,22 +1,39 @@
-"""The GLSL backend: #version 330 core vertex and fragment shaders, checked with glslangValidator.
+"""The GLSL backends: three profiles of one writer, each a vertex and a fragment shader checked
+with glslangValidator.
 
-Vertex attributes bind by `layout(location = i)` in declaration order; varyings match by name
-between the two files; uniforms are plain (the application asks glGetUniformLocation); each
-sampler2D gets a texture unit in declaration order (vertex stage first), which the reflection
-gives, for the application to set with glUniform1i. The counts carry a SPIR-V column: what
-glslangValidator and `spirv-opt -O` make of each file.
+- `glsl`: #version 330 core. Vertex attributes bind by `layout(location = i)` in declaration
+  order; varyings match by name between the two files; uniforms are plain (the application asks
+  glGetUniformLocation); each sampler2D gets a texture unit in declaration order (vertex stage
+  first), which the reflection gives, for the application to set with glUniform1i.
+- `glsl_es`: #version 300 es for WebGL2, three.js and mobile. The same interface, with
+  precision statements (highp by default) and `mediump` on the temporaries whose value the
+  interval analysis (dsl.passes.ranges over dsl.domain's input bounds) keeps small and that feed
+  no op that would magnify fp16's rounding. Attributes keep the user's names, since an engine
+  binds them by name; a varying that meets an attribute of the same name yields (`so_varying_uv`).
+- `glsl_vk`: #version 450 for Vulkan. Each stage's uniforms are one std140 block (set 0, binding
+  0 for the vertex stage, 1 for the fragment stage), textures follow from binding 2, every input
+  and output has a location. Textures are combined image samplers, or with
+  `GLSLBackend(VULKAN_SEPARATE)` (target `glsl_vk` with `separate_samplers`) a texture2D and a
+  sampler each.
+
+The profiles differ only in the `Profile` data below. The counts carry a SPIR-V column: what
+glslangValidator and `spirv-opt -O` make of each file; glsl_es's also count mediump values.
 """
 from __future__ import annotations
 
 import tempfile
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dsl.trace import names_of_program
-from dsl.ir import Program
+from dsl.domain import input_domain
+from dsl.ir import Node, Program, Stage
+from dsl.passes.ranges import domain_range
 
 from . import clike
 from .common import (Emitted, StageCode, ValidationError, compile_spirv, glslang_errors,
-                     optimized_spirv_counts, run_tool)
+                     optimized_spirv_counts, run_tool, spirv_tool,
+                     std140_layout)
 
 KEYWORDS = """
 attribute const uniform varying layout centroid flat smooth noperspective break continue do for while switch
@@ -68,17 +85,94 @@ DIALECT = clike.Dialect(
     reserved_infixes=("__",),
 )
 
-SUFFIXES = {"vertex": ".vert", "fragment": ".frag"}
-# OpenGL SPIR-V (-G) accepts loose uniforms once they are given locations and bindings
-SPIRV_ARGS = ["-G", "--auto-map-locations", "--auto-map-bindings"]
+# fp16's unit roundoff is 2^-11: a value within this bound stored in mediump is off by at most
+# 2^-10, below what an 8-bit colour shows; ops that divide by or take roots of a value would
+# magnify that error near zero, so a value feeding one stays highp
+MEDIUMP_BOUND = 2.0
+MAGNIFYING_OPS = frozenset({"normalize", "rsqrt", "rcp", "div", "sqrt", "length", "log2", "pow", "exp2",
+                            "floor", "fract", "step", "smoothstep", "lt", "le", "gt", "ge", "eq", "ne",
+                            "dfdx", "dfdy", "sample", "sample_bias", "sample_lod"})
 
 
-def _declarations(program: Program):
+@dataclass(frozen=True)
+class Profile:
+    """What one GLSL target writes differently: data read by the shared declaration code."""
+
+    target: str
+    title: str  # "GLSL 330 core": the header comment's words
+    version: str  # the first line of both files
+    suffixes: dict[str, str]  # stage -> file suffix
+    spirv_args: tuple[str, ...] | None  # glslangValidator's arguments for the counts' SPIR-V; None: none
+    precision: bool = False  # ES: precision statements and mediump temporaries
+    attributes_keep_names: bool = False  # a varying yields its name to an attribute, not the reverse
+    vulkan: bool = False  # uniform blocks with set/binding, locations on every input and output
+    separate_samplers: bool = False  # Vulkan: texture2D + sampler instead of sampler2D
+    spirv_val_args: tuple[str, ...] | None = None  # validation also runs spirv-val on glslang -V's SPIR-V
+
+
+DESKTOP = Profile("glsl", "GLSL 330 core", "#version 330 core", {"vertex": ".vert", "fragment": ".frag"},
+                  # OpenGL SPIR-V (-G) accepts loose uniforms once they are given locations and bindings
+                  ("-G", "--auto-map-locations", "--auto-map-bindings"))
+# glslang makes SPIR-V of ES 3.10 and later only, so ES 3.00 has no SPIR-V column
+ES = Profile("glsl_es", "GLSL ES 3.00", "#version 300 es", {"vertex": ".es.vert", "fragment": ".es.frag"}, None,
+             precision=True, attributes_keep_names=True)
+VULKAN = Profile("glsl_vk", "GLSL 450 for Vulkan", "#version 450", {"vertex": ".vk.vert", "fragment": ".vk.frag"},
+                 ("-V", "--target-env", "vulkan1.0"), attributes_keep_names=True, vulkan=True,
+                 spirv_val_args=("--target-env", "vulkan1.0"))
+VULKAN_SEPARATE = replace(VULKAN, separate_samplers=True)
+SUFFIXES = DESKTOP.suffixes
+SPIRV_ARGS = list(DESKTOP.spirv_args)
+UNIFORM_BLOCKS = {"vertex": ("so_VertexUniforms", 0), "fragment": ("so_FragmentUniforms", 1)}
+FIRST_TEXTURE_BINDING = 2
+
+
+def mediump_nodes(stage: Stage, temporaries: list[Node]) -> set[int]:
+    """Ids of the fragment stage's temporaries that fp16 holds well enough: bounded by
+    MEDIUMP_BOUND over the stage's input domain, and with no op downstream (through any chain of
+    users) that magnifies rounding: a normal rounded to fp16 can cancel to zero before a
+    normalize. The vertex stage stays highp (positions and transforms). Anything unsure is highp."""
+    if stage.kind != "fragment":
+        return set()
+    memo: dict = {}
+    users: dict[int, list[Node]] = {}
+    for node in stage.nodes():
+        for arg in node.args:
+            users.setdefault(id(arg), []).append(node)
+    magnifies: dict[int, bool] = {}
+    for node in reversed(stage.nodes()):  # users come after their operands
+        magnifies[id(node)] = any(u.op in MAGNIFYING_OPS or u.type.is_bool or magnifies[id(u)]
+                                  for u in users.get(id(node), []))
+    chosen = set()
+    for node in temporaries:
+        if node.type.is_bool or node.type.is_matrix or magnifies[id(node)]:
+            continue
+        low, high = domain_range(node, lambda n: input_domain(n).range(), memo)
+        if -MEDIUMP_BOUND <= low and high <= MEDIUMP_BOUND:
+            chosen.add(id(node))
+    return chosen
+
+
+@dataclass
+class _StageDeclarations:
+    names: clike.Names
+    interface: clike.StageInterface
+    inputs: list = field(default_factory=list)
+    uniforms: list = field(default_factory=list)
+    textures: list = field(default_factory=list)
+    outputs: list = field(default_factory=list)
+    buffers: list = field(default_factory=list)  # reflection of the stage's uniform blocks
+
+
+def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclarations]:
     """Final names and bindings of both files; varyings and uniforms are shared by name between them."""
     program_names = clike.Names(DIALECT)
+    if profile.attributes_keep_names:  # an engine binds attributes by name: they come first
+        for node in program.vertex.inputs_of("attribute"):
+            program_names.user(node.attr[1], "attribute")
     varyings = {}
     for out in clike.outputs_of(program.vertex, "varying"):
         varyings[out.name] = program_names.user(out.name, "varying")
+    varying_locations = {name: i for i, name in enumerate(varyings)}
     units: dict[str, int] = {}
     for stage in program.stages:
         for node in stage.inputs_of("texture"):
@@ -87,93 +181,199 @@ def _declarations(program: Program):
     per_stage = {}
     for stage in program.stages:
         names = clike.Names(DIALECT, set(varyings.values()))
-        inputs, unis, textures, outputs = [], [], [], []
-        refs, texture_refs, lvalues = {}, {}, {}
+        decls = _StageDeclarations(names, clike.StageInterface({}, {}, {}))
+        refs, texture_refs, lvalues = decls.interface.inputs, decls.interface.textures, decls.interface.outputs
         for node in stage.inputs:
             role, name = node.attr
             t = node.type
             if role == "varying":
                 final = names.claim(varyings[name])
-                inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                f"in {final} (matched by name)"))
+                if profile.vulkan:
+                    location = varying_locations[name]
+                    decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
+                                                          f"location {location}", {"location": location}))
+                else:
+                    decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
+                                                          f"in {final} (matched by name)"))
             elif role == "attribute":
-                final = names.user(name, role)
-                location = len(inputs)
-                inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                f"location {location}", {"location": location}))
+                final = names.claim(DIALECT.mangle(name)) if profile.attributes_keep_names else names.user(name, role)
+                location = len(decls.inputs)
+                decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
+                                                      f"location {location}", {"location": location}))
             elif role == "uniform":
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
-                unis.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                              f"uniform {final}"))
+                decls.uniforms.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
+                                                        f"uniform {final}"))
             else:
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
                 unit = units[name]
-                textures.append(clike.Declaration(role, name, final, "sampler2D", t.name, f"texture unit {unit}",
-                                                  {"unit": unit}))
-                texture_refs[name] = (final, "")
+                decls.textures.append(_texture(profile, names, name, final, t, unit))
+                texture_refs[name] = (decls.textures[-1].details.get("expression", final), "")
             refs[name] = final
+        if profile.vulkan:
+            _uniform_block(stage.kind, decls)
         color_location = 0
         for out in stage.outputs:
             t = out.node.type
             if out.role == "position":
                 lvalues[out.name] = "gl_Position"
-                outputs.append(clike.Declaration(out.role, out.name, "gl_Position", "vec4", t.name, "gl_Position"))
+                decls.outputs.append(clike.Declaration(out.role, out.name, "gl_Position", "vec4", t.name,
+                                                       "gl_Position"))
             elif out.role == "varying":
-                lvalues[out.name] = varyings[out.name]
-                outputs.append(clike.Declaration(out.role, out.name, varyings[out.name], DIALECT.type_name(t),
-                                                 t.name, f"out {varyings[out.name]} (matched by name)"))
+                final = varyings[out.name]
+                lvalues[out.name] = final
+                if profile.vulkan:
+                    location = varying_locations[out.name]
+                    decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
+                                                           f"location {location}", {"location": location}))
+                else:
+                    decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
+                                                           f"out {final} (matched by name)"))
             else:
                 final = names.user(out.name, "output")
                 lvalues[out.name] = final
-                outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
-                                                 f"location {color_location}", {"location": color_location}))
+                decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
+                                                       f"location {color_location}", {"location": color_location}))
                 color_location += 1
-        interface = clike.StageInterface(refs, texture_refs, lvalues)
-        per_stage[stage.kind] = (names, interface, inputs, unis, textures, outputs)
+        per_stage[stage.kind] = decls
     return per_stage
 
 
-class GLSLBackend:
-    """GLSL 330 core; emit(program) writes NAME.vert and NAME.frag."""
+def _texture(profile: Profile, names: clike.Names, name: str, final: str, t, unit: int) -> clike.Declaration:
+    """A texture's declaration: a texture unit (GL), or set 0 bindings from FIRST_TEXTURE_BINDING (Vulkan)."""
+    if not profile.vulkan:
+        return clike.Declaration("texture", name, final, "sampler2D", t.name, f"texture unit {unit}", {"unit": unit})
+    if not profile.separate_samplers:
+        binding = FIRST_TEXTURE_BINDING + unit
+        return clike.Declaration("texture", name, final, "sampler2D", t.name, f"set 0 binding {binding}",
+                                 {"set": 0, "binding": binding})
+    binding = FIRST_TEXTURE_BINDING + 2 * unit
+    sampler = names.fresh(f"so_sampler_{final}")
+    return clike.Declaration("texture", name, final, "texture2D", t.name,
+                             f"set 0 binding {binding}, sampler {sampler} set 0 binding {binding + 1}",
+                             {"set": 0, "binding": binding, "sampler": sampler, "sampler_binding": binding + 1,
+                              "expression": f"sampler2D({final}, {sampler})"})
 
-    name = "glsl"
+
+def _uniform_block(kind: str, decls: _StageDeclarations) -> None:
+    """The stage's uniforms as one std140 block: offsets and strides into each declaration."""
+    if not decls.uniforms:
+        return
+    block, binding = UNIFORM_BLOCKS[kind]
+    layout = std140_layout([d.dsl_type for d in decls.uniforms])
+    for d, member in zip(decls.uniforms, layout.members):
+        d.binding = f"set 0 binding {binding} offset {member['offset']}"
+        d.details.update({"block": block, "set": 0, "binding": binding, **member})
+    decls.buffers.append({"name": block, "set": 0, "binding": binding, "size": layout.size,
+                          "layout": "std140", "members": [d.final for d in decls.uniforms]})
+
+
+def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, mediump_count: int) -> list[str]:
+    """The declarations between the header and main(), in the profile's spelling."""
+    lines = []
+    if profile.precision:
+        lines += ["precision highp float;", "precision highp int;", "precision highp sampler2D;"]
+        if mediump_count:
+            lines.append(f"// {mediump_count} temporaries are mediump: bounded values from which no division, "
+                         f"root or comparison follows")
+        lines.append("")
+    for d in decls.inputs:
+        layout = f"layout(location = {d.details['location']}) " if "location" in d.details else ""
+        lines.append(f"{layout}in {d.type} {d.final};")
+    if profile.vulkan and decls.uniforms:
+        buffer = decls.buffers[0]
+        lines.append(f"layout(std140, set = 0, binding = {buffer['binding']}) uniform {buffer['name']}")
+        lines.append("{")
+        lines += [f"    {d.type} {d.final};  // offset {d.details['offset']}" for d in decls.uniforms]
+        lines.append("};")
+    else:
+        lines += [f"uniform {d.type} {d.final};" for d in decls.uniforms]
+    for d in decls.textures:
+        if not profile.vulkan:
+            lines.append(f"uniform sampler2D {d.final};  // texture unit {d.details['unit']}")
+        elif "sampler" in d.details:
+            lines.append(f"layout(set = 0, binding = {d.details['binding']}) uniform texture2D {d.final};")
+            lines.append(f"layout(set = 0, binding = {d.details['sampler_binding']}) uniform sampler "
+                         f"{d.details['sampler']};")
+        else:
+            lines.append(f"layout(set = 0, binding = {d.details['binding']}) uniform sampler2D {d.final};")
+    for d in decls.outputs:
+        if d.role == "position":
+            continue
+        if "location" in d.details:
+            lines.append(f"layout(location = {d.details['location']}) out {d.type} {d.final};")
+        else:
+            lines.append(f"out {d.type} {d.final};")
+    return lines
+
+
+class GLSLBackend:
+    """One GLSL profile; emit(program) writes NAME + the profile's vertex and fragment suffixes."""
+
     dialect = DIALECT
+
+    def __init__(self, profile: Profile = DESKTOP):
+        self.profile = profile
+        self.name = profile.target
+        self.suffixes = profile.suffixes
 
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
+        profile = self.profile
         stages: dict[str, StageCode] = {}
         files: dict[str, str] = {}
-        for kind, (names, interface, inputs, unis, textures, outputs) in _declarations(program).items():
+        for kind, decls in _declarations(program, profile).items():
             stage = program.stage(kind)
-            body = clike.write_body(DIALECT, stage, interface, names.child(), self.name)
-            text = clike.template(f"glsl{SUFFIXES[kind]}.j2").render(
-                header=clike.header_comment(DIALECT, program.name, program.scene, f"GLSL 330 core {kind} shader"),
-                inputs=inputs, uniforms=unis, textures=textures, outputs=outputs, body=body.statements,
+            suffix = profile.suffixes[kind]
+            mediump = mediump_nodes(stage, clike.temporaries(stage)) if profile.precision else set()
+            body = clike.write_body(DIALECT, stage, decls.interface, decls.names.child(), self.name,
+                                    **({"qualifiers": {i: "mediump" for i in mediump}} if mediump else {}))
+            text = clike.template("glsl.j2").render(
+                version=profile.version,
+                header=clike.header_comment(DIALECT, program.name, program.scene, f"{profile.title} {kind} shader"),
+                declarations=_declaration_lines(profile, kind, decls, len(mediump)), body=body.statements,
                 footer=clike.counts_comment(DIALECT, "main", body.counts),
             )
             counts = body.counts
-            if spirv_counts:
-                spirv = compile_spirv(text, "shader" + SUFFIXES[kind], SPIRV_ARGS)
-                counts = counts.with_extra(optimized_spirv_counts(spirv, "shader" + SUFFIXES[kind]))
-            files[SUFFIXES[kind]] = text
-            stages[kind] = StageCode(SUFFIXES[kind], text, counts,
-                                     clike.reflection(inputs, unis, textures, outputs, body.temporaries))
+            if profile.precision:
+                counts = counts.with_extra({"mediump": len(mediump), "highp": body.counts.temporaries - len(mediump)})
+            if spirv_counts and profile.spirv_args is not None:
+                spirv = compile_spirv(text, "shader" + suffix, list(profile.spirv_args))
+                counts = counts.with_extra(optimized_spirv_counts(spirv, "shader" + suffix))
+            files[suffix] = text
+            bindings = clike.reflection(decls.inputs, decls.uniforms, decls.textures, decls.outputs, body.temporaries)
+            if profile.precision:
+                bindings["precision"] = {"default": "highp",
+                                         "mediump": [name for name, _ in body.temporaries if name in body.qualified]}
+            bindings["uniform_buffers"] = decls.buffers
+            stages[kind] = StageCode(suffix, text, counts, bindings)
         return Emitted(self.name, stages, files)
 
+    def compile(self, text: str, kind: str, filename: str = "shader") -> bytes:
+        """SPIR-V of one stage (Vulkan profile: for the runner and for spirv-val)."""
+        return compile_spirv(text, filename + self.profile.suffixes[kind], list(self.profile.spirv_args or ()))
+
     def validate(self, emitted: Emitted, basename: str = "shader") -> None:
-        """glslangValidator on each file, then on the pair linked (varyings and uniforms agree)."""
+        """glslangValidator on each file, then on the pair linked (varyings and uniforms agree);
+        Vulkan: each file's SPIR-V also through spirv-val for Vulkan 1.0."""
+        link_args = ["-V"] if self.profile.vulkan else []
         with tempfile.TemporaryDirectory(prefix="shadeonce-glsl-") as folder:
             filenames = []
             for suffix, text in emitted.files.items():
                 filename = basename + suffix
                 (Path(folder) / filename).write_text(text)
                 filenames.append(filename)
-                self._run([filename], folder, filename)
-            self._run(["-l", *filenames], folder, " + ".join(filenames))
+                self._run([*link_args, filename] if not link_args else [*self.profile.spirv_args, "-o",
+                                                                        "out.spv", filename], folder, filename)
+                if self.profile.spirv_val_args is not None:
+                    spirv_tool("spirv-val", (Path(folder) / "out.spv").read_bytes(),
+                               list(self.profile.spirv_val_args), filename)
+            self._run([*link_args, "-l", *filenames] + (["-o", "linked.spv"] if link_args else []), folder,
+                      " + ".join(filenames))
 
     @staticmethod
     def _run(args: list[str], folder: str, shown: str) -> None:
@@ -182,4 +382,5 @@ class GLSLBackend:
             raise ValidationError(glslang_errors((result.stdout + result.stderr).decode("utf-8", "replace"), shown))
 
 
-BACKEND = GLSLBackend()
+BACKEND = GLSLBackend(DESKTOP)
+BACKENDS = {"glsl": BACKEND, "glsl_es": GLSLBackend(ES), "glsl_vk": GLSLBackend(VULKAN)}

@@ -248,9 +248,11 @@ def _link_shaders(GL, vs: int, fs: int, shown: str, kind: str, before_link=None)
     return program
 
 
-def passthrough_vertex_glsl(varyings: Sequence[dict]) -> str:
-    """A GLSL 330 vertex stage that places each point and hands its attributes on unchanged."""
-    lines = ["#version 330 core", "// shadeonce: one point per sample, varyings passed through",
+def passthrough_vertex_glsl(varyings: Sequence[dict], version: str = "#version 330 core") -> str:
+    """A GLSL vertex stage that places each point and hands its attributes on unchanged; with
+    version "#version 300 es" it links with GLSL ES fragment shaders (ARB_ES3_compatibility)."""
+    lines = [version, *(["precision highp float;"] if version.endswith(" es") else []),
+             "// shadeonce: one point per sample, varyings passed through",
              "layout(location = 0) in vec2 so_pixel;"]
     for i, v in enumerate(varyings):
         lines.append(f"layout(location = {i + 1}) in {_GLSL_TYPES[v['type']]} so_in_{i};")
@@ -316,7 +318,9 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
     ctx = core_context()
     GL = ctx.GL
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
-    program = link(GL, passthrough_vertex_glsl(varyings), fragment_text, filenames=("passthrough.vert", filename))
+    version = fragment_text.split("\n", 1)[0]  # an ES fragment shader links with an ES vertex shader only
+    program = link(GL, passthrough_vertex_glsl(varyings, version), fragment_text,
+                   filenames=("passthrough.vert", filename))
     target = points_target(GL, n)
     columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)

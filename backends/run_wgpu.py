@@ -229,3 +229,49 @@ def render_wgsl(text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,
     resources = wgsl_resources([vertex_bindings, fragment_bindings], uniforms, mipmapped)
     return _render(dev, pipeline, resources, [attributes[d["name"]] for d in inputs], 0, width, height,
                    index=np.asarray(triangles).reshape(-1))
+
+
+# ----- Vulkan GLSL's SPIR-V (glsl_vk) on lavapipe --------------------------------------------------
+# naga reads SPIR-V but not combined image samplers, which Vulkan GLSL uses by default. SPIRV-Tools'
+# `--split-combined-image-sampler --resolve-binding-conflicts` (the passes Dawn runs for the same
+# reason) turn each sampler2D at binding b into a texture2D and a sampler; the renumbering gives
+# the k-th texture binding FIRST + 2k and its sampler the next, the separate-sampler layout of
+# backends/glsl.py, so the reflection's uniform blocks keep their bindings.
+
+def split_combined_samplers(spirv: bytes, filename: str) -> bytes:
+    """The same module with separate images and samplers, for naga."""
+    from .common import spirv_tool
+
+    return spirv_tool("spirv-opt", spirv, ["--split-combined-image-sampler", "--resolve-binding-conflicts",
+                                           "-o", "opt.spv"], filename).stdout
+
+
+def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mipmapped: set[str]) -> Resources:
+    """Set 0 of emitted Vulkan GLSL stages (backends/glsl.py's reflection) after the split: each
+    stage's std140 block at its binding, textures in declaration order from the first texture
+    binding, two bindings each."""
+    resources = Resources()
+    textures: dict[str, tuple[int, int, TextureData]] = {}
+    for b in bindings:
+        for buffer in b.get("uniform_buffers", []):
+            members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+            resources.uniforms.append((buffer["binding"], uniform_block_bytes(members)))
+        for t in b["textures"]:
+            data = inputs[t["name"]]
+            if not isinstance(data, TextureData):
+                data = TextureData(t["name"], data, t["name"] in mipmapped)
+            textures.setdefault(t["name"], (t["binding"], t.get("sampler_binding", t["binding"]), data))
+    first = min((binding for binding, _, _ in textures.values()), default=0)
+    for k, (binding, sampler_binding, data) in enumerate(sorted(textures.values(), key=lambda e: e[0])):
+        if sampler_binding == binding:  # combined: where the split put it
+            binding, sampler_binding = first + 2 * k, first + 2 * k + 1
+        resources.textures.append((binding, sampler_binding, data))
+    return resources
+
+
+def run_vulkan_fragment(spirv: bytes, bindings: Mapping, inputs: Mapping[str, object], n: int,
+                        mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag") -> np.ndarray:
+    """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through wgpu."""
+    module = load_module(split_combined_samplers(spirv, filename), filename)
+    varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
+    return run_fragment(module, "main", varyings, vulkan_resources([bindings], inputs, mipmapped), inputs, n)

@@ -39,6 +39,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+import backends
 from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
 from dsl.host import prepare_inputs
 from dsl.interp import TextureData, evaluate, mipmapped_textures
@@ -140,7 +141,21 @@ def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes):
     return run_gl.run_arb_fragment(code.text, texcoords, locals_, textures, n)
 
 
-DRIVERS: dict[str, Callable] = {"glsl": _run_glsl, "hlsl": _run_hlsl, "wgsl": _run_wgsl, "arb": _run_arb}
+def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes):
+    from backends import get_backend, run_wgpu
+
+    code = emitted.stages["fragment"]
+    notes.setdefault("name", run_wgpu.driver_name() + ", Vulkan GLSL through glslang SPIR-V")
+    spirv = get_backend("glsl_vk").compile(code.text, "fragment")
+    return run_wgpu.run_vulkan_fragment(spirv, code.bindings, inputs, n, mipmapped)
+
+
+# glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
+# values in fp16, so that column is held to MEDIUMP_TOLERANCE (below)
+DRIVERS: dict[str, Callable] = {"glsl": _run_glsl, "hlsl": _run_hlsl, "wgsl": _run_wgsl, "arb": _run_arb,
+                                "glsl_es": _run_glsl, "glsl_vk": _run_glsl_vk}
+# what an engine tolerates (issue 12: 2/255 of a colour's magnitude), for a stage with mediump values
+MEDIUMP_TOLERANCE = 2.0 / 255.0
 
 
 def _text_evaluator():
@@ -277,6 +292,8 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 col = cols["text"]
                 if evaluate_text is None:
                     col.unavailable = text_missing
+                elif target not in backends.TARGETS:  # backends/readback.py reads the four report targets
+                    col.unavailable = f"no text reader for {target} (backends/readback.py)"
                 elif not col.unavailable:
                     try:
                         got = evaluate_text(target, code, "fragment", inputs, "fp32")["color"]
@@ -297,7 +314,10 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 col.name = notes[target].get("name", "")
                 if "wgpu_refused" in notes[target]:
                     col.note = notes[target]["wgpu_refused"]
-                _compare(col, target, "driver", got, ref, tol, batch, inputs, offset, program)
+                target_tol = tol
+                if code.stages["fragment"].counts.extra.get("mediump"):
+                    target_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
+                _compare(col, target, "driver", got, ref, target_tol, batch, inputs, offset, program)
         offset += batch.n
     report.seconds = time.perf_counter() - start
     return report

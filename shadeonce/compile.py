@@ -122,8 +122,8 @@ def output_name(program: Program) -> str:
 # ----- targets ----------------------------------------------------------------------------------
 
 def available_targets() -> list[str]:
-    """The targets of backends.TARGETS whose module exists in this tree, in TARGETS order."""
-    return [t for t in backends.TARGETS if importlib.util.find_spec(f"backends.{t}") is not None]
+    """The targets of backends.ALL_TARGETS whose module exists in this tree, in that order."""
+    return [t for t in backends.ALL_TARGETS if importlib.util.find_spec(f"backends.{backends.module_of(t)}") is not None]
 
 
 def resolve_targets(spec: str) -> list[str]:
@@ -131,10 +131,11 @@ def resolve_targets(spec: str) -> list[str]:
     present = available_targets()
     names = [part.strip() for part in spec.split(",") if part.strip()]
     if not names:
-        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.TARGETS)}, or all")
-    unknown = [name for name in names if name != "all" and name not in backends.TARGETS]
+        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.ALL_TARGETS)}, or all")
+    unknown = [name for name in names if name != "all" and name not in backends.ALL_TARGETS]
     if unknown:
-        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: {', '.join(backends.TARGETS)}, all")
+        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: {', '.join(backends.ALL_TARGETS)}, "
+                        f"all")
     chosen: list[str] = []
     for name in names:
         if name == "all":
@@ -283,7 +284,7 @@ def add_effect_arguments(parser) -> None:
 
 def add_target_argument(parser) -> None:
     parser.add_argument("--target", default="all", metavar="T",
-                        help=f"comma-separated targets among {','.join(backends.TARGETS)}, or all (default: all "
+                        help=f"comma-separated targets among {','.join(backends.ALL_TARGETS)}, or all (default: all "
                              f"that exist)")
 
 

@@ -25,7 +25,8 @@ from shadeonce.cli import COMMANDS, main
 ROOT = Path(__file__).resolve().parent.parent
 FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
 SCENES = ROOT / "examples" / "scenes"
-SUFFIXES = {"glsl": [".vert", ".frag"], "hlsl": [".hlsl"], "wgsl": [".wgsl"], "arb": [".vp", ".fp"]}
+SUFFIXES = {"glsl": [".vert", ".frag"], "hlsl": [".hlsl"], "wgsl": [".wgsl"], "arb": [".vp", ".fp"],
+            "glsl_es": [".es.vert", ".es.frag"], "glsl_vk": [".vk.vert", ".vk.frag"]}
 
 GOOD_VERTEX = '''from dsl import Effect, mat4, texture, vec2, vec3, vec4
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import backends
 from shadeonce import compile as compiler
 from shadeonce import variants
 from shadeonce.cli import main
@@ -17,7 +18,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
 SCENES = ROOT / "examples" / "scenes"
 SOME = [SCENES / f"{name}.toml" for name in ("default", "beach", "flat", "per_vertex")]
-SUFFIXES = {"glsl": [".vert", ".frag"], "hlsl": [".hlsl"], "wgsl": [".wgsl"], "arb": [".vp", ".fp"]}
+SUFFIXES = {"glsl": [".vert", ".frag"], "hlsl": [".hlsl"], "wgsl": [".wgsl"], "arb": [".vp", ".fp"],
+            "glsl_es": [".es.vert", ".es.frag"], "glsl_vk": [".vk.vert", ".vk.frag"]}
 
 
 def cli(capsys, *argv):
@@ -143,7 +145,7 @@ def test_every_example_scene_emits_for_every_target_validated(capsys, tmp_path):
     """One pass over examples/scenes with the pool: glslangValidator (GLSL, HLSL), naga (WGSL) and
     Mesa's ARB assembler each accept every variant."""
     present = compiler.available_targets()
-    assert present == ["glsl", "hlsl", "wgsl", "arb"], present
+    assert present == list(backends.ALL_TARGETS), present
     scenes = sorted(SCENES.glob("*.toml"))
     out = tmp_path / "out"
     code, _, err = cli(capsys, "emit", FLAGSHIP, "--scene", *scenes, "--target", "all", "--jobs", "2",

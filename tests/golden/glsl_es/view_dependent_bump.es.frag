@@ -1,0 +1,33 @@
+#version 300 es
+// view_dependent_bump, scene default: GLSL ES 3.00 fragment shader, written by shadeonce
+
+precision highp float;
+precision highp int;
+precision highp sampler2D;
+// 3 temporaries are mediump: bounded values from which no division, root or comparison follows
+
+in vec2 so_varying_uv;
+in vec3 view_ts;
+in vec3 light_ts;
+uniform float strength;
+uniform vec3 ambient;
+uniform vec3 light_color;
+uniform sampler2D normal_map;  // texture unit 0
+uniform sampler2D albedo_map;  // texture unit 1
+layout(location = 0) out vec4 color;
+
+void main()
+{
+    mediump vec4 albedo = texture(albedo_map, so_varying_uv);
+    vec3 n = texture(normal_map, so_varying_uv).xyz * 2.0 - 1.0;
+    vec2 so_max_2 = max(vec2(dot(view_ts, view_ts), dot(light_ts, light_ts)), vec2(6.103515625e-05));
+    vec3 view = view_ts * inversesqrt(so_max_2.x);
+    float scale = 1.0 - abs(view.z);
+    vec3 light = light_ts * inversesqrt(so_max_2.y);
+    vec2 so_add_6 = n.xy + strength * scale * light.xy * dot(view, light);
+    mediump vec3 perturbed_normal = vec3(so_add_6, n.z) * inversesqrt(max(dot(vec3(so_add_6, n.z), vec3(so_add_6, n.z)), 6.103515625e-05));
+    mediump float diffuse = clamp(dot(perturbed_normal, light), 0.0, 1.0);
+    color = vec4(albedo.xyz * (ambient + light_color * diffuse), albedo.w);
+}
+
+// main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 9 temporaries
