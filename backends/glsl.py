@@ -12,9 +12,9 @@ with glslangValidator.
   binds them by name; a varying that meets an attribute of the same name yields (`so_varying_uv`).
 - `glsl_vk`: #version 450 for Vulkan. Each stage's uniforms are one std140 block (set 0, binding
   0 for the vertex stage, 1 for the fragment stage), textures follow from binding 2, every input
-  and output has a location. Textures are combined image samplers, or with
-  `GLSLBackend(VULKAN_SEPARATE)` (target `glsl_vk` with `separate_samplers`) a texture2D and a
-  sampler each.
+  and output has a location. Textures are combined image samplers; the optional target
+  `glsl_vk_separate` (`--target glsl_vk_separate`, files NAME.vks.vert/.vks.frag) gives each a
+  texture2D and a sampler instead, as naga's GLSL front end (Bevy) needs.
 
 The profiles differ only in the `Profile` data below. The counts carry a SPIR-V column: what
 glslangValidator and `spirv-opt -O` make of each file; glsl_es's also count mediump values.
@@ -119,7 +119,8 @@ ES = Profile("glsl_es", "GLSL ES 3.00", "#version 300 es", {"vertex": ".es.vert"
 VULKAN = Profile("glsl_vk", "GLSL 450 for Vulkan", "#version 450", {"vertex": ".vk.vert", "fragment": ".vk.frag"},
                  ("-V", "--target-env", "vulkan1.0"), attributes_keep_names=True, vulkan=True,
                  spirv_val_args=("--target-env", "vulkan1.0"))
-VULKAN_SEPARATE = replace(VULKAN, separate_samplers=True)
+VULKAN_SEPARATE = replace(VULKAN, target="glsl_vk_separate", title="GLSL 450 for Vulkan, separate samplers",
+                          suffixes={"vertex": ".vks.vert", "fragment": ".vks.frag"}, separate_samplers=True)
 SUFFIXES = DESKTOP.suffixes
 SPIRV_ARGS = list(DESKTOP.spirv_args)
 UNIFORM_BLOCKS = {"vertex": ("so_VertexUniforms", 0), "fragment": ("so_FragmentUniforms", 1)}
@@ -383,4 +384,5 @@ class GLSLBackend:
 
 
 BACKEND = GLSLBackend(DESKTOP)
-BACKENDS = {"glsl": BACKEND, "glsl_es": GLSLBackend(ES), "glsl_vk": GLSLBackend(VULKAN)}
+BACKENDS = {"glsl": BACKEND, "glsl_es": GLSLBackend(ES), "glsl_vk": GLSLBackend(VULKAN),
+            "glsl_vk_separate": GLSLBackend(VULKAN_SEPARATE)}

@@ -121,25 +121,25 @@ def output_name(program: Program) -> str:
 
 # ----- targets ----------------------------------------------------------------------------------
 
-def available_targets() -> list[str]:
-    """The targets of backends.ALL_TARGETS whose module exists in this tree, in that order."""
-    return [t for t in backends.ALL_TARGETS if importlib.util.find_spec(f"backends.{backends.module_of(t)}") is not None]
+def available_targets(known: tuple[str, ...] = backends.ALL_TARGETS) -> list[str]:
+    """The targets of `known` (those `all` means, by default) whose module exists in this tree, in that order."""
+    return [t for t in known if importlib.util.find_spec(f"backends.{backends.module_of(t)}") is not None]
 
 
 def resolve_targets(spec: str) -> list[str]:
     """--target: `all` or a comma-separated list of target names."""
-    present = available_targets()
+    present = available_targets(backends.KNOWN_TARGETS)
     names = [part.strip() for part in spec.split(",") if part.strip()]
     if not names:
-        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.ALL_TARGETS)}, or all")
-    unknown = [name for name in names if name != "all" and name not in backends.ALL_TARGETS]
+        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.KNOWN_TARGETS)}, or all")
+    unknown = [name for name in names if name != "all" and name not in backends.KNOWN_TARGETS]
     if unknown:
-        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: {', '.join(backends.ALL_TARGETS)}, "
-                        f"all")
+        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: "
+                        f"{', '.join(backends.KNOWN_TARGETS)}, all")
     chosen: list[str] = []
     for name in names:
         if name == "all":
-            wanted = present
+            wanted = [t for t in present if t in backends.ALL_TARGETS]
             if not wanted:
                 raise UserError("--target all: no backend module exists yet under backends/")
         elif name not in present:
@@ -284,8 +284,8 @@ def add_effect_arguments(parser) -> None:
 
 def add_target_argument(parser) -> None:
     parser.add_argument("--target", default="all", metavar="T",
-                        help=f"comma-separated targets among {','.join(backends.ALL_TARGETS)}, or all (default: all "
-                             f"that exist)")
+                        help=f"comma-separated targets among {','.join(backends.KNOWN_TARGETS)}, or all (default: "
+                             f"all that exist but {','.join(backends.OPTIONAL_TARGETS)})")
 
 
 def program_for(args) -> Program:
