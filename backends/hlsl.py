@@ -1,7 +1,12 @@
 """The HLSL backend: one Shader Model 5 style file with entry points vs_main and ps_main.
 
 Each stage's uniforms live in its own cbuffer (vertex register(b0), fragment register(b1)) with
-explicit packoffsets, so the reflection's offsets are the code's own; each texture is a
+explicit packoffsets, so the reflection's offsets are the code's own. The packing is std140's by
+default: every member sits where a GLSL std140 block (and WGSL, and the glsl_vk target) puts it,
+a float3 on a 16-byte boundary, which D3D accepts too (no member straddles a register) and which
+the strict readers of the HLSL's SPIR-V require (naga, spirv-val for Vulkan, SPIRV-Cross);
+`HLSLBackend(packing="d3d")` packs as tightly as D3D allows (a float3 right after a float, at
+c0.y), which D3D and Metal accept and those readers refuse. Each texture is a
 Texture2D with its SamplerState, registers t0.. and s0.. in declaration order (vertex stage
 first). Matrices are declared `column_major`: a matrix uploaded column by column, as the DSL
 stores it and as OpenGL takes it, is the M of `mul(M, v)`, so `mul(M, v)` computes the DSL's M * v.
@@ -16,7 +21,7 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool)
+from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool, std140_layout)
 
 KEYWORDS = """
 AppendStructuredBuffer asm asm_fragment BlendState bool break Buffer ByteAddressBuffer case cbuffer centroid
@@ -73,9 +78,18 @@ ATTRIBUTE_SEMANTICS = {"position": "POSITION", "normal": "NORMAL", "tangent": "T
 BINDING_ARGS = ["--shift-texture-binding", "0", "--shift-sampler-binding", "16", "--shift-cbuffer-binding", "32"]
 
 
-def cbuffer_layout(types) -> list[tuple[int, int]]:
-    """(offset in bytes, size) of each member under HLSL's packing: a member never straddles a
-    16-byte register; a matrix starts a new register and fills whole registers, one per column."""
+PACKINGS = ("std140", "d3d")
+
+
+def cbuffer_layout(types, packing: str = "std140") -> list[tuple[int, int]]:
+    """(offset in bytes, size) of each member. "std140": std140's offsets, which also keep D3D's
+    rule. "d3d": HLSL's tightest packing: a member never straddles a 16-byte register; a matrix
+    starts a new register and fills whole registers, one per column."""
+    if packing == "std140":
+        return [(m["offset"], m["size"] if not t.is_matrix else t.shape[1] * 16)
+                for t, m in zip(types, std140_layout(types).members)]
+    if packing != "d3d":
+        raise ValueError(f"packing {packing!r}: accepted: {', '.join(PACKINGS)}")
     layout, cursor = [], 0
     for t in types:
         if t.is_matrix:
@@ -94,7 +108,7 @@ def packoffset(offset: int, t) -> str:
     return f"c{register}" if t.is_matrix else f"c{register}.{'xyzw'[component // 4]}"
 
 
-def _layout(program: Program) -> dict:
+def _layout(program: Program, packing: str) -> dict:
     globals_ = clike.Names(DIALECT, {"so_VertexInput", "so_Varyings", "so_FragmentOutput", "so_in", "so_out",
                                      *(c for c, _ in CBUFFER.values())})
     textures: dict[str, dict] = {}  # by user name: one Texture2D and SamplerState for both stages
@@ -117,14 +131,15 @@ def _layout(program: Program) -> dict:
         refs, texture_refs, lvalues = {}, {}, {}
         inputs, uniforms, texture_decls, outputs = [], [], [], []
         uniform_nodes = stage.inputs_of("uniform")
-        for node, (offset, size) in zip(uniform_nodes, cbuffer_layout([n.type for n in uniform_nodes])):
+        for node, (offset, size) in zip(uniform_nodes, cbuffer_layout([n.type for n in uniform_nodes], packing)):
             name = node.attr[1]
             final = globals_.user(name, "uniform")
             where = packoffset(offset, node.type)
             uniforms.append(clike.Declaration("uniform", name, final, DIALECT.type_name(node.type), node.type.name,
                                               f"register(b{register}) packoffset({where})",
                                               {"cbuffer": cbuffer, "register": f"b{register}", "offset": offset,
-                                               "packoffset": where}))
+                                               "packoffset": where, "size": size, "array_stride": 0,
+                                               "matrix_stride": 16 if node.type.is_matrix else 0}))
             refs[name] = final
         texcoord = 0
         for node in stage.inputs:
@@ -158,7 +173,13 @@ def _layout(program: Program) -> dict:
         for out in stage.outputs:
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
+        buffers = []
+        if uniforms:
+            end = max(u.details["offset"] + u.details["size"] for u in uniforms)
+            buffers.append({"name": cbuffer, "register": f"b{register}", "size": -(-end // 16) * 16,
+                            "layout": packing, "members": [u.final for u in uniforms]})
         stages[stage.kind] = {"interface": clike.StageInterface(refs, texture_refs, lvalues), "inputs": inputs,
+                              "buffers": buffers,
                               "uniforms": uniforms, "textures": texture_decls, "outputs": outputs,
                               "cbuffer": cbuffer, "register": f"b{register}"}
     return {"names": globals_, "textures": list(textures.values()), "varyings": varyings, "stages": stages}
@@ -170,11 +191,16 @@ class HLSLBackend:
     name = "hlsl"
     dialect = DIALECT
 
+    def __init__(self, packing: str = "std140"):
+        if packing not in PACKINGS:
+            raise ValueError(f"packing {packing!r}: accepted: {', '.join(PACKINGS)}")
+        self.packing = packing
+
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
         column, which runs glslangValidator and spirv-opt."""
-        layout = _layout(program)
+        layout = _layout(program, self.packing)
         bodies = {}
         for stage in program.stages:
             info = layout["stages"][stage.kind]
@@ -197,6 +223,7 @@ class HLSLBackend:
             bindings = clike.reflection(info["inputs"], info["uniforms"], info["textures"], info["outputs"],
                                         body.temporaries)
             bindings["entry_point"] = ENTRY[kind][0]
+            bindings["uniform_buffers"] = info["buffers"]
             stages[kind] = StageCode(SUFFIX, text, counts, bindings)
         return Emitted(self.name, stages, {SUFFIX: text})
 
@@ -207,11 +234,13 @@ class HLSLBackend:
         return compile_spirv(text, filename, ["-D", "-e", entry, "-S", stage, "-V", *BINDING_ARGS])
 
     def validate(self, emitted: Emitted, basename: str = "shader") -> None:
-        """Each entry point compiled by glslang's HLSL front end, and its SPIR-V checked by spirv-val."""
+        """Each entry point compiled by glslang's HLSL front end, and its SPIR-V checked by spirv-val
+        (for Vulkan 1.0's layout rules when the packing is std140)."""
         text = emitted.files[SUFFIX]
+        env = ["--target-env", "vulkan1.0"] if self.packing == "std140" else []
         for kind in emitted.stages:
             spirv = self.compile(text, kind, basename + SUFFIX)
-            spirv_tool("spirv-val", spirv, [], f"{basename}{SUFFIX} ({ENTRY[kind][0]})")
+            spirv_tool("spirv-val", spirv, env, f"{basename}{SUFFIX} ({ENTRY[kind][0]})")
 
 
 BACKEND = HLSLBackend()

@@ -10,8 +10,9 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 say() { echo "shadeonce setup: $*" >&2; }
 
 # Mesa's llvmpipe (OSMesa, for GLSL and ARB programs) and lavapipe (Vulkan, for WGSL through wgpu);
-# python3 and its venv module when a fresh machine lacks them
-debian_packages=(libosmesa6 mesa-vulkan-drivers)
+# SPIRV-Cross (HLSL's SPIR-V to GLSL ES, a strict reader of its cbuffer packing) and Node.js (runs
+# the generated NAME.host.js in the tests); python3 and its venv module when a fresh machine lacks them
+debian_packages=(libosmesa6 mesa-vulkan-drivers spirv-cross nodejs)
 if ! command -v python3 >/dev/null 2>&1; then
     debian_packages+=(python3 python3-venv)
 elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then

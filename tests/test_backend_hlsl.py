@@ -1,14 +1,19 @@
 """The HLSL backend: golden files that glslang's HLSL front end compiles and spirv-val accepts,
-cbuffer packing checked against glslang's own offsets, reserved names, refusals and counts."""
+cbuffer packing checked against glslang's own offsets, the strict readers of its SPIR-V (naga,
+spirv-val for Vulkan 1.0, SPIRV-Cross to GLSL ES) on every example scene, reserved names,
+refusals and counts."""
 from __future__ import annotations
 
 import re
+import tempfile
+from pathlib import Path
 
 import pytest
 
 import dsl
-from backends.common import BackendError, ValidationError, spirv_tool
-from backends.hlsl import BACKEND, cbuffer_layout
+from backends import run_wgpu
+from backends.common import BackendError, ValidationError, run_tool, spirv_tool, tool_failure
+from backends.hlsl import BACKEND, ENTRY, HLSLBackend, cbuffer_layout
 from dsl.pipeline import build
 from dsl.types import FLOAT, MAT3, MAT4, VEC2, VEC3, VEC4
 from small_effects import VERTEX_BIAS_LINE, ASSORTED, PLAIN, RESERVED, TEXTURED, VERTEX_BIAS
@@ -72,9 +77,72 @@ def test_cbuffer_offsets_are_glslangs(flagship):
 
 
 def test_cbuffer_layout_rules():
-    # a float3 after a float fits the rest of the register; a matrix starts a fresh one
-    assert cbuffer_layout([FLOAT, VEC3, VEC3, VEC2, MAT3, FLOAT, VEC4, MAT4]) == [
+    types = [FLOAT, VEC3, VEC3, VEC2, MAT3, FLOAT, VEC4, MAT4]
+    # std140 (the default): a float3 starts a register, a float2 an 8-byte boundary
+    assert cbuffer_layout(types) == [
+        (0, 4), (16, 12), (32, 12), (48, 8), (64, 48), (112, 4), (128, 16), (144, 64)]
+    # d3d: a float3 after a float fits the rest of the register; a matrix starts a fresh one
+    assert cbuffer_layout(types, "d3d") == [
         (0, 4), (4, 12), (16, 12), (32, 8), (48, 48), (96, 4), (112, 16), (128, 64)]
+    for packing in ("std140", "d3d"):  # D3D's rule either way: no member straddles a 16-byte register
+        for offset, size in cbuffer_layout(types, packing):
+            assert size > 16 or offset // 16 == (offset + size - 1) // 16, (packing, offset, size)
+    with pytest.raises(ValueError, match="accepted: std140, d3d"):
+        cbuffer_layout(types, "tight")
+
+
+# ----- the strict readers of the HLSL's SPIR-V ----------------------------------------------------
+
+SCENES = sorted((Path(__file__).resolve().parent.parent / "examples" / "scenes").glob("*.toml"))
+
+
+def strict_readers_refusal(text: str, kind: str) -> str | None:
+    """None when naga (through wgpu), spirv-val for Vulkan 1.0 and SPIRV-Cross to GLSL ES 3.00 (whose
+    output glslangValidator then compiles as ES) all take the entry point's SPIR-V; else the
+    first refusal's words."""
+    spirv = BACKEND.compile(text, kind, "shader.hlsl")
+    try:
+        spirv_tool("spirv-val", spirv, ["--target-env", "vulkan1.0"], f"shader.hlsl ({ENTRY[kind][0]})")
+        run_wgpu.load_module(spirv, f"shader.hlsl ({ENTRY[kind][0]})")
+    except (ValidationError, run_wgpu.DriverUnavailable) as err:
+        return str(err)
+    with tempfile.TemporaryDirectory(prefix="shadeonce-cross-") as folder:
+        Path(folder, "in.spv").write_bytes(spirv)
+        crossed = run_tool("spirv-cross", ["--es", "--version", "300", "--output", f"out.{ENTRY[kind][1]}", "in.spv"],
+                           cwd=folder)
+        if crossed.returncode != 0:
+            return f"spirv-cross: {tool_failure(crossed)}"
+        compiled = run_tool("glslangValidator", [f"out.{ENTRY[kind][1]}"], cwd=folder)
+        if compiled.returncode != 0:
+            return f"glslangValidator on SPIRV-Cross's GLSL ES: {tool_failure(compiled)}"
+    return None
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
+def test_strict_readers_take_every_example_scene(flagship, scene):
+    emitted = BACKEND.emit(build(flagship, dsl.load_scene(str(scene))), spirv_counts=False)
+    BACKEND.validate(emitted, scene.stem)
+    for kind in ("vertex", "fragment"):
+        assert strict_readers_refusal(emitted.files[".hlsl"], kind) is None, (scene.stem, kind)
+
+
+def test_strict_readers_refuse_d3d_packing(flagship):
+    """The planted bug: D3D's tight packing (ambient at c0.y) is what the strict readers refuse."""
+    emitted = HLSLBackend("d3d").emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    assert "float3 ambient : packoffset(c0.y);" in emitted.files[".hlsl"]
+    refusal = strict_readers_refusal(emitted.files[".hlsl"], "fragment")
+    assert refusal is not None and "spirv-val" in refusal and "offset 4" in refusal, refusal
+
+
+def test_buffer_reflection(flagship):
+    emitted = BACKEND.emit(build(flagship, dsl.DEFAULT_SCENE), spirv_counts=False)
+    fragment = emitted.stages["fragment"].bindings
+    assert fragment["uniform_buffers"] == [{"name": "so_FragmentUniforms", "register": "b1", "size": 48,
+                                            "layout": "std140", "members": ["strength", "ambient", "light_color"]}]
+    assert [(u["name"], u["packoffset"], u["matrix_stride"]) for u in fragment["uniforms"]] == [
+        ("strength", "c0.x", 0), ("ambient", "c1.x", 0), ("light_color", "c2.x", 0)]
+    vertex = emitted.stages["vertex"].bindings
+    assert [u["matrix_stride"] for u in vertex["uniforms"] if u["type"] in ("mat3", "mat4")] == [16, 16, 16]
 
 
 def test_reserved_names_are_mangled():

@@ -153,7 +153,7 @@ MUTATIONS = {
              ("fragment", r"albedo\.xyz \* \(ambient \+ light_color \* diffuse\)",
               "albedo.xyz * ambient + light_color * diffuse"),
              ("vertex", r"column_major float4x4 model", "row_major float4x4 model"),  # matrix layout
-             ("fragment", r"packoffset\(c0\.y\)", "packoffset(c0.x)")],  # a mis-packed cbuffer
+             ("fragment", r"packoffset\(c1\.x\)", "packoffset(c0.y)")],  # a mis-packed cbuffer
     "wgsl": [("fragment", r"light\.xy \*", "light.yx *"),
              ("fragment", r"albedo\.xyz \* \(so_fragment_uniforms\.ambient \+ so_fragment_uniforms\.light_color \* "
                           r"diffuse\)", "albedo.xyz * so_fragment_uniforms.ambient + so_fragment_uniforms.light_color "

@@ -13,8 +13,8 @@ cbuffer so_VertexUniforms : register(b0)
 cbuffer so_FragmentUniforms : register(b1)
 {
     float strength : packoffset(c0.x);
-    float3 ambient : packoffset(c0.y);
-    float3 light_color : packoffset(c1.x);
+    float3 ambient : packoffset(c1.x);
+    float3 light_color : packoffset(c2.x);
 };
 
 Texture2D normal_map : register(t0);
