@@ -23,7 +23,6 @@ import numpy as np
 import backends
 from backends.common import BackendError, Emitted, ToolMissing, ValidationError
 from dsl import DEFAULT_SCENE, DSLError, Effect, Program, Scene, SceneError, load_scene
-from dsl.ir import expression_text
 from dsl.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -174,23 +173,10 @@ def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
 
 
 def reflection(program: Program, emitted: Mapping[str, Emitted]) -> dict:
-    """NAME.json: per target its files, and per stage where every input and output binds, and its counts;
-    the uniforms the host computes from the user's (preshaders), and what specialization removed."""
-    name = output_name(program)
-    return {
-        "effect": program.name,
-        "scene": program.scene,
-        "notes": list(program.notes),
-        "derived_uniforms": {uniform: expression_text(node) for uniform, node in program.derived},
-        "targets": {
-            target: {
-                "files": [name + suffix for suffix in result.files],
-                "stages": {stage: {"bindings": code.bindings, "counts": code.counts.as_dict()}
-                           for stage, code in result.stages.items()},
-            }
-            for target, result in emitted.items()
-        },
-    }
+    """NAME.json (shadeonce/reflection.py; docs/reflection.md)."""
+    from .reflection import reflection as complete
+
+    return complete(program, emitted, output_name(program))
 
 
 def json_text(data) -> str:
@@ -208,6 +194,13 @@ def output_files(program: Program, emitted: Mapping[str, Emitted]) -> dict[str, 
                 raise RuntimeError(f"{target} writes {filename}, which another target already wrote")
             files[filename] = text.encode("utf-8")
     files[name + ".json"] = json_text(reflection(program, emitted)).encode("utf-8")
+    from .hostcode import HostCodeError, host_files
+
+    try:
+        for suffix, text in host_files(program, name).items():
+            files[name + suffix] = text.encode("utf-8")
+    except HostCodeError as err:
+        raise UserError(f"host code: {err}") from None
     return files
 
 

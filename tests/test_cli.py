@@ -152,7 +152,8 @@ def test_emit_writes_every_present_target_and_the_reflection_file(capsys, tmp_pa
     out = tmp_path / "out"
     code, stdout, err = cli(capsys, "emit", FLAGSHIP, "--target", "all", "--out", out)
     assert code == 0, err
-    expected = {"view_dependent_bump" + s for t in present for s in SUFFIXES[t]} | {"view_dependent_bump.json"}
+    expected = {"view_dependent_bump" + s for t in present for s in SUFFIXES[t]} | {
+        "view_dependent_bump" + s for s in (".json", ".host.py", ".host.js")}
     assert {p.name for p in out.iterdir()} == expected
     assert sorted(stdout.split()) == sorted(str(out / name) for name in expected)
     reflection = json.loads((out / "view_dependent_bump.json").read_text())
@@ -176,8 +177,8 @@ def test_emit_names_files_after_a_non_default_scene(capsys, tmp_path):
                        "--out", tmp_path, "--no-validate")
     assert code == 0, err
     assert {p.name for p in tmp_path.iterdir()} == \
-        {"view_dependent_bump.beach" + s for s in SUFFIXES[target]} | {"view_dependent_bump.beach.json",
-                                                                        "view_dependent_bump.beach.savings.txt"}
+        {"view_dependent_bump.beach" + s for s in SUFFIXES[target]} | {
+            "view_dependent_bump.beach" + s for s in (".json", ".savings.txt", ".host.py", ".host.js")}
     assert json.loads((tmp_path / "view_dependent_bump.beach.json").read_text())["scene"] == "beach"
 
 
