@@ -213,3 +213,19 @@ console.log(JSON.stringify(out));
     for case, got in zip(cases, json.loads(result.stdout), strict=True):
         for name, want in case["want"].items():
             assert _close(got[name], want) or all(math.isnan(w) for w in want), (case["module"], name, got[name], want)
+
+
+# ----- engine conventions ---------------------------------------------------------------------------
+
+def test_engine_tables_cover_the_flagship_and_match_the_docs(flagship):
+    from shadeonce.engines import MAPPINGS, engines_markdown
+
+    docs = (ROOT / "docs" / "engines.md").read_text()
+    begin = docs.index("\n", docs.index("<!-- engines-table:begin")) + 1
+    assert docs[begin:docs.index("<!-- engines-table:end -->")] == engines_markdown(), \
+        "docs/engines.md is out of date: rewrite its table from shadeonce.engines.engines_markdown()"
+    program = build(flagship, dsl.DEFAULT_SCENE)
+    builtins = {n.attr[1] for n in program.vertex.inputs if n.attr[0] in ("attribute", "uniform")}
+    builtins |= {o.name for o in program.fragment.outputs}
+    for engine, rows in MAPPINGS.items():
+        assert builtins <= {row.name for row in rows}, (engine, sorted(builtins - {row.name for row in rows}))
