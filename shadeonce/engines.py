@@ -30,6 +30,12 @@ ENGINE_NAMES = {"three": "three.js (RawShaderMaterial, glslVersion THREE.GLSL3; 
                 "vulkan": "Vulkan (target glsl_vk, or glsl_vk_separate)",
                 "d3d": "Direct3D 11/12 (target hlsl)"}
 
+# an engine without built-ins for them: the application fills these from its camera and light
+_CAMERA_AND_LIGHT = (
+    Mapping("eye_pos", "uniform", "the camera's world position"),
+    Mapping("light_pos", "uniform", "world position with w = 1 (point) or direction with w = 0"),
+)
+
 MAPPINGS: dict[str, tuple[Mapping, ...]] = {
     "three": (
         Mapping("position", "attribute", "position", "BufferGeometry attribute"),
@@ -55,8 +61,7 @@ MAPPINGS: dict[str, tuple[Mapping, ...]] = {
         Mapping("view_proj", "uniform", "projection * view with WebGPU's clip depth 0..1",
                 "e.g. a perspectiveZO projection; y up as in GL"),
         Mapping("normal_matrix", "uniform", "inverse transpose of model's 3x3", "three columns of 16 bytes each"),
-        Mapping("eye_pos", "uniform", "the camera's world position"),
-        Mapping("light_pos", "uniform", "world position with w = 1 (point) or direction with w = 0"),
+        *_CAMERA_AND_LIGHT,
         Mapping("color", "output", "colour target 0"),
     ),
     "vulkan": (
@@ -69,8 +74,7 @@ MAPPINGS: dict[str, tuple[Mapping, ...]] = {
         Mapping("view_proj", "uniform", "projection * view with Vulkan's clip space",
                 "depth 0..1 and y down: flip y in the projection or use a negative viewport height"),
         Mapping("normal_matrix", "uniform", "inverse transpose of model's 3x3", "std140: three columns of 16 bytes"),
-        Mapping("eye_pos", "uniform", "the camera's world position"),
-        Mapping("light_pos", "uniform", "world position with w = 1 (point) or direction with w = 0"),
+        *_CAMERA_AND_LIGHT,
         Mapping("color", "output", "colour attachment 0 (location 0)"),
     ),
     "d3d": (
@@ -84,8 +88,7 @@ MAPPINGS: dict[str, tuple[Mapping, ...]] = {
                 "D3D's clip depth is 0..1, y up"),
         Mapping("normal_matrix", "uniform", "inverse transpose of model's 3x3, stored as model is",
                 "the first three rows of an XMMATRIX, 16 bytes each (not a packed XMFLOAT3X3)"),
-        Mapping("eye_pos", "uniform", "the camera's world position"),
-        Mapping("light_pos", "uniform", "world position with w = 1 (point) or direction with w = 0"),
+        *_CAMERA_AND_LIGHT,
         Mapping("color", "output", "SV_Target0"),
     ),
 }
