@@ -276,3 +276,23 @@ def run_vulkan_fragment(spirv: bytes, bindings: Mapping, inputs: Mapping[str, ob
     module = load_module(split_combined_samplers(spirv, filename), filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     return run_fragment(module, "main", varyings, vulkan_resources([bindings], inputs, mipmapped), inputs, n)
+
+
+def render_vulkan(vertex_spirv: bytes, fragment_spirv: bytes, vertex_bindings: Mapping, fragment_bindings: Mapping,
+                  attributes: Mapping[str, np.ndarray], triangles: np.ndarray, uniforms: Mapping[str, object],
+                  width: int, height: int, mipmapped: set[str] = frozenset()) -> np.ndarray:
+    """Both Vulkan GLSL stages' SPIR-V on indexed triangles: (height, width, 4), row 0 at window
+    y = 0. wgpu gives SPIR-V WebGPU's clip space (y up), as it does WGSL."""
+    dev = device()
+    vertex = load_module(split_combined_samplers(vertex_spirv, "shader.vk.vert"), "shader.vk.vert")
+    fragment = load_module(split_combined_samplers(fragment_spirv, "shader.vk.frag"), "shader.vk.frag")
+    inputs = vertex_bindings["inputs"]
+    pipeline = dev.create_render_pipeline(
+        layout="auto",
+        vertex={"module": vertex, "entry_point": "main",
+                "buffers": [_buffer_layout(d["location"], d["type"]) for d in inputs]},
+        primitive={"topology": "triangle-list"},
+        fragment={"module": fragment, "entry_point": "main", "targets": [{"format": "rgba32float"}]})
+    resources = vulkan_resources([vertex_bindings, fragment_bindings], uniforms, mipmapped)
+    return _render(dev, pipeline, resources, [attributes[d["name"]] for d in inputs], 0, width, height,
+                   index=np.asarray(triangles).reshape(-1))

@@ -102,3 +102,20 @@ def test_validation_error_names_file_and_line(default_program):
     with pytest.raises(ValidationError) as err:
         BACKEND.validate(emitted, "broken")
     assert str(err.value).startswith(f"broken.es.frag:{broken + 1}: glslangValidator:")
+
+
+def test_full_pipeline_plane_on_llvmpipe(default_program):
+    """Both ES stages drawn by llvmpipe (GLSL ES through ARB_ES3_compatibility), against the
+    interpreter's plane (tests/test_drivers.py), within the engine tolerance of the mediump values."""
+    import numpy as np
+    from backends import run_gl
+    from test_drivers import HEIGHT, TRIANGLES, WIDTH, interpreted_plane, plane_inputs
+
+    attributes, uniforms = plane_inputs(default_program, np.random.default_rng(7))
+    expected = interpreted_plane(default_program, attributes, uniforms)
+    e = BACKEND.emit(default_program, spirv_counts=False)
+    vertex, fragment = e.stages["vertex"], e.stages["fragment"]
+    got = run_gl.render_glsl(vertex.text, fragment.text, vertex.bindings, fragment.bindings, attributes, TRIANGLES,
+                             uniforms, WIDTH, HEIGHT)
+    assert np.abs(expected).max() > 0.05
+    assert np.abs(got - expected).max() < MEDIUMP_TOLERANCE * max(1.0, np.abs(expected).max())

@@ -113,3 +113,24 @@ def test_validation_error_names_file_and_line(default_program):
     with pytest.raises(ValidationError) as err:
         BACKEND.validate(emitted, "broken")
     assert str(err.value).startswith(f"broken.vk.frag:{broken + 1}: glslangValidator:")
+
+
+def test_full_pipeline_plane_on_lavapipe(default_program):
+    """Both stages' SPIR-V drawn by wgpu on lavapipe, against the interpreter's plane (tests/test_drivers.py)."""
+    import numpy as np
+    from test_drivers import HEIGHT, PLANE_TOLERANCE, TRIANGLES, WIDTH, interpreted_plane, plane_inputs
+
+    attributes, uniforms = plane_inputs(default_program, np.random.default_rng(7))
+    expected = interpreted_plane(default_program, attributes, uniforms)
+    for backend in (BACKEND, SEPARATE):
+        e = backend.emit(default_program, spirv_counts=False)
+        vertex, fragment = e.stages["vertex"], e.stages["fragment"]
+        got = run_wgpu.render_vulkan(backend.compile(vertex.text, "vertex"), backend.compile(fragment.text, "fragment"),
+                                     vertex.bindings, fragment.bindings, attributes, TRIANGLES, uniforms, WIDTH, HEIGHT)
+        assert np.abs(expected).max() > 0.05
+        assert np.abs(got - expected).max() < PLANE_TOLERANCE, backend.name
+        wrong = vertex.text.replace("dot(tangent_ws, to_eye)", "dot(tangent_ws, to_light)", 1)
+        assert wrong != vertex.text
+        got = run_wgpu.render_vulkan(backend.compile(wrong, "vertex"), backend.compile(fragment.text, "fragment"),
+                                     vertex.bindings, fragment.bindings, attributes, TRIANGLES, uniforms, WIDTH, HEIGHT)
+        assert np.abs(got - expected).max() > 100 * PLANE_TOLERANCE

@@ -51,7 +51,8 @@ def test_output_is_the_same_bytes_for_any_order_and_any_number_of_workers(capsys
     first, second = folder_bytes(one), folder_bytes(two)
     assert first == second
     names = {f"view_dependent_bump{'' if s.stem == 'default' else '.' + s.stem}" for s in SOME}
-    assert set(first) == {n + suffix for n in names for suffix in (".wgsl", ".vp", ".fp", ".json", ".savings.txt")}
+    assert set(first) == {n + suffix for n in names
+                          for suffix in (".wgsl", ".vp", ".fp", ".json", ".savings.txt", ".host.py", ".host.js")}
     assert out.replace(str(one), "X") == out2.replace(str(two), "X")  # the written paths, in sorted order
     progress = err2.splitlines()
     assert len(progress) == len(SOME) and all(line.startswith(f"[{i}/{len(SOME)}] ") for i, line in
