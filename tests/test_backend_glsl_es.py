@@ -12,10 +12,10 @@ import dsl
 from backends import get_backend, glsl
 from backends.common import ValidationError
 from dsl.pipeline import build
+from example_cases import CASES, IDS, example_program
 from shadeonce.check import MEDIUMP_TOLERANCE, compare
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = sorted((ROOT / "examples" / "scenes").glob("*.toml"))
 BACKEND = get_backend("glsl_es")
 
 
@@ -32,10 +32,10 @@ def test_flagship_golden(golden, default_program):
         golden(f"glsl_es/view_dependent_bump{suffix}", text)
 
 
-@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
-def test_every_example_scene_validates_as_es(flagship, scene):
-    emitted = BACKEND.emit(build(flagship, dsl.load_scene(str(scene))), spirv_counts=False)
-    BACKEND.validate(emitted, scene.stem)  # each file, then the pair linked
+@pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
+def test_every_example_validates_as_es(effect, scene):
+    emitted = BACKEND.emit(example_program(effect, scene), spirv_counts=False)
+    BACKEND.validate(emitted, "example")  # each file, then the pair linked
     for text in emitted.files.values():
         assert text.startswith("#version 300 es\n") and "precision highp float;" in text
 

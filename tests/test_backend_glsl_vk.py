@@ -14,10 +14,10 @@ import dsl
 from backends import get_backend, run_wgpu
 from backends.common import ValidationError, spirv_tool
 from dsl.pipeline import build
+from example_cases import CASES, IDS, example_program
 from shadeonce.check import compare
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = sorted((ROOT / "examples" / "scenes").glob("*.toml"))
 BACKEND = get_backend("glsl_vk")
 SEPARATE = get_backend("glsl_vk_separate")
 
@@ -37,12 +37,12 @@ def test_flagship_golden(golden, default_program):
     assert frag.extra["spirv_tex"] == 2 and 0 < frag.extra["spirv_alu"] <= frag.alu + 2, frag.as_dict()
 
 
-@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
-def test_every_example_scene_validates_for_vulkan(flagship, scene):
-    program = build(flagship, dsl.load_scene(str(scene)))
+@pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
+def test_every_example_validates_for_vulkan(effect, scene):
+    program = example_program(effect, scene)
     for backend in (BACKEND, SEPARATE):
         emitted = backend.emit(program, spirv_counts=False)
-        backend.validate(emitted, scene.stem)  # glslang -V and spirv-val --target-env vulkan1.0 per file, then linked
+        backend.validate(emitted, "example")  # glslang -V and spirv-val --target-env vulkan1.0 per file, then linked
         for text in emitted.files.values():
             assert text.startswith("#version 450\n")
             assert not re.search(r"^uniform (float|vec\d|mat\d) ", text, re.M)  # no loose uniforms

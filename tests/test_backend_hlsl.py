@@ -16,6 +16,7 @@ from backends.common import BackendError, ValidationError, run_tool, spirv_tool,
 from backends.hlsl import BACKEND, ENTRY, HLSLBackend, cbuffer_layout
 from dsl.pipeline import build
 from dsl.types import FLOAT, MAT3, MAT4, VEC2, VEC3, VEC4
+from example_cases import CASES, IDS, example_program
 from small_effects import VERTEX_BIAS_LINE, ASSORTED, PLAIN, RESERVED, TEXTURED, VERTEX_BIAS
 
 
@@ -93,9 +94,6 @@ def test_cbuffer_layout_rules():
 
 # ----- the strict readers of the HLSL's SPIR-V ----------------------------------------------------
 
-SCENES = sorted((Path(__file__).resolve().parent.parent / "examples" / "scenes").glob("*.toml"))
-
-
 def strict_readers_refusal(text: str, kind: str) -> str | None:
     """None when naga (through wgpu), spirv-val for Vulkan 1.0 and SPIRV-Cross to GLSL ES 3.00 (whose
     output glslangValidator then compiles as ES) all take the entry point's SPIR-V; else the
@@ -118,12 +116,12 @@ def strict_readers_refusal(text: str, kind: str) -> str | None:
     return None
 
 
-@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
-def test_strict_readers_take_every_example_scene(flagship, scene):
-    emitted = BACKEND.emit(build(flagship, dsl.load_scene(str(scene))), spirv_counts=False)
-    BACKEND.validate(emitted, scene.stem)
+@pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
+def test_strict_readers_take_every_example(effect, scene):
+    emitted = BACKEND.emit(example_program(effect, scene), spirv_counts=False)
+    BACKEND.validate(emitted, "example")
     for kind in ("vertex", "fragment"):
-        assert strict_readers_refusal(emitted.files[".hlsl"], kind) is None, (scene.stem, kind)
+        assert strict_readers_refusal(emitted.files[".hlsl"], kind) is None, kind
 
 
 def test_strict_readers_refuse_d3d_packing(flagship):

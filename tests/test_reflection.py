@@ -35,8 +35,9 @@ def emitted_dir(tmp_path_factory):
     """Every example scene of every example effect, every target (the optional one too), unvalidated."""
     out = tmp_path_factory.mktemp("reflection")
     for effect in sorted((ROOT / "examples").glob("*.py")):
-        code = main(["emit", str(effect), "--scene", *map(str, SCENES), "--target", "all,glsl_vk_separate",
-                     "--no-validate", "--jobs", "2", "--no-cache", "--out", str(out)])
+        scenes = ["--scene", *map(str, SCENES)] if effect == FLAGSHIP else []  # the scenes set the flagship's keys
+        code = main(["emit", str(effect), *scenes, "--target", "all,glsl_vk_separate", "--no-validate", "--jobs", "2",
+                     "--no-cache", "--out", str(out)])
         assert code == 0
     return out
 
@@ -44,7 +45,7 @@ def emitted_dir(tmp_path_factory):
 def test_every_reflection_file_passes_the_schema(emitted_dir):
     jsonschema.Draft202012Validator.check_schema(SCHEMA)
     files = sorted(emitted_dir.glob("*.json"))
-    assert len(files) == len(SCENES)
+    assert len(files) == len(SCENES) + len(list((ROOT / "examples").glob("*.py"))) - 1
     for path in files:
         data = json.loads(path.read_text())
         jsonschema.validate(data, SCHEMA)
