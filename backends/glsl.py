@@ -86,8 +86,8 @@ DIALECT = clike.Dialect(
 )
 
 # fp16's unit roundoff is 2^-11: a value within this bound stored in mediump is off by at most
-# 2^-10, below what an 8-bit colour shows; ops that divide by or take roots of a value would
-# magnify that error near zero, so a value feeding one stays highp
+# 2^-10, below what an 8-bit colour shows; ops that divide by a value, take its root or compare
+# it would magnify that error near zero or at an edge, so a value that one follows stays highp
 MEDIUMP_BOUND = 2.0
 MAGNIFYING_OPS = frozenset({"normalize", "rsqrt", "rcp", "div", "sqrt", "length", "log2", "pow", "exp2",
                             "floor", "fract", "step", "smoothstep", "lt", "le", "gt", "ge", "eq", "ne",
@@ -121,8 +121,6 @@ VULKAN = Profile("glsl_vk", "GLSL 450 for Vulkan", "#version 450", {"vertex": ".
                  spirv_val_args=("--target-env", "vulkan1.0"))
 VULKAN_SEPARATE = replace(VULKAN, target="glsl_vk_separate", title="GLSL 450 for Vulkan, separate samplers",
                           suffixes={"vertex": ".vks.vert", "fragment": ".vks.frag"}, separate_samplers=True)
-SUFFIXES = DESKTOP.suffixes
-SPIRV_ARGS = list(DESKTOP.spirv_args)
 UNIFORM_BLOCKS = {"vertex": ("so_VertexUniforms", 0), "fragment": ("so_FragmentUniforms", 1)}
 FIRST_TEXTURE_BINDING = 2
 
@@ -360,21 +358,22 @@ class GLSLBackend:
 
     def validate(self, emitted: Emitted, basename: str = "shader") -> None:
         """glslangValidator on each file, then on the pair linked (varyings and uniforms agree);
-        Vulkan: each file's SPIR-V also through spirv-val for Vulkan 1.0."""
-        link_args = ["-V"] if self.profile.vulkan else []
+        Vulkan: each file compiled to SPIR-V and that checked by spirv-val for Vulkan 1.0."""
+        vulkan = self.profile.spirv_val_args is not None
         with tempfile.TemporaryDirectory(prefix="shadeonce-glsl-") as folder:
             filenames = []
             for suffix, text in emitted.files.items():
                 filename = basename + suffix
                 (Path(folder) / filename).write_text(text)
                 filenames.append(filename)
-                self._run([*link_args, filename] if not link_args else [*self.profile.spirv_args, "-o",
-                                                                        "out.spv", filename], folder, filename)
-                if self.profile.spirv_val_args is not None:
-                    spirv_tool("spirv-val", (Path(folder) / "out.spv").read_bytes(),
-                               list(self.profile.spirv_val_args), filename)
-            self._run([*link_args, "-l", *filenames] + (["-o", "linked.spv"] if link_args else []), folder,
-                      " + ".join(filenames))
+                if not vulkan:
+                    self._run([filename], folder, filename)
+                    continue
+                self._run([*self.profile.spirv_args, "-o", "stage.spv", filename], folder, filename)
+                spirv_tool("spirv-val", (Path(folder) / "stage.spv").read_bytes(), list(self.profile.spirv_val_args),
+                           filename)
+            linking = [*self.profile.spirv_args, "-o", "linked.spv"] if vulkan else []
+            self._run([*linking, "-l", *filenames], folder, " + ".join(filenames))
 
     @staticmethod
     def _run(args: list[str], folder: str, shown: str) -> None:

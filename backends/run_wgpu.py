@@ -13,9 +13,10 @@ samples with a bias or an explicit level.
 naga holds SPIR-V to WGSL's uniform layout rules: a vec3 member must start at a multiple of 16
 bytes. HLSL's tight "d3d" packing puts a float3 right after a float (packoffset c0.y), which D3D
 and glslang accept but naga refuses (the default std140 packing does not); `load_module` reports
-that refusal as a DriverUnavailable with
-naga's words, and the caller decides what to do (shadeonce/check.py runs HLSL's SPIR-V on Mesa
-through GL_ARB_gl_spirv instead, backends/run_gl.py).
+that refusal as a DriverUnavailable with naga's words, and the caller decides what to do
+(shadeonce/check.py runs HLSL's SPIR-V on Mesa through GL_ARB_gl_spirv instead, backends/run_gl.py).
+Vulkan GLSL's SPIR-V (glsl_vk) runs here too, after the section at the end splits its combined
+image samplers.
 """
 from __future__ import annotations
 
