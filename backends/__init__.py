@@ -5,9 +5,9 @@ another; what they share is in common.py.
 
 TARGETS are the targets every report compares (each has a driver runner and a text reader);
 ENGINE_TARGETS are the dialects engines load (WebGL2 and three.js, Vulkan). `--target all` is
-ALL_TARGETS. OPTIONAL_TARGETS are variants written only when named: `glsl_vk_separate`, Vulkan
-GLSL with a texture2D and a sampler per texture instead of combined samplers (naga's GLSL front
-end, as Bevy uses it, reads only that form).
+ALL_TARGETS. OPTIONAL_TARGETS are variants written only when named: `glsl_es_highp`, GLSL ES
+without mediump values; `glsl_vk_separate`, Vulkan GLSL with a texture2D and a sampler per
+texture instead of combined samplers (naga's GLSL front end, as Bevy uses it, reads only that form).
 """
 from __future__ import annotations
 
@@ -16,9 +16,9 @@ import importlib
 TARGETS = ("glsl", "hlsl", "wgsl", "arb")
 ENGINE_TARGETS = ("glsl_es", "glsl_vk")
 ALL_TARGETS = TARGETS + ENGINE_TARGETS
-OPTIONAL_TARGETS = ("glsl_vk_separate",)
+OPTIONAL_TARGETS = ("glsl_es_highp", "glsl_vk_separate")
 KNOWN_TARGETS = ALL_TARGETS + OPTIONAL_TARGETS
-MODULES = {"glsl_es": "glsl", "glsl_vk": "glsl", "glsl_vk_separate": "glsl"}  # target -> its module, where not the target's own name
+MODULES = {"glsl_es": "glsl", "glsl_es_highp": "glsl", "glsl_vk": "glsl", "glsl_vk_separate": "glsl"}  # target -> its module, where not the target's own name
 
 
 def module_of(name: str) -> str:

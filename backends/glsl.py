@@ -10,6 +10,8 @@ with glslangValidator.
   interval analysis (dsl.passes.ranges over dsl.domain's input bounds) keeps small and that feed
   no op that would magnify fp16's rounding. Attributes keep the user's names, since an engine
   binds them by name; a varying that meets an attribute of the same name yields (`so_varying_uv`).
+  The optional target `glsl_es_highp` (files NAME.es-highp.vert/.frag) is the same with every
+  value highp, for a user who wants the desktop's results to the last bit.
 - `glsl_vk`: #version 450 for Vulkan. Each stage's uniforms are one std140 block (set 0, binding
   0 for the vertex stage, 1 for the fragment stage), textures follow from binding 2, every input
   and output has a location. Textures are combined image samplers; the optional target
@@ -103,7 +105,8 @@ class Profile:
     version: str  # the first line of both files
     suffixes: dict[str, str]  # stage -> file suffix
     spirv_args: tuple[str, ...] | None  # glslangValidator's arguments for the counts' SPIR-V; None: none
-    precision: bool = False  # ES: precision statements and mediump temporaries
+    precision: bool = False  # ES: precision statements
+    mediump: bool = False  # ES: mediump temporaries where mediump_nodes allows
     attributes_keep_names: bool = False  # a varying yields its name to an attribute, not the reverse
     vulkan: bool = False  # uniform blocks with set/binding, locations on every input and output
     separate_samplers: bool = False  # Vulkan: texture2D + sampler instead of sampler2D
@@ -115,7 +118,9 @@ DESKTOP = Profile("glsl", "GLSL 330 core", "#version 330 core", {"vertex": ".ver
                   ("-G", "--auto-map-locations", "--auto-map-bindings"))
 # glslang makes SPIR-V of ES 3.10 and later only, so ES 3.00 has no SPIR-V column
 ES = Profile("glsl_es", "GLSL ES 3.00", "#version 300 es", {"vertex": ".es.vert", "fragment": ".es.frag"}, None,
-             precision=True, attributes_keep_names=True)
+             precision=True, mediump=True, attributes_keep_names=True)
+ES_HIGHP = replace(ES, target="glsl_es_highp", title="GLSL ES 3.00, highp only", mediump=False,
+                   suffixes={"vertex": ".es-highp.vert", "fragment": ".es-highp.frag"})
 VULKAN = Profile("glsl_vk", "GLSL 450 for Vulkan", "#version 450", {"vertex": ".vk.vert", "fragment": ".vk.frag"},
                  ("-V", "--target-env", "vulkan1.0"), attributes_keep_names=True, vulkan=True,
                  spirv_val_args=("--target-env", "vulkan1.0"))
@@ -328,7 +333,7 @@ class GLSLBackend:
         for kind, decls in _declarations(program, profile).items():
             stage = program.stage(kind)
             suffix = profile.suffixes[kind]
-            mediump = mediump_nodes(stage, clike.temporaries(stage)) if profile.precision else set()
+            mediump = mediump_nodes(stage, clike.temporaries(stage)) if profile.mediump else set()
             body = clike.write_body(DIALECT, stage, decls.interface, decls.names.child(), self.name,
                                     **({"qualifiers": {i: "mediump" for i in mediump}} if mediump else {}))
             text = clike.template("glsl.j2").render(
@@ -383,5 +388,5 @@ class GLSLBackend:
 
 
 BACKEND = GLSLBackend(DESKTOP)
-BACKENDS = {"glsl": BACKEND, "glsl_es": GLSLBackend(ES), "glsl_vk": GLSLBackend(VULKAN),
-            "glsl_vk_separate": GLSLBackend(VULKAN_SEPARATE)}
+BACKENDS = {"glsl": BACKEND, "glsl_es": GLSLBackend(ES), "glsl_es_highp": GLSLBackend(ES_HIGHP),
+            "glsl_vk": GLSLBackend(VULKAN), "glsl_vk_separate": GLSLBackend(VULKAN_SEPARATE)}

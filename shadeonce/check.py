@@ -153,7 +153,8 @@ def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes):
 # glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
 # values in fp16, so that column is held to MEDIUMP_TOLERANCE (below)
 DRIVERS: dict[str, Callable] = {"glsl": _run_glsl, "hlsl": _run_hlsl, "wgsl": _run_wgsl, "arb": _run_arb,
-                                "glsl_es": _run_glsl, "glsl_vk": _run_glsl_vk, "glsl_vk_separate": _run_glsl_vk}
+                                "glsl_es": _run_glsl, "glsl_es_highp": _run_glsl, "glsl_vk": _run_glsl_vk,
+                                "glsl_vk_separate": _run_glsl_vk}
 # what an engine tolerates (issue 12: 2/255 of a colour's magnitude), for a stage with mediump values
 MEDIUMP_TOLERANCE = 2.0 / 255.0
 

@@ -119,3 +119,16 @@ def test_full_pipeline_plane_on_llvmpipe(default_program):
                              uniforms, WIDTH, HEIGHT)
     assert np.abs(expected).max() > 0.05
     assert np.abs(got - expected).max() < MEDIUMP_TOLERANCE * max(1.0, np.abs(expected).max())
+
+
+def test_highp_only_variant_matches_to_fp32(flagship):
+    """glsl_es_highp: no mediump value, so llvmpipe matches the interpreter within the fp32 tolerance."""
+    highp = get_backend("glsl_es_highp")
+    program = build(flagship, dsl.load_scene(str(ROOT / "examples" / "scenes" / "beach.toml")))
+    emitted = highp.emit(program, spirv_counts=False)
+    highp.validate(emitted, "beach")
+    assert set(emitted.files) == {".es-highp.vert", ".es-highp.frag"}
+    assert all(code.counts.extra["mediump"] == 0 and " mediump " not in code.text for code in emitted.stages.values())
+    column = compare(program, {"glsl_es_highp": emitted}, samples=1024, columns=("driver",)).targets[
+        "glsl_es_highp"]["driver"]
+    assert column.failed == 0 and column.max_abs_err < 1e-4, column.failures

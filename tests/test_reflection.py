@@ -36,8 +36,8 @@ def emitted_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("reflection")
     for effect in sorted((ROOT / "examples").glob("*.py")):
         scenes = ["--scene", *map(str, SCENES)] if effect == FLAGSHIP else []  # the scenes set the flagship's keys
-        code = main(["emit", str(effect), *scenes, "--target", "all,glsl_vk_separate", "--no-validate", "--jobs", "2",
-                     "--no-cache", "--out", str(out)])
+        code = main(["emit", str(effect), *scenes, "--target", "all,glsl_es_highp,glsl_vk_separate", "--no-validate",
+                     "--jobs", "2", "--no-cache", "--out", str(out)])
         assert code == 0
     return out
 
@@ -49,7 +49,7 @@ def test_every_reflection_file_passes_the_schema(emitted_dir):
     for path in files:
         data = json.loads(path.read_text())
         jsonschema.validate(data, SCHEMA)
-        assert set(data["targets"]) == set(compiler.available_targets()) | {"glsl_vk_separate"}
+        assert set(data["targets"]) == set(compiler.available_targets()) | {"glsl_es_highp", "glsl_vk_separate"}
         for name in data["host_code"].values():
             assert (emitted_dir / name).is_file(), name
 
