@@ -326,13 +326,13 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
 
 def table(report: Report) -> str:
     lines = [f"{report.effect} ({report.scene}): {report.samples} samples, fp64 interpreter as reference, "
-             f"{report.seconds:.1f} s", f"{'target':8} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
+             f"{report.seconds:.1f} s", f"{'target':16} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
     for target, cols in report.targets.items():
         for kind, c in cols.items():
             if c.unavailable:
-                lines.append(f"{target:8} {kind:7} {'-':>11} {'-':>8} {'-':>7}  unavailable: {c.unavailable}")
+                lines.append(f"{target:16} {kind:7} {'-':>11} {'-':>8} {'-':>7}  unavailable: {c.unavailable}")
                 continue
-            lines.append(f"{target:8} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
+            lines.append(f"{target:16} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
             if c.note:
                 lines.append(f"{'':17}note: {c.note}")
     lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance")
