@@ -24,7 +24,6 @@ import numpy as np
 import backends
 from backends.common import BackendError, Emitted, ToolMissing, ValidationError
 from dsl import DEFAULT_SCENE, DSLError, Effect, Program, Scene, SceneError, load_scene
-from dsl.ir import expression_text
 from dsl.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -148,24 +147,25 @@ def output_name(program: Program) -> str:
 
 # ----- targets ----------------------------------------------------------------------------------
 
-def available_targets() -> list[str]:
-    """The targets of backends.TARGETS whose module exists in this tree, in TARGETS order."""
-    return [t for t in backends.TARGETS if importlib.util.find_spec(f"backends.{t}") is not None]
+def available_targets(known: tuple[str, ...] = backends.ALL_TARGETS) -> list[str]:
+    """The targets of `known` (those `all` means, by default) whose module exists in this tree, in that order."""
+    return [t for t in known if importlib.util.find_spec(f"backends.{backends.module_of(t)}") is not None]
 
 
 def resolve_targets(spec: str) -> list[str]:
     """--target: `all` or a comma-separated list of target names."""
-    present = available_targets()
+    present = available_targets(backends.KNOWN_TARGETS)
     names = [part.strip() for part in spec.split(",") if part.strip()]
     if not names:
-        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.TARGETS)}, or all")
-    unknown = [name for name in names if name != "all" and name not in backends.TARGETS]
+        raise UserError(f"--target {spec!r}: name one or more of {', '.join(backends.KNOWN_TARGETS)}, or all")
+    unknown = [name for name in names if name != "all" and name not in backends.KNOWN_TARGETS]
     if unknown:
-        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: {', '.join(backends.TARGETS)}, all")
+        raise UserError(f"--target {','.join(unknown)}: unknown target; accepted: "
+                        f"{', '.join(backends.KNOWN_TARGETS)}, all")
     chosen: list[str] = []
     for name in names:
         if name == "all":
-            wanted = present
+            wanted = [t for t in present if t in backends.ALL_TARGETS]
             if not wanted:
                 raise UserError("--target all: no backend module exists yet under backends/")
         elif name not in present:
@@ -225,26 +225,14 @@ def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
 
 
 def reflection(program: Program, emitted: Mapping[str, Emitted], refused: Mapping[str, str] | None = None) -> dict:
-    """NAME.json: per target its files, and per stage where every input and output binds, and its counts;
-    the uniforms the host computes from the user's (preshaders), what specialization removed, and
-    the targets that refused the program (with --target all), each with its reason."""
-    name = output_name(program)
-    extra = {"refused": dict(refused)} if refused else {}
-    return {
-        "effect": program.name,
-        "scene": program.scene,
-        "notes": list(program.notes),
-        "derived_uniforms": {uniform: expression_text(node) for uniform, node in program.derived},
-        "targets": {
-            target: {
-                "files": [name + suffix for suffix in result.files],
-                "stages": {stage: {"bindings": code.bindings, "counts": code.counts.as_dict()}
-                           for stage, code in result.stages.items()},
-            }
-            for target, result in emitted.items()
-        },
-        **extra,
-    }
+    """NAME.json (shadeonce/reflection.py; docs/reflection.md), with the targets that refused the
+    program under --target all, each with its reason."""
+    from .reflection import reflection as complete
+
+    data = complete(program, emitted, output_name(program))
+    if refused:
+        data["refused"] = dict(refused)
+    return data
 
 
 def json_text(data) -> str:
@@ -263,6 +251,13 @@ def output_files(program: Program, emitted: Mapping[str, Emitted],
                 raise RuntimeError(f"{target} writes {filename}, which another target already wrote")
             files[filename] = text.encode("utf-8")
     files[name + ".json"] = json_text(reflection(program, emitted, refused)).encode("utf-8")
+    from .hostcode import HostCodeError, host_files
+
+    try:
+        for suffix, text in host_files(program, name).items():
+            files[name + suffix] = text.encode("utf-8")
+    except HostCodeError as err:
+        raise UserError(f"host code: {err}") from None
     return files
 
 
@@ -340,8 +335,8 @@ def add_effect_arguments(parser) -> None:
 
 def add_target_argument(parser) -> None:
     parser.add_argument("--target", default="all", metavar="T",
-                        help=f"comma-separated targets among {','.join(backends.TARGETS)}, or all (default: all "
-                             f"that exist)")
+                        help=f"comma-separated targets among {','.join(backends.KNOWN_TARGETS)}, or all (default: "
+                             f"all that exist but {','.join(backends.OPTIONAL_TARGETS)})")
 
 
 def program_for(args) -> Program:

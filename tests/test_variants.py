@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import backends
 from shadeonce import compile as compiler
 from shadeonce import variants
 from shadeonce.cli import main
@@ -17,7 +18,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
 SCENES = ROOT / "examples" / "scenes"
 SOME = [SCENES / f"{name}.toml" for name in ("default", "beach", "flat", "per_vertex")]
-SUFFIXES = {"glsl": [".vert", ".frag"], "hlsl": [".hlsl"], "wgsl": [".wgsl"], "arb": [".vp", ".fp"]}
+SUFFIXES = {"glsl": [".vert", ".frag"], "hlsl": [".hlsl"], "wgsl": [".wgsl"], "arb": [".vp", ".fp"],
+            "glsl_es": [".es.vert", ".es.frag"], "glsl_vk": [".vk.vert", ".vk.frag"]}
 
 
 def cli(capsys, *argv):
@@ -49,7 +51,8 @@ def test_output_is_the_same_bytes_for_any_order_and_any_number_of_workers(capsys
     first, second = folder_bytes(one), folder_bytes(two)
     assert first == second
     names = {f"view_dependent_bump{'' if s.stem == 'default' else '.' + s.stem}" for s in SOME}
-    assert set(first) == {n + suffix for n in names for suffix in (".wgsl", ".vp", ".fp", ".json", ".savings.txt")}
+    assert set(first) == {n + suffix for n in names
+                          for suffix in (".wgsl", ".vp", ".fp", ".json", ".savings.txt", ".host.py", ".host.js")}
     assert out.replace(str(one), "X") == out2.replace(str(two), "X")  # the written paths, in sorted order
     progress = err2.splitlines()
     assert len(progress) == len(SOME) and all(line.startswith(f"[{i}/{len(SOME)}] ") for i, line in
@@ -153,7 +156,7 @@ def test_every_example_scene_emits_for_every_target_validated(capsys, tmp_path):
     """One pass over examples/scenes with the pool: glslangValidator (GLSL, HLSL), naga (WGSL) and
     Mesa's ARB assembler each accept every variant."""
     present = compiler.available_targets()
-    assert present == ["glsl", "hlsl", "wgsl", "arb"], present
+    assert present == list(backends.ALL_TARGETS), present
     scenes = sorted(SCENES.glob("*.toml"))
     out = tmp_path / "out"
     code, _, err = cli(capsys, "emit", FLAGSHIP, "--scene", *scenes, "--target", "all", "--jobs", "2",
