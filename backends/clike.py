@@ -305,6 +305,8 @@ class ExpressionWriter:
         operands = [self.operand(node, a, True) for a in node.args]
         if template.startswith("(") and "?" not in template:  # "(1.0 / {0})", "({0} * {1})": operands bind tighter
             args = [text if prec >= PRIMARY else f"({text})" for text, prec in operands]
+        elif "?" in template:  # an operand that is itself a conditional keeps its parentheses: ?: nests to the right
+            args = [text if "?" in text else strip_parentheses(text) for text, _prec in operands]
         else:
             args = [strip_parentheses(text) for text, _prec in operands]
         return template.format(*args), PRIMARY if _CALL.match(template) else 0

@@ -27,9 +27,11 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from dsl.trace import names_of_program
+from dsl.passes.rewrite import rewrite_program
+from dsl.trace import Value, names_of_program, not_equal, select
 from dsl.domain import input_domain
-from dsl.ir import Node, Program, Stage
+from dsl.ir import Node, Program, Stage, const
+from dsl.types import FLOAT, like
 from dsl.passes.ranges import domain_range
 
 from . import clike
@@ -313,6 +315,18 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
     return lines
 
 
+def _bool_select_through_floats(node: Node) -> Node | None:
+    """GLSL's mix() takes no bool operands without GL_EXT_shader_integer_mix, and ?: takes only a
+    scalar condition: a select of bools becomes a select of 0.0 and 1.0 compared with 0.0."""
+    if not node.type.is_bool:
+        return None
+    cond, if_true, if_false = (Value(a) for a in node.args)
+    size = node.type.size
+    one, zero = (Value(const((x,) * size, like(FLOAT, size))) for x in (1.0, 0.0))
+    with_floats = select(cond, select(if_true, one, zero), select(if_false, one, zero))
+    return not_equal(with_floats, zero).node
+
+
 class GLSLBackend:
     """One GLSL profile; emit(program) writes NAME + the profile's vertex and fragment suffixes."""
 
@@ -327,6 +341,7 @@ class GLSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
+        program = rewrite_program(program, {"select": [_bool_select_through_floats]})
         profile = self.profile
         stages: dict[str, StageCode] = {}
         files: dict[str, str] = {}

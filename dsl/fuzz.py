@@ -29,7 +29,8 @@ TERNARY = {"clamp": clamp, "mix": mix, "smoothstep": smoothstep}
 COMPARE = {"lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, b: a > b,
            "ge": lambda a, b: a >= b, "eq": trace.equal, "ne": trace.not_equal}
 KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot", "cross", "normalize", "length",
-         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const"])
+         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const",
+         "bool_select"])
 # ops the recipes reach (besides input and const); tests check this covers the table
 REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
            {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
@@ -85,6 +86,14 @@ class Builder:
             value = list(TERNARY.values())[p1 % len(TERNARY)](self.partner(a, p3), self.partner(a, p2), a)
         elif kind == "compare":
             self.bools.append(list(COMPARE.values())[p1 % len(COMPARE)](a, self.partner(a, p2)))
+            return
+        elif kind == "bool_select":  # a select of bools: GLSL's mix() cannot take them
+            if len(self.bools) < 2:
+                return
+            first = self.bools[p1 % len(self.bools)]
+            second = next((b for b in self.bools[p2 % len(self.bools):] + self.bools if b.type == first.type))
+            conds = [c for c in self.bools if c.type.size in (1, first.type.size)]
+            self.bools.append(select(conds[p3 % len(conds)], first, second))
             return
         elif kind == "select":
             conds = [c for c in self.bools if c.type.size in (1, size)]

@@ -226,3 +226,38 @@ def test_value_used_through_a_free_constructor_twice_gets_one_temporary():
     assert lines == ["vec2 so_normalize_0 = normalize(uv);",
                      "color = vec4(vec3(so_normalize_0, gain), gain);",
                      "glow = vec4(gain, vec3(so_normalize_0, gain));"]
+
+
+def bool_select_effect():
+    from dsl import Effect, select, texture, vec2, vec4
+
+    def vertex(v, scene):
+        v.position(vec4(v.attribute("position", vec2), 0.0, 1.0))
+        v.out("uv", v.attribute("uv", vec2))
+
+    def fragment(f, scene):
+        uv = f.varying("uv", vec2, kind="texcoord")
+        c = texture(f.texture("image"), uv)
+        either = select(uv.x < 0.5, c.x < 0.25, c.y > 0.75)  # a select of scalar bools
+        per_component = select(c < vec4(0.5), uv.xyxy > vec4(0.5), c.wzyx > vec4(0.25))  # of bvec4
+        f.out("color", select(per_component, select(either, c, vec4(1.0, 0.0, 0.0, 1.0)), c.wzyx))
+
+    return Effect("bool_select", vertex, fragment)
+
+
+def test_a_select_of_bools_is_written_in_core_glsl_and_runs(tmp_path):
+    """Issue 11: GLSL's mix() on bools needs GL_EXT_shader_integer_mix; every GLSL profile gets a
+    form glslang accepts without it, and it computes what the interpreter does."""
+    from backends import get_backend
+    from dsl import Scene
+    from shadeonce.testing import assert_backends_agree
+
+    effect = bool_select_effect()
+    program = build(effect, Scene())
+    for target in ("glsl", "glsl_es", "glsl_vk"):
+        backend = get_backend(target)
+        emitted = backend.emit(program, spirv_counts=False)
+        backend.validate(emitted, "bool_select")
+        fragment = emitted.stages["fragment"].text
+        assert "GL_EXT_shader_integer_mix" not in fragment and "notEqual" in fragment or "!= 0.0" in fragment
+    assert_backends_agree(effect, Scene(), samples=2048, targets=["glsl", "glsl_es", "glsl_vk", "wgsl", "hlsl"])
