@@ -90,6 +90,19 @@ def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes):
     return run_wgpu.run_wgsl_fragment(code.text, code.bindings, inputs, n, mipmapped)
 
 
+def hlsl_varyings(inputs: list[dict]) -> list[dict]:
+    """The fragment inputs with the location glslang gives each: the varyings struct declares
+    them in TEXCOORD order, which is not the order the fragment stage reads them in."""
+    def texcoord(d: dict) -> int:
+        semantic = d.get("semantic", d["binding"])
+        if not semantic.startswith("TEXCOORD"):
+            raise ValueError(f"HLSL input {d['name']}: semantic {semantic} is not a TEXCOORDn")
+        return int(semantic[len("TEXCOORD"):])
+
+    order = sorted(texcoord(d) for d in inputs)
+    return [dict(d, location=order.index(texcoord(d))) for d in inputs]
+
+
 def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     from backends import run_gl, run_wgpu
     from backends.hlsl import BACKEND as HLSL
@@ -97,7 +110,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     code = emitted.stages["fragment"]
     b = code.bindings
     entry = b.get("entry_point", "ps_main")
-    varyings = [dict(d, location=i) for i, d in enumerate(b["inputs"])]
+    varyings = hlsl_varyings(b["inputs"])
     members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
     if "wgpu_refused" not in notes:
         try:

@@ -78,3 +78,17 @@ def test_assert_backends_agree_names_the_worst_sample(flagship):
     message = str(raised.value)
     assert "wgsl driver" in message and "worst: wgsl driver: sample" in message
     assert "expected (" in message and "got (" in message and "ambient=(" in message
+
+
+def test_hlsl_varyings_are_wired_by_semantic_not_by_read_order(flagship):
+    """Issue 11: world space reads normal_ws (TEXCOORD3) before view_ws (TEXCOORD1); the HLSL
+    driver column must feed each varying at the location of its semantic."""
+    from dsl import load_scene
+    from shadeonce.check import hlsl_varyings
+
+    wired = hlsl_varyings([{"name": "uv", "binding": "TEXCOORD0"}, {"name": "normal_ws", "binding": "TEXCOORD3"},
+                           {"name": "view_ws", "binding": "TEXCOORD1"}])
+    assert [(d["name"], d["location"]) for d in wired] == [("uv", 0), ("normal_ws", 2), ("view_ws", 1)]
+    world = load_scene(str(FLAGSHIP.parent / "scenes" / "world_space.toml"))
+    report = assert_backends_agree(flagship, world, samples=2048, targets=["hlsl"])
+    assert report["targets"]["hlsl"]["driver"]["failed_samples"] == 0
