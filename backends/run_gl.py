@@ -231,16 +231,17 @@ def link(GL, vertex_text: str, fragment_text: str, attribute_locations: Mapping[
     return _link_shaders(GL, vs, fs, " + ".join(filenames), "GLSL", bind)
 
 
-def _link_shaders(GL, vs: int, fs: int, shown: str, kind: str, before_link=None) -> int:
+def _link_shaders(GL, vs: int, fs: int | None, shown: str, kind: str, before_link=None) -> int:
     """A program of two compiled shaders (which it frees); ValidationError with Mesa's log."""
     program = GL.glCreateProgram()
-    GL.glAttachShader(program, vs)
-    GL.glAttachShader(program, fs)
+    shaders = [vs] if fs is None else [vs, fs]  # a vertex stage alone: transform feedback
+    for shader in shaders:
+        GL.glAttachShader(program, shader)
     if before_link is not None:
         before_link(program)
     GL.glLinkProgram(program)
-    GL.glDeleteShader(vs)
-    GL.glDeleteShader(fs)
+    for shader in shaders:
+        GL.glDeleteShader(shader)
     if not GL.glGetProgramiv(program, GL.GL_LINK_STATUS):
         log = GL.glGetProgramInfoLog(program).decode(errors="replace")
         GL.glDeleteProgram(program)
@@ -337,6 +338,66 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
         GL.glUseProgram(0)
         GL.glDeleteProgram(program)
         target.close()
+
+
+def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
+                    filename: str = "shader.vert", blocks: Mapping[int, bytes] = ()) -> dict[str, np.ndarray]:
+    """Run an emitted GLSL vertex shader on n vertices and capture every output with transform
+    feedback (rasterization discarded): {output name: (n, size) float64}, the clip position under
+    its IR name "position". `inputs` are the stage's exact inputs, `bindings` its reflection
+    (attributes found by name, loose uniforms set by name); `blocks` fills uniform buffers by binding."""
+    ctx = core_context()
+    GL = ctx.GL
+    outputs = list(bindings["outputs"])
+    names = [o["final_name"].encode() for o in outputs]
+    pointers = (ctypes.c_char_p * len(names))(*names)
+
+    def capture(program: int) -> None:
+        GL.glTransformFeedbackVaryings(program, len(names), ctypes.cast(pointers, ctypes.POINTER(ctypes.POINTER(
+            GL.GLchar))), GL.GL_INTERLEAVED_ATTRIBS)
+
+    program = _link_shaders(GL, _compile(GL, GL.GL_VERTEX_SHADER, vertex_text, filename), None, filename,
+                            "GLSL (transform feedback)", capture)
+    sizes = [_SIZES[o["type"]] for o in outputs]
+    stride = sum(sizes)
+    buffers = []
+    captured = GL.glGenBuffers(1)
+    try:
+        GL.glUseProgram(program)
+        set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
+        for binding, data in dict(blocks).items():
+            block = GL.glGenBuffers(1)
+            buffers.append(block)
+            GL.glBindBuffer(GL.GL_UNIFORM_BUFFER, block)
+            GL.glBufferData(GL.GL_UNIFORM_BUFFER, len(data), data, GL.GL_STATIC_DRAW)
+            GL.glBindBufferBase(GL.GL_UNIFORM_BUFFER, binding, block)
+        for d in bindings["inputs"]:
+            location = GL.glGetAttribLocation(program, d["final_name"])
+            if location >= 0:
+                buffers.append(_attribute_buffer(GL, location, _per_sample(inputs[d["name"]], n, _SIZES[d["type"]])))
+        GL.glBindBuffer(GL.GL_TRANSFORM_FEEDBACK_BUFFER, captured)
+        GL.glBufferData(GL.GL_TRANSFORM_FEEDBACK_BUFFER, n * stride * 4, None, GL.GL_STREAM_READ)
+        GL.glBindBufferBase(GL.GL_TRANSFORM_FEEDBACK_BUFFER, 0, captured)
+        GL.glEnable(GL.GL_RASTERIZER_DISCARD)
+        GL.glBeginTransformFeedback(GL.GL_POINTS)
+        GL.glDrawArrays(GL.GL_POINTS, 0, n)
+        GL.glEndTransformFeedback()
+        GL.glDisable(GL.GL_RASTERIZER_DISCARD)
+        GL.glFinish()
+        raw = np.frombuffer(GL.glGetBufferSubData(GL.GL_TRANSFORM_FEEDBACK_BUFFER, 0, n * stride * 4),
+                            dtype=np.float32).reshape(n, stride).astype(np.float64)
+    finally:
+        GL.glDisable(GL.GL_RASTERIZER_DISCARD)
+        for location in range(len(bindings["inputs"]) + 1):
+            GL.glDisableVertexAttribArray(location)
+        GL.glDeleteBuffers(len(buffers) + 1, [*buffers, captured])
+        GL.glUseProgram(0)
+        GL.glDeleteProgram(program)
+    got, start = {}, 0
+    for o, size in zip(outputs, sizes):
+        got[o["name"]] = raw[:, start:start + size]
+        start += size
+    return got
 
 
 def render_glsl(vertex_text: str, fragment_text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,

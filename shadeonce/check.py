@@ -1,4 +1,4 @@
-"""`shadeonce check`: each target's emitted fragment stage, read back and run on a real driver, against the fp64 interpreter.
+"""`shadeonce check`: each target's emitted fragment stage, read back and run on a real driver, against the fp64 interpreter; and its vertex stage (shadeonce/check_vertex.py).
 
 For every target two columns: "text", the emitted text parsed and evaluated in fp32 NumPy
 (backends.readback.evaluate_stage_text), and "driver", the emitted code run on a software GPU:
@@ -355,11 +355,21 @@ def table(report: Report) -> str:
 def run(args) -> int:
     if args.samples < 1:
         raise compiler.UserError(f"--samples {args.samples}: give a positive number of samples")
-    program = compiler.program_for(args)
+    from dsl.passes import specialize
+
+    from .check_vertex import DEFAULT_VERTICES, compare_vertex
+
+    effect = compiler.load_effect(args.effect)
+    scene = compiler.load_scene_arg(args.scene, effect)
+    program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
     emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target))
     try:
         report = compare(program, emitted, args.samples, args.seed)
+        traced = specialize(effect.trace(scene), scene)  # before any pass, without guards
+        for target, column in compare_vertex(program, traced, emitted, min(args.samples, DEFAULT_VERTICES),
+                                             args.seed).items():
+            report.targets[target]["vertex"] = column
     except ToolMissing as err:
         raise compiler.UserError(str(err)) from None
     for target, reason in refused.items():  # its own column says so; the other targets were checked
