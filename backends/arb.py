@@ -203,8 +203,12 @@ def _mask(comps) -> str:
 
 
 class StageWriter:
-    def __init__(self, program: Program, stage: Stage, varying_order: list[str]):
+    def __init__(self, program: Program, stage: Stage, varying_order: list[str],
+                 instruction_limit: int | None = None):
         self.program, self.stage = program, stage
+        # selection already gives a lower bound on the instruction count (allocation only adds
+        # gathers): past the limit, refuse before allocating registers for a program that cannot run
+        self.instruction_limit = instruction_limit
         self.kind = stage.kind
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
         self.varying_order = varying_order
@@ -297,7 +301,11 @@ class StageWriter:
 
     def _allocated(self, order) -> tuple:
         """The selected instructions in `order`, allocated; with their texture indirections."""
-        alloc = allocate(order(Selector(self.stage, self.textures, self.output_bindings).finish()))
+        selected = Selector(self.stage, self.textures, self.output_bindings).finish()
+        if self.instruction_limit is not None and len(selected) > self.instruction_limit:
+            raise too_many(self.kind, f"{self.program.name} ({self.program.scene})", "instructions",
+                           len(selected), self.instruction_limit, at_least=True)
+        alloc = allocate(order(selected))
         return alloc, texture_indirections(alloc.instrs, alloc.where)
 
     def write(self) -> tuple[str, Counts, dict]:
@@ -352,13 +360,16 @@ class StageWriter:
             inputs.append({"name": node.attr[1], "arb_name": arb_name(node.attr[1]), "type": node.type.name,
                            "binding": self.attribs[node.attr[1]]})
         uniforms = []
+        holders: dict[str, list[tuple[int, int]]] = {}  # uniform name -> (local, component) of its terms
+        for i, local in enumerate(self.locals.locals):
+            for c, t in enumerate(local.terms):
+                m = _LOCAL_TERM.fullmatch(t) if t is not None else None
+                if m is not None:
+                    holders.setdefault(m.group(2), []).append((i, c))
         for node in self.stage.inputs_of("uniform"):
             name = node.attr[1]
-            places = []
-            for i, local in enumerate(self.locals.locals):
-                for c, t in enumerate(local.terms):
-                    if t is not None and re.fullmatch(rf"-?{re.escape(name)}(\.[xyzw]|\[\d\]\[\d\])?", t):
-                        places.append(f"program.local[{i}].{XYZW[c]}" if node.type.is_scalar else f"program.local[{i}]")
+            places = [f"program.local[{i}].{XYZW[c]}" if node.type.is_scalar else f"program.local[{i}]"
+                      for i, c in holders.get(name, [])]
             entry = {"name": name, "type": node.type.name, "binding": list(dict.fromkeys(places))}
             if node.type.is_matrix:
                 entry["layout"] = "rows: program.local[i + r] holds row r, so DP4 with it computes M * v"
@@ -404,9 +415,14 @@ def check_limits(kind: str, counts: Counts, limits: Mapping[str, int], source: s
                                                                                  "attributes")}}
     for key, limit in limits.items():
         if key in have and have[key] > limit:
-            raise BackendError(f"arb {kind} program of {source}: {have[key]} {key} exceed the {limit} "
-                               f"allowed by {'ARB' + ('fp' if kind == 'fragment' else 'vp') + '1.0'} "
-                               f"({have[key] - limit} too many)")
+            raise too_many(kind, source, key, have[key], limit)
+
+
+def too_many(kind: str, source: str, key: str, have: int, limit: int, at_least: bool = False) -> BackendError:
+    """The one-line refusal of a program past one of its limits."""
+    return BackendError(f"arb {kind} program of {source}: {'at least ' if at_least else ''}{have} {key} exceed "
+                        f"the {limit} allowed by {'ARB' + ('fp' if kind == 'fragment' else 'vp') + '1.0'} "
+                        f"({have - limit} too many)")
 
 
 _LOCAL_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
@@ -478,15 +494,25 @@ class ArbBackend:
     def lower(self, program: Program) -> Program:
         return lower_program(program)
 
-    @names_of_program
     def emit(self, program: Program) -> Emitted:
+        return self._emit(program, limits=True)
+
+    def emit_unlimited(self, program: Program) -> Emitted:
+        """emit without checking any limit: for measuring how the writer grows past them."""
+        return self._emit(program, limits=False)
+
+    @names_of_program
+    def _emit(self, program: Program, limits: bool) -> Emitted:
         lowered = lower_program(program)
         order = [n.attr[1] for n in lowered.fragment.inputs_of("varying")]
         order += [o.name for o in lowered.vertex.outputs if o.role == "varying" and o.name not in order]
         stages, files = {}, {}
         for stage, suffix in ((lowered.vertex, ".vp"), (lowered.fragment, ".fp")):
-            text, counts, bindings = StageWriter(program, stage, order).write()
-            check_limits(stage.kind, counts, self._limits(stage.kind), f"{program.name} ({program.scene})")
+            limit = self._limits(stage.kind) if limits else None
+            writer = StageWriter(program, stage, order, limit.get("instructions") if limit else None)
+            text, counts, bindings = writer.write()
+            if limit is not None:
+                check_limits(stage.kind, counts, limit, f"{program.name} ({program.scene})")
             stages[stage.kind] = StageCode(suffix, text, counts, bindings)
             files[suffix] = text
         return Emitted("arb", stages, files)

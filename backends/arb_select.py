@@ -106,11 +106,44 @@ class Selector:
         return self.uses.get(id(node), 0) == 1 and id(node) not in self.memo
 
     def value(self, node: Node) -> tuple[Ref, ...]:
+        """The scalars of a node's value, selecting what it needs first. Depth first over
+        `operands` with an explicit stack, in the order _value asks for them, so instructions
+        come out in the same order as a recursive walk would give them, at any effect size."""
         hit = self.memo.get(id(node))
-        if hit is None:
-            hit = self._value(node)
-            self.memo[id(node)] = hit
-        return hit
+        if hit is not None:
+            return hit
+        stack: list[tuple[Node, bool]] = [(node, False)]
+        while stack:
+            current, ready = stack.pop()
+            if id(current) in self.memo:
+                continue
+            if ready:
+                self.memo[id(current)] = self._value(current)
+                continue
+            stack.append((current, True))
+            stack.extend((n, False) for n in reversed(self.operands(current)) if id(n) not in self.memo)
+        return self.memo[id(node)]
+
+    def operands(self, node: Node) -> list[Node]:
+        """The nodes whose values _value(node) asks for, in the order it asks: a product fused
+        into a MAD gives its factors, a select its comparison's operand, a sample its coordinate."""
+        op, args = node.op, node.args
+        if op in ("input", "const"):
+            return []
+        if op in ("add", "sub"):
+            fused = self._mad_parts(node)
+            if fused is not None:
+                return list(fused[0].args) + [fused[1]]
+        if op == "step":
+            return [args[1], args[0]]
+        if op == "select":
+            cond = args[0]
+            return [cond.args[0], args[1], args[2]] if cond.op == "lt" else []
+        if op == "matmul":
+            return [args[1]]
+        if op in ("sample", "sample_bias"):
+            return list(args[1:])
+        return list(args)
 
     # ---- selection
     def _value(self, node: Node) -> tuple[Ref, ...]:
@@ -181,7 +214,9 @@ class Selector:
 
     def _saturate(self, node: Node) -> tuple[Ref, ...]:
         (x,) = node.args
-        fresh = id(x) not in self.memo
+        # x used once is selected for this saturate alone (value() selects it just before), so
+        # its instructions are this saturate's to mark
+        fresh = self.uses.get(id(x), 0) == 1
         refs = self.value(x)
         made = self.producers.get(id(x), [])
         if (fresh and self.uses.get(id(x), 0) == 1 and made and not any(i.is_texture for i in made)
@@ -194,23 +229,34 @@ class Selector:
         self.producers[id(node)][-1].sat = True
         return out
 
-    def _mad(self, node: Node) -> tuple[Ref, ...] | None:
+    def _mad_parts(self, node: Node) -> tuple[Node, Node, bool, bool] | None:
+        """(product, addend, negate the product, negate the addend) when add/sub `node` fuses
+        into one MAD: the product is used once and not selected yet."""
         a, b = node.args
-        width = node.type.size
         if node.op == "add":
             for p, c in ((a, b), (b, a)):
                 if p.op == "mul" and self._single(p):
-                    x, y = (self._wide(self.value(v), width) for v in p.args)
-                    return self._emit(node, "MAD", VECTOR, [x, y, self._wide(self.value(c), width)])
+                    return p, c, False, False
         else:
             if a.op == "mul" and self._single(a):
-                x, y = (self._wide(self.value(v), width) for v in a.args)
-                c = [r.negated() for r in self._wide(self.value(b), width)]
-                return self._emit(node, "MAD", VECTOR, [x, y, c])
+                return a, b, False, True
             if b.op == "mul" and self._single(b):
-                x, y = (self._wide(self.value(v), width) for v in b.args)
-                return self._emit(node, "MAD", VECTOR, [[r.negated() for r in x], y, self._wide(self.value(a), width)])
+                return b, a, True, False
         return None
+
+    def _mad(self, node: Node) -> tuple[Ref, ...] | None:
+        parts = self._mad_parts(node)
+        if parts is None:
+            return None
+        product, addend, negate_product, negate_addend = parts
+        width = node.type.size
+        x, y = (self._wide(self.value(v), width) for v in product.args)
+        if negate_product:
+            x = [r.negated() for r in x]
+        c = self._wide(self.value(addend), width)
+        if negate_addend:
+            c = [r.negated() for r in c]
+        return self._emit(node, "MAD", VECTOR, [x, y, c])
 
     def _dot(self, node: Node, a: list[Ref], b: list[Ref]) -> tuple[Ref, ...]:
         if len(a) == 4:
@@ -331,7 +377,8 @@ def schedule(instrs: list[Instr]) -> list[Instr]:
     """Texture fetches that read no temporary go first: one texture indirection, and their
     registers are never ones an ALU instruction wrote in the same phase."""
     first = [i for i in instrs if i.is_texture and not any(r is not None and r.kind == "t" for s in i.srcs for r in s)]
-    return first + [i for i in instrs if i not in first]
+    moved = {id(i) for i in first}
+    return first + [i for i in instrs if id(i) not in moved]
 
 
 def schedule_by_texture_level(instrs: list[Instr]) -> list[Instr]:

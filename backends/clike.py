@@ -31,6 +31,7 @@ FREE_OPS = frozenset({"input", "const", "swizzle", "construct"})
 MANGLE_PREFIX = "so_"  # the DSL forbids user names with this prefix, so mangled names never collide
 PRIMARY = 10  # precedence of names, calls, constructors and parenthesized text
 UNARY = 6
+MAX_INLINE_DEPTH = 24  # deepest inline nesting of one statement (see temporaries)
 _CALL = re.compile(r"^[A-Za-z_][A-Za-z0-9_<>]*\(.*\)$|^\(.*\)$", re.S)
 
 
@@ -150,7 +151,17 @@ def temporaries(stage: Stage) -> list[Node]:
         if node.op in ("swizzle", "construct") and textual[id(node)] > 1:
             for arg in node.args:
                 textual[id(arg)] += textual[id(node)] - 1
-    return [n for n in order if n.op not in FREE_OPS and (textual[id(n)] > 1 or name_of(n) is not None)]
+    chosen = {id(n) for n in order if n.op not in FREE_OPS and (textual[id(n)] > 1 or name_of(n) is not None)}
+    # a value written inline inside MAX_INLINE_DEPTH others gets a temporary too, so no statement
+    # nests deeper than that: the writer's recursion and every statement's length stay bounded
+    # whatever the effect's size, and no compiler meets an expression nested thousands deep
+    depth: dict[int, int] = {}
+    for node in order:
+        d = 1 + max((depth[id(a)] for a in node.args if id(a) not in chosen), default=0)
+        if d > MAX_INLINE_DEPTH and node.op not in FREE_OPS:
+            chosen.add(id(node))
+        depth[id(node)] = d
+    return [n for n in order if id(n) in chosen]
 
 
 def temporary_base(node: Node, index: int) -> str:

@@ -36,6 +36,23 @@ def _attr_key(op: str, attr: Any) -> Any:
 _LOCATIONS: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_locations", default=None)
 
 
+# type rules are pure functions of (op, operand types, attribute): remembered, since tracing, every
+# pass and validation ask them again for every node they build or check
+_INFERRED: dict = {}
+
+
+def infer(op: str, types: tuple[Type, ...], attr: Any = None) -> Type:
+    """dsl.ops.infer, remembered; a type mistake is raised every time it is asked."""
+    key = (op, types, _attr_key(op, attr))
+    try:
+        return _INFERRED[key]
+    except KeyError:
+        result = _INFERRED[key] = ops_.infer(op, types, attr)
+        return result
+    except TypeError:  # an attribute that cannot be a key
+        return ops_.infer(op, types, attr)
+
+
 class Node:
     """One value of the IR. Build with `Node.make`; never mutate."""
 
@@ -59,7 +76,7 @@ class Node:
              loc: str | None = None) -> "Node":
         args = tuple(args)
         if type is None:
-            type = ops_.infer(op, tuple(a.type for a in args), attr)
+            type = infer(op, tuple(a.type for a in args), attr)
         key = (op, args, type, _attr_key(op, attr))
         node = _INTERNED.get(key)
         if node is not None:
@@ -330,7 +347,7 @@ def validate_stage(stage: Stage) -> None:
             if len(node.attr) != node.type.size:
                 raise IRError(f"constant {node.attr} does not fit {node.type.name}")
             continue
-        expected = ops_.infer(node.op, tuple(a.type for a in node.args), node.attr)
+        expected = infer(node.op, tuple(a.type for a in node.args), node.attr)
         if expected != node.type:
             raise IRError(f"{node.op} is typed {node.type.name}, its operands give {expected.name}")
         if stage.kind == "vertex" and node.op in ops_.DERIVATIVE_OPS:

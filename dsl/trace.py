@@ -27,13 +27,24 @@ class DSLError(Exception):
 def user_location() -> str | None:
     """file:line of the innermost frame outside the dsl package: where the user made a value."""
     frame = sys._getframe(1)
+    cwd = os.getcwd()
     while frame is not None:
-        filename = os.path.abspath(frame.f_code.co_filename)
-        if not filename.startswith(_DSL_DIR + os.sep):
-            shown = os.path.relpath(filename)
-            return f"{filename if shown.startswith('..') else shown}:{frame.f_lineno}"
+        shown = _shown_file(frame.f_code.co_filename, cwd)
+        if shown is not None:
+            return f"{shown}:{frame.f_lineno}"
         frame = frame.f_back
     return None
+
+
+@functools.lru_cache(maxsize=4096)
+def _shown_file(code_filename: str, cwd: str) -> str | None:
+    """How a source file is named in a location (relative to cwd when inside it), None for the
+    dsl package's own files: asked once per file, not once per traced value."""
+    filename = os.path.abspath(code_filename)
+    if filename.startswith(_DSL_DIR + os.sep):
+        return None
+    shown = os.path.relpath(filename)
+    return filename if shown.startswith("..") else shown
 
 
 def fail(message: str) -> DSLError:
