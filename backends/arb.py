@@ -97,6 +97,34 @@ class Locals:
         self.stage = stage
         self.locals: list[Local] = []
         self.homes: dict[str, int] = {}
+        # which locals hold a term, and the packs with a free component: each operand asks for
+        # the first local that fits, and scanning them all made the writer quadratic in uniforms
+        self.holding: dict[str, set[int]] = {}
+        self.open_packs: list[int] = []
+
+    def _add(self, local: Local) -> int:
+        self.locals.append(local)
+        index = len(self.locals) - 1
+        for t in local.terms:
+            if t is not None:
+                self.holding.setdefault(t, set()).add(index)
+        if local.kind == "pack" and None in local.terms:
+            self.open_packs.append(index)
+        return index
+
+    def _fill(self, index: int, term: str) -> None:
+        local = self.locals[index]
+        local.terms[local.terms.index(None)] = term
+        self.holding.setdefault(term, set()).add(index)
+        if local.kind == "pack" and None not in local.terms:
+            self.open_packs.remove(index)
+
+    def _first_holding(self, wanted: list[str]) -> int | None:
+        sets = [self.holding.get(t) for t in wanted]
+        if not sets or any(h is None for h in sets):
+            return None
+        common = set.intersection(*sets)
+        return min(common) if common else None
 
     def _home(self, node) -> int:
         name = node.attr[1]
@@ -108,10 +136,10 @@ class Locals:
             rows = t.shape[0]
             for r in range(rows):
                 terms = [f"{name}[{r}][{c}]" for c in range(rows)] + [None] * (4 - rows)
-                self.locals.append(Local("matrix", f"{arb_name(name)}[{r}]", terms, name))
+                self._add(Local("matrix", f"{arb_name(name)}[{r}]", terms, name))
         else:
             terms = [f"{name}.{XYZW[k]}" for k in range(t.size)] + [None] * (4 - t.size)
-            self.locals.append(Local("vector", arb_name(name), terms, name))
+            self._add(Local("vector", arb_name(name), terms, name))
         self.homes[name] = first
         return first
 
@@ -121,9 +149,9 @@ class Locals:
         flip = bool(uniform) and all(r.neg for r in uniform)
         terms = [_term(r, flip) for r in refs]
         wanted = list(dict.fromkeys(terms))
-        for i, local in enumerate(self.locals):
-            if all(t in local.terms for t in wanted):
-                return i, [local.terms.index(t) for t in terms], flip
+        i = self._first_holding(wanted)
+        if i is not None:
+            return i, [self.locals[i].terms.index(t) for t in terms], flip
         owners = {r.key[0].attr[1] for r in uniform}
         nodes = {r.key[0].attr[1]: r.key[0] for r in uniform}
         consts = [t for t, r in zip(terms, refs) if r.kind == "c"]
@@ -138,14 +166,15 @@ class Locals:
                     if all(t in local.terms for t in wanted if t not in consts) and \
                             local.terms.count(None) >= len(missing):
                         for t in missing:
-                            local.terms[local.terms.index(None)] = t
+                            self._fill(i, t)
                         return i, [local.terms.index(t) for t in terms], flip
         if all(r.key[0].type.is_scalar for r in uniform):
-            for i, local in enumerate(self.locals):
+            for i in list(self.open_packs):  # in index order: packs are opened in order
+                local = self.locals[i]
                 missing = [t for t in wanted if t not in local.terms]
-                if local.kind == "pack" and local.terms.count(None) >= len(missing):
+                if local.terms.count(None) >= len(missing):
                     for t in missing:
-                        local.terms[local.terms.index(None)] = t
+                        self._fill(i, t)
                     return i, [local.terms.index(t) for t in terms], flip
             kind = "pack"
         else:
@@ -155,7 +184,7 @@ class Locals:
         index = len(self.locals)
         single = owners.pop() if len(owners) == 1 and kind == "pack" and len(wanted) == 1 else None
         name = arb_name(single) if single and single not in self.homes else f"so_local{index}"
-        self.locals.append(Local(kind, name, wanted + [None] * (4 - len(wanted))))
+        self._add(Local(kind, name, wanted + [None] * (4 - len(wanted))))
         return index, [wanted.index(t) for t in terms], flip
 
 

@@ -23,6 +23,7 @@ use counts of the stage as it was before the pass.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import replace
 from typing import Callable
 
@@ -199,30 +200,77 @@ VERTEX_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select, vertex
 
 # ----- cost rules ------------------------------------------------------------------------------
 
+# both are pure functions of a node, asked by rules at many nodes of one chain: remembered per
+# node (weakly, as nodes are interned weakly) and computed with an explicit stack, so a long chain
+# costs linear time and no recursion
+_UNIFORM_ONLY: "weakref.WeakKeyDictionary[Node, bool]" = weakref.WeakKeyDictionary()
+_EXTENDABLE: "weakref.WeakKeyDictionary[Node, dict[float, bool]]" = weakref.WeakKeyDictionary()
+
+
 def is_uniform_only(node: Node) -> bool:
     """Built from uniforms and constants alone."""
-    if node.is_const:
-        return True
-    if node.is_input:
-        return node.attr[0] == "uniform"
-    return all(is_uniform_only(a) for a in node.args)
+    known = _UNIFORM_ONLY
+    stack = [node]
+    while stack:
+        top = stack[-1]
+        if top in known:
+            stack.pop()
+            continue
+        if top.is_const or top.is_input:
+            known[top] = top.is_const or top.attr[0] == "uniform"
+            stack.pop()
+            continue
+        missing = [a for a in top.args if a not in known]
+        if missing:
+            stack.extend(missing)
+            continue
+        known[top] = all(known[a] for a in top.args)
+        stack.pop()
+    return known[node]
+
+
+def _extendable_needs(e: Node, c: float) -> list[tuple[Node, float]]:
+    """What _extendable(e, c) is made of."""
+    if e.op == "add":
+        a, b = e.args
+        return [(a, c), (b, 0.0), (a, 0.0), (b, c)] if a.type == e.type and b.type == e.type else []
+    if e.op == "mul" and c == 0.0:
+        a, s = e.args
+        if s.type.is_scalar and a.type == e.type:
+            return [(a, 0.0)]
+        if a.type.is_scalar and s.type == e.type:
+            return [(s, 0.0)]
+    return []
 
 
 def _extendable(e: Node, c: float) -> bool:
     """vec(e, c) can be pushed into e's uniforms: e is affine in uniform vectors."""
-    if e.is_input and e.attr[0] == "uniform" and e.type.is_vector:
-        return True
-    if e.op == "add":
-        a, b = e.args
-        return (a.type == e.type and b.type == e.type
-                and (_extendable(a, c) and _extendable(b, 0.0) or _extendable(a, 0.0) and _extendable(b, c)))
-    if e.op == "mul" and c == 0.0:
-        a, s = e.args
-        if s.type.is_scalar and a.type == e.type:
-            return _extendable(a, 0.0)
-        if a.type.is_scalar and s.type == e.type:
-            return _extendable(s, 0.0)
-    return False
+    def known(n: Node, k: float) -> bool | None:
+        return _EXTENDABLE.get(n, {}).get(k)
+
+    stack = [(e, c)]
+    while stack:
+        node, k = stack[-1]
+        if known(node, k) is not None:
+            stack.pop()
+            continue
+        needs = _extendable_needs(node, k)
+        missing = [(n, j) for n, j in needs if known(n, j) is None]
+        if missing:
+            stack.extend(missing)
+            continue
+        stack.pop()
+        if node.is_input:
+            value = node.attr[0] == "uniform" and node.type.is_vector
+        elif node.op == "add" and needs:
+            ac, b0, a0, bc = (known(n, j) for n, j in needs)
+            value = bool(ac and b0 or a0 and bc)
+        elif node.op == "mul" and needs:
+            value = bool(known(*needs[0]))
+        else:
+            value = False
+        _EXTENDABLE.setdefault(node, {})[k] = value
+    return bool(known(e, c))
 
 
 def _extend(e: Node, c: float) -> Node:

@@ -166,7 +166,12 @@ class Stage:
 
     def nodes(self) -> list[Node]:
         """Every node reachable from the outputs, operands before users, in a stable order."""
-        return topological([o.node for o in self.outputs])
+        # a stage is immutable, and passes and writers ask for its order many times
+        order = self.__dict__.get("_order")
+        if order is None:
+            order = tuple(topological([o.node for o in self.outputs]))
+            object.__setattr__(self, "_order", order)
+        return list(order)
 
     def used_inputs(self) -> list[Node]:
         reachable = {id(n) for n in self.nodes() if n.is_input}
