@@ -150,14 +150,20 @@ def resolve_targets(spec: str) -> list[str]:
     return chosen
 
 
-def emit_targets(program: Program, targets: Iterable[str], validate: bool) -> dict[str, Emitted]:
-    """Emit (and unless told otherwise validate) every target; a refusal is one line naming it."""
+SPIRV_LEFT_OUT = "left out: --no-validate runs no external tool, and the SPIR-V counts need glslangValidator and spirv-opt"
+
+
+def emit_targets(program: Program, targets: Iterable[str], validate: bool,
+                 spirv_counts: bool = True) -> dict[str, Emitted]:
+    """Emit (and unless told otherwise validate) every target; a refusal is one line naming it.
+    spirv_counts=False leaves out the SPIR-V column, the one part of emitting that runs tools."""
     emitted: dict[str, Emitted] = {}
     basename = output_name(program)
     for target in targets:
         backend = backends.get_backend(target)
         try:
-            result = backend.emit(program)
+            result = backend.emit(program) if spirv_counts or target == "arb" else \
+                backend.emit(program, spirv_counts=False)
             if validate:
                 backend.validate(result, basename)
         except (BackendError, ValidationError, ToolMissing) as err:
@@ -172,11 +178,13 @@ def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
             for target, result in emitted.items()}
 
 
-def reflection(program: Program, emitted: Mapping[str, Emitted]) -> dict:
+def reflection(program: Program, emitted: Mapping[str, Emitted], spirv_counts: bool = True) -> dict:
     """NAME.json: per target its files, and per stage where every input and output binds, and its counts;
-    the uniforms the host computes from the user's (preshaders), and what specialization removed."""
+    the uniforms the host computes from the user's (preshaders), and what specialization removed.
+    Without spirv_counts (emit --no-validate) it says why the SPIR-V counts are missing."""
     name = output_name(program)
-    return {
+    left_out = {} if spirv_counts or set(emitted) <= {"arb"} else {"spirv_counts": SPIRV_LEFT_OUT}
+    return {**left_out,
         "effect": program.name,
         "scene": program.scene,
         "notes": list(program.notes),
@@ -196,7 +204,7 @@ def json_text(data) -> str:
     return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
 
 
-def output_files(program: Program, emitted: Mapping[str, Emitted]) -> dict[str, bytes]:
+def output_files(program: Program, emitted: Mapping[str, Emitted], spirv_counts: bool = True) -> dict[str, bytes]:
     """Every file `emit` writes, by file name, as bytes."""
     name = output_name(program)
     files: dict[str, bytes] = {}
@@ -206,7 +214,7 @@ def output_files(program: Program, emitted: Mapping[str, Emitted]) -> dict[str, 
             if filename in files:
                 raise RuntimeError(f"{target} writes {filename}, which another target already wrote")
             files[filename] = text.encode("utf-8")
-    files[name + ".json"] = json_text(reflection(program, emitted)).encode("utf-8")
+    files[name + ".json"] = json_text(reflection(program, emitted, spirv_counts)).encode("utf-8")
     return files
 
 

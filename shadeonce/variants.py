@@ -106,13 +106,14 @@ _UBER: dict[tuple, tuple] = {}  # per process: (effect file, its bytes' hash, ta
 
 def _uber(effect, job: Job):
     key = (os.path.abspath(job.effect_path), hashlib.sha256(Path(job.effect_path).read_bytes()).hexdigest(),
-           job.targets)
+           job.targets, job.validate)
     if key not in _UBER:
         try:
             program = compiler.build_program(effect, savings.UBER_SCENE, job.effect_path)
         except compiler.UserError as err:
             raise compiler.UserError(f"the uber-shader (every feature on) does not build: {err}") from None
-        counts = compiler.counts_table(compiler.emit_targets(program, job.targets, validate=False))
+        counts = compiler.counts_table(compiler.emit_targets(program, job.targets, validate=False,
+                                                             spirv_counts=job.validate))
         _UBER[key] = (program, counts)
     return _UBER[key]
 
@@ -122,8 +123,8 @@ def build_variant(job: Job) -> Built:
     effect = compiler.load_effect(job.effect_path)
     scene = compiler.load_scene_arg(job.scene_path)
     program = compiler.build_program(effect, scene, job.effect_path)
-    emitted = compiler.emit_targets(program, job.targets, job.validate)
-    files = compiler.output_files(program, emitted)
+    emitted = compiler.emit_targets(program, job.targets, job.validate, spirv_counts=job.validate)
+    files = compiler.output_files(program, emitted, spirv_counts=job.validate)
     name = compiler.output_name(program)
     if job.report:
         uber_program, uber_counts = _uber(effect, job)
