@@ -17,6 +17,7 @@ test of tests/test_drivers.py.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
@@ -502,6 +503,7 @@ def compile_hlsl_for_gl(text: str, entry: str, stage: str, texture_count: int,
     return spirv
 
 
+@functools.lru_cache(maxsize=64)  # the same pass-through vertex stage serves every batch of a check
 def compile_glsl_spirv(text: str, filename: str) -> bytes:
     return compile_spirv(text, filename, ["-G"])
 

@@ -89,6 +89,14 @@ def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes):
     return run_wgpu.run_wgsl_fragment(code.text, code.bindings, inputs, n, mipmapped)
 
 
+def _once(notes: dict, key: str, make: Callable):
+    """What `make` builds for one target, made on its first batch and kept in the target's notes:
+    the HLSL is compiled by glslang (and spirv-opt) once per check, not once per batch."""
+    if key not in notes:
+        notes[key] = make()
+    return notes[key]
+
+
 def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     from backends import run_gl, run_wgpu
     from backends.hlsl import BACKEND as HLSL
@@ -100,7 +108,8 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
     if "wgpu_refused" not in notes:
         try:
-            module = run_wgpu.load_module(HLSL.compile(code.text, "fragment", "shader.hlsl"), "shader.hlsl")
+            module = _once(notes, "module", lambda: run_wgpu.load_module(
+                HLSL.compile(code.text, "fragment", "shader.hlsl"), "shader.hlsl"))
             resources = run_wgpu.Resources()
             if members:  # glslang: b<r> at binding 32 + r, t<i> at i, s<i> at 16 + i (backends/hlsl.py)
                 resources.uniforms.append((32 + int(b["uniforms"][0]["register"][1:]), uniform_block_bytes(members)))
@@ -114,7 +123,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
             notes["wgpu_refused"] = str(err)
     notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
                      + ", HLSL through glslang SPIR-V")
-    spirv = run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"]))
+    spirv = _once(notes, "spirv", lambda: run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"])))
     blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
     textures = _textures_of(b, inputs, mipmapped, lambda t: int(t["register"][1:]))
     return run_gl.run_spirv_fragment(spirv, entry, varyings, blocks, textures, inputs, n)
