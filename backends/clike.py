@@ -321,7 +321,8 @@ class ExpressionWriter:
     def body(self) -> StageBody:
         statements: list[str] = []
         temps: list[tuple[str, str]] = []
-        for index, node in enumerate(temporaries(self.stage)):
+        chosen = temporaries(self.stage)
+        for index, node in enumerate(chosen):
             value = strip_parentheses(self.expr(node)[0])
             name = self.names.fresh(temporary_base(node, index))
             statements.append(self.dialect.declare.format(type=self.dialect.type_name(node.type), name=name,
@@ -331,7 +332,7 @@ class ExpressionWriter:
         for out in self.stage.outputs:
             value = strip_parentheses(self.expr(out.node)[0])
             statements.append(f"{self.interface.outputs[out.name]} = {value};")
-        return StageBody(statements, count_ops(self.stage), temps)
+        return StageBody(statements, count_ops(self.stage, len(chosen)), temps)
 
 
 def strip_parentheses(text: str) -> str:
@@ -346,11 +347,13 @@ def strip_parentheses(text: str) -> str:
     return text[1:-1]
 
 
-def count_ops(stage: Stage) -> Counts:
+def count_ops(stage: Stage, temporary_count: int | None = None) -> Counts:
     """ALU and texture ops of the emitted code: each costly node is written exactly once."""
     nodes = [n for n in stage.nodes() if n.op not in FREE_OPS]
     tex = sum(1 for n in nodes if n.op in TEXTURE_OPS)
-    return Counts(alu=len(nodes) - tex, tex=tex, temporaries=len(temporaries(stage)))
+    if temporary_count is None:
+        temporary_count = len(temporaries(stage))
+    return Counts(alu=len(nodes) - tex, tex=tex, temporaries=temporary_count)
 
 
 def write_body(dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str) -> StageBody:

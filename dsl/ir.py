@@ -207,35 +207,45 @@ class Program:
 
 
 def topological(roots: Iterable[Node]) -> list[Node]:
-    """Post-order over `roots` (operands left to right): deterministic for a given graph."""
+    """Post-order over `roots` (operands left to right): deterministic for a given graph.
+
+    An explicit stack, so any depth: a node is pushed once to open it (its unfinished operands
+    go on top, the leftmost uppermost) and once more to finish it; an operand reached again
+    before it is finished is finished where the left-to-right walk first completes it."""
     order: list[Node] = []
-    seen: set[int] = set()
+    done: set[Node] = set()  # nodes hash by identity
     for root in roots:
-        stack: list[tuple[Node, int]] = [(root, 0)]
+        if root in done:
+            continue
+        stack: list[tuple[Node, bool]] = [(root, False)]
         while stack:
-            node, i = stack.pop()
-            if i == 0 and id(node) in seen:
+            node, opened = stack.pop()
+            if node in done:
                 continue
-            if i < len(node.args):
-                stack.append((node, i + 1))
-                child = node.args[i]
-                if id(child) not in seen:
-                    stack.append((child, 0))
-            else:
-                seen.add(id(node))
+            if opened:
+                done.add(node)
                 order.append(node)
+                continue
+            stack.append((node, True))
+            args = node.args
+            if args:
+                stack.extend((a, False) for a in reversed(args) if a not in done)
     return order
 
 
 def use_counts(stage: Stage) -> dict[int, int]:
     """How many times each node (by id) is an operand or an output: the one basis for naming temporaries."""
-    counts: dict[int, int] = {}
-    for node in stage.nodes():
-        for a in node.args:
-            counts[id(a)] = counts.get(id(a), 0) + 1
-    for out in stage.outputs:
-        counts[id(out.node)] = counts.get(id(out.node), 0) + 1
-    return counts
+    counts = stage.__dict__.get("_use_counts")  # a stage is immutable: counted once
+    if counts is None:
+        counts = {}
+        for node in stage.nodes():
+            for a in node.args:
+                key = id(a)
+                counts[key] = counts.get(key, 0) + 1
+        for out in stage.outputs:
+            counts[id(out.node)] = counts.get(id(out.node), 0) + 1
+        object.__setattr__(stage, "_use_counts", counts)
+    return dict(counts)
 
 
 # ----- text form ----------------------------------------------------------------------------

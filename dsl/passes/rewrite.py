@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Callable, Iterable, Mapping
 
-from ..ir import Node, Program, Stage, topological
+from ..ir import Node, Program, Stage
 from ..trace import give_name, in_trace_of, name_of
 
 Rule = Callable[[Node], "Node | None"]
@@ -21,14 +21,26 @@ class Rewriter:
     def __init__(self, rules: Rules):
         self.rules = {op: tuple(rs) for op, rs in rules.items()}
         self.memo: dict[int, tuple[Node, Node]] = {}
+        self._for_op: dict[str, tuple[Rule, ...]] = {}  # an op's rules, then the "*" rules
+
+    def _rules_of(self, op: str) -> tuple[Rule, ...]:
+        rules = self._for_op.get(op)
+        if rules is None:
+            rules = self._for_op[op] = self.rules.get(op, ()) + self.rules.get("*", ())
+        return rules
 
     def __call__(self, node: Node) -> Node:
-        hit = self.memo.get(id(node))
+        memo = self.memo
+        hit = memo.get(id(node))
         if hit is not None and hit[0] is node:
             return hit[1]
-        result = node.with_args(tuple(self(a) for a in node.args))
+        args = []
+        for a in node.args:  # operands are mostly rewritten already (bottom-up): look them up here
+            done = memo.get(id(a))
+            args.append(done[1] if done is not None and done[0] is a else self(a))
+        result = node.with_args(tuple(args))
         for _ in range(_MAX_STEPS):
-            for rule in self.rules.get(result.op, ()) + self.rules.get("*", ()):
+            for rule in self._rules_of(result.op):
                 new = rule(result)
                 if new is not None and new is not result:
                     if new.type != result.type:
@@ -47,7 +59,7 @@ class Rewriter:
         return result
 
     def stage(self, stage: Stage) -> Stage:
-        for node in topological(o.node for o in stage.outputs):  # bottom-up keeps recursion shallow
+        for node in stage.nodes():  # bottom-up keeps recursion shallow
             self(node)
         return stage.with_nodes(self(o.node) for o in stage.outputs)
 
