@@ -1,8 +1,10 @@
 """Benchmark: the NumPy interpreter on the flagship fragment stage against hand-written NumPy.
 
-Both run the same formula (DESIGN.md's fragment stage, default scene) on the same 1,000,000
-fragments in fp32, in this process, and the script prints fragments per second for each, the
-ratio, and the largest difference between their colours (so a fast but wrong run shows).
+All run the same formula (DESIGN.md's fragment stage, default scene) on the same 1,000,000
+fragments (and 10,000, where per-call costs show) in fp32, in this process: a naive NumPy
+version with (N, 3) arrays, and a tuned structure-of-arrays one (flat per-component arrays,
+in-place operations, texture planes built once). The script prints fragments per second for
+each, the ratios, and the largest difference between the colours (so a fast but wrong run shows).
 
     .venv/bin/python benchmarks/interp.py [--fragments N] [--repeat R]
 """
@@ -89,6 +91,119 @@ def hand_written(inputs: dict[str, np.ndarray]) -> np.ndarray:
     return np.concatenate([lit, albedo[:, 3:]], axis=1)
 
 
+class Planes:
+    """A texture as four flat fp32 channel planes with a one-texel border copied from the
+    opposite edges (repeat wrapping without a modulo per sample): built once, as a program that
+    samples a texture many times would keep it."""
+
+    def __init__(self, texture: np.ndarray):
+        h, w, _ = texture.shape
+        padded = np.concatenate([texture[-1:], texture, texture[:1]], axis=0)
+        padded = np.concatenate([padded[:, -1:], padded, padded[:, :1]], axis=1)
+        self.h, self.w = h, w
+        self.channels = [np.ascontiguousarray(padded[:, :, c], dtype=np.float32).reshape(-1) for c in range(4)]
+
+    def footprint(self, u: np.ndarray, v: np.ndarray):
+        """Index of the top-left texel of each bilinear footprint and the weights along u and v."""
+        x = u.astype(np.float64)
+        x -= np.floor(x)
+        x *= self.w
+        x -= 0.5
+        y = v.astype(np.float64)
+        y -= np.floor(y)
+        y *= self.h
+        y -= 0.5
+        x0 = np.floor(x)
+        y0 = np.floor(y)
+        x -= x0
+        y -= y0
+        y0 *= self.w + 2
+        y0 += x0
+        index = y0.astype(np.intp)
+        index += self.w + 3
+        return index, x.astype(np.float32), y.astype(np.float32)
+
+    def sample(self, footprint, channels: int) -> list[np.ndarray]:
+        index, fx, fy = footprint
+        right, below, below_right = index + 1, index + (self.w + 2), index + (self.w + 3)
+        out = []
+        for plane in self.channels[:channels]:
+            top, top_right = plane.take(index), plane.take(right)
+            bottom, bottom_right = plane.take(below), plane.take(below_right)
+            top_right -= top
+            top_right *= fx
+            top += top_right
+            bottom_right -= bottom
+            bottom_right *= fx
+            bottom += bottom_right
+            bottom -= top
+            bottom *= fy
+            top += bottom
+            out.append(top)
+        return out
+
+
+def tuned_soa(inputs: dict[str, np.ndarray], normal_planes: Planes, albedo_planes: Planes) -> np.ndarray:
+    """The optimized fragment stage (what `shadeonce emit` writes for the default scene) by hand,
+    tuned: structure of arrays (one flat fp32 array per component), operations in place so few
+    buffers are ever allocated, the two textures sharing one footprint, planes built beforehand."""
+    f32 = np.float32
+    uv = inputs["uv"]
+    u, v = np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1])
+    foot = normal_planes.footprint(u, v)
+    nx, ny, nz = normal_planes.sample(foot, 3)
+    ar, ag, ab, aa = albedo_planes.sample(foot, 4) if albedo_planes.w == normal_planes.w and \
+        albedo_planes.h == normal_planes.h else albedo_planes.sample(albedo_planes.footprint(u, v), 4)
+    for c in (nx, ny, nz):
+        c *= f32(2)
+        c -= f32(1)
+    vx, vy, vz = (np.ascontiguousarray(inputs["view_ts"][:, k]) for k in range(3))
+    lx, ly, lz = (np.ascontiguousarray(inputs["light_ts"][:, k]) for k in range(3))
+    eps = f32(6.103515625e-05)
+
+    def rsqrt_length(x, y, z):
+        r = x * x
+        r += y * y
+        r += z * z
+        np.maximum(r, eps, out=r)
+        np.sqrt(r, out=r)
+        np.reciprocal(r, out=r)
+        return r
+
+    rv = rsqrt_length(vx, vy, vz)
+    vx *= rv
+    vy *= rv
+    vz *= rv
+    rl = rsqrt_length(lx, ly, lz)
+    lx *= rl
+    ly *= rl
+    lz *= rl
+    scale = np.abs(vz)  # 1 - |view.z|, times strength
+    np.subtract(f32(1), scale, out=scale)
+    scale *= f32(inputs["strength"])
+    vl = vx * lx
+    vl += vy * ly
+    vl += vz * lz
+    scale *= vl
+    nx += scale * lx
+    ny += scale * ly
+    rn = rsqrt_length(nx, ny, nz)
+    diffuse = nx * lx
+    diffuse += ny * ly
+    diffuse += nz * lz
+    diffuse *= rn
+    np.clip(diffuse, f32(0), f32(1), out=diffuse)
+    ambient, light_color = inputs["ambient"].astype(f32), inputs["light_color"].astype(f32)
+    color = np.empty((len(u), 4), dtype=f32)
+    for k, channel in enumerate((ar, ag, ab)):
+        lit = diffuse * light_color[k]
+        lit += ambient[k]
+        lit *= channel
+        color[:, k] = lit
+    color[:, 3] = aa
+    return color
+
+
 def best_of(repeat: int, run) -> tuple[float, object]:
     best, result = float("inf"), None
     for _ in range(repeat):
@@ -101,25 +216,34 @@ def best_of(repeat: int, run) -> tuple[float, object]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fragments", type=int, default=1_000_000)
-    parser.add_argument("--repeat", type=int, default=5, help="runs of each; the fastest counts")
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each; the fastest counts (x20 below 1e5)")
+    parser.add_argument("--also", type=int, nargs="*", default=[10_000], metavar="N",
+                        help="further fragment counts to measure (default: 10000, where fixed costs show)")
     args = parser.parse_args()
 
     effect = runpy.run_path(str(FLAGSHIP))["effect"]
     stage = build(effect, dsl.DEFAULT_SCENE).fragment
     inputs = make_inputs(args.fragments)
 
-    evaluate(stage, inputs, "fp32")  # warm: plans, mip chains and caches are built once
-    hand_written(inputs)
-    t_interp, ours = best_of(args.repeat, lambda: evaluate(stage, inputs, "fp32")["color"])
-    t_hand, theirs = best_of(args.repeat, lambda: hand_written(inputs))
-    diff = float(np.max(np.abs(ours.astype(np.float64) - theirs)))
-
-    n = args.fragments
-    print(f"flagship fragment stage, {n:,} fragments, fp32, best of {args.repeat}")
-    print(f"  dsl.interp.evaluate     {n / t_interp / 1e6:8.2f} M fragments/s   ({t_interp * 1e3:7.1f} ms)")
-    print(f"  hand-written NumPy      {n / t_hand / 1e6:8.2f} M fragments/s   ({t_hand * 1e3:7.1f} ms)")
-    print(f"  ratio interp / hand     {t_hand / t_interp:8.2f}x   (target >= 1.0, aim 2.0)")
-    print(f"  max |color difference|  {diff:.2e}")
+    planes = Planes(inputs["normal_map"]), Planes(inputs["albedo_map"])
+    for n in sorted({args.fragments, *args.also}):
+        part = {k: (a[:n] if np.ndim(a) == 2 else a) for k, a in inputs.items()}
+        repeat = args.repeat if n >= 100_000 else args.repeat * 20
+        evaluate(stage, part, "fp32")  # warm: plans, mip chains and caches are built once
+        hand_written(part)
+        tuned_soa(part, *planes)
+        t_interp, ours = best_of(repeat, lambda: evaluate(stage, part, "fp32")["color"])
+        t_hand, theirs = best_of(repeat, lambda: hand_written(part))
+        t_tuned, tuned = best_of(repeat, lambda: tuned_soa(part, *planes))
+        diff = float(np.max(np.abs(ours.astype(np.float64) - theirs)))
+        diff_tuned = float(np.max(np.abs(ours.astype(np.float64) - tuned)))
+        print(f"flagship fragment stage, {n:,} fragments, fp32, best of {repeat}")
+        print(f"  dsl.interp.evaluate     {n / t_interp / 1e6:8.2f} M fragments/s   ({t_interp * 1e3:8.2f} ms)")
+        print(f"  hand-written NumPy      {n / t_hand / 1e6:8.2f} M fragments/s   ({t_hand * 1e3:8.2f} ms)")
+        print(f"  tuned SoA NumPy         {n / t_tuned / 1e6:8.2f} M fragments/s   ({t_tuned * 1e3:8.2f} ms)")
+        print(f"  ratio interp / hand     {t_hand / t_interp:8.2f}x   (target >= 1.0, aim 2.0)")
+        print(f"  ratio interp / tuned    {t_tuned / t_interp:8.2f}x   (target >= 1.0)")
+        print(f"  max |color difference|  {diff:.2e} (hand), {diff_tuned:.2e} (tuned)")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ across 2x2 quads of consecutive samples: sample 4q + (x + 2y) is pixel (x, y) of
 from __future__ import annotations
 
 import weakref
+from collections import OrderedDict
 from typing import Mapping
 
 import numpy as np
@@ -81,15 +82,20 @@ class TextureData:
         np.clip(index, 0, (h + 2) * (w + 2) - w - 4, out=index)
         return index, x, y
 
-    def bilinear_channels(self, level: int, u, v, dtype=np.float64, footprint=None) -> tuple[np.ndarray, ...]:
-        """A bilinear sample of `level` at (u, v): four channel arrays of `dtype`."""
+    def bilinear_channels(self, level: int, u, v, dtype=np.float64, footprint=None,
+                          channels: frozenset[int] | None = None) -> tuple[np.ndarray, ...]:
+        """A bilinear sample of `level` at (u, v): four channel arrays of `dtype` (None in place of
+        a channel not among `channels`, when given)."""
         w = self.levels[level].shape[1]
         index, fx, fy = footprint if footprint is not None else self.footprint(level, u, v)
         fx = fx.astype(dtype, copy=False)
         fy = fy.astype(dtype, copy=False)
         right, below, below_right = index + 1, index + (w + 2), index + (w + 3)
         out = []
-        for plane in self.planes(level, dtype):
+        for c, plane in enumerate(self.planes(level, dtype)):
+            if channels is not None and c not in channels:
+                out.append(None)
+                continue
             top = plane.take(index)
             top_right = plane.take(right)
             bottom = plane.take(below)
@@ -109,6 +115,37 @@ class TextureData:
     def bilinear(self, level: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """A bilinear sample of `level` at (u, v), as an (N, 4) float64 array."""
         return np.stack(self.bilinear_channels(level, u, v), axis=1)
+
+
+# The textures of recent calls, with a copy of the bytes they were built from: evaluating a stage
+# again on the same texture arrays (a check's batches, a benchmark) reuses their mip chains and
+# padded planes. A texture is reused only if the same array object still holds the same bytes,
+# so changing an array in place is seen.
+_TEXTURES: "OrderedDict[tuple, tuple[np.ndarray, np.ndarray, TextureData]]" = OrderedDict()
+_TEXTURES_KEPT = 8
+
+
+def _bits(texels: np.ndarray) -> np.ndarray:
+    """The array's bytes as unsigned integers of its item size: equal bits compare equal, NaN too."""
+    return texels.reshape(-1).view(f"u{texels.itemsize}")
+
+
+def texture_data(name: str, texels, mipmapped: bool) -> TextureData:
+    """TextureData(name, texels, mipmapped), the same object as last time for unchanged texels."""
+    if not isinstance(texels, np.ndarray) or texels.dtype.kind != "f" or texels.itemsize not in (2, 4, 8) \
+            or not texels.flags.c_contiguous:
+        return TextureData(name, texels, mipmapped)
+    key = (id(texels), name, mipmapped)
+    hit = _TEXTURES.get(key)
+    if hit is not None and hit[0] is texels and hit[1].shape == texels.shape and hit[1].dtype == texels.dtype \
+            and np.array_equal(_bits(hit[1]), _bits(texels)):
+        _TEXTURES.move_to_end(key)
+        return hit[2]
+    data = TextureData(name, texels, mipmapped)
+    _TEXTURES[key] = (texels, texels.copy(), data)
+    while len(_TEXTURES) > _TEXTURES_KEPT:
+        _TEXTURES.popitem(last=False)
+    return data
 
 
 def downsample(level: np.ndarray) -> np.ndarray:
@@ -133,6 +170,8 @@ class Context:
         self.dtype = dtype
         self.n = n
         self._footprints: list[tuple] = []  # (u, v, level shape, footprint): shared by textures of one size
+        # the channels the current plain sample's users read (None: all); set by the run loop
+        self.channels: frozenset[int] | None = None
 
     def derivative(self, x, axis: str):
         x = np.asarray(x)
@@ -176,7 +215,7 @@ class Context:
         v = np.broadcast_to(np.asarray(uv[1]), (self.n,))
         sampling = _sampling_dtype(self.dtype)
         if mode == "plain" and len(tex.levels) == 1:
-            rgba = tex.bilinear_channels(0, u, v, sampling, self._footprint(tex, uv))
+            rgba = tex.bilinear_channels(0, u, v, sampling, self._footprint(tex, uv), self.channels)
         else:
             if mode == "lod":
                 lod = np.broadcast_to(np.asarray(level, dtype=np.float64), (self.n,))
@@ -185,7 +224,7 @@ class Context:
                 if mode == "bias":
                     lod = lod + np.asarray(level, dtype=np.float64)
             rgba = trilinear_channels(tex, u, v, lod, sampling)
-        return tuple(c.astype(self.dtype, copy=False) for c in rgba)
+        return tuple(None if c is None else c.astype(self.dtype, copy=False) for c in rgba)
 
 
 def trilinear_channels(tex: TextureData, u, v, lod, dtype=np.float64) -> tuple[np.ndarray, ...]:
@@ -301,7 +340,76 @@ class _Plan:
                 by_step.setdefault(i, []).append(key)
         for i, keys in by_step.items():
             self.frees[i] = tuple(keys)
+        self.reuse = self._buffers_to_reuse(nodes, kept, last_use)
+        # a sample whose every user is a swizzle fetches only the channels they pick (the
+        # flagship reads three of the normal map's four): step index -> those channels
+        users: dict[int, list[Node]] = {}
+        for node in nodes:
+            for a in node.args:
+                users.setdefault(id(a), []).append(node)
+        self.channels: dict[int, frozenset[int]] = {}
+        for i, (key, node, _fn, _attr, _args) in enumerate(self.steps):
+            readers = users.get(key, [])
+            if node.op == "sample" and key not in kept and readers and all(u.op == "swizzle" for u in readers):
+                wanted = frozenset(c for u in readers for c in u.attr)
+                if len(wanted) < 4:
+                    self.channels[i] = wanted
         self._constants: dict[type, dict[int, tuple]] = {}
+
+    def _buffers_to_reuse(self, nodes, kept, last_use) -> dict[int, tuple]:
+        """step index -> per result component, (operand, component) whose array the step may
+        overwrite (ufunc out=), or None. Swizzles and constructors share their operands' arrays,
+        so an array is followed to the op that made it; it is overwritten only when it was made
+        by an op of this plan (never a user's input), nothing reads it after this step, and this
+        step reads it once. Saves allocating and faulting in a fresh array per component."""
+        origin: dict[int, list] = {}  # node key -> per component: (maker key, component) or None
+        ours: set[tuple] = set()  # arrays made by a step here: a ufunc op or a plain sample
+        for node in nodes:
+            key = id(node)
+            if node.is_const:
+                origin[key] = [None] * max(node.type.size, 1)
+            elif node.is_input:
+                origin[key] = [("input", key, c) for c in range(max(node.type.size, 1))]
+            elif node.op == "swizzle":
+                origin[key] = [origin[id(node.args[0])][c] for c in node.attr]
+            elif node.op == "construct":
+                origin[key] = [o for a in node.args for o in origin[id(a)]]
+            else:
+                origin[key] = [(key, c) for c in range(max(node.type.size, 1))]
+                if node.op == "sample" or _ufunc_of(OPS[node.op].numpy) is not None:
+                    ours.update(origin[key])
+        alive: dict[tuple, float] = {}  # array -> the last step any value holding it is read
+        for node in nodes:
+            end = float("inf") if id(node) in kept else last_use.get(id(node), -1)
+            for o in origin[id(node)]:
+                if o is not None:
+                    alive[o] = max(alive.get(o, -1), end)
+        reuse: dict[int, tuple] = {}
+        for i, (key, node, fn, _attr, args) in enumerate(self.steps):
+            if fn is None or _ufunc_of(fn) is None:
+                continue
+            size = max(len(origin[a]) for a in args)
+            reads: dict[tuple, int] = {}
+            for j in range(size):
+                for a in args:
+                    o = origin[a][j] if len(origin[a]) > 1 else origin[a][0]
+                    if o is not None:
+                        reads[o] = reads.get(o, 0) + 1
+            plan = []
+            taken: set[tuple] = set()
+            for j in range(size):
+                choice = None
+                for p, a in enumerate(args):
+                    q = j if len(origin[a]) > 1 else 0
+                    o = origin[a][q]
+                    if o in ours and o not in taken and alive.get(o) == i and reads.get(o) == 1:
+                        choice = (p, q)
+                        taken.add(o)
+                        break
+                plan.append(choice)
+            if any(c is not None for c in plan):
+                reuse[i] = tuple(plan)
+        return reuse
 
     def constants(self, dtype) -> dict[int, tuple]:
         hit = self._constants.get(dtype)
@@ -335,19 +443,46 @@ def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | No
     values: dict[int, tuple] = {}
     for key, node in plan.inputs:
         name = node.attr[1]
-        values[key] = (TextureData(name, inputs[name], name in plan.mipmapped) if node.type.is_texture
+        values[key] = (texture_data(name, inputs[name], name in plan.mipmapped) if node.type.is_texture
                        else _components(name, node, inputs[name], n, dtype))
     constants = plan.constants(dtype)
+    channels = {} if keep_all else plan.channels  # every node's whole value is asked for: fetch all
+    reuse = {} if keep_all else plan.reuse  # ... and kept, so no array may be overwritten
     with np.errstate(all="ignore"):
-        for (key, _node, fn, attr, args), frees in zip(plan.steps, plan.frees):
+        for i, ((key, _node, fn, attr, args), frees) in enumerate(zip(plan.steps, plan.frees)):
             if fn is None:
                 values[key] = constants[key]
+            elif i in reuse:
+                values[key] = _in_place(fn.per_component, [values[a] for a in args], reuse[i], n)
             else:
+                ctx.channels = channels.get(i)
                 values[key] = fn(ctx, attr, *[values[a] for a in args])
             if not keep_all:
                 for dead in frees:
                     del values[dead]
     return values, n, dtype
+
+
+def _ufunc_of(fn) -> np.ufunc | None:
+    """The NumPy ufunc an op row applies per component (dsl.ops.elementwise), if it is one."""
+    f = getattr(fn, "per_component", None)
+    return f if isinstance(f, np.ufunc) else None
+
+
+def _in_place(ufunc, operands: list[tuple], reuse: tuple, n: int) -> tuple:
+    """What dsl.ops.elementwise(ufunc) computes, writing component j into the operand array
+    reuse[j] names where that array has the result's shape and type (so the values are the same)."""
+    size = max(len(a) for a in operands)
+    out = []
+    for j in range(size):
+        parts = [a[j] if len(a) > 1 else a[0] for a in operands]
+        place = reuse[j]
+        buffer = operands[place[0]][place[1]] if place is not None else None
+        if isinstance(buffer, np.ndarray) and buffer.shape == (n,) and buffer.dtype == np.result_type(*parts):
+            out.append(ufunc(*parts, out=buffer))
+        else:
+            out.append(ufunc(*parts))
+    return tuple(out)
 
 
 def _sample_count(stage: Stage, inputs: Mapping[str, object]) -> int:

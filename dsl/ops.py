@@ -166,6 +166,7 @@ def elementwise(fn: Callable) -> Callable:
         size = max(len(a) for a in args)
         return tuple(fn(*(a[i] if len(a) > 1 else a[0] for a in args)) for i in range(size))
 
+    run.per_component = fn  # the interpreter may call it with out= on a buffer nothing reads any more
     return run
 
 

@@ -193,3 +193,60 @@ def test_scaling_slope_of_a_known_power_law():
         sys.path.pop(0)
     assert compile_scaling.slope([(10, 1.0), (100, 10.0), (1000, 100.0)]) == pytest.approx(1.0)
     assert compile_scaling.slope([(10, 1.0), (100, 100.0)]) == pytest.approx(2.0)
+
+
+# ----- the interpreter's reuse of buffers and textures ----------------------------------------------
+
+def _random_inputs(stage, n: int, seed: int) -> dict:
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    inputs = {}
+    for node in stage.inputs:
+        role, name = node.attr
+        t = node.type
+        if t.is_texture:
+            inputs[name] = rng.uniform(size=(8, 8, 4))
+        elif role == "uniform":
+            inputs[name] = rng.uniform(-1.0, 1.0, size=t.shape)
+        else:
+            inputs[name] = rng.uniform(-1.0, 1.0, size=(n, t.size))
+    return inputs
+
+
+@pytest.mark.parametrize("precision", ["fp16", "fp32", "fp64"])
+@pytest.mark.parametrize("which", ["flagship", "assorted", "lights"])
+def test_in_place_evaluation_gives_the_same_bits_as_keeping_every_value(which, precision):
+    """evaluate() overwrites arrays nothing reads again and fetches only the channels swizzles pick;
+    evaluate_node_values() keeps every value (no reuse, every channel): the outputs must be equal bit for bit."""
+    import numpy as np
+
+    from dsl.interp import _plan, evaluate, evaluate_node_values
+    from small_effects import ASSORTED
+
+    effect = {"flagship": compiler.load_effect(str(FLAGSHIP)), "assorted": ASSORTED,
+              "lights": compile_bench.lights_effect(5)}[which]
+    stage = build(effect, Scene(name="any", constants=())).fragment
+    inputs = _random_inputs(stage, 64, seed=3)
+    reused = evaluate(stage, inputs, precision)
+    kept = evaluate_node_values(stage, inputs, precision)
+    assert _plan(stage).reuse or which == "assorted"  # the flagship and the lights do reuse buffers
+    for out in stage.outputs:
+        expected = np.stack([np.broadcast_to(c, (64,)) for c in kept[id(out.node)]], axis=1)
+        assert np.array_equal(reused[out.name].view(np.uint8), expected.astype(reused[out.name].dtype).view(np.uint8))
+    again = evaluate(stage, inputs, precision)  # the inputs were not overwritten
+    assert all(np.array_equal(again[k].view(np.uint8), reused[k].view(np.uint8)) for k in reused)
+
+
+def test_a_texture_changed_in_place_is_sampled_anew():
+    import numpy as np
+
+    from dsl.interp import evaluate
+
+    stage = build(compiler.load_effect(str(FLAGSHIP)), Scene()).fragment
+    inputs = _random_inputs(stage, 16, seed=5)
+    first = evaluate(stage, inputs, "fp64")["color"]
+    assert np.array_equal(evaluate(stage, inputs, "fp64")["color"], first)
+    inputs["albedo_map"] *= 0.5  # the same array object, other texels
+    second = evaluate(stage, inputs, "fp64")["color"]
+    assert np.allclose(second[:, 3], first[:, 3] * 0.5)
