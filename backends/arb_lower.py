@@ -273,18 +273,43 @@ def _extendable(e: Node, c: float) -> bool:
     return bool(known(e, c))
 
 
-def _extend(e: Node, c: float) -> Node:
+def _extend_parts(e: Node, c: float) -> list[tuple[Node, float]]:
+    """The (operand, constant) pairs _extend(e, c) is built from."""
     if e.is_input:
-        return _make("construct", e, _f(c), loc=e.loc)
+        return []
     if e.op == "add":
         a, b = e.args
-        if _extendable(a, c) and _extendable(b, 0.0):
-            return _make("add", _extend(a, c), _extend(b, 0.0), loc=e.loc)
-        return _make("add", _extend(a, 0.0), _extend(b, c), loc=e.loc)
+        return [(a, c), (b, 0.0)] if _extendable(a, c) and _extendable(b, 0.0) else [(a, 0.0), (b, c)]
     a, s = e.args
-    if s.type.is_scalar:
-        return _make("mul", _extend(a, 0.0), s, loc=e.loc)
-    return _make("mul", a, _extend(s, 0.0), loc=e.loc)
+    return [(a, 0.0)] if s.type.is_scalar else [(s, 0.0)]
+
+
+def _extend(e: Node, c: float) -> Node:
+    """vec(e, c) for an _extendable e, pushed into its uniforms; operands first, with a stack."""
+    built: dict[tuple[int, float], Node] = {}
+    stack = [(e, c)]
+    while stack:
+        node, k = stack[-1]
+        if (id(node), k) in built:
+            stack.pop()
+            continue
+        parts = _extend_parts(node, k)
+        missing = [(n, j) for n, j in parts if (id(n), j) not in built]
+        if missing:
+            stack.extend(missing)
+            continue
+        stack.pop()
+        if node.is_input:
+            made = _make("construct", node, _f(k), loc=node.loc)
+        elif node.op == "add":
+            made = _make("add", *(built[(id(n), j)] for n, j in parts), loc=node.loc)
+        else:
+            a, s = node.args
+            extended = built[(id(parts[0][0]), 0.0)]
+            made = _make("mul", extended, s, loc=node.loc) if s.type.is_scalar else \
+                _make("mul", a, extended, loc=node.loc)
+        built[(id(node), k)] = made
+    return built[(id(e), c)]
 
 
 def extend_into_uniforms(node: Node) -> Node | None:

@@ -322,15 +322,19 @@ def _program_text(program: Program, with_locations: bool) -> str:
 
 def expression_text(node: Node) -> str:
     """A one-line formula for a small expression, e.g. rcp(cos(mul(threshold_deg, 0.0174...)))."""
-    if node.is_input:
-        return node.attr[1]
-    if node.is_const:
-        values = _attr_text(node)
-        return values[1:-1] if node.type.size == 1 else f"{node.type.name}{values}"
-    if node.op == "swizzle":
-        return expression_text(node.args[0]) + _attr_text(node)
-    inner = ", ".join(expression_text(a) for a in node.args)
-    return f"{node.type.name}({inner})" if node.op == "construct" else f"{node.op}({inner})"
+    text: dict[Node, str] = {}
+    for n in topological([node]):  # operands first: no recursion on the expression's depth
+        if n.is_input:
+            text[n] = n.attr[1]
+        elif n.is_const:
+            values = _attr_text(n)
+            text[n] = values[1:-1] if n.type.size == 1 else f"{n.type.name}{values}"
+        elif n.op == "swizzle":
+            text[n] = text[n.args[0]] + _attr_text(n)
+        else:
+            inner = ", ".join(text[a] for a in n.args)
+            text[n] = f"{n.type.name}({inner})" if n.op == "construct" else f"{n.op}({inner})"
+    return text[node]
 
 
 # ----- validation ---------------------------------------------------------------------------
