@@ -104,42 +104,30 @@ class Planes:
         self.channels = [np.ascontiguousarray(padded[:, :, c], dtype=np.float32).reshape(-1) for c in range(4)]
 
     def footprint(self, u: np.ndarray, v: np.ndarray):
-        """Index of the top-left texel of each bilinear footprint and the weights along u and v."""
-        x = u.astype(np.float64)
-        x -= np.floor(x)
-        x *= self.w
-        x -= 0.5
-        y = v.astype(np.float64)
-        y -= np.floor(y)
-        y *= self.h
-        y -= 0.5
-        x0 = np.floor(x)
-        y0 = np.floor(y)
-        x -= x0
-        y -= y0
-        y0 *= self.w + 2
-        y0 += x0
-        index = y0.astype(np.intp)
-        index += self.w + 3
-        return index, x.astype(np.float32), y.astype(np.float32)
+        """The four texels of each bilinear footprint (flat indices into the padded planes) and
+        their four weights, computed once for every channel and every texture of this size."""
+        col = (u.astype(np.float64) % 1.0) * self.w - 0.5  # repeat, then texel centres at +0.5
+        row = (v.astype(np.float64) % 1.0) * self.h - 0.5
+        left, top = np.floor(col), np.floor(row)
+        wx = (col - left).astype(np.float32)
+        wy = (row - top).astype(np.float32)
+        stride = self.w + 2
+        first = ((top + 1) * stride + (left + 1)).astype(np.intp)  # +1: the border row and column
+        ux, uy = np.float32(1) - wx, np.float32(1) - wy
+        corners = (first, first + 1, first + stride, first + stride + 1)
+        return corners, (ux * uy, wx * uy, ux * wy, wx * wy)
 
     def sample(self, footprint, channels: int) -> list[np.ndarray]:
-        index, fx, fy = footprint
-        right, below, below_right = index + 1, index + (self.w + 2), index + (self.w + 3)
+        corners, weights = footprint
         out = []
         for plane in self.channels[:channels]:
-            top, top_right = plane.take(index), plane.take(right)
-            bottom, bottom_right = plane.take(below), plane.take(below_right)
-            top_right -= top
-            top_right *= fx
-            top += top_right
-            bottom_right -= bottom
-            bottom_right *= fx
-            bottom += bottom_right
-            bottom -= top
-            bottom *= fy
-            top += bottom
-            out.append(top)
+            total = plane.take(corners[0])
+            total *= weights[0]
+            for corner, weight in zip(corners[1:], weights[1:]):
+                texel = plane.take(corner)
+                texel *= weight
+                total += texel
+            out.append(total)
         return out
 
 
