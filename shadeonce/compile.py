@@ -7,6 +7,7 @@ input at fault; anything else that goes wrong is a bug and keeps its traceback.
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import json
 import contextlib
 import os
@@ -153,6 +154,13 @@ def resolve_targets(spec: str) -> list[str]:
 SPIRV_LEFT_OUT = "left out: --no-validate runs no external tool, and the SPIR-V counts need glslangValidator and spirv-opt"
 
 
+def emit_one(backend, program: Program, spirv_counts: bool = True) -> Emitted:
+    """backend.emit(program), without the SPIR-V column when asked and the backend has one."""
+    if not spirv_counts and "spirv_counts" in inspect.signature(backend.emit).parameters:
+        return backend.emit(program, spirv_counts=False)
+    return backend.emit(program)
+
+
 def emit_targets(program: Program, targets: Iterable[str], validate: bool,
                  spirv_counts: bool = True) -> dict[str, Emitted]:
     """Emit (and unless told otherwise validate) every target; a refusal is one line naming it.
@@ -162,8 +170,7 @@ def emit_targets(program: Program, targets: Iterable[str], validate: bool,
     for target in targets:
         backend = backends.get_backend(target)
         try:
-            result = backend.emit(program) if spirv_counts or target == "arb" else \
-                backend.emit(program, spirv_counts=False)
+            result = emit_one(backend, program, spirv_counts)
             if validate:
                 backend.validate(result, basename)
         except (BackendError, ValidationError, ToolMissing) as err:
