@@ -5,10 +5,13 @@ Two sweeps, each phase timed warm (median of --repeats) at every size:
   100,000 IR nodes, and a chain of normalizes of the same node counts (each normalize is several
   nodes once guarded);
 * lights: 1 to 64 diffuse lights (lights_effect).
+Small sizes get more repeats (up to 25), so that noise does not decide a slope.
 Phases: trace, specialize, each pass of dsl.passes.PIPELINE, each target's emit (the writer alone;
 ARB without its limits, so its growth past them is measured too). The baseline of each row is
 its smallest size, measured in the same run: the table prints time per unit of size as a ratio
-to it (1.0 everywhere is linear), then the least-squares slope of log time on log size. A phase
+to it (1.0 everywhere is linear), then the least-squares slope of log time on log size over all
+sizes and the slope between the two largest ("tail", where fixed costs no longer hide growth); both
+must be at most 1.2. A phase
 that fails at a size (e.g. RecursionError) says so in its cell.
 
     .venv/bin/python benchmarks/compile_scaling.py [--repeats 3] [--max-nodes 100000] [--sweep size,lights]
@@ -47,10 +50,12 @@ def measure(make, sizes, repeats, size_of) -> tuple[dict, dict]:
     for n in sizes:
         effect = make(n)
         size = size_of(n)
+        # small effects take well under a millisecond a phase: more repeats, or noise decides the slope
+        runs = max(repeats, min(25, 20_000 // max(size if make is not compile_bench.lights_effect else 10 * size, 1)))
         try:
-            times = compile_bench.phase_times(effect, SCENE, TARGETS, repeats, limits=False)
+            times = compile_bench.phase_times(effect, SCENE, TARGETS, runs, limits=False)
         except Exception:  # a phase that fails: time the phases before it, name the failure
-            times, failed = _phases_until_failure(effect, repeats)
+            times, failed = _phases_until_failure(effect, runs)
             failures.setdefault(failed[0], {})[size] = failed[1]
         for phase, values in times.items():
             medians.setdefault(phase, {})[size] = statistics.median(values)
@@ -78,7 +83,7 @@ def report(title: str, unit: str, medians: dict, failures: dict) -> list[tuple[s
     sizes = sorted({s for row in medians.values() for s in row} | {s for row in failures.values() for s in row})
     print(f"\n{title}: time per {unit} as a ratio to the smallest size's (1.0 = linear), and the log-log slope")
     print(f"  {'phase':16s} {'ms at ' + str(sizes[0]):>12s} " + " ".join(f"{s:>9d}" for s in sizes)
-          + f" {'slope':>7s}  verdict")
+          + f" {'slope':>7s} {'tail':>6s}  verdict")
     slopes = []
     for phase, row in medians.items():
         base = row.get(sizes[0])
@@ -92,12 +97,13 @@ def report(title: str, unit: str, medians: dict, failures: dict) -> list[tuple[s
                 cells.append(f"{'-':>9s}")
         points = sorted(row.items())
         k = slope(points) if len(points) >= 2 else float("nan")
-        verdict = "meets" if k <= SLOPE_TARGET else "misses"
+        tail = slope(points[-2:]) if len(points) >= 2 else float("nan")
+        verdict = "meets" if k <= SLOPE_TARGET and tail <= SLOPE_TARGET else "misses"
         if phase in failures:
             verdict += "; fails at " + ", ".join(f"{s}: {why}" for s, why in failures[phase].items())
         first = f"{base * 1e3:12.3f}" if base else f"{'-':>12s}"
-        print(f"  {phase:16s} {first} " + " ".join(cells) + f" {k:7.2f}  {verdict}")
-        slopes.append((phase, k))
+        print(f"  {phase:16s} {first} " + " ".join(cells) + f" {k:7.2f} {tail:6.2f}  {verdict}")
+        slopes.append((phase, max(k, tail)))
     for phase in failures:
         if phase not in medians:
             print(f"  {phase:16s} fails at " + ", ".join(f"{s}: {why}" for s, why in failures[phase].items()))
@@ -112,7 +118,7 @@ def main() -> int:
     parser.add_argument("--sweep", default="size,lights", help="size, lights or both")
     args = parser.parse_args()
     sweeps = set(args.sweep.split(","))
-    print(f"compile phases, warm, median of {args.repeats} repeats; recursion limit {sys.getrecursionlimit()}")
+    print(f"compile phases, warm, median of at least {args.repeats} repeats; recursion limit {sys.getrecursionlimit()}")
     worst = []
     if "size" in sweeps:
         sizes = [n for n in (100, 1_000, 10_000, 100_000) if n <= args.max_nodes]
@@ -127,7 +133,7 @@ def main() -> int:
         worst += report("lights", "light", m, f)
     if worst:
         phase, k = max(worst, key=lambda pk: pk[1] if not math.isnan(pk[1]) else -1)
-        print(f"\nsteepest: {phase} at slope {k:.2f} (target <= {SLOPE_TARGET})")
+        print(f"\nsteepest: {phase} at slope {k:.2f} (overall or tail; target <= {SLOPE_TARGET})")
     return 0
 
 

@@ -87,7 +87,8 @@ def preshade(program: Program) -> Program:
         rewriter = Rewriter({"*": [lambda n: table.get(id(n))]})
         new = rewriter.stage(stage)
         stages[stage.kind] = replace(new, inputs=stage.inputs + tuple(table.values()))
+    before = {(name, id(node)) for name, node in program.derived}  # a set: one look-up per derived uniform
     notes = tuple(f"{name} = {expression_text(node)} is computed once on the host" for name, node in derived.values()
-                  if (name, node) not in program.derived)
+                  if (name, id(node)) not in before)
     return replace(program, vertex=stages["vertex"], fragment=stages["fragment"],
                    derived=tuple(derived.values()), notes=program.notes + notes)
