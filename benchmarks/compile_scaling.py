@@ -54,9 +54,10 @@ def measure(make, sizes, repeats, size_of) -> tuple[dict, dict]:
         runs = max(repeats, min(25, 20_000 // max(size if make is not compile_bench.lights_effect else 10 * size, 1)))
         try:
             times = compile_bench.phase_times(effect, SCENE, TARGETS, runs, limits=False)
-        except Exception:  # a phase that fails: time the phases before it, name the failure
+        except Exception:  # a phase that fails: time the others, name the failures
             times, failed = _phases_until_failure(effect, runs)
-            failures.setdefault(failed[0], {})[size] = failed[1]
+            for phase, why in failed:
+                failures.setdefault(phase, {})[size] = why
         for phase, values in times.items():
             medians.setdefault(phase, {})[size] = statistics.median(values)
         print(f"  measured {effect.name} ({size} {'nodes' if make is not compile_bench.lights_effect else 'lights'})",
@@ -65,18 +66,25 @@ def measure(make, sizes, repeats, size_of) -> tuple[dict, dict]:
 
 
 def _phases_until_failure(effect, repeats):
-    """Each target on its own, so one failing writer does not hide the others."""
-    times: dict[str, list[float]] = {}
-    failed = ("?", "?")
+    """The DSL phases alone, then each target on its own, so one failing writer hides nothing."""
+    failed = []
+    try:
+        times = compile_bench.phase_times(effect, SCENE, [], repeats, limits=False)
+    except Exception as err:  # noqa: BLE001 -- reported in the table
+        return {}, [("trace", _why(err))]
     for target in TARGETS:
         try:
             got = compile_bench.phase_times(effect, SCENE, [target], repeats, limits=False)
         except Exception as err:  # noqa: BLE001 -- reported in the table
-            frame = traceback.extract_tb(err.__traceback__)[-1]
-            failed = (f"emit {target}", f"{type(err).__name__} ({Path(frame.filename).name}:{frame.lineno})")
+            failed.append((f"emit {target}", _why(err)))
             continue
-        times.update(got)
+        times[f"emit {target}"] = got[f"emit {target}"]
     return times, failed
+
+
+def _why(err: BaseException) -> str:
+    frame = traceback.extract_tb(err.__traceback__)[-1]
+    return f"{type(err).__name__} ({Path(frame.filename).name}:{frame.lineno})"
 
 
 def report(title: str, unit: str, medians: dict, failures: dict) -> list[tuple[str, float]]:
