@@ -10,6 +10,9 @@ operand is gathered just before its instruction by MOVs into free components. Si
 """
 from __future__ import annotations
 
+import itertools
+from typing import Iterable
+
 from .arb_select import FIXED, VECTOR, Atom, Instr, Ref
 
 
@@ -68,13 +71,13 @@ def allocate(instrs: list[Instr]) -> Allocation:
             return None
         return chosen  # type: ignore[return-value]
 
-    def place(atoms: list[Atom], when: int, fixed: list[int] | None, candidates: list[int],
+    def place(atoms: list[Atom], when: int, fixed: list[int] | None, candidates: Iterable[int],
               prefer_of) -> None:
-        seen = []
-        for reg in candidates + list(range(len(occupant))):
+        seen: set[int] = set()
+        for reg in itertools.chain(candidates, range(len(occupant))):
             if reg in seen:
                 continue
-            seen.append(reg)
+            seen.add(reg)
             comps = pick(reg, len(atoms), when, fixed, prefer_of(reg))
             if comps is not None:
                 break
@@ -118,14 +121,21 @@ def allocate(instrs: list[Instr]) -> Allocation:
         pending = {b for a in atoms for _w, group in partners.get(a.id, []) for b in group
                    if b not in alloc.where and b not in mine}
         if want:
-            candidates = sorted(want, key=lambda r: -want[r]) + dying
+            candidates: Iterable[int] = sorted(want, key=lambda r: -want[r]) + dying
+        elif pending:
+            # scalars read later together with ones not yet written: leave room for them. The
+            # registers with that room are looked for lazily, in order: placing stops at the first
+            # that takes the scalars, so scanning every register for every instruction (quadratic
+            # in the registers a program needs) bought nothing
+            need = len(atoms) + len(pending)
+            roomy = (r for r in range(len(occupant)) if sum(1 for c in range(4) if free(r, c, t)) >= need)
+            first = next(roomy, None)
+            if first is None:
+                candidates = [new_register()] if need <= 4 else dying
+            else:
+                candidates = itertools.chain([first], roomy, dying)
         else:
-            # scalars read later together with ones not yet written: leave room for them
-            roomy = [r for r in range(len(occupant))
-                     if sum(1 for c in range(4) if free(r, c, t)) >= len(atoms) + len(pending)]
-            candidates = (roomy if pending else []) + dying
-            if pending and not roomy and len(atoms) + len(pending) <= 4:
-                candidates = [new_register()]
+            candidates = dying
 
         def prefer_of(reg, ins=ins):
             if ins.shape != VECTOR:
