@@ -4,7 +4,8 @@ Two sweeps, each phase timed warm (median of --repeats) at every size:
 * size: a dependent chain of x*a+b steps (shadeonce.compile_bench.chain_effect) from 100 to
   100,000 IR nodes, and a chain of normalizes of the same node counts (each normalize is several
   nodes once guarded);
-* lights: 1 to 64 diffuse lights (lights_effect).
+* lights: 1 to 64 diffuse lights, summed as they come (lights_effect) or all live at once
+  (live_lights_effect, which makes the ARB allocator hold a register per few lights).
 Small sizes get more repeats (up to 25), so that noise does not decide a slope.
 Phases: trace, specialize, each pass of dsl.passes.PIPELINE, each target's emit (the writer alone;
 ARB without its limits, so its growth past them is measured too). The baseline of each row is
@@ -33,6 +34,7 @@ from shadeonce import compile_bench  # noqa: E402
 TARGETS = ["glsl", "hlsl", "wgsl", "arb"]
 SLOPE_TARGET = 1.2
 SCENE = Scene(name="bench", constants=())
+LIGHTS = (compile_bench.lights_effect, compile_bench.live_lights_effect)
 
 
 def slope(points: list[tuple[float, float]]) -> float:
@@ -51,7 +53,7 @@ def measure(make, sizes, repeats, size_of) -> tuple[dict, dict]:
         effect = make(n)
         size = size_of(n)
         # small effects take well under a millisecond a phase: more repeats, or noise decides the slope
-        runs = max(repeats, min(25, 20_000 // max(size if make is not compile_bench.lights_effect else 10 * size, 1)))
+        runs = max(repeats, min(25, 20_000 // max(size if make not in LIGHTS else 10 * size, 1)))
         try:
             times = compile_bench.phase_times(effect, SCENE, TARGETS, runs, limits=False)
         except Exception:  # a phase that fails: time the others, name the failures
@@ -60,7 +62,7 @@ def measure(make, sizes, repeats, size_of) -> tuple[dict, dict]:
                 failures.setdefault(phase, {})[size] = why
         for phase, values in times.items():
             medians.setdefault(phase, {})[size] = statistics.median(values)
-        print(f"  measured {effect.name} ({size} {'nodes' if make is not compile_bench.lights_effect else 'lights'})",
+        print(f"  measured {effect.name} ({size} {'nodes' if make not in LIGHTS else 'lights'})",
               file=sys.stderr)
     return medians, failures
 
@@ -139,6 +141,8 @@ def main() -> int:
         lights = [n for n in (1, 4, 16, 64) if n <= args.max_lights]
         m, f = measure(compile_bench.lights_effect, lights, args.repeats, lambda n: n)
         worst += report("lights", "light", m, f)
+        m, f = measure(compile_bench.live_lights_effect, lights, args.repeats, lambda n: n)
+        worst += report("lights, every term live at once", "light", m, f)
     if worst:
         phase, k = max(worst, key=lambda pk: pk[1] if not math.isnan(pk[1]) else -1)
         print(f"\nsteepest: {phase} at slope {k:.2f} (overall or tail; target <= {SLOPE_TARGET})")

@@ -1,6 +1,7 @@
 """`shadeonce bench --compile`: how long compiling takes, phase by phase (trace, each pass, each
 target's emit), warm, as medians with their spread; and the effects whose size is a parameter
-(a dependent chain of x*a+b steps, a chain of normalizes, N lights) that the scaling benchmark
+(a dependent chain of x*a+b steps, a chain of normalizes, N lights summed as they come or all
+live at once) that the scaling benchmark
 (benchmarks/compile_scaling.py) and tests/test_scaling.py grow.
 
 Emit is the writer alone: no validator, no SPIR-V counts (external processes, not compiling).
@@ -64,6 +65,21 @@ def lights_effect(lights: int) -> Effect:
         f.out("color", vec4(lit, 1.0))
 
     return Effect(f"lights_{lights}", _quad_vertex, fragment)
+
+
+def live_lights_effect(lights: int) -> Effect:
+    """lights_effect with every light's diffuse term computed before any is summed: all of them
+    are live at once, so the ARB allocator needs registers in proportion to the lights."""
+
+    def fragment(f, scene):
+        normal = normalize(f.varying("seed", vec3))
+        terms = [max_(dot(normal, normalize(f.uniform(f"light_dir_{i}", vec3))), 0.0) for i in range(lights)]
+        lit = f.uniform("ambient", vec3)
+        for i in reversed(range(lights)):
+            lit = lit + f.uniform(f"light_color_{i}", vec3) * terms[i]
+        f.out("color", vec4(lit, 1.0))
+
+    return Effect(f"live_lights_{lights}", _quad_vertex, fragment)
 
 
 # ----- timing the phases ----------------------------------------------------------------------------
