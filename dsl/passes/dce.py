@@ -13,8 +13,9 @@ from ..ir import Program, Stage, topological
 
 def _prune_inputs(stage: Stage, notes: list[str], host: dict[str, list[str]]) -> Stage:
     used = stage.used_inputs()
+    kept = {id(node) for node in used}  # a set: an effect may declare hundreds of inputs
     for node in stage.inputs:
-        if node not in used:
+        if id(node) not in kept:
             name = node.attr[1]
             if name in host:
                 notes.append(f"{stage.kind}: {node.attr[0]} {name} is read only on the host, by {', '.join(host[name])}")
