@@ -87,10 +87,10 @@ class TextureData:
         """A bilinear sample of `level` at (u, v): four channel arrays of `dtype` (None in place of
         a channel not among `channels`, when given)."""
         w = self.levels[level].shape[1]
-        index, fx, fy = footprint if footprint is not None else self.footprint(level, u, v)
-        fx = fx.astype(dtype, copy=False)
-        fy = fy.astype(dtype, copy=False)
-        right, below, below_right = index + 1, index + (w + 2), index + (w + 3)
+        shared = footprint if isinstance(footprint, SharedFootprint) else \
+            SharedFootprint(footprint if footprint is not None else self.footprint(level, u, v))
+        right, below, below_right = shared.neighbours(w)
+        index, (fx, fy) = shared.index, shared.weights(dtype)
         out = []
         for c, plane in enumerate(self.planes(level, dtype)):
             if channels is not None and c not in channels:
@@ -146,6 +146,30 @@ def texture_data(name: str, texels, mipmapped: bool) -> TextureData:
     while len(_TEXTURES) > _TEXTURES_KEPT:
         _TEXTURES.popitem(last=False)
     return data
+
+
+class SharedFootprint:
+    """A footprint (TextureData.footprint) that textures of one size sampled at one coordinate
+    share: its neighbour indices and its weights in each precision are derived once."""
+
+    def __init__(self, footprint: tuple):
+        self.index, self._fx, self._fy = footprint
+        self._weights: dict = {}
+        self._neighbours: dict = {}
+
+    def weights(self, dtype) -> tuple[np.ndarray, np.ndarray]:
+        hit = self._weights.get(dtype)
+        if hit is None:
+            hit = self._weights[dtype] = (self._fx.astype(dtype, copy=False), self._fy.astype(dtype, copy=False))
+        return hit
+
+    def neighbours(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The right, lower and lower right texels' indices in planes `width` + 2 texels wide."""
+        hit = self._neighbours.get(width)
+        if hit is None:
+            index = self.index
+            hit = self._neighbours[width] = (index + 1, index + (width + 2), index + (width + 3))
+        return hit
 
 
 def downsample(level: np.ndarray) -> np.ndarray:
@@ -206,7 +230,7 @@ class Context:
         for u0, v0, shape0, hit in self._footprints:
             if u0 is uv[0] and v0 is uv[1] and shape0 == shape:
                 return hit
-        hit = tex.footprint(0, np.broadcast_to(uv[0], (self.n,)), np.broadcast_to(uv[1], (self.n,)))
+        hit = SharedFootprint(tex.footprint(0, np.broadcast_to(uv[0], (self.n,)), np.broadcast_to(uv[1], (self.n,))))
         self._footprints.append((uv[0], uv[1], shape, hit))
         return hit
 
