@@ -97,6 +97,34 @@ class Locals:
         self.stage = stage
         self.locals: list[Local] = []
         self.homes: dict[str, int] = {}
+        # which locals hold a term, and the packs with a free component: each operand asks for
+        # the first local that fits, and scanning them all made the writer quadratic in uniforms
+        self.holding: dict[str, set[int]] = {}
+        self.open_packs: list[int] = []
+
+    def _add(self, local: Local) -> int:
+        self.locals.append(local)
+        index = len(self.locals) - 1
+        for t in local.terms:
+            if t is not None:
+                self.holding.setdefault(t, set()).add(index)
+        if local.kind == "pack" and None in local.terms:
+            self.open_packs.append(index)
+        return index
+
+    def _fill(self, index: int, term: str) -> None:
+        local = self.locals[index]
+        local.terms[local.terms.index(None)] = term
+        self.holding.setdefault(term, set()).add(index)
+        if local.kind == "pack" and None not in local.terms:
+            self.open_packs.remove(index)
+
+    def _first_holding(self, wanted: list[str]) -> int | None:
+        sets = [self.holding.get(t) for t in wanted]
+        if not sets or any(h is None for h in sets):
+            return None
+        common = set.intersection(*sets)
+        return min(common) if common else None
 
     def _home(self, node) -> int:
         name = node.attr[1]
@@ -108,10 +136,10 @@ class Locals:
             rows = t.shape[0]
             for r in range(rows):
                 terms = [f"{name}[{r}][{c}]" for c in range(rows)] + [None] * (4 - rows)
-                self.locals.append(Local("matrix", f"{arb_name(name)}[{r}]", terms, name))
+                self._add(Local("matrix", f"{arb_name(name)}[{r}]", terms, name))
         else:
             terms = [f"{name}.{XYZW[k]}" for k in range(t.size)] + [None] * (4 - t.size)
-            self.locals.append(Local("vector", arb_name(name), terms, name))
+            self._add(Local("vector", arb_name(name), terms, name))
         self.homes[name] = first
         return first
 
@@ -121,9 +149,9 @@ class Locals:
         flip = bool(uniform) and all(r.neg for r in uniform)
         terms = [_term(r, flip) for r in refs]
         wanted = list(dict.fromkeys(terms))
-        for i, local in enumerate(self.locals):
-            if all(t in local.terms for t in wanted):
-                return i, [local.terms.index(t) for t in terms], flip
+        i = self._first_holding(wanted)
+        if i is not None:
+            return i, [self.locals[i].terms.index(t) for t in terms], flip
         owners = {r.key[0].attr[1] for r in uniform}
         nodes = {r.key[0].attr[1]: r.key[0] for r in uniform}
         consts = [t for t, r in zip(terms, refs) if r.kind == "c"]
@@ -138,14 +166,15 @@ class Locals:
                     if all(t in local.terms for t in wanted if t not in consts) and \
                             local.terms.count(None) >= len(missing):
                         for t in missing:
-                            local.terms[local.terms.index(None)] = t
+                            self._fill(i, t)
                         return i, [local.terms.index(t) for t in terms], flip
         if all(r.key[0].type.is_scalar for r in uniform):
-            for i, local in enumerate(self.locals):
+            for i in list(self.open_packs):  # in index order: packs are opened in order
+                local = self.locals[i]
                 missing = [t for t in wanted if t not in local.terms]
-                if local.kind == "pack" and local.terms.count(None) >= len(missing):
+                if local.terms.count(None) >= len(missing):
                     for t in missing:
-                        local.terms[local.terms.index(None)] = t
+                        self._fill(i, t)
                     return i, [local.terms.index(t) for t in terms], flip
             kind = "pack"
         else:
@@ -155,7 +184,7 @@ class Locals:
         index = len(self.locals)
         single = owners.pop() if len(owners) == 1 and kind == "pack" and len(wanted) == 1 else None
         name = arb_name(single) if single and single not in self.homes else f"so_local{index}"
-        self.locals.append(Local(kind, name, wanted + [None] * (4 - len(wanted))))
+        self._add(Local(kind, name, wanted + [None] * (4 - len(wanted))))
         return index, [wanted.index(t) for t in terms], flip
 
 
@@ -203,8 +232,12 @@ def _mask(comps) -> str:
 
 
 class StageWriter:
-    def __init__(self, program: Program, stage: Stage, varying_order: list[str]):
+    def __init__(self, program: Program, stage: Stage, varying_order: list[str],
+                 instruction_limit: int | None = None):
         self.program, self.stage = program, stage
+        # selection already gives a lower bound on the instruction count (allocation only adds
+        # gathers): past the limit, refuse before allocating registers for a program that cannot run
+        self.instruction_limit = instruction_limit
         self.kind = stage.kind
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
         self.varying_order = varying_order
@@ -297,7 +330,11 @@ class StageWriter:
 
     def _allocated(self, order) -> tuple:
         """The selected instructions in `order`, allocated; with their texture indirections."""
-        alloc = allocate(order(Selector(self.stage, self.textures, self.output_bindings).finish()))
+        selected = Selector(self.stage, self.textures, self.output_bindings).finish()
+        if self.instruction_limit is not None and len(selected) > self.instruction_limit:
+            raise too_many(self.kind, f"{self.program.name} ({self.program.scene})", "instructions",
+                           len(selected), self.instruction_limit, at_least=True)
+        alloc = allocate(order(selected))
         return alloc, texture_indirections(alloc.instrs, alloc.where)
 
     def write(self) -> tuple[str, Counts, dict]:
@@ -352,13 +389,16 @@ class StageWriter:
             inputs.append({"name": node.attr[1], "arb_name": arb_name(node.attr[1]), "type": node.type.name,
                            "binding": self.attribs[node.attr[1]]})
         uniforms = []
+        holders: dict[str, list[tuple[int, int]]] = {}  # uniform name -> (local, component) of its terms
+        for i, local in enumerate(self.locals.locals):
+            for c, t in enumerate(local.terms):
+                m = _LOCAL_TERM.fullmatch(t) if t is not None else None
+                if m is not None:
+                    holders.setdefault(m.group(2), []).append((i, c))
         for node in self.stage.inputs_of("uniform"):
             name = node.attr[1]
-            places = []
-            for i, local in enumerate(self.locals.locals):
-                for c, t in enumerate(local.terms):
-                    if t is not None and re.fullmatch(rf"-?{re.escape(name)}(\.[xyzw]|\[\d\]\[\d\])?", t):
-                        places.append(f"program.local[{i}].{XYZW[c]}" if node.type.is_scalar else f"program.local[{i}]")
+            places = [f"program.local[{i}].{XYZW[c]}" if node.type.is_scalar else f"program.local[{i}]"
+                      for i, c in holders.get(name, [])]
             entry = {"name": name, "type": node.type.name, "binding": list(dict.fromkeys(places))}
             if node.type.is_matrix:
                 entry["layout"] = "rows: program.local[i + r] holds row r, so DP4 with it computes M * v"
@@ -404,9 +444,14 @@ def check_limits(kind: str, counts: Counts, limits: Mapping[str, int], source: s
                                                                                  "attributes")}}
     for key, limit in limits.items():
         if key in have and have[key] > limit:
-            raise BackendError(f"arb {kind} program of {source}: {have[key]} {key} exceed the {limit} "
-                               f"allowed by {'ARB' + ('fp' if kind == 'fragment' else 'vp') + '1.0'} "
-                               f"({have[key] - limit} too many)")
+            raise too_many(kind, source, key, have[key], limit)
+
+
+def too_many(kind: str, source: str, key: str, have: int, limit: int, at_least: bool = False) -> BackendError:
+    """The one-line refusal of a program past one of its limits."""
+    return BackendError(f"arb {kind} program of {source}: {'at least ' if at_least else ''}{have} {key} exceed "
+                        f"the {limit} allowed by {'ARB' + ('fp' if kind == 'fragment' else 'vp') + '1.0'} "
+                        f"({have - limit} too many)")
 
 
 _LOCAL_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
@@ -478,15 +523,25 @@ class ArbBackend:
     def lower(self, program: Program) -> Program:
         return lower_program(program)
 
-    @names_of_program
     def emit(self, program: Program) -> Emitted:
+        return self._emit(program, limits=True)
+
+    def emit_unlimited(self, program: Program) -> Emitted:
+        """emit without checking any limit: for measuring how the writer grows past them."""
+        return self._emit(program, limits=False)
+
+    @names_of_program
+    def _emit(self, program: Program, limits: bool) -> Emitted:
         lowered = lower_program(program)
         order = [n.attr[1] for n in lowered.fragment.inputs_of("varying")]
         order += [o.name for o in lowered.vertex.outputs if o.role == "varying" and o.name not in order]
         stages, files = {}, {}
         for stage, suffix in ((lowered.vertex, ".vp"), (lowered.fragment, ".fp")):
-            text, counts, bindings = StageWriter(program, stage, order).write()
-            check_limits(stage.kind, counts, self._limits(stage.kind), f"{program.name} ({program.scene})")
+            limit = self._limits(stage.kind) if limits else None
+            writer = StageWriter(program, stage, order, limit.get("instructions") if limit else None)
+            text, counts, bindings = writer.write()
+            if limit is not None:
+                check_limits(stage.kind, counts, limit, f"{program.name} ({program.scene})")
             stages[stage.kind] = StageCode(suffix, text, counts, bindings)
             files[suffix] = text
         return Emitted("arb", stages, files)

@@ -36,6 +36,23 @@ def _attr_key(op: str, attr: Any) -> Any:
 _LOCATIONS: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_locations", default=None)
 
 
+# type rules are pure functions of (op, operand types, attribute): remembered, since tracing, every
+# pass and validation ask them again for every node they build or check
+_INFERRED: dict = {}
+
+
+def infer(op: str, types: tuple[Type, ...], attr: Any = None) -> Type:
+    """dsl.ops.infer, remembered; a type mistake is raised every time it is asked."""
+    key = (op, types, _attr_key(op, attr))
+    try:
+        return _INFERRED[key]
+    except KeyError:
+        result = _INFERRED[key] = ops_.infer(op, types, attr)
+        return result
+    except TypeError:  # an attribute that cannot be a key
+        return ops_.infer(op, types, attr)
+
+
 class Node:
     """One value of the IR. Build with `Node.make`; never mutate."""
 
@@ -59,7 +76,7 @@ class Node:
              loc: str | None = None) -> "Node":
         args = tuple(args)
         if type is None:
-            type = ops_.infer(op, tuple(a.type for a in args), attr)
+            type = infer(op, tuple(a.type for a in args), attr)
         key = (op, args, type, _attr_key(op, attr))
         node = _INTERNED.get(key)
         if node is not None:
@@ -149,7 +166,12 @@ class Stage:
 
     def nodes(self) -> list[Node]:
         """Every node reachable from the outputs, operands before users, in a stable order."""
-        return topological([o.node for o in self.outputs])
+        # a stage is immutable, and passes and writers ask for its order many times
+        order = self.__dict__.get("_order")
+        if order is None:
+            order = tuple(topological([o.node for o in self.outputs]))
+            object.__setattr__(self, "_order", order)
+        return list(order)
 
     def used_inputs(self) -> list[Node]:
         reachable = {id(n) for n in self.nodes() if n.is_input}
@@ -188,35 +210,45 @@ class Program:
 
 
 def topological(roots: Iterable[Node]) -> list[Node]:
-    """Post-order over `roots` (operands left to right): deterministic for a given graph."""
+    """Post-order over `roots` (operands left to right): deterministic for a given graph.
+
+    An explicit stack, so any depth: a node is pushed once to open it (its unfinished operands
+    go on top, the leftmost uppermost) and once more to finish it; an operand reached again
+    before it is finished is finished where the left-to-right walk first completes it."""
     order: list[Node] = []
-    seen: set[int] = set()
+    done: set[Node] = set()  # nodes hash by identity
     for root in roots:
-        stack: list[tuple[Node, int]] = [(root, 0)]
+        if root in done:
+            continue
+        stack: list[tuple[Node, bool]] = [(root, False)]
         while stack:
-            node, i = stack.pop()
-            if i == 0 and id(node) in seen:
+            node, opened = stack.pop()
+            if node in done:
                 continue
-            if i < len(node.args):
-                stack.append((node, i + 1))
-                child = node.args[i]
-                if id(child) not in seen:
-                    stack.append((child, 0))
-            else:
-                seen.add(id(node))
+            if opened:
+                done.add(node)
                 order.append(node)
+                continue
+            stack.append((node, True))
+            args = node.args
+            if args:
+                stack.extend((a, False) for a in reversed(args) if a not in done)
     return order
 
 
 def use_counts(stage: Stage) -> dict[int, int]:
     """How many times each node (by id) is an operand or an output: the one basis for naming temporaries."""
-    counts: dict[int, int] = {}
-    for node in stage.nodes():
-        for a in node.args:
-            counts[id(a)] = counts.get(id(a), 0) + 1
-    for out in stage.outputs:
-        counts[id(out.node)] = counts.get(id(out.node), 0) + 1
-    return counts
+    counts = stage.__dict__.get("_use_counts")  # a stage is immutable: counted once
+    if counts is None:
+        counts = {}
+        for node in stage.nodes():
+            for a in node.args:
+                key = id(a)
+                counts[key] = counts.get(key, 0) + 1
+        for out in stage.outputs:
+            counts[id(out.node)] = counts.get(id(out.node), 0) + 1
+        object.__setattr__(stage, "_use_counts", counts)
+    return dict(counts)
 
 
 # ----- text form ----------------------------------------------------------------------------
@@ -293,15 +325,19 @@ def _program_text(program: Program, with_locations: bool) -> str:
 
 def expression_text(node: Node) -> str:
     """A one-line formula for a small expression, e.g. rcp(cos(mul(threshold_deg, 0.0174...)))."""
-    if node.is_input:
-        return node.attr[1]
-    if node.is_const:
-        values = _attr_text(node)
-        return values[1:-1] if node.type.size == 1 else f"{node.type.name}{values}"
-    if node.op == "swizzle":
-        return expression_text(node.args[0]) + _attr_text(node)
-    inner = ", ".join(expression_text(a) for a in node.args)
-    return f"{node.type.name}({inner})" if node.op == "construct" else f"{node.op}({inner})"
+    text: dict[Node, str] = {}
+    for n in topological([node]):  # operands first: no recursion on the expression's depth
+        if n.is_input:
+            text[n] = n.attr[1]
+        elif n.is_const:
+            values = _attr_text(n)
+            text[n] = values[1:-1] if n.type.size == 1 else f"{n.type.name}{values}"
+        elif n.op == "swizzle":
+            text[n] = text[n.args[0]] + _attr_text(n)
+        else:
+            inner = ", ".join(text[a] for a in n.args)
+            text[n] = f"{n.type.name}({inner})" if n.op == "construct" else f"{n.op}({inner})"
+    return text[node]
 
 
 # ----- validation ---------------------------------------------------------------------------
@@ -333,7 +369,7 @@ def validate_stage(stage: Stage) -> None:
             if len(node.attr) != node.type.size:
                 raise IRError(f"constant {node.attr} does not fit {node.type.name}")
             continue
-        expected = ops_.infer(node.op, tuple(a.type for a in node.args), node.attr)
+        expected = infer(node.op, tuple(a.type for a in node.args), node.attr)
         if expected != node.type:
             raise IRError(f"{node.op} is typed {node.type.name}, its operands give {expected.name}")
         if stage.kind == "vertex" and node.op in ops_.DERIVATIVE_OPS:

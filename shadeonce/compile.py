@@ -7,6 +7,7 @@ input at fault; anything else that goes wrong is a bug and keeps its traceback.
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import json
 import contextlib
 import os
@@ -186,36 +187,45 @@ def refusable_targets(spec: str) -> tuple[str, ...]:
     return tuple(t for t in available_targets() if t not in named) if "all" in names else ()
 
 
-def emit_available(program: Program, targets: Iterable[str], validate: bool,
-                   refusable: Iterable[str] = ()) -> tuple[dict[str, Emitted], dict[str, str]]:
+SPIRV_LEFT_OUT = "left out: --no-validate runs no external tool, and the SPIR-V counts need glslangValidator and spirv-opt"
+
+
+def emit_one(backend, program: Program, spirv_counts: bool = True) -> Emitted:
+    """backend.emit(program), without the SPIR-V column when asked and the backend has one."""
+    if not spirv_counts and "spirv_counts" in inspect.signature(backend.emit).parameters:
+        return backend.emit(program, spirv_counts=False)
+    return backend.emit(program)
+
+
+def emit_available(program: Program, targets: Iterable[str], validate: bool, refusable: Iterable[str] = (),
+                   spirv_counts: bool = True) -> tuple[dict[str, Emitted], dict[str, str]]:
     """emit_targets, except that a target of `refusable` that refuses the program (a BackendError:
     something it cannot express) is left out: (emitted, {target: its one-line refusal})."""
     refusable = set(refusable)
     emitted: dict[str, Emitted] = {}
     refused: dict[str, str] = {}
     for target in targets:
+        backend = backends.get_backend(target)
         try:
-            emitted[target] = _emit_one(program, target, validate)
+            result = emit_one(backend, program, spirv_counts)
+            if validate:
+                backend.validate(result, output_name(program))
         except ValidationError as err:  # emitted but invalid: a bug, never a refusal
             raise UserError(f"{target}: {err}") from None
         except (BackendError, ToolMissing) as err:
             if target not in refusable or isinstance(err, ToolMissing):
                 raise UserError(f"{target}: {err}") from None
             refused[target] = str(err)
+            continue
+        emitted[target] = result
     return emitted, refused
 
 
-def _emit_one(program: Program, target: str, validate: bool) -> Emitted:
-    backend = backends.get_backend(target)
-    result = backend.emit(program)
-    if validate:
-        backend.validate(result, output_name(program))
-    return result
-
-
-def emit_targets(program: Program, targets: Iterable[str], validate: bool) -> dict[str, Emitted]:
-    """Emit (and unless told otherwise validate) every target; a refusal is one line naming it."""
-    return emit_available(program, targets, validate)[0]
+def emit_targets(program: Program, targets: Iterable[str], validate: bool,
+                 spirv_counts: bool = True) -> dict[str, Emitted]:
+    """Emit (and unless told otherwise validate) every target; a refusal is one line naming it.
+    spirv_counts=False leaves out the SPIR-V column, the one part of emitting that runs tools."""
+    return emit_available(program, targets, validate, spirv_counts=spirv_counts)[0]
 
 
 def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
@@ -224,12 +234,16 @@ def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
             for target, result in emitted.items()}
 
 
-def reflection(program: Program, emitted: Mapping[str, Emitted], refused: Mapping[str, str] | None = None) -> dict:
+def reflection(program: Program, emitted: Mapping[str, Emitted], refused: Mapping[str, str] | None = None,
+               spirv_counts: bool = True) -> dict:
     """NAME.json (shadeonce/reflection.py; docs/reflection.md), with the targets that refused the
-    program under --target all, each with its reason."""
+    program under --target all, each with its reason, and, without spirv_counts (emit
+    --no-validate), why the SPIR-V counts are missing."""
     from .reflection import reflection as complete
 
     data = complete(program, emitted, output_name(program))
+    if not spirv_counts and not set(emitted) <= {"arb"}:
+        data["spirv_counts"] = SPIRV_LEFT_OUT
     if refused:
         data["refused"] = dict(refused)
     return data
@@ -239,8 +253,8 @@ def json_text(data) -> str:
     return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
 
 
-def output_files(program: Program, emitted: Mapping[str, Emitted],
-                 refused: Mapping[str, str] | None = None) -> dict[str, bytes]:
+def output_files(program: Program, emitted: Mapping[str, Emitted], refused: Mapping[str, str] | None = None,
+                 spirv_counts: bool = True) -> dict[str, bytes]:
     """Every file `emit` writes, by file name, as bytes."""
     name = output_name(program)
     files: dict[str, bytes] = {}
@@ -250,7 +264,7 @@ def output_files(program: Program, emitted: Mapping[str, Emitted],
             if filename in files:
                 raise RuntimeError(f"{target} writes {filename}, which another target already wrote")
             files[filename] = text.encode("utf-8")
-    files[name + ".json"] = json_text(reflection(program, emitted, refused)).encode("utf-8")
+    files[name + ".json"] = json_text(reflection(program, emitted, refused, spirv_counts)).encode("utf-8")
     from .hostcode import HostCodeError, host_files
 
     try:

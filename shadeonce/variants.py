@@ -158,14 +158,16 @@ _UBER: dict[tuple, tuple] = {}  # per process: (effect file, its bytes' hash, ta
 
 
 def _uber(effect, job: Job):
-    key = (os.path.abspath(job.effect_path), hashlib.sha256(Path(job.effect_path).read_bytes()).hexdigest(),
-           job.targets)
+    # keyed by what the uber-shader is traced to, never the file's bytes (see Job.trace_digest)
+    key = (os.path.abspath(job.effect_path), traced_fingerprint(effect.trace(effect.uber_scene())), job.targets,
+           job.refusable, job.validate)
     if key not in _UBER:
         try:
             program = compiler.build_program(effect, effect.uber_scene(), job.effect_path)
         except compiler.UserError as err:
             raise compiler.UserError(f"the uber-shader (every feature on) does not build: {err}") from None
-        counts = compiler.counts_table(compiler.emit_available(program, job.targets, False, job.refusable)[0])
+        counts = compiler.counts_table(compiler.emit_available(program, job.targets, False, job.refusable,
+                                                               spirv_counts=job.validate)[0])
         _UBER[key] = (program, counts)
     return _UBER[key]
 
@@ -176,8 +178,9 @@ def build_variant(job: Job) -> Built:
     effect = compiler.load_effect(job.effect_path)
     scene = compiler.load_scene_arg(job.scene_path, effect)
     program = compiler.build_program(effect, scene, job.effect_path)
-    emitted, refused = compiler.emit_available(program, job.targets, job.validate, job.refusable)
-    files = compiler.output_files(program, emitted, refused)
+    emitted, refused = compiler.emit_available(program, job.targets, job.validate, job.refusable,
+                                               spirv_counts=job.validate)
+    files = compiler.output_files(program, emitted, refused, spirv_counts=job.validate)
     name = compiler.output_name(program)
     if job.report:
         uber_program, uber_counts = _uber(effect, job)
