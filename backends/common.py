@@ -257,3 +257,30 @@ def wgpu_device(features: tuple[str, ...] = ()):
     device = adapter.request_device_sync(required_features=list(features))
     _WGPU_DEVICES[features] = device
     return device
+
+
+# ----- choosing the device a timing runs on ----------------------------------------------------------
+
+DEVICE_ENV = "SHADEONCE_DEVICE"  # a device name's part, or "gpu" / "cpu": which device `bench` times
+_KIND_RANK = {"discrete-gpu": 0, "integrated-gpu": 1, "virtual-gpu": 2, "unknown": 3, "cpu": 4}
+_API_RANK = {"vulkan": 0, "metal": 0, "d3d12": 0, "opengl": 1, "osmesa": 1}
+
+
+def choose_device(devices, override: str | None = None) -> int:
+    """Index of the device to time among `devices` ({"name", "kind", "api"} dicts, `kind` one of
+    _KIND_RANK's): a hardware GPU before a CPU rasterizer, Vulkan before OpenGL, then the list's
+    order. `override` (from --device or SHADEONCE_DEVICE) picks "gpu", "cpu", or the first whose
+    name contains it; an override nothing matches is a ValueError naming what there is."""
+    if not devices:
+        raise ValueError("no device to time on")
+    order = sorted(range(len(devices)), key=lambda i: (_KIND_RANK.get(devices[i]["kind"], 3),
+                                                       _API_RANK.get(devices[i].get("api", "").lower(), 2), i))
+    if not override:
+        return order[0]
+    wanted = override.strip().lower()
+    for i in order:
+        kind = devices[i]["kind"]
+        if (wanted == "gpu" and kind.endswith("gpu")) or wanted == kind or wanted in devices[i]["name"].lower():
+            return i
+    shown = "; ".join(f"{d['name']} ({d['kind']}, {d.get('api', '?')})" for d in devices)
+    raise ValueError(f"device {override!r} matches none of: {shown}")

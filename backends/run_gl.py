@@ -567,3 +567,263 @@ def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dic
         GL.glUseProgram(0)
         GL.glDeleteProgram(program)
         target.close()
+
+
+# ----- timing: programs linked once, drawn as one triangle covering the target ----------------------
+
+# clip-space corners of one triangle that covers [-1, 1]^2: every pixel of the target is shaded
+# once, with no diagonal seam along which two triangles would both shade a quad's pixels
+FULLSCREEN_TRIANGLE = np.array([[-1.0, -1.0], [3.0, -1.0], [-1.0, 3.0]], dtype=np.float32)
+TIMER = "GL_TIME_ELAPSED (ARB_timer_query)"
+WALL_TIMER = "wall clock (perf_counter) around the draws and glFinish"
+CPU_TIMER = ("CPU time of the process (CLOCK_PROCESS_CPUTIME_ID: every thread, the rasterizer's among them) "
+             "around the draws and glFinish")
+CONSTANT_GLSL = ("#version 330 core\n// shadeonce: the timing baseline, a constant colour\n"
+                 "layout(location = 0) out vec4 color;\nvoid main()\n{\n    color = vec4(0.25, 0.5, 0.75, 1.0);\n}\n")
+CONSTANT_ARB = "!!ARBfp1.0\n# shadeonce: the timing baseline, a constant colour\nMOV result.color, {0.25, 0.5, 0.75, 1.0};\nEND\n"
+CONSTANT_SPIRV_SOURCE = ("#version 450\nlayout(location = 0) out vec4 color;\n"
+                         "void main()\n{\n    color = vec4(0.25, 0.5, 0.75, 1.0);\n}\n")
+
+
+def time_elapsed_ns(GL, draw, count: int) -> int:
+    """Nanoseconds the driver spent on `count` calls of draw(), by one GL_TIME_ELAPSED query."""
+    query = int(GL.glGenQueries(1)[0])
+    try:
+        GL.glBeginQuery(GL.GL_TIME_ELAPSED, query)
+        for _ in range(count):
+            draw()
+        GL.glEndQuery(GL.GL_TIME_ELAPSED)
+        elapsed = ctypes.c_uint64()
+        GL.glGetQueryObjectui64v(query, GL.GL_QUERY_RESULT, ctypes.byref(elapsed))
+        return int(elapsed.value)
+    finally:
+        GL.glDeleteQueries(1, [query])
+
+
+def has_timer_query(GL) -> bool:
+    count = GL.glGetIntegerv(GL.GL_NUM_EXTENSIONS)
+    names = {GL.glGetStringi(GL.GL_EXTENSIONS, i).decode() for i in range(int(count))}
+    return "GL_ARB_timer_query" in names
+
+
+class TimedDraw:
+    """A fragment program ready to draw over a width x height RGBA32F target: linked, uniforms
+    set and textures uploaded once; `time(count)` is the driver's nanoseconds for `count` draws
+    (one GPU timer query), `wall(count)` the same by the wall clock, `image()` one draw read
+    back, to check it."""
+
+    def __init__(self, context, width: int, height: int):
+        self.context, self.GL = context, context.GL
+        self.width, self.height = width, height
+        self.textures: list[tuple[int, int]] = []  # (unit, texture name)
+        self.buffers: list[int] = []
+        self.context.make_current()
+        self.target = _Target(self.GL, width, height)
+
+    def activate(self) -> None:
+        GL = self.GL
+        self.context.make_current()
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self.target.fbo)
+        GL.glViewport(0, 0, self.width, self.height)
+        for unit, name in self.textures:
+            GL.glActiveTexture(GL.GL_TEXTURE0 + unit)
+            GL.glBindTexture(GL.GL_TEXTURE_2D, name)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+
+    def draw(self) -> None:
+        self.GL.glDrawArrays(self.GL.GL_TRIANGLES, 0, 3)
+
+    def time(self, count: int) -> int:
+        self.activate()
+        return time_elapsed_ns(self.GL, self.draw, count)
+
+    def wall(self, count: int, clock=None) -> int:
+        """Nanoseconds by the wall clock (or `clock`) around `count` draws and the glFinish that
+        waits for them."""
+        import time
+
+        clock = clock or time.perf_counter_ns
+        self.activate()
+        self.GL.glFinish()
+        start = clock()
+        for _ in range(count):
+            self.draw()
+        self.GL.glFinish()
+        return clock() - start
+
+    def cpu(self, count: int) -> int:
+        """The process's CPU nanoseconds (all its threads, the driver's rasterizer threads among
+        them) for `count` draws: what a CPU driver spends, less the time others held the CPU."""
+        import time
+
+        return self.wall(count, time.process_time_ns)
+
+    def image(self) -> np.ndarray:
+        self.activate()
+        self.target.clear()
+        self.draw()
+        return self.target.read().reshape(self.height, self.width, 4)
+
+    def close(self) -> None:
+        self.context.make_current()
+        if self.textures:
+            self.GL.glDeleteTextures([name for _unit, name in self.textures])
+        for b in self.buffers:
+            self.GL.glDeleteBuffers(1, [b])
+        self.target.close()
+
+
+class _CoreDraw(TimedDraw):
+    """A core-profile program with its own vertex array object: the triangle's corners at
+    attribute 0 and each varying's three corner values at attributes 1, 2, ..."""
+
+    def __init__(self, program: int, corners: Sequence[np.ndarray], width: int, height: int):
+        super().__init__(core_context(), width, height)
+        GL = self.GL
+        self.program = program
+        self.vao = GL.glGenVertexArrays(1)
+        GL.glBindVertexArray(self.vao)
+        self.buffers = [_attribute_buffer(GL, i, c) for i, c in enumerate([FULLSCREEN_TRIANGLE, *corners])]
+        GL.glUseProgram(program)
+
+    def activate(self) -> None:
+        super().activate()
+        self.GL.glBindVertexArray(self.vao)
+        self.GL.glUseProgram(self.program)
+
+    def close(self) -> None:
+        super().close()
+        GL = self.GL
+        GL.glUseProgram(0)
+        GL.glBindVertexArray(self.context.vao)
+        GL.glDeleteVertexArrays(1, [self.vao])
+        GL.glDeleteProgram(self.program)
+
+
+def timed_glsl(fragment_text: str, bindings: Mapping, inputs: Mapping[str, object], width: int, height: int,
+               mipmapped: set[str] = frozenset(), filename: str = "shader.frag") -> TimedDraw:
+    """An emitted GLSL fragment shader over the whole target; each varying of `inputs` holds its
+    values at the triangle's three corners ((3, k) arrays), interpolated across it."""
+    GL = core_context().GL
+    varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
+    program = link(GL, passthrough_vertex_glsl(varyings), fragment_text, filenames=("passthrough.vert", filename))
+    corners = [_per_sample(inputs[v["name"]], 3, _SIZES[v["type"]]) for v in varyings]
+    draw = _CoreDraw(program, corners, width, height)
+    set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
+    draw.textures = [(d["unit"], name) for d, name in
+                     zip(bindings["textures"], _textures(GL, program, bindings["textures"], inputs, mipmapped))]
+    return draw
+
+
+def timed_glsl_constant(width: int, height: int) -> TimedDraw:
+    """The timing baseline: a constant colour over the whole target, in the same pipeline."""
+    return timed_glsl(CONSTANT_GLSL, {"inputs": [], "uniforms": [], "textures": []}, {}, width, height,
+                      filename="constant.frag")
+
+
+def timed_spirv(fragment_spirv: bytes, entry: str, varyings: Sequence[dict], uniform_blocks: Mapping[int, bytes],
+                textures: Mapping[int, TextureData], inputs: Mapping[str, object], width: int, height: int,
+                filename: str = "shader.hlsl") -> TimedDraw:
+    """A SPIR-V fragment entry point (HLSL through glslang) over the whole target, through
+    GL_ARB_gl_spirv; varyings as in timed_glsl, uniform buffers by binding, textures by unit."""
+    GL = core_context().GL
+    vertex_spirv = compile_glsl_spirv(passthrough_vertex_spirv_source(varyings), "passthrough.vert")
+    vs = _spirv_shader(GL, GL.GL_VERTEX_SHADER, vertex_spirv, "main", "passthrough.vert")
+    fs = _spirv_shader(GL, GL.GL_FRAGMENT_SHADER, fragment_spirv, entry, filename)
+    program = _link_shaders(GL, vs, fs, f"passthrough.vert + {filename}", "SPIR-V")
+    corners = [_per_sample(inputs[v["name"]], 3, _SIZES[v["type"]]) for v in varyings]
+    draw = _SpirvDraw(program, corners, width, height)
+    for binding, data in sorted(uniform_blocks.items()):
+        ubo = GL.glGenBuffers(1)
+        GL.glBindBuffer(GL.GL_UNIFORM_BUFFER, ubo)
+        GL.glBufferData(GL.GL_UNIFORM_BUFFER, len(data), data, GL.GL_STATIC_DRAW)
+        draw.buffers.append(ubo)
+        draw.blocks.append((binding, ubo))
+    draw.textures = [(unit, upload_texture(GL, unit, tex)) for unit, tex in sorted(textures.items())]
+    GL.glActiveTexture(GL.GL_TEXTURE0)
+    return draw
+
+
+class _SpirvDraw(_CoreDraw):
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.blocks: list[tuple[int, int]] = []
+
+    def activate(self) -> None:
+        super().activate()
+        for binding, ubo in self.blocks:
+            self.GL.glBindBufferBase(self.GL.GL_UNIFORM_BUFFER, binding, ubo)
+
+
+def timed_spirv_constant(width: int, height: int) -> TimedDraw:
+    spirv = compile_glsl_spirv(CONSTANT_SPIRV_SOURCE, "constant.frag")
+    return timed_spirv(spirv, "main", [], {}, {}, {}, width, height, "constant.frag")
+
+
+class _ArbDraw(TimedDraw):
+    """An ARB fragment program in Mesa's compatibility context; the fixed-function vertex stage
+    hands each texcoord set's corner values on (identity matrices), interpolated across."""
+
+    def __init__(self, text: str, texcoords: Mapping[int, np.ndarray], locals_: Mapping[int, Sequence[float]],
+                 textures: Mapping[int, TextureData], width: int, height: int, filename: str):
+        ctx = mesa.context()
+        super().__init__(ctx, width, height)
+        GL, fp = self.GL, ctx.fp
+        self.fp = fp
+        self.program, _info = mesa.assemble(text, filename)
+        fp.glBindProgramARB(fp.GL_FRAGMENT_PROGRAM_ARB, self.program)
+        for index, value in sorted(locals_.items()):
+            fp.glProgramLocalParameter4fARB(fp.GL_FRAGMENT_PROGRAM_ARB, index, *(float(c) for c in value))
+        self.textures = [(unit, upload_texture(GL, unit, tex)) for unit, tex in sorted(textures.items())]
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        self.coords = {}
+        for unit, values in texcoords.items():
+            v = np.asarray(values, dtype=np.float64).reshape(3, -1)
+            full = np.zeros((3, 4), dtype=np.float32)
+            full[:, 3] = 1.0
+            full[:, :v.shape[1]] = v
+            self.coords[unit] = full
+
+    def activate(self) -> None:
+        super().activate()
+        GL, fp = self.GL, self.fp
+        GL.glClampColor(GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_FALSE)
+        GL.glClampColor(GL.GL_CLAMP_READ_COLOR, GL.GL_FALSE)
+        for unit in range(8):  # the texture matrix would transform texcoords: keep it identity
+            GL.glActiveTexture(GL.GL_TEXTURE0 + unit)
+            GL.glMatrixMode(GL.GL_TEXTURE)
+            GL.glLoadIdentity()
+            GL.glClientActiveTexture(GL.GL_TEXTURE0 + unit)
+            GL.glDisableClientState(GL.GL_TEXTURE_COORD_ARRAY)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        for matrix in (GL.GL_PROJECTION, GL.GL_MODELVIEW):
+            GL.glMatrixMode(matrix)
+            GL.glLoadIdentity()
+        fp.glBindProgramARB(fp.GL_FRAGMENT_PROGRAM_ARB, self.program)
+        GL.glEnable(fp.GL_FRAGMENT_PROGRAM_ARB)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+        GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
+        GL.glVertexPointer(2, GL.GL_FLOAT, 0, FULLSCREEN_TRIANGLE)
+        for unit, full in self.coords.items():
+            GL.glClientActiveTexture(GL.GL_TEXTURE0 + unit)
+            GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
+            GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, full)
+        GL.glClientActiveTexture(GL.GL_TEXTURE0)
+
+    def close(self) -> None:
+        GL = self.GL
+        self.context.make_current()
+        GL.glDisable(self.fp.GL_FRAGMENT_PROGRAM_ARB)
+        self.fp.glDeleteProgramsARB(1, [self.program])
+        super().close()
+
+
+def timed_arb(text: str, texcoords: Mapping[int, np.ndarray], locals_: Mapping[int, Sequence[float]],
+              textures: Mapping[int, TextureData], width: int, height: int, filename: str = "shader.fp") -> TimedDraw:
+    """An emitted ARB fragment program over the whole target: fragment.texcoord[unit] from the
+    corner values of `texcoords` ((3, k) arrays), program.local[i] from `locals_`."""
+    return _ArbDraw(text, texcoords, locals_, textures, width, height, filename)
+
+
+def timed_arb_constant(width: int, height: int) -> TimedDraw:
+    return _ArbDraw(CONSTANT_ARB, {}, {}, {}, width, height, "constant.fp")

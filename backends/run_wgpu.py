@@ -229,3 +229,163 @@ def render_wgsl(text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,
     resources = wgsl_resources([vertex_bindings, fragment_bindings], uniforms, mipmapped)
     return _render(dev, pipeline, resources, [attributes[d["name"]] for d in inputs], 0, width, height,
                    index=np.asarray(triangles).reshape(-1))
+
+
+# ----- timing: a pipeline built once, drawn as one triangle covering the target -----------------------
+
+TIMESTAMP_TIMER = "wgpu timestamp queries (timestamp-query, written at the render pass's beginning and end)"
+CPU_TIMER = ("CPU time of the process (CLOCK_PROCESS_CPUTIME_ID: every thread, the rasterizer's among them) "
+             "around queue.submit and a 16-byte read-back that waits for the work")
+WALL_TIMER = ("wall clock (perf_counter) around queue.submit and a 16-byte read-back, which waits for the "
+              "submitted work (wgpu-py's on_submitted_work_done fails on this wgpu-native)")
+CONSTANT_WGSL = ("// shadeonce: the timing baseline, a constant colour\n@fragment\n"
+                 "fn fs_main() -> @location(0) vec4<f32> {\n    return vec4<f32>(0.25, 0.5, 0.75, 1.0);\n}\n")
+FULLSCREEN_TRIANGLE = np.array([[-1.0, -1.0], [3.0, -1.0], [-1.0, 3.0]], dtype=np.float32)
+_ADAPTER_KINDS = {"DiscreteGPU": "discrete-gpu", "IntegratedGPU": "integrated-gpu", "VirtualGPU": "virtual-gpu",
+                  "CPU": "cpu"}
+_TIMING: dict = {}
+
+
+def adapter_devices(adapters) -> list[dict]:
+    """choose_device's view of wgpu adapters: name, kind and API of each."""
+    return [{"name": a.info.get("device", "?"), "kind": _ADAPTER_KINDS.get(a.info.get("adapter_type", ""), "unknown"),
+             "api": a.info.get("backend_type", "?")} for a in adapters]
+
+
+def timing_device(override: str | None = None):
+    """A device for timing on the adapter common.choose_device prefers (a GPU before lavapipe),
+    with timestamp queries when the adapter has them; made once per override."""
+    import os
+
+    from .common import DEVICE_ENV, choose_device
+
+    override = override or os.environ.get(DEVICE_ENV) or None
+    if override in _TIMING:
+        return _TIMING[override]
+    device()  # sets XDG_RUNTIME_DIR and fails loudly when wgpu has no adapter at all
+    import wgpu
+
+    adapters = wgpu.gpu.enumerate_adapters_sync()
+    try:
+        chosen = adapters[choose_device(adapter_devices(adapters), override)]
+    except ValueError as err:
+        raise DriverUnavailable(f"wgpu: {err}") from None
+    features = [f for f in ("float32-filterable", "timestamp-query") if f in chosen.features]
+    dev = chosen.request_device_sync(required_features=features)
+    _TIMING[override] = dev
+    return dev
+
+
+def timing_driver_name(dev) -> str:
+    info = dev.adapter.info
+    return (f"{info.get('device', 'unknown')}, {info.get('description', '')} "
+            f"({info.get('adapter_type', '?')}, {info.get('backend_type', '?')}, wgpu)")
+
+
+class TimedPass:
+    """A fragment entry point ready to draw over a width x height rgba32float target, pipeline,
+    bind group and buffers made once. `time(count)`: the driver's nanoseconds for `count` draws
+    in one render pass by timestamp queries (None without the feature); `wall(count)`: the same
+    by the wall clock around submit and wait; `image()`: one draw read back."""
+
+    def __init__(self, dev, fragment_module, entry_point: str, varyings: Sequence[dict], resources: Resources,
+                 inputs: Mapping[str, object], width: int, height: int):
+        import wgpu
+
+        self.dev, self.width, self.height = dev, width, height
+        vertex_module = dev.create_shader_module(code=passthrough_vertex_wgsl(varyings))
+        layouts = [_buffer_layout(0, "vec2")] + [_buffer_layout(i + 1, v["type"]) for i, v in enumerate(varyings)]
+        try:
+            self.pipeline = dev.create_render_pipeline(
+                layout="auto",
+                vertex={"module": vertex_module, "entry_point": "vs_main", "buffers": layouts},
+                primitive={"topology": "triangle-list"},
+                fragment={"module": fragment_module, "entry_point": entry_point,
+                          "targets": [{"format": "rgba32float"}]})
+        except Exception as err:
+            raise ValidationError(f"wgpu render pipeline: {' '.join(str(err).split())}") from None
+        entries, self._keep = resources.entries(dev)
+        self.bind_group = (dev.create_bind_group(layout=self.pipeline.get_bind_group_layout(0), entries=entries)
+                           if entries else None)
+        columns = [FULLSCREEN_TRIANGLE] + [np.asarray(inputs[v["name"]], dtype=np.float64).reshape(3, _SIZES[v["type"]])
+                                           for v in varyings]
+        self.vertex_buffers = [dev.create_buffer_with_data(data=np.ascontiguousarray(c, dtype=np.float32).tobytes(),
+                                                           usage=wgpu.BufferUsage.VERTEX) for c in columns]
+        self.target = dev.create_texture(size=(width, height, 1), format="rgba32float",
+                                         usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+        self.view = self.target.create_view()
+        self.timestamps = "timestamp-query" in dev.features
+        self.fence = dev.create_buffer(size=16, usage=wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
+        if self.timestamps:
+            self.query_set = dev.create_query_set(type="timestamp", count=2)
+            self.resolved = dev.create_buffer(size=16, usage=wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
+
+    def _submit(self, count: int, timed: bool) -> None:
+        encoder = self.dev.create_command_encoder()
+        extra = {}
+        if timed:
+            extra["timestamp_writes"] = {"query_set": self.query_set, "beginning_of_pass_write_index": 0,
+                                         "end_of_pass_write_index": 1}
+        rpass = encoder.begin_render_pass(color_attachments=[{
+            "view": self.view, "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}], **extra)
+        rpass.set_pipeline(self.pipeline)
+        if self.bind_group is not None:
+            rpass.set_bind_group(0, self.bind_group)
+        for slot, buffer in enumerate(self.vertex_buffers):
+            rpass.set_vertex_buffer(slot, buffer)
+        for _ in range(count):
+            rpass.draw(3)
+        rpass.end()
+        if timed:
+            encoder.resolve_query_set(self.query_set, 0, 2, self.resolved, 0)
+        self.dev.queue.submit([encoder.finish()])
+
+    def time(self, count: int) -> int | None:
+        if not self.timestamps:
+            return None
+        self._submit(count, True)
+        start, end = np.frombuffer(self.dev.queue.read_buffer(self.resolved), dtype=np.uint64)
+        return int(end) - int(start)  # WebGPU's timestamps are nanoseconds
+
+    def wall(self, count: int, clock=None) -> int:
+        import time
+
+        clock = clock or time.perf_counter_ns
+        self.dev.queue.read_buffer(self.fence)
+        start = clock()
+        self._submit(count, False)
+        self.dev.queue.read_buffer(self.fence)
+        return clock() - start
+
+    def cpu(self, count: int) -> int:
+        """The process's CPU nanoseconds for `count` draws: what a CPU adapter (lavapipe) spends."""
+        import time
+
+        return self.wall(count, time.process_time_ns)
+
+    def image(self) -> np.ndarray:
+        self._submit(1, False)
+        data = self.dev.queue.read_texture({"texture": self.target, "mip_level": 0, "origin": (0, 0, 0)},
+                                           {"offset": 0, "bytes_per_row": self.width * 16, "rows_per_image": self.height},
+                                           (self.width, self.height, 1))
+        return np.frombuffer(data, dtype=np.float32).reshape(self.height, self.width, 4)[::-1].astype(np.float64)
+
+    def close(self) -> None:
+        self.target.destroy()
+
+
+def timed_wgsl(dev, text: str, bindings: Mapping, inputs: Mapping[str, object], width: int, height: int,
+               mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl") -> TimedPass:
+    """The emitted WGSL's fs_main over the whole target on `dev`; each varying's (3, k) corner values."""
+    try:
+        module = dev.create_shader_module(code=text)
+    except Exception as err:
+        raise DriverUnavailable(f"{filename}: naga (wgpu) rejects it: {' '.join(str(err).split())}") from None
+    varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
+    return TimedPass(dev, module, bindings.get("entry_point", "fs_main"), varyings,
+                     wgsl_resources([bindings], inputs, mipmapped), inputs, width, height)
+
+
+def timed_wgsl_constant(dev, width: int, height: int) -> TimedPass:
+    return timed_wgsl(dev, CONSTANT_WGSL, {"inputs": [], "uniforms": [], "textures": []}, {}, width, height,
+                      filename="constant.wgsl")
