@@ -1,7 +1,7 @@
 """Rewrite README.md's generated sections from the code, so the README cannot drift from it:
 the flagship's DSL (its `note_perturbation` and `fragment` functions, verbatim), the GLSL
-fragment shader that `shadeonce emit` writes for the default scene, and the trade-off table from
-docs/tradeoff/tradeoff.json (which `shadeonce tradeoff ... --json` writes).
+fragment shader that `shadeonce emit` writes for the default scene, and the trade-off table and
+its timing table from docs/tradeoff/tradeoff.json (which `shadeonce tradeoff ... --json` writes).
 
     .venv/bin/python scripts/update_readme.py           # rewrite README.md
     .venv/bin/python scripts/update_readme.py --check   # exit 1 if README.md is out of date
@@ -54,33 +54,74 @@ def _exact(name: str, value: float) -> str:
     return "0" if value == 0 else (f"{value:.2g}" if value < 0.01 else f"{value:.3f}")
 
 
+TIMED = ("glsl", "hlsl", "wgsl", "arb")
+
+
+def _time(v: dict, target: str) -> str:
+    t = (v.get("time") or {}).get(target)
+    if not t or t.get("ratio_to_reference") is None:
+        return "-"
+    return f"{t['ratio_to_reference']:.2f} ±{t['ratio_spread'] * 50:.1f}%"
+
+
 def tradeoff_table() -> str:
     """The README's table of variants, with the analytic references below them."""
     import json
 
     report = json.loads(TRADEOFF.read_text())
-    lines = ["| variant | ARB | GLSL | rms_exact | log_err | fitted | albedo_max | excess | GLSL frame | WGSL frame "
-             "| ARB frame |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    ratio = lambda v, t: "-" if v["frame_ratio"].get(t) is None else f"{v['frame_ratio'][t]:.2f}"  # noqa: E731
+    lines = ["| variant | ARB | GLSL | rms_exact | log_err | fitted | albedo_max | excess | GLSL time | HLSL time "
+             "| WGSL time | ARB time |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for v in report["variants"]:
         cells = [v["name"] + (" (gloss 0)" if v["name"] == "weight_gloss" else ""),
                  str(v["counts"]["arb"]["fragment"]["total"]), str(v["counts"]["glsl"]["fragment"]["total"]),
                  _exact(v["name"], v["rms_err_exact"]), f"{v['rms_log_err_truth']:.3f}",
                  f"{v['rms_log_err_truth_fitted']:.3f}", f"{v['albedo_max']:.3f}", f"{v['albedo_excess'] * 100:+.1f}%",
-                 ratio(v, "glsl"), ratio(v, "wgsl"), ratio(v, "arb")]
+                 *(_time(v, t) for t in TIMED)]
         if v["name"] == BEST:
             cells = [f"**{c}**" if i in (0, 1, 2, 4) else c for i, c in enumerate(cells)]
         lines.append("| " + " | ".join(cells) + " |")
     for r in report.get("references", []):
         lines.append(f"| *{r['name']}* (analytic, no shader) | - | - | - | {r['rms_log_err_truth']:.3f} | "
-                     f"{r['rms_log_err_truth_fitted']:.3f} | {r['albedo_max']:.3f} | {r['albedo_excess'] * 100:+.1f}% | - | - | - |")
+                     f"{r['rms_log_err_truth_fitted']:.3f} | {r['albedo_max']:.3f} | {r['albedo_excess'] * 100:+.1f}% "
+                     f"| - | - | - | - |")
+    return "\n".join(lines)
+
+
+def tradeoff_timing() -> str:
+    """How the times were measured, per target the driver, timer and baseline, and Pearson's r of
+    each fragment count against the measured ns/fragment."""
+    import json
+
+    timing = json.loads(TRADEOFF.read_text()).get("timing")
+    if not timing:
+        return "*The shading times were not measured (`--no-timing`).*"
+    s = timing["settings"]
+    kinds = ["total", "alu", "tex", "arb", "spirv_alu", "spirv_tex"]
+    lines = [f"Measured on a {s['width']}x{s['height']} target ({s['fragments']} fragments per draw) with "
+             f"LP_NUM_THREADS={s['LP_NUM_THREADS']}: per variant and target the median of {s['repeats']} repeats, "
+             f"each the least of {s['queries_per_repeat']} queries of K draws lasting at least {s['min_query_ms']:g} ms, "
+             f"less a constant-colour baseline measured in the same repeats; the ratio to {timing['reference']} is "
+             f"taken per repeat, and ± is half its spread (max - min) / median.", "",
+             "| target | driver | timer | baseline ns/fragment | " + " | ".join(f"r({k})" for k in kinds)
+             + " | best | r(alu + k tex) | k |",
+             "| --- | --- | --- | ---: | " + " | ".join("---:" for _ in kinds) + " | --- | ---: | ---: |"]
+    for target, t in timing["targets"].items():
+        if "error" in t:
+            lines.append(f"| {target} | not timed: {t['error']} |" + " |" * (len(kinds) + 5))
+            continue
+        c = t["correlation"]
+        r = [("-" if c["r"].get(k) is None else f"{c['r'][k]:+.2f}") for k in kinds]
+        timer = t["timer"].split(" (")[0]
+        fit = c.get("alu_tex_fit") or {}
+        lines.append(f"| {target} | {t['driver']} | {timer} | {t['baseline_ns_per_fragment']:.2f} | " + " | ".join(r)
+                     + f" | {c['best']}{' (weak)' if c['weak'] else ''} | {fit.get('r', '-')} | {fit.get('tex_in_alu', '-')} |")
     return "\n".join(lines)
 
 
 def rewrite(text: str) -> str:
     for section, body in (("flagship-dsl", flagship_dsl()), ("flagship-glsl", flagship_glsl()),
-                          ("tradeoff-table", tradeoff_table())):
+                          ("tradeoff-table", tradeoff_table()), ("tradeoff-timing", tradeoff_timing())):
         pattern = re.compile(rf"(<!-- {section}:begin[^>]*-->\n)(.*?)(<!-- {section}:end -->)", re.S)
         if not pattern.search(text):
             raise SystemExit(f"{README}: no <!-- {section}:begin --> ... <!-- {section}:end --> markers")

@@ -49,7 +49,7 @@ TEXTURE_SIZE = 256
 THREADS = "1"  # one rasterizer thread: on a shared 2-core machine more threads mostly add noise
 MIN_QUERY_MS = 50.0
 REPEATS = 5
-QUERIES = 3
+QUERIES = 5
 TIMER_COVERAGE = 0.8
 BASELINE = "(constant colour)"
 WEAK_CORRELATION = 0.7  # |r| below this: the counts do not explain the measured time
@@ -94,17 +94,40 @@ def pearson(xs: Sequence[float], ys: Sequence[float]) -> float | None:
     return float((dx @ dy) / math.sqrt(float(dx @ dx) * float(dy @ dy)))
 
 
+COUNT_ORDER = ("total", "alu", "tex", "arb", "spirv_alu", "spirv_tex")  # ties go to the earlier
+
+
+def alu_tex_fit(alu: Sequence[float], tex: Sequence[float], times: Sequence[float]) -> dict | None:
+    """Least squares time = a + b alu + c tex: the multiple correlation r of that fit, and c / b,
+    what one texture fetch costs in ALU instructions. None when it is not determined."""
+    x = np.column_stack([np.ones(len(alu)), np.asarray(alu, float), np.asarray(tex, float)])
+    y = np.asarray(times, dtype=np.float64)
+    if len(y) < 4 or np.linalg.matrix_rank(x) < 3:
+        return None
+    coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+    r = pearson(x @ coef, y)
+    return {"r": None if r is None else round(r, 3), "ns_per_alu": round(float(coef[1]), 4),
+            "ns_per_tex": round(float(coef[2]), 4),
+            "tex_in_alu": None if coef[1] == 0 else round(float(coef[2] / coef[1]), 2)}
+
+
 def correlation(counts: Mapping[str, Mapping[str, float]], times: Mapping[str, float]) -> dict:
     """Pearson r of each count against the measured ns/fragment over the variants both have;
-    which count explains the time best, and whether even that one is weak."""
+    which count explains the time best, whether even that one is weak, and the fit of time to
+    ALU and TEX counts together (alu_tex_fit, on the target's own counts)."""
     names = [n for n in times if n in counts]
-    kinds = sorted({k for n in names for k in counts[n]})
+    kinds = [k for k in COUNT_ORDER if any(k in counts[n] for n in names)]
+    kinds += sorted({k for n in names for k in counts[n]} - set(kinds))
     r = {k: pearson([counts[n][k] for n in names], [times[n] for n in names])
          for k in kinds if all(k in counts[n] for n in names)}
     known = {k: v for k, v in r.items() if v is not None}
     best = max(known, key=lambda k: known[k], default=None)
+    fit = None
+    if names and all("alu" in counts[n] and "tex" in counts[n] for n in names):
+        fit = alu_tex_fit([counts[n]["alu"] for n in names], [counts[n]["tex"] for n in names],
+                          [times[n] for n in names])
     return {"variants": len(names), "r": {k: (None if v is None else round(v, 3)) for k, v in r.items()},
-            "best": best, "weak": best is None or known[best] < WEAK_CORRELATION}
+            "best": best, "weak": best is None or known[best] < WEAK_CORRELATION, "alu_tex_fit": fit}
 
 
 def draws_for(single_ns: float, min_query_ns: float) -> int:
@@ -317,14 +340,19 @@ def figures(timed: dict, reference: str | None) -> dict[str, dict]:
     return out
 
 
+def count_columns(counts: Mapping[str, Mapping[str, Mapping[str, int]]]) -> dict[str, dict[str, int]]:
+    """Per target, from {target: {stage: counts}}, the fragment counts that may explain its time:
+    the target's own total, alu and tex, ARB's total, and SPIR-V's ALU and TEX (of the GLSL)."""
+    fragment = {t: stages["fragment"] for t, stages in counts.items()}
+    shared = {"arb": fragment["arb"]["total"]} if "arb" in fragment else {}
+    if "spirv_alu" in fragment.get("glsl", {}):
+        shared.update(spirv_alu=fragment["glsl"]["spirv_alu"], spirv_tex=fragment["glsl"]["spirv_tex"])
+    return {t: {"total": c["total"], "alu": c["alu"], "tex": c["tex"], **shared} for t, c in fragment.items()}
+
+
 def fragment_counts(program: Program) -> dict[str, dict[str, int]]:
-    """Per target, the fragment stage's counts that may explain its time: the target's own total,
-    alu and tex, ARB's total, and SPIR-V's ALU and TEX (of the GLSL)."""
-    counts = {t: backends.get_backend(t).emit(program).stages["fragment"].counts.as_dict() for t in backends.TARGETS}
-    shared = {"arb": counts["arb"]["total"]}
-    if "spirv_alu" in counts["glsl"]:
-        shared.update(spirv_alu=counts["glsl"]["spirv_alu"], spirv_tex=counts["glsl"]["spirv_tex"])
-    return {t: {"total": c["total"], "alu": c["alu"], "tex": c["tex"], **shared} for t, c in counts.items()}
+    return count_columns({t: {s: code.counts.as_dict() for s, code in backends.get_backend(t).emit(program).stages.items()}
+                          for t in backends.TARGETS})
 
 
 def measure(programs: Mapping[str, Program], targets: Sequence[str], reference: str | None = None,
@@ -405,14 +433,18 @@ def _reference_program(effect, args, program: Program) -> tuple[str | None, Prog
     return name, compiler.build_program(effect, compiler.load_scene_arg(name), args.effect)
 
 
+def settings_line(s: Mapping) -> str:
+    """How the times were taken, in one sentence."""
+    return (f"{s['width']}x{s['height']} target ({s['fragments']} fragments), LP_NUM_THREADS={s['LP_NUM_THREADS']}"
+            + (" (a driver had started before: its value may rule)" if s["driver_started_before"] else "")
+            + f"; median of {s['repeats']} repeats, each the least of {s['queries_per_repeat']} queries of K draws "
+              f">= {s['min_query_ms']:g} ms, less a constant-colour baseline measured in the same repeats; "
+              f"spread = (max - min) / median")
+
+
 def table_text(report: dict) -> str:
-    s = report["settings"]
-    lines = [f"{report['effect']}, scene {report['scene']}: per-fragment time of the fragment stage, "
-             f"{s['width']}x{s['height']} target ({s['fragments']} fragments), LP_NUM_THREADS={s['LP_NUM_THREADS']}"
-             + (" (a driver had started before: its value may rule)" if s["driver_started_before"] else ""),
-             f"median of {s['repeats']} repeats (each the least of {s['queries_per_repeat']} queries of K draws, "
-             f">= {s['min_query_ms']:g} ms), less a constant-colour baseline measured in the same repeats; "
-             f"spread = (max - min) / median"]
+    lines = [f"{report['effect']}, scene {report['scene']}: per-fragment time of the fragment stage",
+             settings_line(report["settings"])]
     for target, t in report["targets"].items():
         if "error" in t:
             lines.append(f"{target}: not timed: {t['error']}")

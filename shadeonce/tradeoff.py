@@ -21,8 +21,10 @@ shadeonce/variants_catalog.py it measures:
 * albedo_max: the variant's largest directional albedo over a few views (energy: a white surface
   reflects at most what it receives), albedo_excess its largest ratio to the truth's minus 1, and
   reciprocity_err the RMS of log(R(v, l) / l.z) - log(R(l, v) / v.z) over the sweep.
-* counts from each backend, and frame_ratio: the time to render a 1024x1024 frame on llvmpipe
-  (shadeonce/tradeoff_timing.py), median of several runs, over plain normal mapping's.
+* counts from each backend, and time: per target, the fragment stage's measured ns per fragment
+  and its ratio to plain normal mapping's, with their spreads over the repeats
+  (shadeonce/bench.py's harness, run by shadeonce/tradeoff_timing.py), and per target Pearson's
+  r of each count against the measured time.
 
 `--fit` prints only the gain fit for a material: `--roughness R` (a random surface of that RMS
 slope) or `--height-map FILE.npz` (an array `height`, in texels).
@@ -420,7 +422,9 @@ def measure(effect, variants: Sequence[Variant] = VARIANTS, roughness: Sequence[
     """Every figure of the report, as a JSON-ready dict (see the module docstring)."""
     roughness = list(roughness)
     headline = HEADLINE_ROUGHNESS if HEADLINE_ROUGHNESS in roughness else roughness[0]
-    steps = len(roughness) + len(variants) * (1 + len(roughness)) + (runs + 1 if timing else 0)
+    from .tradeoff_timing import TIMED_TARGETS
+
+    steps = len(roughness) + len(variants) * (1 + len(roughness)) + (runs * len(TIMED_TARGETS) if timing else 0)
     bar = Progress(steps, "tradeoff", progress)
     materials = {}
     for r in roughness:
@@ -467,13 +471,19 @@ def measure(effect, variants: Sequence[Variant] = VARIANTS, roughness: Sequence[
             "counts": counts_of(program),
         })
         bar.step(f"{variant.name} counts")
+    timing_report = None
     if timing:
-        _measure_frames(effect, rows, programs, variants, runs, bar)
+        from .tradeoff_timing import shading_times
+
+        given = dict(scene.textures)
+        given.update(effect_uniforms())
+        given.update({"ambient": np.array(preview.AMBIENT), "light_color": np.array(preview.SUN_COLOR)})
+        timing_report = shading_times(rows, programs, given, PLAIN if PLAIN in programs else None, runs,
+                                      progress=lambda: bar.step("shading time"))
     else:
         for row in rows:
-            row["frame_seconds"] = {}
-            row["frame_ratio"] = {t: None for t in backends.TARGETS}
-            row["frame_ratio_reason"] = {t: "timing skipped (--no-timing)" for t in backends.TARGETS}
+            row["time"] = {t: None for t in backends.TARGETS}
+            row["time_reason"] = {t: "timing skipped (--no-timing)" for t in backends.TARGETS}
     masking_fit = {}
     if PLAIN in by_name:
         views, lights = sweep_views, sweep_lights
@@ -496,6 +506,7 @@ def measure(effect, variants: Sequence[Variant] = VARIANTS, roughness: Sequence[
         "masking_defaults": dict(MASKING_DEFAULTS), "masking_fit": masking_fit,
         "variants": rows,
         "references": reference_rows(materials, headline),
+        "timing": timing_report,
     }
     report["target"] = target_verdict(rows, masking_fit.get(roughness_key(headline)))
     return report
@@ -535,40 +546,6 @@ def reference_rows(materials: Mapping[float, "Material"], headline: float) -> li
     return rows
 
 
-def _measure_frames(effect, rows, programs, variants, runs, bar) -> None:
-    from . import tradeoff_timing as timing
-
-    textures = beach().textures
-    renderers: dict[str, dict[str, object]] = {t: {} for t in timing.TIMED_TARGETS}
-    failures: dict[tuple[str, str], str] = {}
-    for variant in variants:
-        program = programs[variant.name]
-        inputs = timing.frame_inputs(program, textures, effect_uniforms(), variant.scene.light == "directional",
-                                     variant.scene.viewer == "infinite")
-        for target in timing.TIMED_TARGETS:
-            try:
-                emitted = backends.get_backend(target).emit(program)
-                renderers[target][variant.name] = timing.frame_renderer(target, emitted, program, inputs)
-            except Exception as err:  # a driver refusing one variant must not hide the others' figures
-                failures[(variant.name, target)] = compiler.one_line(f"{type(err).__name__}: {err}")
-    bar.step("frames: warm-up")
-    medians = {t: timing.median_times(r, runs) for t, r in renderers.items()}
-    for _ in range(runs):
-        bar.step("frames")
-    for row in rows:
-        row["frame_seconds"], row["frame_ratio"], row["frame_ratio_reason"] = {}, {}, {}
-        for target in backends.TARGETS:
-            seconds = medians.get(target, {}).get(row["name"])
-            base = medians.get(target, {}).get(PLAIN)
-            if seconds is not None and base:
-                row["frame_seconds"][target] = round(seconds, 5)
-                row["frame_ratio"][target] = round(seconds / base, 3)
-            else:
-                row["frame_ratio"][target] = None
-                row["frame_ratio_reason"][target] = failures.get((row["name"], target)) or \
-                    timing.UNTIMED_REASON.get(target, f"plain normal mapping was not timed on {target}")
-
-
 def target_verdict(rows: Sequence[dict], masking_refit: Mapping[str, float] | None = None) -> dict:
     """Issue 7's target: which variants meet it, measured in this run with the catalog's uniforms;
     and, apart, whether masking_per_vertex meets it with its uniforms refitted to this very patch
@@ -594,20 +571,48 @@ def target_verdict(rows: Sequence[dict], masking_refit: Mapping[str, float] | No
             "max_albedo_excess": TARGET_ALBEDO_EXCESS}
 
 
+def time_cell(row: dict, target: str) -> str:
+    """A variant's measured time over plain normal mapping's on a target, with its spread."""
+    t = (row.get("time") or {}).get(target)
+    if not t or t.get("ratio_to_reference") is None:
+        return "-"
+    return f"{t['ratio_to_reference']:.2f} ({t['ratio_spread'] * 100:.1f}%)"
+
+
+def timing_text(timing: dict | None) -> list[str]:
+    """The timing's settings, per target its driver and timer, and the counts' correlation."""
+    if not timing:
+        return ["shading time: not measured"]
+    from .bench import settings_line
+
+    lines = [f"shading time: {settings_line(timing['settings'])}; the ratio to {timing['reference']} (its spread)"]
+    for target, t in timing["targets"].items():
+        if "error" in t:
+            lines.append(f"  {target}: not timed: {t['error']}")
+            continue
+        c = t["correlation"]
+        r = ", ".join(f"{k} {'-' if v is None else f'{v:+.2f}'}" for k, v in c["r"].items())
+        lines.append(f"  {target}: {t['driver']}; {t['timer']}; Pearson r of count against ns/fragment over "
+                     f"{c['variants']} variants: {r}; best {c['best']}" + (" (weak)" if c["weak"] else ""))
+    return lines
+
+
 def table_text(report: dict) -> str:
+    from .tradeoff_timing import TIMED_TARGETS
+
     head = ("variant", "ARB", "GLSL", "rms_exact", "max_exact", "log_err", "fitted", "gain", "albedo_max",
-            "excess", "recip", "glsl_x", "wgsl_x")
+            "excess", "recip") + tuple(f"{t}_time" for t in TIMED_TARGETS)
     lines = [head]
     for r in report["variants"]:
-        ratio = lambda t: "-" if r["frame_ratio"].get(t) is None else f"{r['frame_ratio'][t]:.2f}"  # noqa: E731
         lines.append((r["name"], str(r["counts"]["arb"]["fragment"]["total"]), str(r["counts"]["glsl"]["fragment"]["total"]),
                       f"{r['rms_err_exact']:.4f}", f"{r['max_err_exact']:.3f}", f"{r['rms_log_err_truth']:.3f}",
                       f"{r['rms_log_err_truth_fitted']:.3f}", f"{r['gain']:.3f}", f"{r['albedo_max']:.3f}",
-                      f"{r['albedo_excess']:+.3f}", f"{r['reciprocity_err']:.3f}", ratio("glsl"), ratio("wgsl")))
+                      f"{r['albedo_excess']:+.3f}", f"{r['reciprocity_err']:.3f}") + tuple(time_cell(r, t) for t in TIMED_TARGETS))
     widths = [max(len(row[i]) for row in lines) for i in range(len(head))]
     text = [f"{report['effect']}: error against cost; ground truth at RMS slope {report['headline_roughness']:g} "
-            f"(fragment instruction counts; frame ratios over {PLAIN})"]
+            f"(fragment instruction counts; shading time per fragment over {PLAIN}'s)"]
     text += ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) for row in lines]
+    text += timing_text(report.get("timing"))
     references = report.get("references", [])
     if references:
         text.append("analytic references of the same surface (no shader): "
@@ -639,31 +644,132 @@ def pareto(points: Sequence[tuple[float, float, str]]) -> list[tuple[float, floa
     return front
 
 
+def _overlap(a, b) -> bool:
+    """Whether boxes (x, y, w, h) overlap (touching edges do not)."""
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+def place_labels(anchors: Sequence[tuple[float, float]], sizes: Sequence[tuple[float, float]],
+                 marker: float = 6.0, step: float = 3.0, rings: int = 40,
+                 obstacles: Sequence[tuple[float, float, float, float]] = ()) -> list[tuple[float, float]]:
+    """Lower-left corners (in pixels) of each anchor's label box, of sizes (w, h), so that no box
+    overlaps another, any anchor's marker (a square of side 2 * marker around it) or any of the
+    `obstacles` boxes (x, y, w, h: error bars). Greedy, in the anchors' order: the first free
+    place on rings of growing radius, right of the point first, then above, left, below and the
+    diagonals; the last ring's first place if none is free."""
+    markers = [(x - marker, y - marker, 2 * marker, 2 * marker) for x, y in anchors] + list(obstacles)
+    placed: list[tuple[float, float, float, float]] = []
+    out = []
+    directions = [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)]
+    for (x, y), (w, h) in zip(anchors, sizes):
+        choice = None
+        for ring in range(rings):
+            radius = marker + 1.0 + ring * step
+            for dx, dy in directions:
+                # the box's edge nearest the point sits `radius` from it
+                bx = x + radius if dx > 0 else (x - radius - w if dx < 0 else x - w / 2)
+                by = y + radius if dy > 0 else (y - radius - h if dy < 0 else y - h / 2)
+                box = (bx, by, w, h)
+                if not any(_overlap(box, other) for other in placed + markers):
+                    choice = box
+                    break
+            if choice:
+                break
+        choice = choice or (x + marker + 1.0 + rings * step, y, w, h)
+        placed.append(choice)
+        out.append((choice[0], choice[1]))
+    return out
+
+
+def _numbered(ax, fig, points: Sequence[tuple[float, float, int]], fontsize: float,
+              bars: Sequence[tuple[float, float]] = ()) -> None:
+    """Each point's number beside it, placed by place_labels in the axes' pixels clear of the
+    points and of their horizontal error bars (`bars`: each point's (low, high) x)."""
+    fig.canvas.draw()
+    to_px = ax.transData
+    anchors = [tuple(to_px.transform((x, y))) for x, y, _ in points]
+    scale = fig.dpi / 72.0
+    sizes = [((0.62 * len(str(n)) * fontsize + 2) * scale, (fontsize + 2) * scale) for _, _, n in points]
+    obstacles = []
+    for (low, high), (_x, y, _n) in zip(bars, points):
+        (x0, y0), (x1, _y1) = to_px.transform((low, y)), to_px.transform((high, y))
+        obstacles.append((x0 - 2 * scale, y0 - 2.5 * scale, x1 - x0 + 4 * scale, 5 * scale))
+    corners = place_labels(anchors, sizes, marker=4.0 * scale, obstacles=obstacles)
+    back = to_px.inverted()
+    for (x, y, n), (cx, cy), (w, h), (ax_px, ay_px) in zip(points, corners, sizes, anchors):
+        lx, ly = back.transform((cx + 1 * scale, cy + 1 * scale))
+        ax.text(lx, ly, str(n), fontsize=fontsize, ha="left", va="bottom", color="0.1")
+        if math.hypot(cx + w / 2 - ax_px, cy + h / 2 - ay_px) > 1.6 * max(w, h):  # not beside it: a leader line
+            mx, my = back.transform((cx + w / 2, cy + h / 2))
+            ax.plot([x, mx], [y, my], color="0.6", lw=0.5, zorder=1)
+
+
 def write_plot(report: dict, path: str) -> None:
+    """Error against ARB instructions and against measured GLSL time, numbered points, a legend table."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     rows = report["variants"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
-    panels = [("ARB fragment instructions", lambda r: r["counts"]["arb"]["fragment"]["total"]),
-              ("GLSL frame time / plain normal mapping (1024x1024, llvmpipe)", lambda r: r["frame_ratio"].get("glsl"))]
-    for ax, (label, cost) in zip(axes, panels):
+    number = {r["name"]: i + 1 for i, r in enumerate(rows)}
+    fig = plt.figure(figsize=(17, 6.4))
+    grid = fig.add_gridspec(1, 3, width_ratios=[0.85, 1.45, 0.8])
+    axes = [fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])]
+    legend = fig.add_subplot(grid[0, 2])
+    timing = report.get("timing") or {}
+    glsl = (timing.get("targets") or {}).get("glsl", {})
+
+    def measured(r):
+        t = (r.get("time") or {}).get("glsl")
+        return None if not t or t.get("ratio_to_reference") is None else t["ratio_to_reference"]
+
+    panels = [("ARB fragment instructions", lambda r: r["counts"]["arb"]["fragment"]["total"], False),
+              (f"GLSL time per fragment / {PLAIN}'s (measured on llvmpipe;\nbars: the range over the repeats)",
+               measured, True)]
+    numbered = []
+    for ax, (label, cost, bars) in zip(axes, panels):
         points = [(cost(r), r["rms_log_err_truth"], r["name"]) for r in rows if cost(r) is not None]
-        for x, y, name in points:
-            ax.scatter([x], [y], color="tab:blue", s=18)
-            ax.annotate(name, (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        if not points:
+            ax.text(0.5, 0.5, "not measured", ha="center", va="center", transform=ax.transAxes)
+            ax.set_xlabel(label)
+            continue
+        xs, ys = [p[0] for p in points], [p[1] for p in points]
+        if bars:
+            ranges = [r["time"]["glsl"]["ratio_range"] for r in rows if cost(r) is not None]
+            lo = [x - low for x, (low, _high) in zip(xs, ranges)]
+            hi = [high - x for x, (_low, high) in zip(xs, ranges)]
+            ax.errorbar(xs, ys, xerr=[lo, hi], fmt="none", ecolor="tab:blue", elinewidth=1, capsize=2, alpha=0.7)
+        ax.scatter(xs, ys, color="tab:blue", s=18, zorder=3)
         front = pareto(points)
-        if front:
-            ax.plot([p[0] for p in front], [p[1] for p in front], color="tab:red", marker="o", lw=1.2,
-                    label="Pareto front")
-            ax.legend(loc="upper right")
-        ax.set_xlabel(label)
-        ax.set_ylabel(f"RMS log error against the ground truth (RMS slope {report['headline_roughness']:g})")
+        ax.plot([p[0] for p in front], [p[1] for p in front], color="tab:red", marker="o", lw=1.2, zorder=2,
+                label="Pareto front" + (" (on the median time)" if bars else ""))
+        ax.legend(loc="upper right", fontsize=8)
+        pad_x = (max(xs) - min(xs)) * 0.08 or 0.5
+        pad_y = (max(ys) - min(ys)) * 0.08 or 0.01
+        ax.set_xlim(min(xs) - pad_x, max(xs) + pad_x * 1.5)
+        ax.set_ylim(min(ys) - pad_y, max(ys) + pad_y * 2.5)
+        ax.set_xlabel(label, fontsize=9)
+        ax.set_ylabel(f"RMS log error against the ground truth (RMS slope {report['headline_roughness']:g})", fontsize=9)
         ax.grid(alpha=0.3)
+        numbered.append((ax, [(x, y, number[name]) for x, y, name in points],
+                         [tuple(r["time"]["glsl"]["ratio_range"]) for r in rows if cost(r) is not None] if bars else []))
+    legend.axis("off")
+    lines = [f"{'#':>2}  {'variant':22s} {'ARB':>3} {'log_err':>7} {'GLSL time':>13} {'ARB time':>13}"]
+    for r in rows:
+        lines.append(f"{number[r['name']]:>2}  {r['name']:22s} {r['counts']['arb']['fragment']['total']:>3} "
+                     f"{r['rms_log_err_truth']:>7.3f} {time_cell(r, 'glsl'):>13} {time_cell(r, 'arb'):>13}")
+    lines += ["", "time: ratio to plain_normal_map's (spread)"]
+    if glsl.get("correlation"):
+        c = glsl["correlation"]
+        lines += ["", "GLSL: Pearson r of count vs ns/fragment", "  " + ", ".join(
+            f"{k} {v:+.2f}" for k, v in c["r"].items() if v is not None)]
+    legend.text(0.0, 1.0, "\n".join(lines), family="monospace", fontsize=8, va="top", ha="left",
+                transform=legend.transAxes)
     fig.suptitle(f"{report['effect']}: error against cost")
     fig.tight_layout()
+    for ax, points, ranges in numbered:  # after the layout: the numbers are placed in the final pixels
+        _numbered(ax, fig, points, 8, ranges)
     try:
         with compiler.replacing(Path(path), suffix=".png") as staging:
             fig.savefig(staging, dpi=110, metadata={"Software": None})
@@ -677,8 +783,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("effect", help="the effect file (the flagship: examples/view_dependent_bump.py)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument("--plot", metavar="PNG", help="also write error against cost as a PNG")
-    parser.add_argument("--runs", type=int, default=5, help="timed frames per variant and target (median; default 5)")
-    parser.add_argument("--no-timing", action="store_true", help="skip the frame timing (deterministic output)")
+    parser.add_argument("--runs", type=int, default=5,
+                        help="repeats of the shading-time measurement per variant and target (median, spread; default 5)")
+    parser.add_argument("--no-timing", action="store_true", help="skip the shading-time measurement (deterministic output)")
     parser.add_argument("--variants", help="comma-separated variant names (default: all)")
     parser.add_argument("--fit", action="store_true",
                         help="only fit each variant's gain (and the masking factor) to a material's ground truth")
@@ -776,6 +883,10 @@ def run(args) -> int:
                 print("  masking uniforms: " + ", ".join(f"{k} = {v}" for k, v in result["masking"].items()))
         return 0
     started = time.monotonic()
+    if not args.no_timing:  # before any driver starts: llvmpipe reads LP_NUM_THREADS once
+        from .bench import pin_threads
+
+        pin_threads()
     with warnings.catch_warnings():
         # note_fp16's 1e5 m sun overflows half precision: the report shows it as that variant's error
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -1,22 +1,21 @@
-"""Frame times of the trade-off report: one 1024x1024 frame of the beach plane per variant and target
-on the real software drivers (GLSL and ARB through OSMesa/llvmpipe, WGSL through wgpu/lavapipe),
-with backends/run_gl.py's and backends/run_wgpu.py's full-pipeline renderers.
+"""Shading time for the trade-off report, and full frames of the beach on the real drivers.
 
-What is timed is one whole render call: compile/link, texture upload, the draw of two triangles
-covering the frame (every pixel runs the fragment stage once) and the read-back of the RGBA32F
-target. The fixed part is the same for every variant, so a variant's time over plain normal
-mapping's, measured in the same run, understates how much slower its fragments are: it is the
-ratio a user sees for a frame, not a per-fragment ratio. HLSL has no D3D driver here, so its
-frame ratio is null with that reason rather than a number from a different kind of draw.
+`shading_times` runs shadeonce/bench.py's harness over every variant: per target (GLSL, ARB and
+HLSL's SPIR-V on llvmpipe through OSMesa, WGSL through wgpu), each variant's fragment stage
+drawn over a 512x512 target with the beach's sand textures and the report's uniforms, less a
+constant-colour baseline, as ns per fragment and as a ratio to plain normal mapping taken per
+repeat, with its spread; variants whose ratio ranges overlap are marked as not told apart. Beside
+the times: Pearson's r of each instruction count against them, per target.
+
+`frame_renderer` draws both emitted stages of a variant on the beach plane (1024x1024, the full
+pipeline), which tests/test_tradeoff.py uses to check the ARB frame against the GLSL one.
 """
 from __future__ import annotations
 
 import math
 import os
-import statistics
 import tempfile
-import time
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -27,8 +26,8 @@ from dsl.interp import mipmapped_textures
 from . import preview
 
 FRAME = 1024
-TIMED_TARGETS = ("glsl", "wgsl", "arb")
-UNTIMED_REASON = {"hlsl": "HLSL has no D3D driver here; its SPIR-V is not timed"}
+TIMED_TARGETS = ("glsl", "hlsl", "wgsl", "arb")
+FRAME_TARGETS = ("glsl", "wgsl", "arb")
 PLANE_HALF_SIZE = 60.0  # metres: the frame sees sand only (preview's pitch keeps the horizon out)
 
 
@@ -123,27 +122,40 @@ def frame_renderer(target: str, emitted, program: Program, inputs: Mapping[str, 
             return run_gl.render_arb(emitted.stages["vertex"].text, emitted.stages["fragment"].text, vertex_locals,
                                      fragment_locals, attribs, textures, triangles, FRAME, FRAME)
     else:
-        raise ValueError(f"target {target}: {UNTIMED_REASON.get(target, 'not timed')}")
+        raise ValueError(f"target {target}: no full-pipeline frame renderer")
     image = once()
     if not np.isfinite(image).all() or float(np.abs(image[..., :3]).max()) == 0.0:
         raise RuntimeError(f"{target}: the frame of {program.scene} came out empty or not finite")
     return once
 
 
-def median_times(renderers: Mapping[str, object], runs: int, progress=None) -> dict[str, float]:
-    """Median seconds per renderer over `runs` rounds; each round runs every renderer once, so a
-    slow spell of the shared machine hits every variant alike rather than one of them."""
-    if not renderers:
-        return {}
-    times: dict[str, list[float]] = {name: [] for name in renderers}
-    order = list(renderers)
-    for round_ in range(runs):
-        # rotate who goes first: the first draw of a round pays for waking the driver
-        for name in order[round_ % len(order):] + order[:round_ % len(order)]:
-            once = renderers[name]
-            start = time.perf_counter()
-            once()
-            times[name].append(time.perf_counter() - start)
-        if progress:
-            progress()
-    return {name: statistics.median(t) for name, t in times.items()}
+def shading_times(rows: list[dict], programs: Mapping[str, Program], given: Mapping[str, object], reference: str,
+                  repeats: int, progress: Callable[[], None] | None = None, **harness) -> dict:
+    """Fill each row's "time" ({target: figures or None}) and "time_reason", and return the
+    report's "timing": the settings, and per target its driver, timer, baseline and the
+    correlation of the counts with the measured ns/fragment. `harness`: bench.measure's size,
+    queries and min_query_ms, for a small run."""
+    from . import bench
+
+    result = bench.measure(programs, TIMED_TARGETS, reference, repeats=repeats,
+                           given={name: given for name in programs}, progress=progress, **harness)
+    timing = {"settings": result["settings"], "reference": reference, "targets": {}}
+    counts = {row["name"]: bench.count_columns(row["counts"]) for row in rows}
+    for target, t in result["targets"].items():
+        figures = t.get("programs", {})
+        if "error" in t:
+            timing["targets"][target] = {"error": t["error"]}
+        else:
+            times = {name: f["ns_per_fragment"] for name, f in figures.items()}
+            timing["targets"][target] = {
+                **{k: t[k] for k in ("driver", "timer", "timer_reason", "fragments", "width", "height",
+                                     "baseline_ns_per_fragment")},
+                "correlation": bench.correlation({n: c[target] for n, c in counts.items()}, times)}
+        for row in rows:
+            f = figures.get(row["name"])
+            row.setdefault("time", {})[target] = None if f is None else {
+                k: f[k] for k in ("ns_per_fragment", "spread", "ratio_to_reference", "ratio_spread", "ratio_range",
+                                  "indistinguishable_from", "draws_per_query")}
+            if f is None:
+                row.setdefault("time_reason", {})[target] = t.get("error", "not timed")
+    return timing

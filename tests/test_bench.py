@@ -14,22 +14,8 @@ from backends.common import choose_device
 from backends.run_wgpu import adapter_devices
 from shadeonce import bench, cli
 
-TINY = '''
-from dsl import Effect, mat4, texture, vec2, vec4
-
-
-def vertex(v, scene):
-    corner = v.attribute("corner", vec2)
-    v.position(v.uniform("clip_from_quad", mat4) * vec4(corner, 0.0, 1.0))
-    v.out("quad_uv", corner * 0.5 + 0.5)
-
-
-def fragment(f, scene):
-    f.out("color", texture(f.texture("base_map"), f.varying("quad_uv", vec2)) * f.uniform("tint", vec4))
-
-
-effect = Effect("tinted", vertex, fragment)
-'''
+# tests/small_effects.py's TEXTURED (a texture times a uniform tint), as an effect file
+TINY = "from small_effects import TEXTURED as effect\n"
 
 
 def _tiny(tmp_path):
@@ -47,7 +33,7 @@ def test_bench_json_gives_every_target_its_figures(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert status == 0, err
     report = json.loads(out)
-    assert report["effect"] == "tinted" and report["scene"] == "plain" and report["reference"] is None
+    assert report["effect"] == "textured" and report["scene"] == "plain" and report["reference"] is None
     assert report["settings"]["width"] == report["settings"]["height"] == 32
     assert report["settings"]["LP_NUM_THREADS"].isdigit()
     assert list(report["targets"]) == ["glsl", "hlsl", "wgsl", "arb"]
@@ -140,3 +126,13 @@ def test_pearson_matches_numpy_and_the_report_names_the_best_count():
     assert report["best"] == "arb" and not report["weak"] and report["variants"] == 12
     noise = bench.correlation(counts, {n: float(rng.normal()) for n in names})
     assert noise["weak"]
+
+
+def test_the_alu_tex_fit_recovers_known_costs():
+    alu = [10, 14, 20, 25, 12, 30]
+    tex = [2, 2, 3, 2, 4, 3]
+    times = [1.0 + 0.2 * a + 1.5 * t for a, t in zip(alu, tex)]
+    fit = bench.alu_tex_fit(alu, tex, times)
+    assert fit["ns_per_alu"] == pytest.approx(0.2) and fit["ns_per_tex"] == pytest.approx(1.5)
+    assert fit["tex_in_alu"] == pytest.approx(7.5) and fit["r"] == pytest.approx(1.0)
+    assert bench.alu_tex_fit([1, 2, 3, 4], [1, 1, 1, 1], [1, 2, 3, 4]) is None  # tex never varies

@@ -138,7 +138,7 @@ def test_a_flat_patch_has_lambert_albedo_and_no_reciprocity_error(effect):
     assert tradeoff.reciprocity_error(sweep.reshape(9, 9, 3)) < 1e-4
 
 
-def test_the_report_has_the_promised_shape(effect):
+def test_the_report_has_the_promised_shape(effect, tmp_path):
     variants = [BY_NAME[PLAIN], BY_NAME[REFERENCE], BY_NAME["masking_per_vertex"]]
     report = tradeoff.measure(effect, variants, roughness=(0.5,), timing=False, progress=False, patch_size=32,
                               exact_size=(16, 10))
@@ -150,7 +150,7 @@ def test_the_report_has_the_promised_shape(effect):
             assert math.isfinite(row[key]), key
         for target in backends.TARGETS:
             assert row["counts"][target]["fragment"]["total"] > 0
-            assert row["frame_ratio"][target] is None and row["frame_ratio_reason"][target]
+            assert row["time"][target] is None and row["time_reason"][target]
     assert rows[REFERENCE]["rms_err_exact"] == 0.0
     assert rows[PLAIN]["rms_err_exact"] > 0.0
     references = {r["name"]: r for r in report["references"]}
@@ -164,6 +164,8 @@ def test_the_report_has_the_promised_shape(effect):
     assert report["target"]["met"] in (True, False)
     assert "0.5" in report["masking_fit"]
     assert tradeoff.table_text(report).count("\n") >= len(variants) + 2
+    tradeoff.write_plot(report, str(tmp_path / "plot.png"))  # without times: the measured panel says so
+    assert matplotlib.image.imread(tmp_path / "plot.png").shape[2] in (3, 4)
 
 
 def test_the_pareto_front_keeps_only_undominated_points():
@@ -171,15 +173,52 @@ def test_the_pareto_front_keeps_only_undominated_points():
     assert [p[2] for p in tradeoff.pareto(points)] == ["a", "b", "d"]
 
 
-def test_a_frame_renders_on_llvmpipe_and_is_timed(effect):
+def test_a_frame_renders_on_every_frame_driver(effect):
     variant = BY_NAME[PLAIN]
     program = tradeoff.build_variant(effect, variant)
     textures = tradeoff.beach(16, 10).textures
     inputs = timing.frame_inputs(program, textures, tradeoff.effect_uniforms(), False, False)
-    for target in timing.TIMED_TARGETS:  # frame_renderer checks the frame is finite and lit
+    for target in timing.FRAME_TARGETS:  # frame_renderer checks the frame is finite and lit
         once = timing.frame_renderer(target, backends.get_backend(target).emit(program), program, inputs)
-        seconds = timing.median_times({PLAIN: once}, 1)[PLAIN]
-        assert seconds > 0.0, target
+        assert once().shape == (timing.FRAME, timing.FRAME, 4)
+
+
+def test_shading_times_fill_every_row_and_correlate_the_counts(effect):
+    """A small run of the harness over three variants: every target times every variant,
+    plain's ratio to itself is 1 in every repeat, and each target gets its correlation."""
+    names = [PLAIN, REFERENCE, "masking_per_vertex"]
+    programs = {n: tradeoff.build_variant(effect, BY_NAME[n]) for n in names}
+    rows = [{"name": n, "counts": tradeoff.counts_of(p)} for n, p in programs.items()]
+    given = dict(tradeoff.beach(16, 10).textures)
+    given.update(tradeoff.effect_uniforms())
+    report = timing.shading_times(rows, programs, given, PLAIN, repeats=2, size=32, queries=1, min_query_ms=1.0)
+    for target in timing.TIMED_TARGETS:
+        t = report["targets"][target]
+        assert "error" not in t, t.get("error")
+        assert t["driver"] and t["timer"] and t["correlation"]["variants"] == 3
+        assert set(t["correlation"]["r"]) >= {"arb", "total", "alu", "tex"}
+        for row in rows:
+            assert math.isfinite(row["time"][target]["ns_per_fragment"]), (row["name"], target)
+        plain = rows[0]["time"][target]
+        assert plain["ratio_to_reference"] == 1.0 and plain["ratio_range"] == [1.0, 1.0]
+    text = tradeoff.table_text({"effect": "e", "headline_roughness": 0.5, "variants": [], "target": {"met": None, "reason": "x"},
+                                "timing": report})
+    assert "Pearson r" in text and "LP_NUM_THREADS" in text
+
+
+def test_the_label_placer_never_overlaps_two_labels_or_a_label_and_a_point():
+    rng = np.random.default_rng(2)
+    # a tight cluster (what equal-cost variants make) plus scattered points
+    anchors = [tuple(p) for p in np.concatenate([rng.normal(100, 4, (12, 2)), rng.uniform(0, 400, (10, 2))])]
+    sizes = [(10.0 + 5 * (i % 3), 12.0) for i in range(len(anchors))]
+    corners = tradeoff.place_labels(anchors, sizes, marker=5.0)
+    boxes = [(x, y, w, h) for (x, y), (w, h) in zip(corners, sizes)]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not tradeoff._overlap(a, b), (a, b)
+        for x, y in anchors:
+            assert not tradeoff._overlap(a, (x - 5, y - 5, 10, 10)), (a, (x, y))
+    assert tradeoff._overlap((0, 0, 2, 2), (1, 1, 2, 2)) and not tradeoff._overlap((0, 0, 1, 1), (1, 0, 1, 1))
 
 
 def test_the_arb_frame_shows_what_the_glsl_frame_shows(effect):
