@@ -116,6 +116,12 @@ def tradeoff_timing() -> str:
         fit = c.get("alu_tex_fit") or {}
         lines.append(f"| {target} | {t['driver']} | {timer} | {t['baseline_ns_per_fragment']:.2f} | " + " | ".join(r)
                      + f" | {c['best']}{' (weak)' if c['weak'] else ''} | {fit.get('r', '-')} | {fit.get('tex_in_alu', '-')} |")
+    lines += ["", "Ranked by measured time, fastest first; variants in one bracket cannot be told apart (their "
+              "ranges over the repeats overlap that of the bracket's fastest), so they are not ranked among themselves:", ""]
+    for target, t in timing["targets"].items():
+        if "ranking" in t:
+            groups = " < ".join(g[0] if len(g) == 1 else "[" + " ≈ ".join(g) + "]" for g in t["ranking"])
+            lines.append(f"* {target.upper()}: {groups}")
     return "\n".join(lines)
 
 

@@ -83,6 +83,19 @@ def indistinguishable(ranges: Mapping[str, tuple[float, float]]) -> dict[str, li
             for a, (lo_a, hi_a) in ranges.items()}
 
 
+def ranked_groups(ranges: Mapping[str, tuple[float, float, float]]) -> list[list[str]]:
+    """Names by increasing median, in groups that cannot be ranked among themselves: a name joins
+    the current group while its [min, max] range overlaps that of the group's first (fastest)
+    member. ranges: name -> (median, min, max)."""
+    groups: list[list[str]] = []
+    for name in sorted(ranges, key=lambda n: (ranges[n][0], n)):
+        if groups and ranges[name][1] <= ranges[groups[-1][0]][2]:
+            groups[-1].append(name)
+        else:
+            groups.append([name])
+    return groups
+
+
 def pearson(xs: Sequence[float], ys: Sequence[float]) -> float | None:
     """Pearson's r; None with fewer than 3 pairs or when either side does not vary."""
     x, y = np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64)
@@ -279,17 +292,31 @@ def _checked(draw, what: str):
 
 
 def time_target(driver: Driver, draws: Mapping[str, object], repeats: int = REPEATS, queries: int = QUERIES,
-                min_query_ms: float = MIN_QUERY_MS, progress: Callable[[], None] | None = None) -> dict:
+                min_query_ms: float = MIN_QUERY_MS, progress: Callable[[], None] | None = None,
+                method: str | None = None) -> dict:
     """Time every draw (and the baseline) of one target: {"timer", "timer_reason", "baseline":
-    {...}, "programs": {name: {"per_repeat": ns per fragment of own work, "draws_per_query", ...}}}."""
+    {...}, "programs": {name: {"per_repeat": ns per fragment of own work, "draws_per_query", ...}}}.
+    `method` ("time", "cpu" or "wall") forces a clock instead of choose_timer's."""
     baseline = _checked(driver.baseline(), f"{driver.target} baseline")
-    everything = {BASELINE: baseline, **draws}
+    try:
+        return _time_all({BASELINE: baseline, **draws}, driver, repeats, queries, min_query_ms, progress, method)
+    finally:
+        baseline.close()
+
+
+def _time_all(everything, driver, repeats, queries, min_query_ms, progress, method) -> dict:
     for draw in everything.values():  # warm up: the first draws pay for compiling the shader variant
         draw.wall(2)
-    first = next(iter(draws.values()), baseline)
-    single = statistics.median(first.wall(1) for _ in range(3))
-    method, timer_name, reason = choose_timer(first, draws_for(single, min_query_ms * 1e6), driver.query,
-                                              driver.cpu_device, driver.clocks)
+    first = list(everything.values())[min(1, len(everything) - 1)]  # the first program, not the baseline
+    if method is None:
+        single = statistics.median(first.wall(1) for _ in range(3))
+        method, timer_name, reason = choose_timer(first, draws_for(single, min_query_ms * 1e6), driver.query,
+                                                  driver.cpu_device, driver.clocks)
+    else:
+        timer_name = {"time": driver.query, "cpu": driver.clocks[0], "wall": driver.clocks[1]}[method]
+        reason = "chosen by the caller"
+        if timer_name is None:
+            raise ValueError(f"{driver.target}: the driver has no timer query")
 
     def clock(draw, count: int) -> int:
         return getattr(draw, method)(count)
@@ -311,7 +338,7 @@ def time_target(driver: Driver, draws: Mapping[str, object], repeats: int = REPE
             progress()
     base = per_draw[BASELINE]
     programs = {name: {"per_repeat": own_work(per_draw[name], base), "total_per_repeat": per_draw[name],
-                       "draws_per_query": counts[name]} for name in draws}
+                       "draws_per_query": counts[name]} for name in names if name != BASELINE}
     return {"driver": driver.name, "timer": timer_name, "timer_reason": reason, "fragments": fragments,
             "width": driver.size, "height": driver.size,
             "baseline": {"per_repeat": base, "draws_per_query": counts[BASELINE]}, "programs": programs}

@@ -150,7 +150,9 @@ def shading_times(rows: list[dict], programs: Mapping[str, Program], given: Mapp
             timing["targets"][target] = {
                 **{k: t[k] for k in ("driver", "timer", "timer_reason", "fragments", "width", "height",
                                      "baseline_ns_per_fragment")},
-                "correlation": bench.correlation({n: c[target] for n, c in counts.items()}, times)}
+                "correlation": bench.correlation({n: c[target] for n, c in counts.items()}, times),
+                "ranking": bench.ranked_groups({n: (f["ratio_to_reference"], *f["ratio_range"])
+                                                for n, f in figures.items() if "ratio_range" in f})}
         for row in rows:
             f = figures.get(row["name"])
             row.setdefault("time", {})[target] = None if f is None else {

@@ -136,3 +136,9 @@ def test_the_alu_tex_fit_recovers_known_costs():
     assert fit["ns_per_alu"] == pytest.approx(0.2) and fit["ns_per_tex"] == pytest.approx(1.5)
     assert fit["tex_in_alu"] == pytest.approx(7.5) and fit["r"] == pytest.approx(1.0)
     assert bench.alu_tex_fit([1, 2, 3, 4], [1, 1, 1, 1], [1, 2, 3, 4]) is None  # tex never varies
+
+
+def test_variants_whose_ranges_overlap_are_grouped_not_ranked():
+    ranges = {"plain": (1.0, 1.0, 1.0), "masking": (1.02, 0.99, 1.05), "note": (1.2, 1.18, 1.22),
+              "tangential": (1.21, 1.19, 1.24), "highpass": (2.1, 2.05, 2.15)}
+    assert bench.ranked_groups(ranges) == [["plain", "masking"], ["note", "tangential"], ["highpass"]]
