@@ -54,6 +54,7 @@ TIMER_COVERAGE = 0.8
 BASELINE = "(constant colour)"
 WEAK_CORRELATION = 0.7  # |r| below this: the counts do not explain the measured time
 MAX_DRAWS = 20000
+MAX_QUERY_WALL_S = 1.0
 
 
 # ----- the arithmetic of the figures ---------------------------------------------------------------
@@ -322,7 +323,10 @@ def _time_all(everything, driver, repeats, queries, min_query_ms, progress, meth
         return getattr(draw, method)(count)
 
     fragments = driver.size * driver.size
-    counts = {name: draws_for(statistics.median(clock(draw, 1) for _ in range(3)), min_query_ms * 1e6)
+    # K from the chosen clock, but a query never takes more than MAX_QUERY_WALL_S of wall time (a
+    # timer that misses most of the work would otherwise ask for MAX_DRAWS draws)
+    counts = {name: min(draws_for(statistics.median(clock(draw, 1) for _ in range(3)), min_query_ms * 1e6),
+                        draws_for(statistics.median(draw.wall(1) for _ in range(3)), MAX_QUERY_WALL_S * 1e9))
               for name, draw in everything.items()}
     names = list(everything)
     per_draw: dict[str, list[float]] = {name: [] for name in names}
