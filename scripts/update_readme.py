@@ -64,25 +64,29 @@ def _time(v: dict, target: str) -> str:
     return f"{t['ratio_to_reference']:.2f} ±{t['ratio_spread'] * 50:.1f}%"
 
 
+def _spirv(counts: dict) -> str:
+    return f"{counts['spirv_alu']}/{counts['spirv_tex']}" if "spirv_alu" in counts else "-"
+
+
 def tradeoff_table() -> str:
     """The README's table of variants, with the analytic references below them."""
     import json
 
     report = json.loads(TRADEOFF.read_text())
-    lines = ["| variant | ARB | GLSL | rms_exact | log_err | fitted | albedo_max | excess | GLSL time | HLSL time "
-             "| WGSL time | ARB time |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = ["| variant | ARB | GLSL | SPIR-V alu/tex | rms_exact | log_err | fitted | albedo_max | excess | GLSL time "
+             "| HLSL time | WGSL time | ARB time |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for v in report["variants"]:
         cells = [v["name"] + (" (gloss 0)" if v["name"] == "weight_gloss" else ""),
                  str(v["counts"]["arb"]["fragment"]["total"]), str(v["counts"]["glsl"]["fragment"]["total"]),
-                 _exact(v["name"], v["rms_err_exact"]), f"{v['rms_log_err_truth']:.3f}",
-                 f"{v['rms_log_err_truth_fitted']:.3f}", f"{v['albedo_max']:.3f}", f"{v['albedo_excess'] * 100:+.1f}%",
-                 *(_time(v, t) for t in TIMED)]
+                 _spirv(v["counts"]["glsl"]["fragment"]), _exact(v["name"], v["rms_err_exact"]),
+                 f"{v['rms_log_err_truth']:.3f}", f"{v['rms_log_err_truth_fitted']:.3f}", f"{v['albedo_max']:.3f}",
+                 f"{v['albedo_excess'] * 100:+.1f}%", *(_time(v, t) for t in TIMED)]
         if v["name"] == BEST:
-            cells = [f"**{c}**" if i in (0, 1, 2, 4) else c for i, c in enumerate(cells)]
+            cells = [f"**{c}**" if i in (0, 1, 2, 5) else c for i, c in enumerate(cells)]
         lines.append("| " + " | ".join(cells) + " |")
     for r in report.get("references", []):
-        lines.append(f"| *{r['name']}* (analytic, no shader) | - | - | - | {r['rms_log_err_truth']:.3f} | "
+        lines.append(f"| *{r['name']}* (analytic, no shader) | - | - | - | - | {r['rms_log_err_truth']:.3f} | "
                      f"{r['rms_log_err_truth_fitted']:.3f} | {r['albedo_max']:.3f} | {r['albedo_excess'] * 100:+.1f}% "
                      f"| - | - | - | - |")
     return "\n".join(lines)
@@ -93,7 +97,8 @@ def tradeoff_timing() -> str:
     each fragment count against the measured ns/fragment."""
     import json
 
-    timing = json.loads(TRADEOFF.read_text()).get("timing")
+    report = json.loads(TRADEOFF.read_text())
+    timing = report.get("timing")
     if not timing:
         return "*The shading times were not measured (`--no-timing`).*"
     s = timing["settings"]
@@ -103,18 +108,21 @@ def tradeoff_timing() -> str:
              f"each the least of {s['queries_per_repeat']} queries of K draws lasting at least {s['min_query_ms']:g} ms, "
              f"less a constant-colour baseline measured in the same repeats; the ratio to {timing['reference']} is "
              f"taken per repeat, and ± is half its spread (max - min) / median.", "",
-             "| target | driver | timer | baseline ns/fragment | " + " | ".join(f"r({k})" for k in kinds)
-             + " | best | r(alu + k tex) | k |",
-             "| --- | --- | --- | ---: | " + " | ".join("---:" for _ in kinds) + " | --- | ---: | ---: |"]
+             f"| target | driver | timer | baseline ns/fragment | {timing['reference']} ns/fragment | "
+             + " | ".join(f"r({k})" for k in kinds) + " | best | r(alu + k tex) | k |",
+             "| --- | --- | --- | ---: | ---: | " + " | ".join("---:" for _ in kinds) + " | --- | ---: | ---: |"]
+    reference = next((v for v in report["variants"] if v["name"] == timing["reference"]), {})
     for target, t in timing["targets"].items():
         if "error" in t:
-            lines.append(f"| {target} | not timed: {t['error']} |" + " |" * (len(kinds) + 5))
+            lines.append(f"| {target} | not timed: {t['error']} |" + " |" * (len(kinds) + 6))
             continue
         c = t["correlation"]
         r = [("-" if c["r"].get(k) is None else f"{c['r'][k]:+.2f}") for k in kinds]
         timer = t["timer"].split(" (")[0]
         fit = c.get("alu_tex_fit") or {}
-        lines.append(f"| {target} | {t['driver']} | {timer} | {t['baseline_ns_per_fragment']:.2f} | " + " | ".join(r)
+        plain = ((reference.get("time") or {}).get(target) or {}).get("ns_per_fragment")
+        plain = "-" if plain is None else f"{plain:.2f}"
+        lines.append(f"| {target} | {t['driver']} | {timer} | {t['baseline_ns_per_fragment']:.2f} | {plain} | " + " | ".join(r)
                      + f" | {c['best']}{' (weak)' if c['weak'] else ''} | {fit.get('r', '-')} | {fit.get('tex_in_alu', '-')} |")
     lines += ["", "Ranked by measured time, fastest first; variants in one bracket cannot be told apart (their "
               "ranges over the repeats overlap that of the bracket's fastest), so they are not ranked among themselves:", ""]
