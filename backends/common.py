@@ -262,8 +262,8 @@ def wgpu_device(features: tuple[str, ...] = ()):
 # ----- choosing the device a timing runs on ----------------------------------------------------------
 
 DEVICE_ENV = "SHADEONCE_DEVICE"  # a device name's part, or "gpu" / "cpu": which device `bench` times
-_KIND_RANK = {"discrete-gpu": 0, "integrated-gpu": 1, "virtual-gpu": 2, "unknown": 3, "cpu": 4}
-_API_RANK = {"vulkan": 0, "metal": 0, "d3d12": 0, "opengl": 1, "osmesa": 1}
+_KIND_RANK = {"discrete-gpu": 0, "integrated-gpu": 1, "gpu": 1, "virtual-gpu": 2, "unknown": 3, "cpu": 4}
+_API_RANK = {"vulkan": 0, "metal": 0, "d3d12": 0, "opengl": 1, "osmesa": 1, "egl": 1}
 
 
 def choose_device(devices, override: str | None = None) -> int:

@@ -677,8 +677,8 @@ class _CoreDraw(TimedDraw):
     """A core-profile program with its own vertex array object: the triangle's corners at
     attribute 0 and each varying's three corner values at attributes 1, 2, ..."""
 
-    def __init__(self, program: int, corners: Sequence[np.ndarray], width: int, height: int):
-        super().__init__(core_context(), width, height)
+    def __init__(self, program: int, corners: Sequence[np.ndarray], width: int, height: int, context=None):
+        super().__init__(context or core_context(), width, height)
         GL = self.GL
         self.program = program
         self.vao = GL.glGenVertexArrays(1)
@@ -701,38 +701,43 @@ class _CoreDraw(TimedDraw):
 
 
 def timed_glsl(fragment_text: str, bindings: Mapping, inputs: Mapping[str, object], width: int, height: int,
-               mipmapped: set[str] = frozenset(), filename: str = "shader.frag") -> TimedDraw:
+               mipmapped: set[str] = frozenset(), filename: str = "shader.frag", context=None) -> TimedDraw:
     """An emitted GLSL fragment shader over the whole target; each varying of `inputs` holds its
-    values at the triangle's three corners ((3, k) arrays), interpolated across it."""
-    GL = core_context().GL
+    values at the triangle's three corners ((3, k) arrays), interpolated across it. `context`:
+    a core context (gl_context's choice; default the OSMesa one)."""
+    context = context or core_context()
+    context.make_current()
+    GL = context.GL
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     program = link(GL, passthrough_vertex_glsl(varyings), fragment_text, filenames=("passthrough.vert", filename))
     corners = [_per_sample(inputs[v["name"]], 3, _SIZES[v["type"]]) for v in varyings]
-    draw = _CoreDraw(program, corners, width, height)
+    draw = _CoreDraw(program, corners, width, height, context)
     set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
     draw.textures = [(d["unit"], name) for d, name in
                      zip(bindings["textures"], _textures(GL, program, bindings["textures"], inputs, mipmapped))]
     return draw
 
 
-def timed_glsl_constant(width: int, height: int) -> TimedDraw:
+def timed_glsl_constant(width: int, height: int, context=None) -> TimedDraw:
     """The timing baseline: a constant colour over the whole target, in the same pipeline."""
     return timed_glsl(CONSTANT_GLSL, {"inputs": [], "uniforms": [], "textures": []}, {}, width, height,
-                      filename="constant.frag")
+                      filename="constant.frag", context=context)
 
 
 def timed_spirv(fragment_spirv: bytes, entry: str, varyings: Sequence[dict], uniform_blocks: Mapping[int, bytes],
                 textures: Mapping[int, TextureData], inputs: Mapping[str, object], width: int, height: int,
-                filename: str = "shader.hlsl") -> TimedDraw:
+                filename: str = "shader.hlsl", context=None) -> TimedDraw:
     """A SPIR-V fragment entry point (HLSL through glslang) over the whole target, through
     GL_ARB_gl_spirv; varyings as in timed_glsl, uniform buffers by binding, textures by unit."""
-    GL = core_context().GL
+    context = context or core_context()
+    context.make_current()
+    GL = context.GL
     vertex_spirv = compile_glsl_spirv(passthrough_vertex_spirv_source(varyings), "passthrough.vert")
     vs = _spirv_shader(GL, GL.GL_VERTEX_SHADER, vertex_spirv, "main", "passthrough.vert")
     fs = _spirv_shader(GL, GL.GL_FRAGMENT_SHADER, fragment_spirv, entry, filename)
     program = _link_shaders(GL, vs, fs, f"passthrough.vert + {filename}", "SPIR-V")
     corners = [_per_sample(inputs[v["name"]], 3, _SIZES[v["type"]]) for v in varyings]
-    draw = _SpirvDraw(program, corners, width, height)
+    draw = _SpirvDraw(program, corners, width, height, context)
     for binding, data in sorted(uniform_blocks.items()):
         ubo = GL.glGenBuffers(1)
         GL.glBindBuffer(GL.GL_UNIFORM_BUFFER, ubo)
@@ -755,9 +760,9 @@ class _SpirvDraw(_CoreDraw):
             self.GL.glBindBufferBase(self.GL.GL_UNIFORM_BUFFER, binding, ubo)
 
 
-def timed_spirv_constant(width: int, height: int) -> TimedDraw:
+def timed_spirv_constant(width: int, height: int, context=None) -> TimedDraw:
     spirv = compile_glsl_spirv(CONSTANT_SPIRV_SOURCE, "constant.frag")
-    return timed_spirv(spirv, "main", [], {}, {}, {}, width, height, "constant.frag")
+    return timed_spirv(spirv, "main", [], {}, {}, {}, width, height, "constant.frag", context)
 
 
 class _ArbDraw(TimedDraw):
@@ -827,3 +832,116 @@ def timed_arb(text: str, texcoords: Mapping[int, np.ndarray], locals_: Mapping[i
 
 def timed_arb_constant(width: int, height: int) -> TimedDraw:
     return _ArbDraw(CONSTANT_ARB, {}, {}, {}, width, height, "constant.fp")
+
+
+# ----- a core context on an EGL device: a GPU's when there is one ------------------------------------
+
+_EGL_SOFTWARE = "EGL_MESA_device_software"
+_EGL_CONTEXTS: dict = {}
+
+
+def _egl():
+    """libEGL and the device-enumeration entry points, or None where they are missing."""
+    try:
+        lib = ctypes.CDLL("libEGL.so.1")
+    except OSError:
+        return None
+    lib.eglGetProcAddress.restype = ctypes.c_void_p
+    lib.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+    EGLint = ctypes.c_int32
+
+    def proc(name, restype, *args):
+        address = lib.eglGetProcAddress(name.encode())
+        return ctypes.CFUNCTYPE(restype, *args)(address) if address else None
+
+    query_devices = proc("eglQueryDevicesEXT", ctypes.c_uint, EGLint, ctypes.POINTER(ctypes.c_void_p),
+                         ctypes.POINTER(EGLint))
+    query_string = proc("eglQueryDeviceStringEXT", ctypes.c_char_p, ctypes.c_void_p, EGLint)
+    display = proc("eglGetPlatformDisplayEXT", ctypes.c_void_p, ctypes.c_uint, ctypes.c_void_p,
+                   ctypes.POINTER(EGLint))
+    if not (query_devices and query_string and display):
+        return None
+    return lib, query_devices, query_string, display
+
+
+def egl_devices() -> list[dict]:
+    """The EGL devices, as common.choose_device takes them: Mesa's software device is the CPU,
+    any other (a DRM device) a GPU. Empty where libEGL has no device enumeration."""
+    found = _egl()
+    if found is None:
+        return []
+    _lib, query_devices, query_string, _display = found
+    devices = (ctypes.c_void_p * 16)()
+    count = ctypes.c_int32()
+    if not query_devices(16, devices, ctypes.byref(count)):
+        return []
+    out = []
+    for i in range(count.value):
+        extensions = (query_string(devices[i], 0x3055) or b"").decode()  # EGL_EXTENSIONS
+        software = _EGL_SOFTWARE in extensions.split()
+        node = query_string(devices[i], 0x3377) if "EGL_EXT_device_drm" in extensions else None  # DRM_DEVICE_FILE
+        name = "EGL software device (llvmpipe)" if software else f"EGL device {(node or b'?').decode()}"
+        out.append({"name": name, "kind": "cpu" if software else "gpu", "api": "EGL", "index": i})
+    return out
+
+
+class EglContext:
+    """A 3.3 core-profile context on EGL device `index`, surfaceless (every draw goes to its own
+    FBO). PyOpenGL's GL entry points reach it as they reach the OSMesa context: both are Mesa's,
+    dispatched through its shared table to the current context. Only this creation differs from
+    CoreContext; the timing code is the same."""
+
+    def __init__(self, index: int):
+        found = _egl()
+        if found is None:
+            raise ToolMissing("libEGL with EGL_EXT_device_enumeration is missing (Debian libegl-mesa0)")
+        lib, query_devices, _query_string, display = found
+        EGLint = ctypes.c_int32
+        devices = (ctypes.c_void_p * 16)()
+        count = EGLint()
+        query_devices(16, devices, ctypes.byref(count))
+        self.lib = lib
+        self.display = ctypes.c_void_p(display(0x313F, devices[index], None))  # EGL_PLATFORM_DEVICE_EXT
+        lib.eglInitialize.argtypes = [ctypes.c_void_p, ctypes.POINTER(EGLint), ctypes.POINTER(EGLint)]
+        if not lib.eglInitialize(self.display, None, None) or not lib.eglBindAPI(0x30A2):  # EGL_OPENGL_API
+            raise ToolMissing(f"EGL device {index}: eglInitialize or eglBindAPI(EGL_OPENGL_API) failed")
+        config, found_configs = ctypes.c_void_p(), EGLint()
+        lib.eglChooseConfig.argtypes = [ctypes.c_void_p, ctypes.POINTER(EGLint), ctypes.POINTER(ctypes.c_void_p),
+                                        EGLint, ctypes.POINTER(EGLint)]
+        lib.eglChooseConfig(self.display, (EGLint * 3)(0x3040, 0x0008, 0x3038), ctypes.byref(config), 1,
+                            ctypes.byref(found_configs))  # EGL_RENDERABLE_TYPE: EGL_OPENGL_BIT
+        lib.eglCreateContext.restype = ctypes.c_void_p
+        lib.eglCreateContext.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(EGLint)]
+        # EGL_CONTEXT_MAJOR_VERSION 3, MINOR 3, PROFILE_MASK core
+        self.ctx = ctypes.c_void_p(lib.eglCreateContext(self.display, config if found_configs.value else None, None,
+                                                        (EGLint * 7)(0x3098, 3, 0x30FB, 3, 0x30FD, 1, 0x3038)))
+        if not self.ctx.value:
+            raise ToolMissing(f"EGL device {index}: no 3.3 core context")
+        lib.eglMakeCurrent.argtypes = [ctypes.c_void_p] * 4
+        GL, _arrays, _osmesa, _fp, _vp = mesa._load()
+        self.GL = GL
+        self.make_current()
+        self.vao = GL.glGenVertexArrays(1)
+        GL.glBindVertexArray(self.vao)
+        self.renderer = GL.glGetString(GL.GL_RENDERER).decode()
+
+    def make_current(self) -> None:
+        if not self.lib.eglMakeCurrent(self.display, None, None, self.ctx):
+            raise ToolMissing("eglMakeCurrent failed for the EGL device context")
+
+
+def gl_devices() -> list[dict]:
+    """Where core GL can run: OSMesa (llvmpipe) first, then the EGL devices."""
+    return [{"name": "OSMesa (llvmpipe)", "kind": "cpu", "api": "OSMesa", "index": None}] + egl_devices()
+
+
+def gl_context(device: dict):
+    """The core context on one of gl_devices(): OSMesa's, or one made once per EGL device."""
+    if device["index"] is None:
+        return core_context()
+    if device["index"] not in _EGL_CONTEXTS:
+        core_context()  # PyOpenGL resolves the ARB program functions under OSMesa first (core_context)
+        _EGL_CONTEXTS[device["index"]] = EglContext(device["index"])
+    context = _EGL_CONTEXTS[device["index"]]
+    context.make_current()
+    return context

@@ -11,7 +11,7 @@ say() { echo "shadeonce setup: $*" >&2; }
 
 # Mesa's llvmpipe (OSMesa, for GLSL and ARB programs) and lavapipe (Vulkan, for WGSL through wgpu);
 # python3 and its venv module when a fresh machine lacks them
-debian_packages=(libosmesa6 mesa-vulkan-drivers)
+debian_packages=(libosmesa6 mesa-vulkan-drivers libegl-mesa0)  # EGL: bench on a GPU (or Mesa's software device)
 if ! command -v python3 >/dev/null 2>&1; then
     debian_packages+=(python3 python3-venv)
 elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then

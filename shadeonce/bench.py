@@ -203,17 +203,21 @@ class Driver:
         else:
             from backends import run_gl
 
-            GL = (run_gl.mesa.context() if target == "arb" else run_gl.core_context()).GL
+            # core GL runs on OSMesa or on an EGL device (a GPU's when there is one); ARB programs
+            # need the compatibility profile, which only the OSMesa context here has
+            devices = run_gl.gl_devices() if target != "arb" else run_gl.gl_devices()[:1]
+            try:
+                chosen = devices[choose_device(devices, device or os.environ.get(DEVICE_ENV) or None)]
+            except ValueError as err:
+                raise ValueError(f"{target}: {err}" + (" (ARB programs run on OSMesa only)" if target == "arb" else ""))
+            self.context = None if target == "arb" else run_gl.gl_context(chosen)
+            GL = (run_gl.mesa.context() if target == "arb" else self.context).GL
             renderer, version = GL.glGetString(GL.GL_RENDERER).decode(), GL.glGetString(GL.GL_VERSION).decode()
-            # OSMesa is the only way to GL here (an EGL device is not supported yet): the choice is
-            # among one CPU device, and an override that asks for anything else is refused
-            choose_device([{"name": f"{renderer} (OSMesa)", "kind": "cpu", "api": "OSMesa"}],
-                          device or os.environ.get(DEVICE_ENV) or None)
             kind = {"glsl": "GL 3.3 core", "arb": "ARB_fragment_program",
                     "hlsl": "GL_ARB_gl_spirv, HLSL through glslang SPIR-V"}[target]
-            self.name = f"Mesa {renderer}, GL {version} (OSMesa, {kind})"
+            self.name = f"Mesa {renderer}, GL {version} ({chosen['name']}, {kind})"
+            self.cpu_device = chosen["kind"] == "cpu"
             self.query = run_gl.TIMER if run_gl.has_timer_query(GL) else None
-            self.cpu_device = True  # OSMesa: llvmpipe (or softpipe), the CPU
             self.clocks = (run_gl.CPU_TIMER, run_gl.WALL_TIMER)
 
     def baseline(self):
@@ -223,8 +227,10 @@ class Driver:
             from backends import run_wgpu
 
             return run_wgpu.timed_wgsl_constant(self.dev, self.size, self.size)
-        return {"glsl": run_gl.timed_glsl_constant, "arb": run_gl.timed_arb_constant,
-                "hlsl": run_gl.timed_spirv_constant}[self.target](self.size, self.size)
+        if self.target == "arb":
+            return run_gl.timed_arb_constant(self.size, self.size)
+        return {"glsl": run_gl.timed_glsl_constant, "hlsl": run_gl.timed_spirv_constant}[self.target](
+            self.size, self.size, self.context)
 
     def draw(self, emitted, program: Program, inputs: Mapping[str, object]):
         from backends import run_gl
@@ -234,7 +240,7 @@ class Driver:
         mipmapped = mipmapped_textures(program.fragment)
         size = self.size
         if self.target == "glsl":
-            return run_gl.timed_glsl(code.text, b, inputs, size, size, mipmapped)
+            return run_gl.timed_glsl(code.text, b, inputs, size, size, mipmapped, context=self.context)
         if self.target == "wgsl":
             from backends import run_wgpu
 
@@ -255,7 +261,7 @@ class Driver:
         blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
         varyings = [dict(d, location=i) for i, d in enumerate(b["inputs"])]
         return run_gl.timed_spirv(spirv, entry, varyings, blocks, textures_of(lambda t: int(t["register"][1:])),
-                                  inputs, size, size)
+                                  inputs, size, size, context=self.context)
 
 
 def choose_timer(draw, count: int, query: str | None, cpu_device: bool,
@@ -271,8 +277,9 @@ def choose_timer(draw, count: int, query: str | None, cpu_device: bool,
         # a CPU driver's timer is the wall clock of one of its threads: it counts the time other
         # processes held the CPU, which the process's CPU time does not
         coverage = statistics.median((draw.time(count) or 0) / max(draw.wall(count), 1) for _ in range(3))
-        return "cpu", cpu_name, (f"the device is the CPU: its {query} is a wall clock ({coverage:.0%} of the wall-clock "
-                                 f"time of the same draws), so the work is timed as the process's CPU time")
+        return "cpu", cpu_name, (f"the device is the CPU: its {query} covered {coverage:.0%} of the wall-clock time "
+                                 f"of the same draws, and a CPU driver's clock counts the time other processes held "
+                                 f"the CPU, so the work is timed as the process's CPU time")
     if query is None:
         why = "the driver has no timer query"
     else:

@@ -49,6 +49,18 @@ def test_bench_json_gives_every_target_its_figures(tmp_path, capsys):
         assert row["counts"]["tex"] == 1 and row["counts"]["arb"] >= 2
 
 
+def test_an_egl_device_runs_the_same_timing_and_arb_refuses_it_in_one_line(tmp_path, capsys):
+    """Mesa's EGL software device stands in for a GPU's: only the context differs from OSMesa's."""
+    path, scene = _tiny(tmp_path)
+    status = cli.main(["bench", str(path), "--scene", str(scene), "--json", "--size", "16", "--repeats", "1",
+                       "--queries", "1", "--min-query-ms", "1", "--target", "glsl,arb", "--device", "EGL software"])
+    out, err = capsys.readouterr()
+    assert status == 0, err
+    targets = json.loads(out)["targets"]
+    assert "EGL software device" in targets["glsl"]["driver"] and math.isfinite(targets["glsl"]["ns_per_fragment"])
+    assert "OSMesa only" in targets["arb"]["error"] and "\n" not in targets["arb"]["error"]
+
+
 def test_bench_refuses_bad_numbers_in_one_line(tmp_path, capsys):
     path, scene = _tiny(tmp_path)
     assert cli.main(["bench", str(path), "--repeats", "0"]) == 1
