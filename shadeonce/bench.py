@@ -494,6 +494,8 @@ def table_text(report: dict) -> str:
                     f"{p['draws_per_query']}")
             if "ratio_to_reference" in p:
                 text += (f"; {p['ratio_to_reference']:.3f} x {report['reference']} (spread {p['ratio_spread']:.1%})")
+                if p.get("indistinguishable_from"):
+                    text += f", not told apart from {', '.join(p['indistinguishable_from'])}"
             counts = report.get("counts", {}).get(name, {}).get(target)
             if counts:
                 text += "; counts " + ", ".join(f"{k} {v}" for k, v in counts.items())
