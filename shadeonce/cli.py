@@ -20,6 +20,7 @@ COMMANDS = {  # command name -> module in shadeonce/; its docstring starts with 
     "check": "shadeonce.check",
     "tradeoff": "shadeonce.tradeoff",
     "render": "shadeonce.render",
+    "bench": "shadeonce.bench",
 }
 
 # each command's one-line help, so `shadeonce` and `shadeonce --help` import no command module and
