@@ -306,10 +306,21 @@ class _Plan:
     def constants(self, dtype) -> dict[int, tuple]:
         hit = self._constants.get(dtype)
         if hit is None:
-            hit = {key: tuple(np.bool_(v) if node.type.is_bool else dtype(v) for v in node.attr)
+            hit = {key: tuple(np.bool_(v) if node.type.is_bool else _constant(v, dtype) for v in node.attr)
                    for key, node, fn, _attr, _args in self.steps if fn is None}
             self._constants[dtype] = hit
         return hit
+
+
+_FLT_MIN = float(np.finfo(np.float32).tiny)
+
+
+def _constant(value: float, dtype):
+    # fp32's smallest normal is the guard floor (passes/guards.py): in half precision it is half's
+    # smallest normal, as a half shader writes HALF_MIN where a float one writes FLT_MIN
+    if abs(value) == _FLT_MIN and dtype == np.float16:
+        return dtype(np.copysign(np.finfo(np.float16).tiny, value))
+    return dtype(value)
 
 
 _PLANS: "weakref.WeakKeyDictionary[Stage, _Plan]" = weakref.WeakKeyDictionary()

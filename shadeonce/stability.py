@@ -23,10 +23,11 @@ from dsl import Program, Scene
 from dsl.domain import PRECISIONS, input_domain, random_inputs
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
-from dsl.ir import Node, Stage
+from dsl.ir import Node, Stage, const
+from dsl.types import FLOAT
 from dsl.passes import optimize, specialize
 from dsl.trace import in_trace_of
-from dsl.passes.guards import Guard
+from dsl.passes.guards import Guard, clamps
 
 LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
@@ -210,6 +211,15 @@ def _outside(program: Program, inputs: Mapping[str, object]) -> dict[str, str]:
             if np.any(arr < d.low) or np.any(arr > d.high):
                 out[precision] = f"{name} outside its domain [{d.low:g}, {d.high:g}]"
                 break
+    derived = dict(program.derived)
+    if derived:
+        # what the host computes (in fp64) must still fit the precision the shader reads it in
+        prepared = prepare_inputs(program, "fragment", inputs)
+        for precision in LOW_PRECISIONS:
+            too_big = [k for k in derived if k in prepared and
+                       np.any(np.abs(np.asarray(prepared[k], dtype=np.float64)) > PRECISIONS[precision].largest)]
+            if too_big and precision not in out:
+                out[precision] = f"the host's derived uniform {too_big[0]} is not finite in {precision}"
     return out
 
 
@@ -239,11 +249,67 @@ class CaseResult:
     in_domain: bool
     note: str = ""
     explanation: str = ""
+    ill_conditioned: int = 0  # samples no arithmetic of this precision can get right (see ill_conditioned)
+    conditioned_err: float = 0.0  # the largest colour error among the other samples
 
     def as_dict(self) -> dict:
         return {"name": self.name, "precision": self.precision, "nan": self.nan, "inf": self.inf,
                 "max_abs_err": self.max_abs_err, "max_rel_err": self.max_rel_err, "worst_op": self.worst_op,
-                "amplification": self.amplification, "in_domain": self.in_domain, "explanation": self.explanation}
+                "amplification": self.amplification, "in_domain": self.in_domain, "explanation": self.explanation,
+                "ill_conditioned": self.ill_conditioned, "conditioned_err": self.conditioned_err}
+
+
+def guard_engaged(stage: Stage, values, n: int) -> np.ndarray:
+    """Per sample: did a guard's clamp change a value (dsl.passes.guards.clamps) in this run? That
+    sample is the degenerate case the guard exists for (a zero or subnormal length or denominator
+    in the precision of the run), where the program no longer computes the unguarded formula."""
+    hit = np.zeros(n, dtype=bool)
+    for node, operand, floor in clamps(stage):
+        beyond = np.less if node.op == "max" else np.greater
+        for c in values[id(operand)]:
+            hit |= np.broadcast_to(beyond(np.asarray(c), values[id(floor)][0]), (n,))
+    return hit
+
+
+def _every_rounding_moved(stage: Stage, rng: np.random.Generator, u: float) -> Stage:
+    """The stage with every arithmetic result multiplied by 1 + u or 1 - u (a random sign per
+    node): one rounding of each op, made on purpose, in fp64."""
+    memo: dict[int, Node] = {}
+    for node in stage.nodes():
+        new = node.with_args(tuple(memo[id(a)] for a in node.args))
+        t = node.type
+        if not (node.is_input or node.is_const or node.op in ("swizzle", "construct") or t.is_bool
+                or t.is_texture or t.is_matrix):
+            new = Node.make("mul", (new, const(1.0 + u * float(rng.choice((-1.0, 1.0))), FLOAT)))
+        memo[id(node)] = new
+    return stage.with_nodes(memo[id(o.node)] for o in stage.outputs)
+
+
+def ill_conditioned(stage: Stage, inputs: Mapping[str, object], n: int, precision: str = "fp32",
+                    tolerance: float = FP32_TARGET, trials: int = 3) -> np.ndarray:
+    """Per sample: do the fp64 outputs move by more than `tolerance` when every float input (texels
+    included) and every op's result moves by two units of roundoff of `precision`? Such a sample (the
+    normalize of rounding noise, a cancellation that an amplifying strength magnifies) has no answer
+    that precision's arithmetic can be expected to compute to `tolerance`, so errors there say
+    nothing about the guards. (An exact zero stays zero under relative moves; guard_engaged finds
+    the degenerate case.)"""
+    # two units per op: a dot product or an rsqrt is one node but rounds more than once
+    u = 2.0 * PRECISIONS[precision].unit_roundoff
+    base = interp_evaluate(stage, inputs, "fp64", n=n)
+    bad = np.zeros(n, dtype=bool)
+    rng = np.random.default_rng(len(stage.inputs))
+    for _ in range(trials):
+        moved = {}
+        for name, value in inputs.items():
+            arr = np.asarray(value, dtype=np.float64)
+            moved[name] = arr * (1.0 + u * rng.uniform(-1.0, 1.0, arr.shape))
+        got = interp_evaluate(_every_rounding_moved(stage, rng, u), moved, "fp64", n=n)
+        for name, ref in base.items():
+            with np.errstate(invalid="ignore"):
+                far = np.abs(got[name] - ref) > tolerance
+            far |= np.isfinite(ref) & ~np.isfinite(got[name])
+            bad |= far.any(axis=1)
+    return bad
 
 
 def run_case(program: Program, inputs: Mapping[str, object], precision: str):
@@ -318,13 +384,25 @@ def attribute(stage: Stage, low, ref, n: int, precision: str, sample: int) -> tu
     return where(best), best_amp
 
 
+def degenerate_samples(program: Program, inputs, precision: str, low, ref, n: int) -> np.ndarray:
+    """Samples of a case where a guard clamped (in either run) or the fp64 colour is ill-conditioned
+    at this precision's error target."""
+    rounded = prepare_inputs(program, "fragment", _rounded(inputs, precision))
+    limit = FP32_TARGET if precision == "fp32" else FP16_EXPLAIN
+    noisy = ill_conditioned(program.fragment, rounded, n, precision, limit)
+    return noisy | guard_engaged(program.fragment, low, n) | guard_engaged(program.fragment, ref, n)
+
+
 def evaluate(program: Program, case: Case, precision: str) -> CaseResult:
     low, ref, n = run_case(program, case.inputs, precision)
     nan, inf, abs_err, rel_err, per_sample = output_errors(program.fragment, low, ref, n, precision)
     worst = int(np.argmax(per_sample)) if n else 0
     op, amp = attribute(program.fragment, low, ref, n, precision, worst)
     in_domain = precision not in case.out_of_domain
-    result = CaseResult(case.name, precision, nan, inf, abs_err, rel_err, op, amp, in_domain, case.note)
+    noisy = degenerate_samples(program, case.inputs, precision, low, ref, n)
+    conditioned = float(per_sample[~noisy].max(initial=0.0))
+    result = CaseResult(case.name, precision, nan, inf, abs_err, rel_err, op, amp, in_domain, case.note,
+                        ill_conditioned=int(noisy.sum()), conditioned_err=conditioned)
     result.explanation = explain(result, case)
     return result
 
@@ -338,6 +416,10 @@ def explain(result: CaseResult, case: Case) -> str:
         parts.append(f"outside {result.precision}'s domain: {case.out_of_domain[result.precision]}")
     if case.note:
         parts.append(case.note)
+    if result.ill_conditioned:
+        parts.append(f"{result.ill_conditioned} samples degenerate or ill-conditioned (a guard clamps, or their fp64 "
+                     f"colour moves by more than {limit:g} when inputs and ops move by two {result.precision} roundings); "
+                     f"the others err at most {result.conditioned_err:.3g}")
     if math.isinf(result.amplification):
         parts.append(result.worst_op)
     else:
@@ -450,8 +532,12 @@ class _Space:
         return out
 
     def scores(self, inputs) -> np.ndarray:
+        """Each candidate's colour error (inf: NaN or Inf); 0 where the sample is degenerate or
+        ill-conditioned, so the search looks for error the arithmetic could have avoided."""
         low, ref, n = run_case(self.program, inputs, self.precision)
-        return output_errors(self.program.fragment, low, ref, n, self.precision)[4]
+        errors = output_errors(self.program.fragment, low, ref, n, self.precision)[4]
+        noisy = degenerate_samples(self.program, inputs, self.precision, low, ref, n)
+        return np.where(noisy & np.isfinite(errors), 0.0, errors)
 
 
 def search(program: Program, precision: str, seed: int = 0, restarts: int = 6, steps: int = 12,
@@ -584,7 +670,7 @@ def stability_report(effect, scene: Scene, seed: int = 0, search_restarts: int =
             for case in cases:
                 for precision in LOW_PRECISIONS:
                     row = evaluate(program, case, precision).as_dict()
-                    for k in ("max_abs_err", "max_rel_err", "amplification"):
+                    for k in ("max_abs_err", "max_rel_err", "amplification", "conditioned_err"):
                         row[k] = None if math.isinf(row[k]) else _round(row[k])
                     rows.append(row)
             report[name + "cases"] = rows

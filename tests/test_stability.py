@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dsl import Effect, Scene, cos, dot, normalize, vec3, vec4
-from dsl.passes.guards import EPS, find_guards
+from dsl import Effect, FragmentStage, Scene, cos, dot, max_, normalize, rsqrt, vec3, vec4
+from dsl.interp import evaluate
+from dsl.passes.guards import FLOOR, SAFE, find_guards
 from dsl.scene import load_scene
 from shadeonce import stability as st
 
@@ -90,7 +91,9 @@ def test_normalize_of_a_vector_that_can_be_zero_is_found_and_guarded():
 
 
 def test_one_minus_cos_near_zero_loses_everything_in_fp16_at_the_sub():
-    x = np.array([1e-3, 2e-3, 3e-3, 5e-3])
+    # x * x stays a normal fp16 number (x >= 2^-7), so the division's guard leaves it alone and the
+    # whole loss is the sub's
+    x = np.array([0.01, 0.0125, 0.015, 0.02])
     result = st.evaluate(program(planted_one_minus_cos, [("x", 1)], guards=True), case(x=x), "fp16")
     assert result.max_abs_err > 0.1  # (1 - cos x) / x^2 is 0.5; fp16's cos(x) rounds to 1
     assert result.worst_op == f"sub at {result.worst_op.split(' at ')[1]}"
@@ -128,9 +131,26 @@ def test_guards_only_where_the_domain_puts_an_op_at_risk():
     assert all(g.op == "normalize" for g in flagship)
 
 
-def test_guard_constant_survives_fp16():
-    assert np.float16(EPS) == EPS and 1 / EPS < np.finfo(np.float16).max
-    assert np.float16(EPS) >= np.finfo(np.float16).tiny  # a normal number: no denormal flushing
+def test_guard_floor_is_each_precisions_smallest_normal():
+    """FLOOR is fp32's smallest normal; the interpreter reads it as fp16's in half precision, so a
+    guarded zero stays finite there too, and a normal operand passes the max unchanged."""
+    assert FLOOR == np.finfo(np.float32).tiny and SAFE == np.finfo(np.float16).tiny
+
+    def clamp_and_invert(f):
+        d = f.varying("d", float)
+        return vec4(max_(d, FLOOR), rsqrt(max_(d, FLOOR)), 0.0, 0.0)
+
+    stage = FragmentStage()
+    stage.out("color", clamp_and_invert(stage))
+    fragment = stage.stage()
+    d = np.array([0.0, 1e-30, 1e-6, 2.0 ** -14, 0.5])
+    for precision, tiny in (("fp16", np.finfo(np.float16).tiny), ("fp32", np.finfo(np.float32).tiny)):
+        got = evaluate(fragment, {"d": d}, precision)["color"]
+        dtype = got.dtype.type
+        expected = np.maximum(d.astype(dtype), dtype(tiny))
+        np.testing.assert_array_equal(got[:, 0], expected)
+        assert np.isfinite(got).all(), precision
+        assert np.float64(got[0, 1]) == pytest.approx(1 / np.sqrt(np.float64(tiny)), rel=1e-3)
 
 
 def _flagship():
@@ -159,7 +179,10 @@ def test_flagship_default_has_no_nan_or_inf_in_its_domain(default_report):
 
 def test_flagship_fp32_error_within_target_and_fp16_explained(default_report):
     fp32 = [r for r in default_report["cases"] if r["in_domain"] and r["precision"] == "fp32"]
-    assert max(r["max_abs_err"] for r in fp32) <= st.FP32_TARGET
+    # samples whose fp64 colour no fp32 arithmetic can pin down (the normalize of rounding noise) aside
+    assert max(r["conditioned_err"] for r in fp32) <= st.FP32_TARGET
+    noisy = [r for r in fp32 if r["max_abs_err"] > st.FP32_TARGET]
+    assert all(r["ill_conditioned"] and "ill-conditioned" in r["explanation"] for r in noisy), noisy
     for r in default_report["cases"]:
         if r["precision"] == "fp16" and (r["max_abs_err"] or 0) > st.FP16_EXPLAIN:
             assert r["explanation"], r
@@ -178,6 +201,12 @@ def test_threshold_near_90_is_guarded_on_the_host():
     for c in cases:
         for precision in ("fp16", "fp32"):
             result = st.evaluate(program, c, precision)
+            if not result.in_domain:
+                # at 90 degrees 1 / cos(threshold) is 1.6e16: finite in fp32, beyond what fp16 holds;
+                # the guard (FLT_MIN) leaves it alone because fp32 and fp64 compute it correctly
+                assert (c.name, precision) == ("threshold 90 deg", "fp16")
+                assert "derived uniform so_pre" in c.out_of_domain["fp16"] and "fp32" not in c.out_of_domain
+                continue
             assert (result.nan, result.inf) == (0, 0), (c.name, precision)
 
 

@@ -3,21 +3,32 @@
 The interval analysis (ranges.domain_range, with input bounds from dsl.domain) and a small
 "cannot be zero" analysis decide where a guard is needed:
 
-    normalize(x)  ->  x * rsqrt(max(dot(x, x), EPS))     where x can be (nearly) zero
-    a / d, rcp(d) ->  a / max(d, EPS)                    where d can reach 0 (two-sided if d may be negative)
-    rsqrt(x), log2(x) -> of max(x, EPS);  sqrt(x) -> of max(x, 0);  pow(x, y) -> pow(max(x, .), y)
+    normalize(x)  ->  x * rsqrt(max(dot(x, x), FLOOR))     where x can be (nearly) zero
+    a / d, rcp(d) ->  a / max(d, FLOOR)                    where d can reach 0 (two-sided if d may be negative)
+    rsqrt(x), log2(x) -> of max(x, FLOOR);  sqrt(x) -> of max(x, 0);  pow(x, y) -> pow(max(x, .), y)
 
-EPS = 2^-14 is fp16's smallest normal number: the clamp survives mediump hardware that flushes
-denormals, and 1 / EPS = 16384 stays below fp16's largest value. No guard tests for NaN (WGSL and
-Vulkan let implementations assume there is none); each guard is one max, min or select.
+A guard changes only the degenerate case. FLOOR is the smallest normal number of the precision the
+value is computed in: it is written as fp32's (FLT_MIN, 2^-126), and the interpreter reads that
+constant as fp16's (2^-14) when it computes in half precision (dsl/interp.py), as a half shader
+writes HALF_MIN where a float one writes FLT_MIN. max(d, FLOOR) is d itself for every normal d, so
+wherever the unguarded program computes a normal dot product or denominator the guarded one gives
+the same bits; a subnormal d (which hardware may flush to zero before or after the max) becomes
+FLOOR, whose rsqrt and reciprocal are finite (2^63, 2^126). One max costs what a select on zero
+would, and unlike the select it survives flushing. No guard tests for NaN (WGSL and Vulkan let
+implementations assume there is none); each guard is one max, min or select.
+
+Whether an op needs a guard at all is decided against SAFE = 2^-14, fp16's smallest normal: a
+value the domain keeps that far from zero is normal in every precision.
 
 Normalizes of one stage that do not feed each other share one vector max when `pack` is on:
-max(vec2(dot(a, a), dot(b, b)), EPS) is one ARB instruction where two scalar guards are two.
+max(vec2(dot(a, a), dot(b, b)), FLOOR) is one ARB instruction where two scalar guards are two.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from typing import Iterable
+
+import numpy as np
 
 from ..domain import input_domain
 from ..ir import Node, Program, Stage, const, topological
@@ -25,7 +36,8 @@ from ..trace import give_name, name_of
 from ..types import FLOAT
 from .ranges import domain_range, is_guarded_normalize, square_sum_range
 
-EPS = 2.0 ** -14
+SAFE = 2.0 ** -14
+FLOOR = float(np.finfo(np.float32).tiny)
 MAX_PACK = 4
 
 
@@ -74,9 +86,9 @@ class _Analysis:
 
     def nonzero(self, node: Node) -> bool:
         """True when the vector (or scalar) stays away from zero everywhere in the domain: every
-        component of some part beyond EPS, or a unit input carried through invertible maps."""
+        component of some part beyond SAFE, or a unit input carried through invertible maps."""
         lo, hi = self.range(node)
-        if lo >= EPS or hi <= -EPS:
+        if lo >= SAFE or hi <= -SAFE:
             return True
         op, args = node.op, node.args
         if op == "input":
@@ -113,23 +125,23 @@ class _Analysis:
         op, args = node.op, node.args
         if op == "normalize":
             lo, _ = square_sum_range(args[0], self.range)
-            if lo < EPS and not self.nonzero(args[0]):
-                return f"dot(x, x) of its operand can be {_bound(lo)} (below {EPS:g})"
+            if lo < SAFE and not self.nonzero(args[0]):
+                return f"dot(x, x) of its operand can be {_bound(lo)} (below {SAFE:g})"
         elif op in ("div", "rcp"):
             lo, hi = self.range(args[-1])
-            if lo < EPS and hi > -EPS and not self.nonzero(args[-1]):
-                return f"the denominator lies in [{_bound(lo)}, {_bound(hi)}], within {EPS:g} of 0"
+            if lo < SAFE and hi > -SAFE and not self.nonzero(args[-1]):
+                return f"the denominator lies in [{_bound(lo)}, {_bound(hi)}], within {SAFE:g} of 0"
         elif op in ("rsqrt", "log2"):
             lo, _ = self.range(args[0])
-            if lo < EPS:
-                return f"the operand can be {_bound(lo)} (below {EPS:g})"
+            if lo < SAFE:
+                return f"the operand can be {_bound(lo)} (below {SAFE:g})"
         elif op == "sqrt":
             lo, _ = self.range(args[0])
             if lo < 0:
                 return f"the operand can be {_bound(lo)}, below 0"
         elif op == "pow":
             (xlo, _), (ylo, _) = self.range(args[0]), self.range(args[1])
-            if xlo < 0 or (xlo < EPS and ylo <= 0):
+            if xlo < 0 or (xlo < SAFE and ylo <= 0):
                 return f"the base can be {_bound(xlo)} with an exponent down to {_bound(ylo)}"
         return None
 
@@ -184,7 +196,7 @@ def _make(op: str, *args: Node, loc=None, attr=None) -> Node:
     return Node.make(op, args, None, attr, loc)
 
 
-def _eps(loc, value: float = EPS) -> Node:
+def _eps(loc, value: float = FLOOR) -> Node:
     return const(value, FLOAT, loc)
 
 
@@ -192,9 +204,9 @@ def _clamp_away_from_zero(d: Node, lo: float, hi: float, loc) -> Node:
     if lo >= 0:
         return _make("max", d, _eps(loc), loc=loc)
     if hi <= 0:
-        return _make("min", d, _eps(loc, -EPS), loc=loc)
+        return _make("min", d, _eps(loc, -FLOOR), loc=loc)
     negative = _make("lt", d, _eps(loc, 0.0), loc=loc)
-    return _make("select", negative, _make("min", d, _eps(loc, -EPS), loc=loc), _make("max", d, _eps(loc), loc=loc),
+    return _make("select", negative, _make("min", d, _eps(loc, -FLOOR), loc=loc), _make("max", d, _eps(loc), loc=loc),
                  loc=loc)
 
 
@@ -241,7 +253,7 @@ class _Rebuild:
             return _make(op, _make("max", args[0], _eps(loc, 0.0), loc=loc), loc=loc)
         if op == "pow":
             ylo, _ = self.analysis.range(node.args[1])
-            floor = EPS if ylo <= 0 else 0.0
+            floor = FLOOR if ylo <= 0 else 0.0
             return _make("pow", _make("max", args[0], _eps(loc, floor), loc=loc), args[1], loc=loc)
         raise AssertionError(f"no guard for {op}")
 
@@ -271,6 +283,19 @@ def apply_guards(program: Program, guards: Iterable[Guard]) -> Program:
     stages = {s.kind: _Rebuild(s, guards, analysis).stage(s) for s in program.stages}
     notes = tuple(f"{g.stage}: {g.op} at {g.where} guarded: {g.reason}" for g in guards)
     return replace(program, vertex=stages["vertex"], fragment=stages["fragment"], notes=program.notes + notes)
+
+
+def clamps(stage: Stage) -> list[tuple[Node, Node, Node]]:
+    """The guard pass's clamps in a stage, as (clamp, operand, floor): a max(operand, FLOOR) or a
+    min(operand, -FLOOR). Where the operand passes the floor the guard changed the value: the
+    degenerate case (a sample where none does computes exactly what the unguarded program does)."""
+    found = []
+    for node in stage.nodes():
+        if node.op in ("max", "min") and len(node.args) == 2:
+            operand, floor = node.args
+            if floor.is_const and set(floor.attr) == {FLOOR if node.op == "max" else -FLOOR}:
+                found.append((node, operand, floor))
+    return found
 
 
 def guard(program: Program, pack: bool = True) -> Program:

@@ -4,7 +4,7 @@ ATTRIB uv = fragment.texcoord[0];
 ATTRIB light_ts = fragment.texcoord[1];
 PARAM light_color = program.local[0];    # light_color.x light_color.y light_color.z 0.0
 PARAM ambient = program.local[1];    # ambient.x ambient.y ambient.z 1.0
-PARAM so_const[1] = { {2.0, -1.0, 6.103515625e-05, 0.0} };
+PARAM so_const[1] = { {2.0, -1.0, 1.1754943508222875e-38, 0.0} };
 TEMP R0, R1, R2;
 TEX R0, uv.xyyy, texture[1], 2D;
 TEX R1.xyz, uv.xyyy, texture[0], 2D;

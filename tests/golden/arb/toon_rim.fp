@@ -4,7 +4,7 @@ ATTRIB uv = fragment.texcoord[0];
 ATTRIB view_ts = fragment.texcoord[1];
 PARAM cut = program.local[0];    # cut rim_start unused unused
 PARAM rim_color = program.local[1];    # rim_color.x rim_color.y rim_color.z unused
-PARAM so_const[2] = { {1.0, 0.5, 6.103515625e-05, 2.0}, {3.0, 0.0, 0.0, 0.0} };
+PARAM so_const[2] = { {1.0, 0.5, 1.1754943508222875e-38, 2.0}, {3.0, 0.0, 0.0, 0.0} };
 TEMP R0, R1;
 TEX R0, uv.xyyy, texture[0], 2D;
 SUB R1.w, cut.x, R0.y;

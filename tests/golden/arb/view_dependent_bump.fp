@@ -6,7 +6,7 @@ ATTRIB light_ts = fragment.texcoord[2];
 PARAM strength = program.local[0];    # strength unused unused unused
 PARAM light_color = program.local[1];    # light_color.x light_color.y light_color.z 0.0
 PARAM ambient = program.local[2];    # ambient.x ambient.y ambient.z 1.0
-PARAM so_const[1] = { {6.103515625e-05, 2.0, -1.0, 0.0} };
+PARAM so_const[1] = { {1.1754943508222875e-38, 2.0, -1.0, 0.0} };
 TEMP R0, R1, R2;
 TEX R0, uv.xyyy, texture[1], 2D;
 TEX R1.xyz, uv.xyyy, texture[0], 2D;

@@ -14,7 +14,7 @@ void main()
     vec4 so_sample_bias_2 = texture(detail_map, quad_uv * 2.0, edge);
     vec4 so_sample_lod_3 = textureLod(detail_map, quad_uv, 1.5);
     vec3 so_sub_4 = so_sample_1.xyz * 2.0 - 1.0;
-    vec3 so_select_5 = mix(clamp(so_sample_lod_3.xyz, vec3(0.0), vec3(edge)), mix(so_sample_bias_2.xyz, so_sample_lod_3.xyz, vec3(smoothstep(0.2, 0.8, fract(quad_uv.x * 4.0)) * pow(max(clamp(reflect(-(so_sub_4 * inversesqrt(max(dot(so_sub_4, so_sub_4), 6.103515625e-05))), vec3(0.0, 0.0, 1.0)).z, 0.0, 1.0), 6.103515625e-05), so_pre0))), greaterThan(so_sample_1.xyz, vec3(0.5, 0.5, 0.5)));
+    vec3 so_select_5 = mix(clamp(so_sample_lod_3.xyz, vec3(0.0), vec3(edge)), mix(so_sample_bias_2.xyz, so_sample_lod_3.xyz, vec3(smoothstep(0.2, 0.8, fract(quad_uv.x * 4.0)) * pow(max(clamp(reflect(-(so_sub_4 * inversesqrt(max(dot(so_sub_4, so_sub_4), 1.1754943508222875e-38))), vec3(0.0, 0.0, 1.0)).z, 0.0, 1.0), 1.1754943508222875e-38), so_pre0))), greaterThan(so_sample_1.xyz, vec3(0.5, 0.5, 0.5)));
     float so_sub_6 = step(edge, so_sample_bias_2.y) - min(so_sample_lod_3.x, 0.5) / (so_sample_bias_2.w + 1.0);
     vec3 so_select_7 = mix(so_select_5 - (so_sub_6 - so_sub_0), max(so_select_5, vec3(so_sub_6)), bvec3(edge < so_sub_0));
     color = vec4(so_select_7, dot(so_select_7, vec3(0.25, 0.5, 0.25)));

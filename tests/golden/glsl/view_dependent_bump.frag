@@ -15,12 +15,12 @@ void main()
 {
     vec4 albedo = texture(albedo_map, uv);
     vec3 n = texture(normal_map, uv).xyz * 2.0 - 1.0;
-    vec2 so_max_2 = max(vec2(dot(view_ts, view_ts), dot(light_ts, light_ts)), vec2(6.103515625e-05));
+    vec2 so_max_2 = max(vec2(dot(view_ts, view_ts), dot(light_ts, light_ts)), vec2(1.1754943508222875e-38));
     vec3 view = view_ts * inversesqrt(so_max_2.x);
     float scale = 1.0 - abs(view.z);
     vec3 light = light_ts * inversesqrt(so_max_2.y);
     vec2 so_add_6 = n.xy + strength * scale * light.xy * dot(view, light);
-    vec3 perturbed_normal = vec3(so_add_6, n.z) * inversesqrt(max(dot(vec3(so_add_6, n.z), vec3(so_add_6, n.z)), 6.103515625e-05));
+    vec3 perturbed_normal = vec3(so_add_6, n.z) * inversesqrt(max(dot(vec3(so_add_6, n.z), vec3(so_add_6, n.z)), 1.1754943508222875e-38));
     float diffuse = clamp(dot(perturbed_normal, light), 0.0, 1.0);
     color = vec4(albedo.xyz * (ambient + light_color * diffuse), albedo.w);
 }

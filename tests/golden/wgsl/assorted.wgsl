@@ -45,7 +45,7 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     let so_sample_bias_2 = textureSampleBias(detail_map, so_sampler_detail_map, so_in.quad_uv * 2.0, so_fragment_uniforms.edge);
     let so_sample_lod_3 = textureSampleLevel(detail_map, so_sampler_detail_map, so_in.quad_uv, 1.5);
     let so_sub_4 = so_sample_1.xyz * 2.0 - 1.0;
-    let so_select_5 = select(clamp(so_sample_lod_3.xyz, vec3<f32>(0.0), vec3<f32>(so_fragment_uniforms.edge)), mix(so_sample_bias_2.xyz, so_sample_lod_3.xyz, vec3<f32>(smoothstep(0.2, 0.8, fract(so_in.quad_uv.x * 4.0)) * pow(max(saturate(reflect(-(so_sub_4 * inverseSqrt(max(dot(so_sub_4, so_sub_4), 6.103515625e-05))), vec3<f32>(0.0, 0.0, 1.0)).z), 6.103515625e-05), so_fragment_uniforms.so_pre0))), so_sample_1.xyz > vec3<f32>(0.5, 0.5, 0.5));
+    let so_select_5 = select(clamp(so_sample_lod_3.xyz, vec3<f32>(0.0), vec3<f32>(so_fragment_uniforms.edge)), mix(so_sample_bias_2.xyz, so_sample_lod_3.xyz, vec3<f32>(smoothstep(0.2, 0.8, fract(so_in.quad_uv.x * 4.0)) * pow(max(saturate(reflect(-(so_sub_4 * inverseSqrt(max(dot(so_sub_4, so_sub_4), 1.1754943508222875e-38))), vec3<f32>(0.0, 0.0, 1.0)).z), 1.1754943508222875e-38), so_fragment_uniforms.so_pre0))), so_sample_1.xyz > vec3<f32>(0.5, 0.5, 0.5));
     let so_sub_6 = step(so_fragment_uniforms.edge, so_sample_bias_2.y) - min(so_sample_lod_3.x, 0.5) / (so_sample_bias_2.w + 1.0);
     let so_select_7 = select(so_select_5 - (so_sub_6 - so_sub_0), max(so_select_5, vec3<f32>(so_sub_6)), vec3<bool>(so_fragment_uniforms.edge < so_sub_0));
     so_out.color = vec4<f32>(so_select_7, dot(so_select_7, vec3<f32>(0.25, 0.5, 0.25)));
