@@ -7,11 +7,18 @@ compatibility context), WGSL on lavapipe through wgpu, HLSL compiled by glslang 
 run through wgpu (naga) on lavapipe, or, where naga refuses HLSL's cbuffer packing, on Mesa
 llvmpipe through GL_ARB_gl_spirv (the driver's name says which and why). The reference is the
 interpreter in fp64 on the same inputs (shadeonce/samples.py: random in-domain batches plus an
-extreme batch).
+extreme batch), run on the program as traced (Reference): before any pass, so without folding,
+simplification, guards or preshading, with the scene's [constants] given as the uniforms they fix.
+A bug in a pass, or a guard that changes a result, is then an error like any backend's. Where the
+traced program is not finite, or where the operand of a guard's clamp lies below fp32's smallest
+normal (in the fp64 or fp32 run of the optimized program: a zero vector normalized, the degenerate
+case a guard exists for, or a length below fp32's normal range), there is no value to compare with: near it the guard normalizes rounding noise, whose
+direction each target's operation order decides. There a target must give a finite colour
+wherever the optimized program does in fp64, and nothing more is asked.
 
 Tolerance, per sample i and output component: |got - ref| <= OPS * 4u * (1 + |ref_i|) + K * e32_i,
 with u = 2^-24 (fp32's unit roundoff), OPS the number of operations of the stage, K = 8, and e32_i the
-error of the interpreter's own fp32 run on that sample. The reasoning:
+error of the interpreter's own fp32 run of the reference (the traced program) on that sample. The reasoning:
 * every fp32 operation a conforming implementation performs is within 4u relatively of the exact
   result: +, -, * and dot products correctly rounded or fused (<= 1u per rounding, GLSL 4.x
   section 4.7.1 allows a*b+c fused), inversesqrt and RSQ at 2 ULP (GLSL's bound; ARB_fragment_program
@@ -41,13 +48,15 @@ import numpy as np
 
 from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
 from dsl.host import prepare_inputs
-from dsl.interp import TextureData, evaluate, mipmapped_textures
+from dsl.interp import TextureData, evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Program
+from dsl.passes.guards import clamped_samples
 
 from . import compile as compiler
 from .samples import Batch, fragment_batches
 
 UNIT_ROUNDOFF = 2.0 ** -24
+FLT_MIN = 2.0 ** -126  # fp32's smallest normal: a clamped operand below it is the degenerate case
 PER_OP = 4.0  # units of roundoff one conforming fp32 operation may add
 K = 8.0
 MAX_REPORTED = 10
@@ -152,6 +161,62 @@ def _text_evaluator():
     return evaluate_stage_text, ""
 
 
+# ----- the reference ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Reference:
+    """The fragment stage as traced for the scene, before any pass, and the scene's [constants]
+    (specialization is a pass too: here they are the uniforms' values). Inputs that the passes
+    removed, because they no longer affect the colour, get zeros."""
+
+    program: Program
+    constants: Mapping[str, object] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, effect, scene) -> "Reference":
+        return cls(effect.trace(scene), scene.constant_map)
+
+    def inputs(self, given: Mapping[str, object], n: int) -> dict:
+        out = {}
+        for node in self.program.fragment.inputs:
+            role, name = node.attr
+            t = node.type
+            if name in given:
+                out[name] = given[name]
+            elif name in self.constants:
+                out[name] = np.asarray(self.constants[name], dtype=np.float64).reshape(t.shape)
+            elif t.is_texture:
+                out[name] = np.zeros((1, 1, 4))
+            else:
+                out[name] = np.zeros((n, t.size) if role == "varying" else t.shape)
+        return out
+
+    def colour(self, given: Mapping[str, object], n: int, precision: str) -> np.ndarray:
+        return evaluate(self.program.fragment, self.inputs(given, n), precision, n=n)["color"].astype(np.float64)
+
+
+def references(reference: Reference | None, program: Program, batch: Batch, inputs):
+    """(fp64 reference colour, its fp32 run, which samples have a value to compare with, which must
+    at least be finite: those where `program` is finite in fp64 and in fp32). The
+    reference is the traced program (without one, `program`). A sample has no value where the
+    traced program is not finite, or where the operand of one of `program`'s clamps lies below
+    fp32's smallest normal in fp64 or fp32: the degenerate case, or a length below fp32's normal
+    range; there the reference colour is `program`'s in fp64, and only its finiteness is checked."""
+    colour = program.fragment.output("color").node
+    runs = {p: evaluate_node_values(program.fragment, inputs, p, n=batch.n) for p in ("fp64", "fp32")}
+    ours, ours32 = (np.stack([np.broadcast_to(np.asarray(c, dtype=np.float64), (batch.n,))
+                              for c in runs[p][id(colour)]], axis=1) for p in ("fp64", "fp32"))
+    valued = ~(clamped_samples(program.fragment, runs["fp64"], batch.n, FLT_MIN)
+               | clamped_samples(program.fragment, runs["fp32"], batch.n, FLT_MIN))
+    finite_required = np.isfinite(ours).all(axis=1) & np.isfinite(ours32).all(axis=1)
+    if reference is None:
+        return ours, ours32, valued, finite_required
+    traced = reference.colour(batch.given, batch.n, "fp64")
+    traced32 = reference.colour(batch.given, batch.n, "fp32")
+    valued &= np.isfinite(traced).all(axis=1)
+    return np.where(valued[:, None], traced, ours), traced32, valued, finite_required
+
+
 # ----- comparison -------------------------------------------------------------------------------
 
 @dataclass
@@ -212,9 +277,16 @@ def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.nd
     with np.errstate(invalid="ignore"):
         err = np.abs(got - ref)
         err = np.where(np.isnan(got) | np.isnan(ref), np.where(np.isnan(got) & np.isnan(ref), 0.0, np.inf), err)
+        # no value to compare with (an infinite tolerance): only a non-finite colour is an error;
+        # a NaN tolerance asks nothing
+        unvalued = ~np.isfinite(tol)
+        lost = np.isinf(tol) & ~np.isfinite(got)
+        err = np.where(unvalued, np.where(lost, np.inf, 0.0), err)
+    with np.errstate(invalid="ignore"):
+        ratio = np.where(unvalued, err, err / tol)  # unvalued: 0, or inf for a lost colour
     column.max_abs_err = max(column.max_abs_err, float(err.max()))
-    column.worst_ratio = max(column.worst_ratio, float((err / tol).max()))
-    bad = np.nonzero((err > tol).any(axis=1))[0]
+    column.worst_ratio = max(column.worst_ratio, float(ratio.max()))
+    bad = np.nonzero((ratio > 1.0).any(axis=1))[0]
     column.failed += len(bad)
     def line(i):
         fmt = lambda a: "(" + ", ".join(f"{x:.9g}" for x in a) + ")"  # noqa: E731
@@ -225,7 +297,7 @@ def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.nd
     for i in bad[:max(0, MAX_REPORTED - len(column.failures))]:
         column.failures.append(line(i))
     if len(bad):
-        ratios = (err[bad] / tol[bad]).max(axis=1)
+        ratios = ratio[bad].max(axis=1)
         if ratios.max() > column.worst_failed_ratio:
             column.worst_failed_ratio = float(ratios.max())
             column.worst = line(bad[int(ratios.argmax())])
@@ -255,8 +327,10 @@ class Report:
 
 
 def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEFAULT_SAMPLES, seed: int = 0,
-            columns=("text", "driver")) -> Report:
-    """Every target of `emitted` against the fp64 interpreter on fragment_batches(program, samples)."""
+            columns=("text", "driver"), reference: Reference | None = None) -> Report:
+    """Every target of `emitted` against the fp64 interpreter on fragment_batches(program, samples):
+    of `reference` (the program as traced; see Reference) where that is finite, else of `program`
+    itself (None: `program` everywhere, which checks the backends alone)."""
     start = time.perf_counter()
     batches = fragment_batches(program, samples, seed)
     ops = stage_ops(program)
@@ -268,9 +342,12 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
     offset = 0
     for batch in batches:
         inputs = prepare_inputs(program, "fragment", batch.given)
-        ref = evaluate(program.fragment, inputs, "fp64", n=batch.n)["color"]
-        fp32 = evaluate(program.fragment, inputs, "fp32", n=batch.n)["color"].astype(np.float64)
-        tol = tolerance(ref, fp32, ops)
+        ref, fp32, valued, finite_required = references(reference, program, batch, inputs)
+        with np.errstate(invalid="ignore"):
+            tol = np.where(valued[:, None], tolerance(ref, fp32, ops), np.inf)
+            # no value, or no fp32 arithmetic that gets one: only a lost colour is an error
+            tol = np.where(np.isnan(tol).any(axis=1, keepdims=True), np.inf, tol)
+        tol[~finite_required & np.isinf(tol).any(axis=1)] = np.nan  # not even finiteness asked
         for target, code in emitted.items():
             cols = report.targets[target]
             if "text" in cols:
@@ -304,7 +381,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
 
 
 def table(report: Report) -> str:
-    lines = [f"{report.effect} ({report.scene}): {report.samples} samples, fp64 interpreter as reference, "
+    lines = [f"{report.effect} ({report.scene}): {report.samples} samples, reference: the traced program in fp64, "
              f"{report.seconds:.1f} s", f"{'target':8} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
     for target, cols in report.targets.items():
         for kind, c in cols.items():
@@ -321,11 +398,13 @@ def table(report: Report) -> str:
 def run(args) -> int:
     if args.samples < 1:
         raise compiler.UserError(f"--samples {args.samples}: give a positive number of samples")
-    program = compiler.program_for(args)
+    effect = compiler.load_effect(args.effect)
+    scene = compiler.load_scene_arg(args.scene)
+    program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
     emitted = compiler.emit_targets(program, targets, validate=False)
     try:
-        report = compare(program, emitted, args.samples, args.seed)
+        report = compare(program, emitted, args.samples, args.seed, reference=Reference.of(effect, scene))
     except ToolMissing as err:
         raise compiler.UserError(str(err)) from None
     for line in report.failures():

@@ -4,7 +4,7 @@ Samples come in batches; a batch is one draw, so its uniforms and textures are s
 varyings are per sample. Random batches draw every input from dsl/domain.py (the same domain
 the stability analysis and the guard pass use). The extreme batch crosses axis-aligned and
 grazing directions for every interpolated vec3 varying (the view and the light: (+-1, 0, 0),
-(0, 0, 1), 1e-3 off the surface, ...) at short, unit and long lengths, reads textures at texel
+(0, 0, 1), 1e-3 off the surface, ...) at lengths from 1e-6 to 1e6, reads textures at texel
 centres and edges of a map whose texels are exactly 0 and 1, and sets uniforms to their domain's
 ends. A stage that takes derivatives or an implicit level of detail gets each sample four
 times, as one 2x2 quad, so neighbours in a quad agree (a point per sample has no neighbours
@@ -58,7 +58,7 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
     nodes = user_inputs(program, "fragment")
     vectors = [n for n in nodes if n.attr[0] == "varying" and input_domain(n).interpolated_vector]
     directions = _directions()
-    lengths = np.array([1e-2, 1.0, 100.0])
+    lengths = np.array([1e-6, 1e-2, 1.0, 100.0, 1e6])  # any length a scene's units give, short and long
     per_vector = [(d, s) for d in range(len(directions)) for s in range(len(lengths))]
     # every pair of directions for the first two vectors; lengths cycle so all of them appear
     combos = list(itertools.product(range(len(directions)), repeat=min(2, len(vectors)) or 1))
@@ -73,7 +73,8 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
             if node in vectors[:2]:
                 k = vectors.index(node)
                 idx = np.repeat([c[k] for c in combos], len(uv_points))
-                length = lengths[np.arange(n) % len(lengths)] if k == 0 else lengths[(np.arange(n) // 3) % 3]
+                m = len(lengths)
+                length = lengths[np.arange(n) % m] if k == 0 else lengths[(np.arange(n) // m) % m]
                 given[name] = directions[idx] * length[:, None]
             elif node in vectors:
                 given[name] = directions[np.arange(n) % len(directions)] * 1.0

@@ -27,7 +27,7 @@ from dsl.ir import Node, Stage, const
 from dsl.types import FLOAT
 from dsl.passes import optimize, specialize
 from dsl.trace import in_trace_of
-from dsl.passes.guards import Guard, clamps
+from dsl.passes.guards import Guard, clamped_samples
 
 LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
@@ -259,18 +259,6 @@ class CaseResult:
                 "ill_conditioned": self.ill_conditioned, "conditioned_err": self.conditioned_err}
 
 
-def guard_engaged(stage: Stage, values, n: int) -> np.ndarray:
-    """Per sample: did a guard's clamp change a value (dsl.passes.guards.clamps) in this run? That
-    sample is the degenerate case the guard exists for (a zero or subnormal length or denominator
-    in the precision of the run), where the program no longer computes the unguarded formula."""
-    hit = np.zeros(n, dtype=bool)
-    for node, operand, floor in clamps(stage):
-        beyond = np.less if node.op == "max" else np.greater
-        for c in values[id(operand)]:
-            hit |= np.broadcast_to(beyond(np.asarray(c), values[id(floor)][0]), (n,))
-    return hit
-
-
 def _every_rounding_moved(stage: Stage, rng: np.random.Generator, u: float) -> Stage:
     """The stage with every arithmetic result multiplied by 1 + u or 1 - u (a random sign per
     node): one rounding of each op, made on purpose, in fp64."""
@@ -291,7 +279,7 @@ def ill_conditioned(stage: Stage, inputs: Mapping[str, object], n: int, precisio
     included) and every op's result moves by two units of roundoff of `precision`? Such a sample (the
     normalize of rounding noise, a cancellation that an amplifying strength magnifies) has no answer
     that precision's arithmetic can be expected to compute to `tolerance`, so errors there say
-    nothing about the guards. (An exact zero stays zero under relative moves; guard_engaged finds
+    nothing about the guards. (An exact zero stays zero under relative moves; clamped_samples finds
     the degenerate case.)"""
     # two units per op: a dot product or an rsqrt is one node but rounds more than once
     u = 2.0 * PRECISIONS[precision].unit_roundoff
@@ -390,7 +378,8 @@ def degenerate_samples(program: Program, inputs, precision: str, low, ref, n: in
     rounded = prepare_inputs(program, "fragment", _rounded(inputs, precision))
     limit = FP32_TARGET if precision == "fp32" else FP16_EXPLAIN
     noisy = ill_conditioned(program.fragment, rounded, n, precision, limit)
-    return noisy | guard_engaged(program.fragment, low, n) | guard_engaged(program.fragment, ref, n)
+    tiny = PRECISIONS[precision].smallest_normal
+    return noisy | clamped_samples(program.fragment, low, n, tiny) | clamped_samples(program.fragment, ref, n, tiny)
 
 
 def evaluate(program: Program, case: Case, precision: str) -> CaseResult:

@@ -19,7 +19,7 @@ from backends.common import Emitted
 from dsl import DEFAULT_SCENE
 from dsl.pipeline import build
 
-from .check import compare
+from .check import Reference, compare
 
 
 def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iterable[str] | None = None,
@@ -35,7 +35,7 @@ def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iter
         for name in names:
             backend = backends.get_backend(name)
             emitted[name] = (backend.emit(program, spirv_counts=False) if name != "arb" else backend.emit(program))
-    report = compare(program, emitted, samples, seed, columns)
+    report = compare(program, emitted, samples, seed, columns, reference=Reference.of(effect, scene or DEFAULT_SCENE))
     problems = []
     for target, cols in report.targets.items():
         for kind, column in cols.items():

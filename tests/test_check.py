@@ -9,9 +9,11 @@ import pytest
 
 import backends
 from dsl import DEFAULT_SCENE
+from dsl.passes import guards
+from dsl.passes.rewrite import rewrite_program
 from dsl.pipeline import build
 from shadeonce import cli
-from shadeonce.check import tolerance
+from shadeonce.check import Reference, compare, tolerance
 from shadeonce.samples import fragment_batches
 from shadeonce.testing import assert_backends_agree
 
@@ -79,3 +81,39 @@ def test_assert_backends_agree_names_the_worst_sample(flagship):
     message = str(raised.value)
     assert "wgsl driver" in message and "worst: wgsl driver: sample" in message
     assert "expected (" in message and "got (" in message and "ambient=(" in message
+
+
+def _glsl(program):
+    return {"glsl": backends.get_backend("glsl").emit(program, spirv_counts=False)}
+
+
+def test_check_sees_a_pass_bug_through_the_traced_reference(flagship):
+    """A planted simplifier bug (|x| -> x, an identity only for x >= 0) is emitted faithfully, so
+    the optimized program cannot see it; the traced program can."""
+    program = build(flagship, DEFAULT_SCENE)
+    wrong = rewrite_program(program, {"abs": [lambda node: node.args[0]]})
+    assert not any(n.op == "abs" for n in wrong.fragment.nodes())
+    blind = compare(wrong, _glsl(wrong), samples=2048, columns=("driver",))
+    assert blind.targets["glsl"]["driver"].failed == 0  # what check compared with before issue 13
+    report = compare(wrong, _glsl(wrong), samples=2048, columns=("driver",),
+                     reference=Reference.of(flagship, DEFAULT_SCENE))
+    column = report.targets["glsl"]["driver"]
+    assert column.failed > 0 and column.max_abs_err > 0.1
+    right = compare(program, _glsl(program), samples=2048, columns=("driver",),
+                    reference=Reference.of(flagship, DEFAULT_SCENE))
+    assert right.ok
+
+
+def test_check_sees_a_guard_that_changes_a_finite_result(flagship, monkeypatch):
+    """The guard of before issue 13 (clamping dot(x, x) at fp16's 2^-14 in every precision)
+    shortens view and light vectors below 0.0078: check must report it on the short ones."""
+    monkeypatch.setattr(guards, "FLOOR", 2.0 ** -14)
+    program = build(flagship, DEFAULT_SCENE)
+    assert any(n.is_const and n.attr == (2.0 ** -14,) for n in program.fragment.nodes())
+    report = compare(program, _glsl(program), samples=1024, columns=("driver",),
+                     reference=Reference.of(flagship, DEFAULT_SCENE))
+    column = report.targets["glsl"]["driver"]
+    assert column.failed > 0
+    assert all("extreme" in line for line in column.failures)  # the 1e-6 lengths: random ones are longer
+    assert any("e-07" in line.split("view_ts=")[1].split(")")[0] or "e-07" in line.split("light_ts=")[1].split(")")[0]
+               for line in column.failures)

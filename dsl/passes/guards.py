@@ -123,6 +123,8 @@ class _Analysis:
     # ---- what each dangerous op needs
     def risk(self, node: Node) -> str | None:
         op, args = node.op, node.args
+        if op in GUARDED_OPS and op != "normalize" and _is_clamped(args[-1] if op in ("div", "rcp") else args[0]):
+            return None  # guarded already (the pass runs again on its own output)
         if op == "normalize":
             lo, _ = square_sum_range(args[0], self.range)
             if lo < SAFE and not self.nonzero(args[0]):
@@ -196,8 +198,8 @@ def _make(op: str, *args: Node, loc=None, attr=None) -> Node:
     return Node.make(op, args, None, attr, loc)
 
 
-def _eps(loc, value: float = FLOOR) -> Node:
-    return const(value, FLOAT, loc)
+def _eps(loc, value: float | None = None) -> Node:
+    return const(FLOOR if value is None else value, FLOAT, loc)
 
 
 def _clamp_away_from_zero(d: Node, lo: float, hi: float, loc) -> Node:
@@ -285,17 +287,40 @@ def apply_guards(program: Program, guards: Iterable[Guard]) -> Program:
     return replace(program, vertex=stages["vertex"], fragment=stages["fragment"], notes=program.notes + notes)
 
 
+def _is_floor_clamp(node: Node) -> bool:
+    if node.op not in ("max", "min") or len(node.args) != 2:
+        return False
+    floor = node.args[1]
+    return floor.is_const and set(floor.attr) == {FLOOR if node.op == "max" else -FLOOR}
+
+
+def _is_clamped(node: Node) -> bool:
+    if node.op == "swizzle":
+        node = node.args[0]
+    if node.op == "select":
+        return _is_floor_clamp(node.args[1]) and _is_floor_clamp(node.args[2])
+    return _is_floor_clamp(node)
+
+
 def clamps(stage: Stage) -> list[tuple[Node, Node, Node]]:
     """The guard pass's clamps in a stage, as (clamp, operand, floor): a max(operand, FLOOR) or a
     min(operand, -FLOOR). Where the operand passes the floor the guard changed the value: the
     degenerate case (a sample where none does computes exactly what the unguarded program does)."""
-    found = []
-    for node in stage.nodes():
-        if node.op in ("max", "min") and len(node.args) == 2:
-            operand, floor = node.args
-            if floor.is_const and set(floor.attr) == {FLOOR if node.op == "max" else -FLOOR}:
-                found.append((node, operand, floor))
-    return found
+    return [(node, *node.args) for node in stage.nodes() if _is_floor_clamp(node)]
+
+
+def clamped_samples(stage: Stage, values, n: int, smallest_normal: float) -> np.ndarray:
+    """Per sample: is the operand of one of `stage`'s clamps below `smallest_normal` (on the clamp's
+    side of zero), given every node's values from one run (dsl.interp.evaluate_node_values)? That
+    is the degenerate case a guard exists for: a zero or subnormal length or denominator in the
+    precision whose smallest normal is given. The bound is the precision's, not the clamp's own
+    constant, so a guard that clamps too high is not excused by it."""
+    hit = np.zeros(n, dtype=bool)
+    for node, operand, _floor in clamps(stage):
+        for c in values[id(operand)]:
+            c = np.asarray(c)
+            hit |= np.broadcast_to(c < smallest_normal if node.op == "max" else c > -smallest_normal, (n,))
+    return hit
 
 
 def guard(program: Program, pack: bool = True) -> Program:
