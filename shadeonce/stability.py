@@ -274,13 +274,13 @@ def _every_rounding_moved(stage: Stage, rng: np.random.Generator, u: float) -> S
 
 
 def ill_conditioned(stage: Stage, inputs: Mapping[str, object], n: int, precision: str = "fp32",
-                    tolerance: float = FP32_TARGET, trials: int = 3) -> np.ndarray:
+                    tolerance: float = FP32_TARGET, trials: int = 3, relative: bool = False) -> np.ndarray:
     """Per sample: do the fp64 outputs move by more than `tolerance` when every float input (texels
     included) and every op's result moves by two units of roundoff of `precision`? Such a sample (the
     normalize of rounding noise, a cancellation that an amplifying strength magnifies) has no answer
     that precision's arithmetic can be expected to compute to `tolerance`, so errors there say
     nothing about the guards. (An exact zero stays zero under relative moves; clamped_samples finds
-    the degenerate case.)"""
+    the degenerate case.) relative: the tolerance is relative to 1 + |output|."""
     # two units per op: a dot product or an rsqrt is one node but rounds more than once
     u = 2.0 * PRECISIONS[precision].unit_roundoff
     base = interp_evaluate(stage, inputs, "fp64", n=n)
@@ -294,7 +294,7 @@ def ill_conditioned(stage: Stage, inputs: Mapping[str, object], n: int, precisio
         got = interp_evaluate(_every_rounding_moved(stage, rng, u), moved, "fp64", n=n)
         for name, ref in base.items():
             with np.errstate(invalid="ignore"):
-                far = np.abs(got[name] - ref) > tolerance
+                far = np.abs(got[name] - ref) > tolerance * ((1.0 + np.abs(ref)) if relative else 1.0)
             far |= np.isfinite(ref) & ~np.isfinite(got[name])
             bad |= far.any(axis=1)
     return bad

@@ -3,7 +3,11 @@
 (a) A property test over random well-typed expression graphs (DAGs: values are reused) built by
 tracing from varyings, uniforms, constants and a texture with every float op that makes sense.
 Each pass must keep the fp64 results wherever the original program computes only finite values
-(the simplifier assumes finite math, as GPU compilers do), and dsl.ir.validate must pass after it.
+(the simplifier assumes finite math, as GPU compilers do) and those values are well conditioned
+(a rewrite may round differently: where one rounding in fp64 moves the result by more than 1e-10,
+as the normalize of a cross product of parallel vectors does, no rewrite can be held to it), and
+dsl.ir.validate must pass after it. Hypothesis runs derandomized, so every run draws the same
+examples; failures it found are kept as explicit @example.
 (b) Unit tests of the rules the flagship relies on, of DCE and of specialization.
 """
 from __future__ import annotations
@@ -12,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import dsl
@@ -23,10 +27,11 @@ from dsl import ops as ops_table
 from dsl.host import prepare_inputs, user_input_names
 from dsl.interp import evaluate, evaluate_node_values
 from dsl.ir import Node, const, topological, use_counts, validate
-from dsl.passes import dce, fold, optimize, simplify, specialize
+from dsl.passes import dce, fold, guards, optimize, simplify, specialize
 from dsl.pipeline import build
 from dsl.scene import Scene, SceneError
 from dsl.types import VEC2
+from shadeonce.stability import ill_conditioned
 
 # ----- random programs: dsl/fuzz.py's recipes, shared with the differential fuzzer --------------
 
@@ -51,7 +56,7 @@ def finite_everywhere(stage, inputs) -> np.ndarray:
     return ok
 
 
-GUARD_MARGIN = 2.0 ** -13  # twice passes/guards.py's EPS: its clamps change nothing farther out
+GUARD_MARGIN = 2.0 * guards.FLOOR  # the guards' clamps change nothing farther out than their floor
 
 
 def away_from_guards(stage, inputs) -> np.ndarray:
@@ -81,6 +86,28 @@ def away_from_guards(stage, inputs) -> np.ndarray:
     return ok
 
 
+def well_conditioned(stage, inputs) -> np.ndarray:
+    """Samples whose fp64 results move by at most 1e-10 (relative to 1 + |result|) when every input
+    and every op's result moves by two units of fp64 roundoff; a 2x2 quad as a whole where
+    derivatives couple its samples."""
+    ok = ~ill_conditioned(stage, inputs, N, "fp64", 1e-10, relative=True)
+    if any(n.op in ("dfdx", "dfdy", "sample", "sample_bias") for n in stage.nodes()):
+        ok = np.repeat(ok.reshape(-1, 4).all(axis=1), 4)
+    return ok
+
+
+def test_the_oracle_leaves_out_the_normalize_of_rounding_noise():
+    """The kept counterexample: its samples are ill-conditioned, so the oracle compares none of them,
+    while a well-conditioned program keeps every sample."""
+    given = random_inputs(0)
+    given["k"] = np.array(1.0)
+    noise = fuzz.recipe_effect(NOISE).trace()
+    compared = finite_everywhere(noise.fragment, given) & well_conditioned(noise.fragment, given)
+    assert finite_everywhere(noise.fragment, given).sum() > N // 2 and not compared.any()
+    plain = fuzz.recipe_effect(NOISE[:1] + [("normalize", 4, 0, 0, 0)]).trace()
+    assert well_conditioned(plain.fragment, given).all()
+
+
 def run_program(program, given) -> dict:
     names = user_input_names(program, "fragment")  # what is left after specialization and DCE
     return evaluate(program.fragment, prepare_inputs(program, "fragment", {k: given[k] for k in names}), "fp64",
@@ -102,8 +129,14 @@ def check_same_results(original, transformed, given, where, label):
 K_VALUES = [0.0, 1.0, -1.0, 0.5, 2.0]  # what the scene fixes uniform k to: identities and absorbers
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# normalize(cross(a, normalize(normalize(a)))): the normalize of rounding noise, which the simplifier
+# (normalize(normalize(a)) -> normalize(a)) changes; an ill-conditioned result, left out by the oracle
+NOISE = [("normalize", 1, 0, 0, 0), ("normalize", 4, 0, 0, 0), ("cross", 0, 3, 0, 0), ("normalize", 6, 0, 0, 0)]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(recipe=Recipe, seed=st.integers(0, 2 ** 32 - 1), k=st.sampled_from(K_VALUES))
+@example(recipe=NOISE, seed=0, k=1.0)
 def test_passes_keep_results_on_random_graphs(recipe, seed, k):
     check_recipe(recipe, seed, k)
 
@@ -122,7 +155,7 @@ def check_recipe(recipe, seed, k):
     validate(program)
     given = random_inputs(seed)
     given["k"] = np.array(k)
-    where = finite_everywhere(program.fragment, given)
+    where = finite_everywhere(program.fragment, given) & well_conditioned(program.fragment, given)
     scene = Scene(name="random", constants=(("k", k),))
     specialized = specialize(program, scene)
     candidates = {"specialize": specialized}
