@@ -86,6 +86,10 @@ _KNOWN: dict[tuple[str, str], dict] = {
     ("uniform", "threshold_deg"): dict(low=0.0, high=90.0, typical=(0.0, 89.0),
                                        note="degrees; SCALE divides by its cosine"),
     ("uniform", "height_scale"): dict(low=0.0, high=100.0, typical=(0.0, 8.0)),
+    # physically based materials (examples/ggx_spheres.py)
+    ("uniform", "albedo"): dict(low=0.0, high=1.0, typical=(0.0, 1.0), note="a colour"),
+    ("uniform", "metallic"): dict(low=0.0, high=1.0, typical=(0.0, 1.0)),
+    ("uniform", "roughness"): dict(low=0.0, high=1.0, typical=(0.0, 1.0), note="GGX's a is its square"),
     ("uniform", "texel_size"): dict(low=2.0 ** -14, high=1.0, typical=(1 / 1024, 1 / 16)),
 }
 

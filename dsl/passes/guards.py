@@ -315,11 +315,18 @@ def clamped_samples(stage: Stage, values, n: int, smallest_normal: float) -> np.
     is the degenerate case a guard exists for: a zero or subnormal length or denominator in the
     precision whose smallest normal is given. The bound is the precision's, not the clamp's own
     constant, so a guard that clamps too high is not excused by it."""
-    hit = np.zeros(n, dtype=bool)
+    sides: dict[int, set[str]] = {}
     for node, operand, _floor in clamps(stage):
-        for c in values[id(operand)]:
+        sides.setdefault(id(operand), set()).add(node.op)
+    hit = np.zeros(n, dtype=bool)
+    for key, ops in sides.items():
+        for c in values[key]:
             c = np.asarray(c)
-            hit |= np.broadcast_to(c < smallest_normal if node.op == "max" else c > -smallest_normal, (n,))
+            if ops == {"max", "min"}:  # two-sided: the select picks the side of the operand's sign
+                near = np.abs(c) < smallest_normal
+            else:
+                near = c < smallest_normal if ops == {"max"} else c > -smallest_normal
+            hit |= np.broadcast_to(near, (n,))
     return hit
 
 
