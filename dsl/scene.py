@@ -21,6 +21,8 @@ CHOICES = {
     "viewer": ("local", "infinite"),
     "normalize": ("per_pixel", "per_vertex"),
     "masking": ("off", "per_vertex", "per_pixel"),
+    # issue 13: the vertex stage scales view and light by a power of two, so half-precision varyings hold them
+    "range_reduction": ("off", "vertex"),
 }
 WEIGHTS = ("gloss", "bump", "highpass")
 
@@ -43,6 +45,7 @@ class Scene:
     viewer: str = "local"  # "infinite": eye_pos is the direction to the eye, the same for every vertex
     normalize: str = "per_pixel"  # "per_vertex": view and light normalized in the vertex stage only
     masking: str = "off"  # the diffuse term times a fitted macro masking-shadowing factor of (v, l)
+    range_reduction: str = "off"  # "vertex": view and light times a power of two per draw (exact in fp32)
     front_facing_only: bool = False
     guards: bool = True  # false: leave the ops the domain makes dangerous unguarded (passes/guards.py)
     weights: Weights = field(default_factory=Weights)

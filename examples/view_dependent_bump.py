@@ -18,8 +18,8 @@ masking-shadowing factor on the diffuse term (per vertex or per pixel).
 """
 import math
 
-from dsl import (Effect, abs_, cos, cross, dot, exp2, length, mat3, mat4, max_, named, normalize, saturate, texture,
-                 texture_bias, vec2, vec3, vec4)
+from dsl import (Effect, abs_, cos, cross, dot, exp2, floor, length, log2, mat3, mat4, max_, min_, named, normalize,
+                 saturate, texture, texture_bias, vec2, vec3, vec4)
 
 TANGENT_SPACE_NORMAL = (0.0, 0.0, 1.0)
 HIGHPASS_BIAS = 2.0  # the coarse normal for the high-pass weight: two mip levels down
@@ -41,8 +41,13 @@ def vertex(v, scene):
     v.out("uv", uv)
 
     # an infinite viewer (issue 7's "global or infinite vectors"): eye_pos is the direction to the eye
-    to_eye = named("to_eye", eye_pos if scene.viewer == "infinite" else eye_pos - world.xyz)
-    to_light = named("to_light", light_pos.xyz if scene.light == "directional" else light_pos.xyz - world.xyz)
+    to_eye = eye_pos if scene.viewer == "infinite" else eye_pos - world.xyz
+    to_light = light_pos.xyz if scene.light == "directional" else light_pos.xyz - world.xyz
+    if scene.range_reduction == "vertex":
+        origin = (model * vec4(0.0, 0.0, 0.0, 1.0)).xyz
+        to_eye = to_eye * range_scale(eye_pos if scene.viewer == "infinite" else eye_pos - origin)
+        to_light = to_light * range_scale(light_pos.xyz if scene.light == "directional" else light_pos.xyz - origin)
+    to_eye, to_light = named("to_eye", to_eye), named("to_light", to_light)
     n = named("normal_ws", normalize(normal_matrix * normal))
     t = named("tangent_ws", normalize((model * vec4(tangent.xyz, 0.0)).xyz))
     b = named("bitangent_ws", cross(n, t) * tangent.w)
@@ -71,6 +76,14 @@ def vertex(v, scene):
         v.out("perturb_ts", note_perturbation(v, normalize(view_ts), normalize(light_ts), flat_normal, scene))
     if scene.masking == "per_vertex":  # a smooth function of view and light: interpolates well
         v.out("masking", macro_masking(v, normalize(view_ts), normalize(light_ts)))
+
+
+def range_scale(reach):
+    """2^-floor(log2 |reach|) when |reach| > 1, else 1: one power of two for the whole draw (from
+    uniforms only, so the host computes it), which brings a sun 100 km away to a length near 1.
+    Multiplying by a power of two is exact in fp32 and the fragment stage normalizes, so the colour
+    keeps every bit; only half-precision varyings, which cannot hold 1e5, see a difference."""
+    return exp2(-min_(floor(log2(max_(length(reach), 1.0))), 126.0))  # 2^-126: still a normal fp32 number
 
 
 def note_perturbation(stage, view, light, flat_normal, scene):

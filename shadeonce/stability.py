@@ -206,7 +206,9 @@ def _outside(program: Program, inputs: Mapping[str, object]) -> dict[str, str]:
                 out[precision] = f"{name} is not finite in {precision}"
                 break
             if d.interpolated_vector and np.any(np.sum(arr * arr, axis=-1) > limits.largest):
-                out[precision] = f"dot({name}, {name}) exceeds {precision}'s largest value {limits.largest:g}"
+                out[precision] = (f"dot({name}, {name}) exceeds {precision}'s largest value {limits.largest:g} "
+                                  f"(a vertex stage that scales it by a power of two per draw keeps it in range: "
+                                  f"the flagship's range_reduction = \"vertex\")")
                 break
             if np.any(arr < d.low) or np.any(arr > d.high):
                 out[precision] = f"{name} outside its domain [{d.low:g}, {d.high:g}]"

@@ -20,7 +20,7 @@ import pytest
 
 import backends
 from dsl.domain import unit_vectors
-from dsl.host import prepare_inputs
+from dsl.host import prepare_inputs, user_input_names
 from dsl.interp import evaluate
 from dsl.pipeline import build
 from dsl.scene import load_scene
@@ -139,3 +139,64 @@ def test_the_old_guard_fails_the_formula(flagship_default, monkeypatch):
     assert np.abs(colour(program, given, "fp64") - note_formula(given)).max() > 0.1
     assert np.abs(colour(flagship_default, given, "fp64") - note_formula(given)).max() <= 1e-12
 
+
+
+# ----- range reduction: a sun 100 km away in a half-precision fragment stage --------------------------
+
+def beach_draw(n: int, sun_distance: float, seed: int = 6) -> dict:
+    """A vertex-stage input for n vertices of a flat patch 20 m across (tangent space: the normal
+    +z), the eye 20 m away, a point light sun_distance away 12 degrees up."""
+    rng = np.random.default_rng(seed)
+    up = np.radians(12.0)
+    return {"position": np.c_[rng.uniform(-10, 10, (n, 2)), np.zeros(n)], "normal": np.tile([0.0, 0.0, 1.0], (n, 1)),
+            "tangent": np.tile([1.0, 0.0, 0.0, 1.0], (n, 1)), "uv": rng.uniform(0, 1, (n, 2)),
+            "model": np.eye(4), "normal_matrix": np.eye(3), "view_proj": np.eye(4),
+            "eye_pos": np.array([0.0, -20.0, 3.0]),
+            "light_pos": np.array([0.0, sun_distance * np.cos(up), sun_distance * np.sin(up), 1.0])}
+
+
+def shade(program, draw, textures, fragment_precision: str) -> np.ndarray:
+    """The vertex stage in fp32, its varyings handed to the fragment stage as they are (at the
+    vertices, interpolation is the identity), the fragment stage in `fragment_precision`."""
+    n = len(draw["position"])
+    vertex_inputs = prepare_inputs(program, "vertex", {k: draw[k] for k in user_input_names(program, "vertex")})
+    varyings = evaluate(program.vertex, vertex_inputs, "fp32", n=n)
+    given = {**textures, "strength": np.float64(1.0), "ambient": np.array([0.2, 0.25, 0.3]),
+             "light_color": np.array([1.0, 0.9, 0.8])}
+    given.update({k: varyings[k].astype(np.float64) for k in ("uv", "view_ts", "light_ts")})
+    inputs = prepare_inputs(program, "fragment", {k: given[k] for k in user_input_names(program, "fragment")})
+    return evaluate(program.fragment, inputs, fragment_precision, n=n)["color"].astype(np.float64)
+
+
+@pytest.fixture(scope="module")
+def range_programs():
+    effect = runpy.run_path(str(FLAGSHIP))["effect"]
+    scenes = ROOT / "examples" / "scenes"
+    return build(effect, load_scene(str(scenes / "default.toml"))), build(effect, load_scene(str(scenes / "range_reduced.toml")))
+
+
+def test_range_reduction_keeps_every_fp32_bit(range_programs):
+    """Wherever the unreduced fp32 program computes the colour, the reduced one gives the same bits;
+    beyond 1.8e19, where dot(light, light) overflows fp32, it gives the fp64 colour instead."""
+    plain, reduced = range_programs
+    rng = np.random.default_rng(7)
+    textures = {"normal_map": rng.uniform(0, 1, (8, 8, 4)), "albedo_map": rng.uniform(0, 1, (8, 8, 4))}
+    for distance in (0.5, 3.0, 1e3, 1e5, 1e12, 1e18):
+        draw = beach_draw(512, distance)
+        np.testing.assert_array_equal(shade(reduced, draw, textures, "fp32"), shade(plain, draw, textures, "fp32"))
+    far = beach_draw(512, 1e30)
+    assert np.abs(shade(reduced, far, textures, "fp32") - shade(plain, far, textures, "fp64")).max() < 1e-5
+
+
+def test_range_reduction_lets_fp16_hold_a_sun_100_km_away(range_programs):
+    plain, reduced = range_programs
+    rng = np.random.default_rng(8)
+    textures = {"normal_map": rng.uniform(0, 1, (8, 8, 4)), "albedo_map": rng.uniform(0, 1, (8, 8, 4))}
+    for distance in (1e5, 1e12, 1e30, 3e38):  # up to what fp32 holds
+        draw = beach_draw(512, distance)
+        want = shade(plain, draw, textures, "fp64")  # the fp32 vertex stage's varyings, shaded exactly
+        got = shade(reduced, draw, textures, "fp16")
+        assert np.isfinite(got).all(), distance
+        assert np.abs(got - want).max() < 1e-2, distance  # fp16 rounding (2^-11) through the formula
+    # without it the half-precision varying overflows: light_ts = inf
+    assert not np.isfinite(shade(plain, beach_draw(512, 1e5), textures, "fp16")).all()
