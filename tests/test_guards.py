@@ -107,15 +107,20 @@ def test_the_property_reports_a_guard_that_clamps_too_high(monkeypatch):
         test_guards_invisible_on_a_fixed_sweep_with_short_vectors()
 
 
-@pytest.mark.parametrize("scene_path", SCENES, ids=lambda p: p.stem)
-@pytest.mark.parametrize("effect_path", EXAMPLES, ids=lambda p: p.stem)
+# the scenes of examples/scenes/ are the flagship's, but for the GGX spheres' own
+PAIRS = [(effect, scene) for effect in EXAMPLES for scene in SCENES
+         if effect != GGX or scene.stem == GGX.stem]
+
+
+def test_every_example_has_a_scene():
+    assert {effect for effect, _ in PAIRS} == set(EXAMPLES) and len(EXAMPLES) >= 2
+
+
+@pytest.mark.parametrize("effect_path, scene_path", PAIRS, ids=lambda p: p.stem)
 def test_guards_invisible_on_every_example(effect_path, scene_path):
     effect = runpy.run_path(str(effect_path))["effect"]
     scene = load_scene(str(scene_path))
-    try:
-        guarded = build(effect, scene)
-    except Exception as err:  # a scene written for another effect ([constants] of its uniforms)
-        pytest.skip(f"{scene_path.name} does not apply to {effect_path.name}: {err}")
+    guarded = build(effect, scene)
     unguarded = build(effect, scene, guards=False)
     compared = 0
     for batch in fragment_batches(guarded, 2000, seed=5):
