@@ -18,7 +18,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import backends.common as common  # noqa: E402
 from backends import run_gl  # noqa: E402
-import dsl  # noqa: E402
 from dsl.pipeline import build  # noqa: E402
 from shadeonce import check  # noqa: E402
 from shadeonce import compile as compiler  # noqa: E402
@@ -29,7 +28,8 @@ def _every_batch(notes, key, make):  # the baseline: nothing kept between batche
 
 
 def timed(samples: int, keep: bool) -> tuple[float, int, bool]:
-    program = build(compiler.load_effect(str(compiler.FLAGSHIP)), dsl.DEFAULT_SCENE)
+    flagship = compiler.load_effect(str(compiler.FLAGSHIP))
+    program = build(flagship, flagship.default_scene)
     emitted = compiler.emit_targets(program, ["hlsl"], validate=False, spirv_counts=False)
     runs = [0]
     tool = common.run_tool

@@ -29,8 +29,7 @@ TERNARY = {"clamp": clamp, "mix": mix, "smoothstep": smoothstep}
 COMPARE = {"lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, b: a > b,
            "ge": lambda a, b: a >= b, "eq": trace.equal, "ne": trace.not_equal}
 KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot", "cross", "normalize", "length",
-         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const",
-         "bool_select"])
+         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const"])
 # ops the recipes reach (besides input and const); tests check this covers the table
 REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
            {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
@@ -50,7 +49,7 @@ def random_recipe(rng: np.random.Generator, low: int, high: int) -> list[tuple]:
 class Builder:
     """Turns a recipe into well-typed traced values."""
 
-    def __init__(self, f: FragmentStage, derivatives: bool = True, levels: bool = True):
+    def __init__(self, f: FragmentStage, derivatives: bool = True, levels: bool = True, bool_selects: bool = False):
         self.values = [f.varying("a1", float), f.varying("a2", vec2), f.varying("a3", vec3),
                        f.varying("a4", vec4), f.uniform("s", float), f.uniform("k", float),
                        f.uniform("u3", vec3)]
@@ -60,6 +59,7 @@ class Builder:
         self.tex = f.texture("tex")
         self.derivatives = derivatives
         self.levels = levels
+        self.bool_selects = bool_selects
 
     def of_size(self, size: int, pick: int):
         candidates = [v for v in self.values if v.type.size == size]
@@ -87,9 +87,8 @@ class Builder:
         elif kind == "compare":
             self.bools.append(list(COMPARE.values())[p1 % len(COMPARE)](a, self.partner(a, p2)))
             return
-        elif kind == "bool_select":  # a select of bools: GLSL's mix() cannot take them
-            if len(self.bools) < 2:
-                return
+        elif kind == "select" and self.bool_selects and p3 % 3 == 0 and len(self.bools) >= 2:
+            # a select of bools (GLSL's mix() cannot take them), kept as a condition for later selects
             first = self.bools[p1 % len(self.bools)]
             second = next((b for b in self.bools[p2 % len(self.bools):] + self.bools if b.type == first.type))
             conds = [c for c in self.bools if c.type.size in (1, first.type.size)]
@@ -143,10 +142,11 @@ def as_vec4(v):
 
 
 def recipe_effect(recipe, derivatives: bool = True, levels: bool = True, extra: bool = True,
-                  name: str = "random") -> Effect:
+                  name: str = "random", bool_selects: bool = False) -> Effect:
     """The recipe's program: its last value (and with `extra`, one more) as colours.
     derivatives/levels/extra=False leaves out what the ARB target cannot express (dFdx, dFdy,
-    explicit texture levels, a second colour output)."""
+    explicit texture levels, a second colour output); bool_selects turns one select step in three
+    into a select of bools, which later selects take as their condition."""
 
     def vertex(v, scene):
         v.position(vec4(v.attribute("position", vec3), 1.0))
@@ -154,7 +154,7 @@ def recipe_effect(recipe, derivatives: bool = True, levels: bool = True, extra: 
             v.out(varying, v.attribute("attr_" + varying, value_type))
 
     def fragment(f, scene):
-        b = Builder(f, derivatives, levels)
+        b = Builder(f, derivatives, levels, bool_selects)
         for recipe_step in recipe:
             b.step(*recipe_step)
         f.out("color", as_vec4(b.values[-1]))

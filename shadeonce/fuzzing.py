@@ -75,9 +75,11 @@ def well_conditioned(stage, inputs) -> np.ndarray:
 
 def check_program(recipe, seed: int, validate: bool = False) -> dict:
     """Run one recipe through every target; returns {target: "agrees" | "refused: ..."}.
-    Odd seeds leave out derivatives and explicit levels, so the ARB target can take part."""
+    Odd seeds leave out derivatives and explicit levels, so the ARB target can take part; every
+    third seed draws selects of bools too."""
     arb_friendly = bool(seed % 2)
-    effect = fuzz.recipe_effect(recipe, derivatives=not arb_friendly, levels=not arb_friendly, extra=not arb_friendly)
+    effect = fuzz.recipe_effect(recipe, derivatives=not arb_friendly, levels=not arb_friendly, extra=not arb_friendly,
+                                bool_selects=seed % 3 == 0)
     program = build(effect, SCENE)
     given = fuzz.random_inputs(seed, N)
     inputs = prepare_inputs(program, "fragment", {k: given[k] for k in user_input_names(program, "fragment")})
@@ -91,7 +93,8 @@ def check_program(recipe, seed: int, validate: bool = False) -> dict:
         except BackendError as err:
             # the ARB target has no derivatives or explicit levels, and a program may exceed its limits
             assert target == "arb" and ("has no" in str(err) or "exceed" in str(err) or "cannot" in str(err)
-                                         or "lod" in str(err).lower() or "colour output" in str(err)), f"{target} refused: {err}"
+                                         or "lod" in str(err).lower() or "colour output" in str(err)
+                                         or "must be a comparison" in str(err)), f"{target} refused: {err}"
             outcome[target] = f"refused: {err}"
             continue
         if validate:

@@ -18,7 +18,7 @@ import backends
 from backends.common import Emitted
 from dsl.pipeline import build
 
-from .check import compare
+from .check import Reference, compare
 
 
 def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iterable[str] | None = None,
@@ -27,14 +27,15 @@ def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iter
     """Run `effect` (a dsl.Effect) for `scene` (a dsl.Scene; None: the default scene) on every
     target (or `targets`) and raise AssertionError if any result is outside tolerance. `emitted`
     replaces the backends' output (to test a hand-edited shader). Returns the report as a dict."""
-    program = build(effect, scene or effect.default_scene)
+    scene = scene or effect.default_scene
+    program = build(effect, scene)
     if emitted is None:
         names = list(targets or backends.TARGETS)
         emitted = {}
         for name in names:
             backend = backends.get_backend(name)
             emitted[name] = (backend.emit(program, spirv_counts=False) if name != "arb" else backend.emit(program))
-    report = compare(program, emitted, samples, seed, columns)
+    report = compare(program, emitted, samples, seed, columns, reference=Reference.of(effect, scene))
     problems = []
     for target, cols in report.targets.items():
         for kind, column in cols.items():

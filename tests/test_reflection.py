@@ -49,7 +49,10 @@ def test_every_reflection_file_passes_the_schema(emitted_dir):
     for path in files:
         data = json.loads(path.read_text())
         jsonschema.validate(data, SCHEMA)
-        assert set(data["targets"]) == set(compiler.available_targets()) | {"glsl_es_highp", "glsl_vk_separate"}
+        refused = set(data.get("refused", {}))  # --target all: a target that cannot express the effect
+        assert refused <= {"arb"}, data.get("refused")  # GGX's 65 ALU instructions exceed ARBfp1.0's 48
+        assert set(data["targets"]) | refused == set(compiler.available_targets()) | {"glsl_es_highp",
+                                                                                     "glsl_vk_separate"}
         for name in data["host_code"].values():
             assert (emitted_dir / name).is_file(), name
 
@@ -150,11 +153,15 @@ def _programs(flagship):
 
 def _samples(program, count: int = 8):
     """Random user uniforms feeding the derived ones, in the shapes `shadeonce eval` takes."""
-    nodes = [n for n in user_inputs(program, "fragment") if n.attr[0] == "uniform"]
+    from dsl.trace import in_trace_of
+
+    nodes = {n.attr[1]: n for kind in ("vertex", "fragment") for n in user_inputs(program, kind)
+             if n.attr[0] == "uniform"}  # a derived uniform of either stage (range reduction: eye_pos)
     rng = np.random.default_rng(5)
     out = []
     for _ in range(count):
-        values = random_inputs(nodes, 1, rng)
+        with in_trace_of(program):  # the domains the effect declared
+            values = random_inputs(list(nodes.values()), 1, rng)
         out.append({k: np.asarray(v, dtype=np.float64) for k, v in values.items()})
     return out
 
