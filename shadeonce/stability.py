@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Mapping
 
@@ -32,6 +33,7 @@ LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
 FP32_TARGET = 1e-5  # the issue's bound on fp32 colour error, in-domain
 FP16_EXPLAIN = 1e-2  # fp16 errors above this get an explanation
+FP16_MAX_ERR = 0.1  # `--max-err-fp16`'s default: the flagship's worst in-domain fp16 error found is 0.06
 
 
 # ----- building programs with chosen guards ---------------------------------------------------------
@@ -668,12 +670,46 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the random cases and the search (default 0)")
     parser.add_argument("--drivers", action="store_true",
                         help="also run the in-domain fixed cases on every target's real driver")
+    parser.add_argument("--max-err", type=float, default=FP32_TARGET, metavar="E",
+                        help=f"exit 1 when an in-domain fp32 colour error (fixed cases and search, guards as the "
+                             f"scene says) exceeds E (default {FP32_TARGET:g}); any in-domain NaN or Inf exits 1 too")
+    parser.add_argument("--max-err-fp16", type=float, default=FP16_MAX_ERR, metavar="E",
+                        help=f"the same bound for fp16 (default {FP16_MAX_ERR:g})")
+
+
+def violations(report: dict, max_err: Mapping[str, float], guards: bool = True) -> list[str]:
+    """Why the report fails: an in-domain case or search result of the program as built (guards on,
+    or off where the scene says `guards = false`) with NaN or Inf, or a colour error above
+    max_err[precision]; one line each."""
+    found = []
+    prefix = "" if guards else "unguarded_"
+    for r in report[prefix + "cases"]:
+        if not r["in_domain"]:
+            continue
+        limit = max_err[r["precision"]]
+        if r["nan"] or r["inf"]:
+            found.append(f"{r['precision']} case {r['name']!r}: {r['nan']} NaN, {r['inf']} Inf; {r['worst_op']}")
+        elif r["max_abs_err"] is not None and r["max_abs_err"] > limit:
+            found.append(f"{r['precision']} case {r['name']!r}: colour error {r['max_abs_err']:.3g} > {limit:g}; "
+                         f"{r['worst_op']}")
+    for r in report[prefix + "search"]:
+        limit = max_err[r["precision"]]
+        if r["nan_or_inf"]:
+            found.append(f"{r['precision']} search: NaN or Inf at {json.dumps(r['input'], sort_keys=True)}; "
+                         f"{r['worst_op']}")
+        elif r["max_abs_err"] > limit:
+            found.append(f"{r['precision']} search: colour error {r['max_abs_err']:.3g} > {limit:g} at "
+                         f"{json.dumps(r['input'], sort_keys=True)}; {r['worst_op']}")
+    return found
 
 
 def run(args) -> int:
     from . import compile as compiler
     from dsl import DSLError
 
+    for name, limit in (("--max-err", args.max_err), ("--max-err-fp16", args.max_err_fp16)):
+        if not limit > 0 or not math.isfinite(limit):
+            raise compiler.UserError(f"{name} {limit:g}: accepted is a positive finite number")
     effect = compiler.load_effect(args.effect)
     scene = compiler.load_scene_arg(args.scene)
     try:
@@ -684,8 +720,13 @@ def run(args) -> int:
             report["drivers"] = run_cases_on_drivers(program, fixed_cases(program, args.seed), TARGETS)
     except DSLError as err:
         raise compiler.UserError(str(err)) from None
+    failed = violations(report, {"fp32": args.max_err, "fp16": args.max_err_fp16}, scene.guards)
+    report["verdict"] = {"ok": not failed, "max_err": {"fp32": args.max_err, "fp16": args.max_err_fp16},
+                         "violations": failed}
     if args.json:
         print(json.dumps(report, indent=2, allow_nan=False))
     else:
         print(table_text(report), end="")
-    return 0
+    for line in failed:
+        sys.stderr.write(f"stability: {report['effect']} ({report['scene']}): {line}\n")
+    return 1 if failed else 0

@@ -90,3 +90,43 @@ def test_random_programs_agree_and_validate(batch):
         recipe = fuzz.random_recipe(rng, 8, 30)
         outcome = check_program(recipe, int(rng.integers(2 ** 32)), validate=i % (VALIDATE_EVERY // 2) == 0)
         assert all(v == "agrees" or k == "arb" for k, v in outcome.items()), outcome
+
+
+# ----- the oracle itself: a planted mismatch must be reported ---------------------------------------
+
+# a1 * 0.25 (CONSTANTS[5]): a constant every target writes as the literal 0.25
+QUARTER = [("const", 0, 5, 0, 0), ("binary", 0, 2, 9, 1), ("binary", 0, 2, 9, 1)]
+PLANTS = {"glsl": "0.2500001", "hlsl": "0.2500001", "wgsl": "0.2500001", "arb": "0.26"}
+
+
+class _Planting:
+    """A backend whose fragment text has one constant changed: a one-ulp change in the C-like
+    texts (which must agree to the bit), 4% in ARB (whose oracle allows ARB_RTOL)."""
+
+    def __init__(self, backend, old: str, new: str):
+        self.backend, self.old, self.new = backend, old, new
+
+    def __getattr__(self, name):
+        return getattr(self.backend, name)
+
+    def emit(self, program, **options):
+        import dataclasses
+
+        emitted = self.backend.emit(program, **options)
+        code = emitted.stages["fragment"]
+        assert self.old in code.text, code.text
+        planted = dataclasses.replace(code, text=code.text.replace(self.old, self.new, 1))
+        return dataclasses.replace(emitted, stages={**emitted.stages, "fragment": planted})
+
+
+@pytest.mark.parametrize("target", ["glsl", "hlsl", "wgsl", "arb"])
+def test_planted_mismatch_is_reported_by_the_oracle(monkeypatch, target):
+    import shadeonce.fuzzing as fuzzing
+
+    seed = 1  # odd: no derivatives or levels, so the ARB target takes part
+    assert check_program(QUARTER, seed)[target] == "agrees"
+    real = fuzzing.get_backend
+    monkeypatch.setattr(fuzzing, "get_backend",
+                        lambda t: _Planting(real(t), "0.25", PLANTS[t]) if t == target else real(t))
+    with pytest.raises(AssertionError, match=f"^{target} text differs from the interpreter"):
+        check_program(QUARTER, seed)

@@ -240,6 +240,54 @@ def test_fp16_computes_in_float16():
     assert fp32[0] != 0 and fp32[1] == 2.0 ** -12
 
 
+def _every_op_stage():
+    """One fragment stage that reaches every op of the table (dsl/fuzz.py's builder, each kind with
+    many picks), every value an output, so the interpreter computes all of them."""
+    from dsl import fuzz
+
+    f = FragmentStage()
+    builder = fuzz.Builder(f)
+    for kind in sorted(set(fuzz.KINDS)):
+        for p1 in range(16):
+            for p3 in range(3):
+                builder.step(kind, p1, p1, p1 + 1, p3)
+    builder.step("select", 0, 0, 1, 0)
+    for i, value in enumerate(builder.values):
+        f.out(f"o{i}", fuzz.as_vec4(value))
+    return f.stage(), fuzz.random_inputs(3, 64)
+
+
+def test_fp16_rounds_after_every_op_kind():
+    """In fp16 every value the interpreter computes is a float16, whatever op made it: a fetch,
+    a derivative, a constant, a constructor, a matrix product. One op that hands on its fp32 (or
+    fp64) result would give the next ops more precision than a half-precision GPU has."""
+    from dsl.interp import evaluate_node_values
+    from dsl.ops import OPS
+
+    stage, given = _every_op_stage()
+    values = evaluate_node_values(stage, {n.attr[1]: given[n.attr[1]] for n in stage.inputs}, "fp16")
+    checked = set()
+    for node in stage.nodes():
+        if node.type.is_bool or node.type.is_texture:
+            continue
+        kinds = {np.asarray(c).dtype for c in values[id(node)]}
+        assert kinds == {np.dtype(np.float16)}, (node.op, kinds)
+        checked.add(node.op)
+    float_ops = {name for name in OPS if name not in ("lt", "le", "gt", "ge", "eq", "ne")}
+    assert float_ops <= checked, sorted(float_ops - checked)
+
+
+def test_fp16_fetch_is_rounded_before_it_is_used():
+    """A texel of 1/3 read in fp16 is float16(1/3) before the next op sees it."""
+    f = FragmentStage()
+    texel = texture(f.texture("t"), f.varying("uv", vec2)).x
+    f.out("color", vec4((texel - 0.33325) * 4096.0))
+    uv = np.full((4, 2), 0.5)
+    got = evaluate(f.stage(), {"t": np.full((2, 2, 4), 1.0 / 3.0), "uv": uv}, "fp16")["color"][:, 0]
+    third = np.float16(1.0 / 3.0)
+    assert np.array_equal(got, np.full(4, (third - np.float16(0.33325)) * np.float16(4096.0)))
+
+
 def test_fp16_flagship_is_close_but_not_exact(flagship_fragment):
     inputs = flagship_inputs(np.random.default_rng(5), 400, False, False)
     expected = reference_color(inputs)

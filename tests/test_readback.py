@@ -266,3 +266,110 @@ def test_a_missing_input_is_named(programs, emitted):
     for target in TARGETS:
         with pytest.raises((ReadbackError, ArbReadError), match="strength"):
             evaluate_stage_text(target, emitted["default", target], "fragment", inputs)
+
+
+# ----- the readers' precedence against the writer's table (dsl.ops precedence) -------------------
+
+INFIX = {name: row for name, row in OPS.items() if row.infix}  # + - * / < <= > >= == !=
+ARITHMETIC = [name for name, row in INFIX.items() if not name.startswith(("l", "g", "e", "n"))]
+NEG_PRECEDENCE = OPS["neg"].precedence
+
+
+def _probe(dialect: str, expression: str) -> str:
+    """A smallest file of the dialect whose one statement stores `expression`."""
+    return {"glsl": "#version 330 core\nvoid main()\n{\n    float r = %s;\n}\n",
+            "hlsl": "float f()\n{\n    float r = %s;\n}\n",
+            "wgsl": "fn f() -> f32\n{\n    let r = %s;\n}\n"}[dialect] % expression
+
+
+def _shape(tree) -> object:
+    """A parse as nested tuples of rule names, with parentheses and names dropped: (add, (neg, a), b)."""
+    from lark import Token
+
+    if isinstance(tree, Token):
+        return str(tree)
+    kind = str(tree.data).rsplit("__", 1)[-1]
+    if kind == "parenthesized":
+        return _shape(tree.children[0])
+    if kind == "name":
+        return str(tree.children[0])
+    return (kind, *(_shape(c) for c in tree.children))
+
+
+def _read_expression(dialect: str, expression: str):
+    from backends.readback_clike import parse
+
+    tree = parse(dialect, _probe(dialect, expression))
+    statement = next(t for t in tree.iter_subtrees_topdown() if str(t.data).rsplit("__", 1)[-1] in ("local", "let"))
+    return _shape(statement.children[-1])
+
+
+def _by_precedence(first: str, second: str):
+    """How `a first b second c` groups by the op table: the tighter op first; equals associate left."""
+    if OPS[second].precedence > OPS[first].precedence:
+        return (first, "a", (second, "b", "c"))
+    return (second, (first, "a", "b"), "c")
+
+
+@pytest.mark.parametrize("dialect", ["glsl", "hlsl", "wgsl"])
+def test_readers_group_infix_operators_as_the_op_table_says(dialect):
+    """Every pair of infix operators, and unary minus before each, read back grouped as the op
+    table's precedences say the writer meant them (`-a + b` is (-a) + b, never -(a + b))."""
+    checked = 0
+    for first in INFIX:
+        for second in INFIX:
+            if not ({first, second} & set(ARITHMETIC)):
+                continue  # a comparison of comparisons is not well typed; the writer never writes one
+            text = f"a {INFIX[first].infix} b {INFIX[second].infix} c"
+            assert _read_expression(dialect, text) == _by_precedence(first, second), (dialect, text)
+            checked += 1
+        assert INFIX[first].precedence < NEG_PRECEDENCE
+        text = f"-a {INFIX[first].infix} b"
+        assert _read_expression(dialect, text) == (first, ("neg", "a"), "b"), (dialect, text)
+        text = f"a {INFIX[first].infix} -b"
+        assert _read_expression(dialect, text) == (first, "a", ("neg", "b")), (dialect, text)
+    assert _read_expression(dialect, "-(a + b)") == ("neg", ("add", "a", "b"))
+    assert checked == len(INFIX) ** 2 - (len(INFIX) - len(ARITHMETIC)) ** 2
+
+
+def _nested_expressions(f):
+    """Every arithmetic op nested in every other on either side, and minus on either operand: the
+    values that tell one grouping from another (a, b, c distinct and of mixed sign)."""
+    a, b, c = (f.varying(name, float) for name in ("pa", "pb", "pc"))
+    fns = {"add": lambda x, y: x + y, "sub": lambda x, y: x - y, "mul": lambda x, y: x * y, "div": lambda x, y: x / y}
+    values = []
+    for outer in fns.values():
+        for inner in fns.values():
+            values += [outer(inner(a, b), c), outer(a, inner(b, c))]
+        values += [outer(-a, b), outer(a, -b), -outer(a, b)]
+    for compare in (lambda x, y: x < y, lambda x, y: x >= y, lambda x, y: x == y):
+        values.append(dsl.select(compare(a + b, c * a), a - b, c / b))
+    return values
+
+
+def test_written_groupings_read_back_as_traced():
+    """The writer parenthesizes by the op table; the readers must read each nesting back as the
+    traced program (not optimized, so nothing reorders it), to the bit, in every C-like dialect."""
+    def vertex(v, scene):
+        v.position(vec4_of(v.attribute("position", dsl.vec3)))
+        for name in ("pa", "pb", "pc"):
+            v.out(name, v.attribute("attr_" + name, float))
+
+    def vec4_of(x):
+        return dsl.vec4(x, 1.0)
+
+    def fragment(f, scene):
+        values = _nested_expressions(f)
+        for i in range(0, len(values), 4):
+            group = (values[i:i + 4] + [values[0]] * 3)[:4]
+            f.out(f"color{i // 4}" if i else "color", dsl.vec4(*group))
+
+    program = dsl.Effect("groupings", vertex, fragment).trace(dsl.Scene(name="groupings", constants=()))
+    rng = np.random.default_rng(4)
+    inputs = {name: rng.uniform(-3, 3, 64) for name in ("pa", "pb", "pc")}
+    want = evaluate(program.fragment, inputs, "fp32")
+    for target in ("glsl", "hlsl", "wgsl"):
+        emitted = get_backend(target).emit(program, spirv_counts=False)
+        got = evaluate_stage_text(target, emitted, "fragment", inputs)
+        for name in want:
+            assert np.array_equal(got[name], want[name], equal_nan=True), (target, name)

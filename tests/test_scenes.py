@@ -113,3 +113,91 @@ def test_scene_inputs_are_only_what_the_scene_needs(scene_path, flagship):
     vertex_outputs = {o.name for o in program.vertex.outputs}
     fragment_varyings = {n.attr[1] for n in program.fragment.inputs_of("varying")}
     assert vertex_outputs - {"position"} == fragment_varyings
+
+
+# ----- every scene key is read: it changes what the effect computes, or it is refused ----------------
+
+def _pool(program, kind: str, n: int, degenerate: bool) -> dict:
+    """The same value for a name in every variant: drawn from its domain with a seed of its own."""
+    import zlib
+
+    from dsl.domain import random_value, input_domain
+
+    out = {}
+    for node in user_inputs(program, kind):
+        name = node.attr[1]
+        rng = np.random.default_rng(zlib.crc32(name.encode()))
+        out[name] = random_value(input_domain(node), n, rng, max_length=10.0)
+        if name == "strength":
+            out[name] = np.float64(1.5)
+    if degenerate and kind == "vertex":  # every vertex exactly where the eye is: view vectors of length zero
+        out["position"] = np.zeros((n, 3))
+        out["eye_pos"] = out["model"][:3, 3].copy()  # model * (0, 0, 0, 1), with no rounding
+    return out
+
+
+def _colour(program, degenerate: bool = False, n: int = 64) -> np.ndarray:
+    """Vertex stage on 2n vertices, each fragment halfway between vertex i and i + n (as a
+    rasterizer interpolates), then the fragment stage: the colour the whole pipeline computes."""
+    vertex_given = _pool(program, "vertex", 2 * n, degenerate)
+    varyings = evaluate(program.vertex, prepare_inputs(program, "vertex", vertex_given), "fp64")
+    fragment_given = _pool(program, "fragment", n, degenerate)
+    for name, values in varyings.items():
+        if name != "position":
+            mid = 0.5 * (values[:n] + values[n:])
+            fragment_given[name] = mid[:, 0] if mid.shape[1] == 1 else mid
+    fragment_given = {k: fragment_given[k] for k in (node.attr[1] for node in user_inputs(program, "fragment"))}
+    with np.errstate(all="ignore"):
+        return evaluate(program.fragment, prepare_inputs(program, "fragment", fragment_given), "fp64")["color"]
+
+
+def _variants():
+    """(label, scene table, inputs degenerate?) for every accepted non-default value of every key."""
+    from dsl.scene import CHOICES, DEFAULT, WEIGHTS
+
+    out = []
+    for key, accepted in CHOICES.items():
+        out += [(f"{key}={value}", {key: value}, False) for value in accepted if value != getattr(DEFAULT, key)]
+    out += [(f"weights.{w}", {"weights": {w: True}}, False) for w in WEIGHTS]
+    out += [("front_facing_only", {"front_facing_only": True}, False),
+            ("guards", {"guards": False}, True),  # guards change nothing finite: seen where the view has no length
+            ("constants", {"constants": {"strength": 0.25}}, False)]
+    return out
+
+
+@pytest.mark.parametrize("label,table,degenerate", _variants(), ids=[v[0] for v in _variants()])
+def test_every_scene_key_changes_the_colour(flagship, label, table, degenerate):
+    """A key that is accepted and then ignored would leave the pipeline's colour as it was."""
+    from dsl.scene import scene_from_dict
+
+    base = _colour(build(flagship, scene_from_dict({}, "base.toml")), degenerate)
+    changed = _colour(build(flagship, scene_from_dict(table, "variant.toml")), degenerate)
+    same = np.isclose(changed, base, rtol=1e-9, atol=1e-12, equal_nan=True).all()
+    assert not same, f"{label}: the colour is the default scene's"
+
+
+REFUSED = [({"perturb": "off", "weights": {"gloss": True}}, "weights"),
+           ({"perturb": "off", "view_light": "tangential"}, "view_light"),
+           ({"masking": "per_vertex", "space": "world"}, "masking"),
+           ({"normalize": "per_vertex", "space": "world"}, "normalize"),
+           ({"normal_source": "height_map", "weights": {"highpass": True}}, "highpass")]
+
+
+@pytest.mark.parametrize("table,word", REFUSED, ids=[w for _, w in REFUSED])
+def test_impossible_combinations_are_refused(table, word):
+    from dsl.scene import scene_from_dict
+
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(table, "combo.toml")
+    assert str(err.value).startswith("combo.toml: ") and word in str(err.value)
+
+
+def test_every_scene_key_is_covered(flagship):
+    """Every field of Scene has a variant above (name names files only; source is where it came from)."""
+    from dsl.scene import scene_fields, scene_from_dict
+
+    tables = [t for _, t, _ in _variants()] + [t for t, _ in REFUSED]
+    covered = {k for t in tables for k in t}
+    assert set(scene_fields()) - {"name", "source"} <= covered, set(scene_fields()) - covered
+    named = build(flagship, scene_from_dict({"name": "dusk"}, "x.toml"))
+    assert named.scene == "dusk"

@@ -1,0 +1,302 @@
+"""Mutation testing: plant one-line bugs, one at a time, and count how many the tests catch.
+
+Each entry of CATALOGUE is a realistic one-line bug in one layer (dsl, backends, the readers'
+grammars, shadeonce): a file, the exact text it replaces (found exactly once, or first after a
+unique anchor line), the replacement, and the test selection that should catch it. The working
+tree is never touched: the tracked and untracked-but-not-ignored files (git ls-files) are
+copied to a temporary directory, the mutation is applied there, and the selection runs there
+with this worktree's .venv python and PYTHONPATH pointing at the copy (a probe checks that
+the copy's modules are the ones imported, not the editable install's).
+
+Outcomes: killed (the selection failed), survived (it passed), timeout (counted as killed: a
+hang is a caught bug), and two errors that are not kills: the site was not found (the catalogue
+is stale) and the unmutated selection failed (a baseline that cannot pass proves nothing).
+A surviving mutation the catalogue expects to survive carries, in `note`, why it is
+equivalent or what test would catch it.
+
+    .venv/bin/python benchmarks/mutants.py            # every mutation, 2 jobs, table and score
+    .venv/bin/python benchmarks/mutants.py --list     # the catalogue
+    .venv/bin/python benchmarks/mutants.py --only NAME[,NAME...] --jobs 1
+
+Exit status 0 when the score reaches TARGET and no entry is in error, else 1.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PYTHON = ROOT / ".venv" / "bin" / "python"
+TARGET = 0.90
+TIMEOUT = 600  # seconds for one mutant's selection; a hang counts as killed
+PACKAGES = ("dsl", "backends", "shadeonce", "templates")
+
+
+class SiteError(Exception):
+    """A mutation's site is missing or ambiguous in the current tree: the catalogue is stale."""
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    path: str  # relative to the repository root
+    original: str  # exact text within one line
+    replacement: str
+    tests: tuple[str, ...]  # pytest selection: node ids or files
+    after: str | None = None  # a unique line fragment; the site is the first `original` after it
+    keyword: str | None = None  # pytest -k expression narrowing `tests`
+    survives: str = ""  # for an expected survivor: why it is equivalent, or what would catch it
+
+    def locate(self, text: str) -> int:
+        """The offset of the site in `text`, or SiteError saying why it is not exactly one place."""
+        if "\n" in self.original or "\n" in self.replacement:
+            raise SiteError(f"{self.name}: a mutation is one line; its text holds a newline")
+        start = 0
+        if self.after is not None:
+            count = text.count(self.after)
+            if count != 1:
+                raise SiteError(f"{self.name}: anchor {self.after!r} occurs {count} times in {self.path}")
+            start = text.index(self.after)
+            at = text.find(self.original, start)
+            if at < 0:
+                raise SiteError(f"{self.name}: {self.original!r} does not occur after {self.after!r} in {self.path}")
+            return at
+        count = text.count(self.original)
+        if count != 1:
+            raise SiteError(f"{self.name}: {self.original!r} occurs {count} times in {self.path}")
+        return text.index(self.original)
+
+    def apply(self, text: str) -> str:
+        at = self.locate(text)
+        return text[:at] + self.replacement + text[at + len(self.original):]
+
+
+T_READBACK = "tests/test_readback.py"
+T_CONSTANTS = "tests/test_planted_constants.py"
+T_REWRITE = "tests/test_planted_rewrite.py"
+T_CHECK = "tests/test_planted_check.py"
+T_SCENES = "tests/test_scenes.py"
+T_INTERP = "tests/test_interp.py"
+T_FUZZ = "tests/test_fuzz.py"
+T_STABILITY = "tests/test_stability.py"
+
+CATALOGUE: tuple[Mutation, ...] = (
+    # ----- the nine kinds of survivor issue 13 names ---------------------------------------------
+    Mutation("hlsl_constant_matrix_transposed", "backends/clike.py",
+             "parts = [parts[c * n + r] for r in range(n) for c in range(n)]",
+             "parts = [parts[r * n + c] for r in range(n) for c in range(n)]",
+             (T_CONSTANTS,)),
+    Mutation("dot_axis_loses_its_sign", "dsl/passes/simplify.py",
+             "return part if c.attr[k] == 1 else",
+             "return part if abs(c.attr[k]) == 1 else",
+             (T_REWRITE,)),
+    Mutation("abs_dropped_for_a_product", "dsl/passes/simplify.py",
+             "if value_range(x)[0] >= 0:",
+             "if value_range(x)[0] >= 0 or x.op == \"mul\":",
+             (T_REWRITE,)),
+    Mutation("fetch_skips_the_fp16_cast", "dsl/interp.py",
+             "return tuple(c.astype(self.dtype, copy=False) for c in rgba)",
+             "return tuple(rgba)",
+             ("tests/test_interp.py",), keyword="fp16"),
+    Mutation("division_guard_misses_zero", "dsl/passes/guards.py",
+             "if lo < EPS and hi > -EPS and not self.nonzero(args[-1]):",
+             "if lo < 0 and hi > 0 and not self.nonzero(args[-1]):",
+             (T_STABILITY,)),
+    Mutation("weights_accepted_then_ignored", "dsl/scene.py",
+             "values[key] = Weights(**value)",
+             "values[key] = Weights()",
+             (T_SCENES,), keyword="key"),
+    Mutation("tolerance_1000_times_looser", "shadeonce/check.py",
+             "K = 8.0",
+             "K = 8000.0",
+             (T_CHECK,)),
+    Mutation("fuzzer_compares_text_with_itself", "shadeonce/fuzzing.py",
+             "same = np.array_equal(got[name], want32[name], equal_nan=True)",
+             "same = np.array_equal(got[name], got[name], equal_nan=True)",
+             (T_FUZZ,), keyword="planted"),
+    Mutation("minus_binds_looser_than_plus", "backends/grammars/common.lark",
+             '      | "-" unary -> neg',
+             '      | "-" additive -> neg',
+             (T_READBACK,), keyword="group"),
+)
+
+
+# ----- running ----------------------------------------------------------------------------------
+
+def tree_files() -> list[str]:
+    out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                         check=True, capture_output=True).stdout.decode()
+    return sorted(p for p in out.split("\0") if p and (ROOT / p).is_file())
+
+
+def copy_tree(files: list[str], into: Path) -> None:
+    for rel in files:
+        target = into / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / rel, target)
+
+
+def environment(copy: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(copy)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    env["PYOPENGL_PLATFORM"] = "osmesa"
+    runtime = Path(tempfile.gettempdir()) / f"shadeonce-xdg-{os.getuid()}"
+    runtime.mkdir(mode=0o700, exist_ok=True)
+    env.setdefault("XDG_RUNTIME_DIR", str(runtime))
+    return env
+
+
+def check_imports(copy: Path) -> None:
+    """The copy's packages, not the editable install's, must be what the tests import."""
+    probe = "import importlib, sys\nfor p in sys.argv[1:]:\n    print(importlib.import_module(p).__file__)\n"
+    out = subprocess.run([str(PYTHON), "-c", probe, *PACKAGES], cwd=copy, env=environment(copy), check=True,
+                         capture_output=True, text=True).stdout.split()
+    wrong = [f for f in out if not Path(f).resolve().is_relative_to(copy.resolve())]
+    if wrong or len(out) != len(PACKAGES):
+        raise SystemExit(f"mutants: the copy in {copy} imports {wrong or out}, not its own packages")
+
+
+def pytest_command(selection: tuple[str, ...], keyword: str | None) -> list[str]:
+    command = [str(PYTHON), "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", *selection]
+    return command + (["-k", keyword] if keyword else [])
+
+
+@dataclass
+class Outcome:
+    mutation: Mutation
+    status: str  # killed, survived, timeout, error
+    seconds: float = 0.0
+    detail: str = ""
+
+    @property
+    def killed(self) -> bool:
+        return self.status in ("killed", "timeout")
+
+
+def run_selection(copy: Path, selection: tuple[str, ...], keyword: str | None) -> tuple[int | None, str, float]:
+    start = time.perf_counter()
+    try:
+        done = subprocess.run(pytest_command(selection, keyword), cwd=copy, env=environment(copy),
+                              capture_output=True, text=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return None, "timeout", time.perf_counter() - start
+    tail = [line for line in done.stdout.strip().splitlines() if line.strip()][-1:] or [done.stderr.strip()[-200:]]
+    return done.returncode, tail[0], time.perf_counter() - start
+
+
+def run_mutant(mutation: Mutation, files: list[str]) -> Outcome:
+    with tempfile.TemporaryDirectory(prefix="shadeonce-mutant-") as tmp:
+        copy = Path(tmp)
+        copy_tree(files, copy)
+        path = copy / mutation.path
+        try:
+            path.write_text(mutation.apply(path.read_text()))
+        except SiteError as err:
+            return Outcome(mutation, "error", 0.0, f"site not found: {err}")
+        check_imports(copy)
+        code, tail, seconds = run_selection(copy, mutation.tests, mutation.keyword)
+    if code is None:
+        return Outcome(mutation, "timeout", seconds, tail)
+    if code == 0:
+        return Outcome(mutation, "survived", seconds, tail)
+    if code in (4, 5):  # usage error or nothing collected: the selection is stale, not a kill
+        return Outcome(mutation, "error", seconds, f"pytest exit {code}: {tail}")
+    return Outcome(mutation, "killed", seconds, tail)
+
+
+def baseline(mutations: list[Mutation], files: list[str]) -> list[str]:
+    """Each distinct selection run once on the unmutated copy; the ones that fail."""
+    failing = []
+    with tempfile.TemporaryDirectory(prefix="shadeonce-mutant-base-") as tmp:
+        copy = Path(tmp)
+        copy_tree(files, copy)
+        check_imports(copy)
+        selections = sorted({(m.tests, m.keyword) for m in mutations}, key=str)
+        with ThreadPoolExecutor(max_workers=JOBS) as pool:
+            results = list(pool.map(lambda s: (s, run_selection(copy, *s)), selections))
+    for (tests, keyword), (code, tail, _seconds) in results:
+        if code != 0:
+            failing.append(f"{' '.join(tests)}{f' -k {keyword!r}' if keyword else ''}: {tail}")
+    return failing
+
+
+JOBS = 2
+
+
+def table(outcomes: list[Outcome]) -> str:
+    rows = [("mutation", "file", "result", "seconds", "expected")]
+    for o in outcomes:
+        expected = "survives" if o.mutation.survives else "killed"
+        rows.append((o.mutation.name, o.mutation.path, o.status, f"{o.seconds:.0f}", expected))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    global JOBS
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--list", action="store_true", help="print the catalogue and exit")
+    parser.add_argument("--only", action="append", default=[], metavar="NAME",
+                        help="run only these mutations (repeat or separate by commas)")
+    parser.add_argument("--jobs", type=int, default=2, metavar="N", help="mutants run at once (default 2)")
+    parser.add_argument("--no-baseline", action="store_true", help="skip running the unmutated selections first")
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs {args.jobs}: at least 1")
+    JOBS = args.jobs
+    chosen = list(CATALOGUE)
+    if args.only:
+        wanted = [n for item in args.only for n in item.split(",") if n]
+        unknown = [n for n in wanted if n not in {m.name for m in CATALOGUE}]
+        if unknown:
+            parser.error(f"--only: unknown mutation {', '.join(unknown)}; --list shows the catalogue")
+        chosen = [m for m in CATALOGUE if m.name in wanted]
+    if args.list:
+        for m in chosen:
+            selection = " ".join(m.tests) + (f" -k {m.keyword!r}" if m.keyword else "")
+            print(f"{m.name}\n    {m.path}: {m.original!r} -> {m.replacement!r}\n    tests: {selection}")
+            if m.survives:
+                print(f"    expected to survive: {m.survives}")
+        return 0
+    if not PYTHON.exists():
+        print(f"mutants: {PYTHON} is missing; run `bash scripts/test.sh -x -q tests/test_cli.py` once", file=sys.stderr)
+        return 1
+    files = tree_files()
+    start = time.perf_counter()
+    if not args.no_baseline:
+        failing = baseline(chosen, files)
+        if failing:
+            print("mutants: these selections fail on the unmutated tree, so they can kill nothing:", file=sys.stderr)
+            for line in failing:
+                print(f"  {line}", file=sys.stderr)
+            return 1
+    with ThreadPoolExecutor(max_workers=JOBS) as pool:
+        outcomes = list(pool.map(lambda m: run_mutant(m, files), chosen))
+    print(table(outcomes))
+    errors = [o for o in outcomes if o.status == "error"]
+    scored = [o for o in outcomes if o.status != "error"]
+    killed = sum(o.killed for o in scored)
+    for o in outcomes:
+        if o.status == "survived":
+            print(f"\nsurvived: {o.mutation.name}: {o.mutation.survives or 'NOT EXPECTED: a test is missing'}")
+        elif o.status == "error":
+            print(f"\nerror: {o.mutation.name}: {o.detail}")
+    score = killed / len(scored) if scored else 0.0
+    print(f"\nscore: {killed} of {len(scored)} mutants killed = {100 * score:.1f}% (target {100 * TARGET:.0f}%); "
+          f"{len(errors)} in error; {time.perf_counter() - start:.0f} s with {JOBS} jobs")
+    return 0 if score >= TARGET and not errors else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
