@@ -84,3 +84,15 @@ def test_a_difference_just_above_the_tolerance_is_reported(program, batches, tar
     report = compare(program, {target: planted}, SAMPLES, 0, columns=("text",))
     column = report.targets[target]["text"]
     assert not report.ok and column.failed >= must_fail, (column.failed, must_fail)
+
+
+def test_a_nan_where_the_reference_is_finite_is_reported(program):
+    """NaN compares false with everything: a comparison that forgot it would pass any NaN."""
+    emitted = get_backend("glsl").emit(program, spirv_counts=False)
+    code = emitted.stages["fragment"]
+    text = code.text.replace("ambient + ", "ambient + inversesqrt(-ambient) + ", 1)
+    assert text != code.text
+    broken = dataclasses.replace(emitted, stages={**emitted.stages, "fragment": dataclasses.replace(code, text=text)})
+    report = compare(program, {"glsl": broken}, 200, 0, columns=("text",))
+    column = report.targets["glsl"]["text"]
+    assert not report.ok and column.failed == report.samples, (column.failed, report.samples)

@@ -29,6 +29,7 @@ def write(tmp_path, text: str) -> str:
     ('perturb = "off"\n[weights]\ngloss = true\n', ["perturb = 'off'", "weights"]),
     ('normal_source = "height_map"\n[weights]\nhighpass = true\n', ["weights.highpass", "height_map"]),
     ('[constants]\nstrength = "big"\n', ["[constants] strength", "number"]),
+    ('[constants]\nstrength = inf\n', ["[constants] strength", "finite"]),
     ('space = \n', ["not valid TOML"]),
 ])
 def test_scene_errors_name_file_and_key(tmp_path, text, words):
