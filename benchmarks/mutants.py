@@ -132,7 +132,7 @@ CATALOGUE: tuple[Mutation, ...] = (
     Mutation("like_forgets_bool", "dsl/types.py",
              "return bool_type(size) if t.is_bool else float_type(size)",
              "return float_type(size)",
-             ("tests/test_dsl.py", T_OPS)),
+             (T_OPS,), keyword="select"),
     Mutation("cross_first_component_negated", "dsl/ops.py",
              "return (a[1] * b[2] - a[2] * b[1],",
              "return (a[2] * b[1] - a[1] * b[2],",
@@ -238,7 +238,7 @@ CATALOGUE: tuple[Mutation, ...] = (
     Mutation("arb_reader_sub_adds", "backends/readback_arb.py",
              '"SUB": "sub"',
              '"SUB": "add"',
-             (T_FUZZ,), keyword="planted"),
+             (T_READBACK,), keyword="arb"),
     Mutation("hlsl_reader_matrices_by_columns", "backends/readback_clike.py",
              "matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True,",
              "matrix_constructor_by_rows=False, implicit_truncation=True, cast_widens=True,",
@@ -264,10 +264,20 @@ CATALOGUE: tuple[Mutation, ...] = (
              "close = np.abs(g - w) <= ARB_RTOL * (1.0 + np.abs(w))",
              "close = np.abs(g - g) <= ARB_RTOL * (1.0 + np.abs(w))",
              (T_FUZZ,), keyword="planted"),
+    Mutation("fuzzer_arb_tolerance_25_times_looser", "shadeonce/fuzzing.py",
+             "ARB_RTOL = 2e-3",
+             "ARB_RTOL = 5e-2",
+             (T_FUZZ,), keyword="planted"),
     Mutation("default_scene_files_named_with_scene", "shadeonce/compile.py",
              "return program.name if program.scene == DEFAULT_SCENE.name else",
              "return program.name if program.scene != DEFAULT_SCENE.name else",
              ("tests/test_cli.py",), keyword="emit"),
+    # ----- expected survivors: kept so the score counts them, each with its reason ------------------
+    Mutation("downsample_divides_by_two", "dsl/interp.py",
+             "level = 0.5 * (level[0::2] + level[1::2])",
+             "level = (level[0::2] + level[1::2]) / 2",
+             (T_INTERP,), keyword="lod or mip",
+             survives="equivalent: multiplying by 0.5 and dividing by 2 are the same exact scaling, bit for bit"),
 )
 
 
@@ -423,8 +433,13 @@ def main(argv: list[str] | None = None) -> int:
             for line in failing:
                 print(f"  {line}", file=sys.stderr)
             return 1
+    def run_and_say(mutation: Mutation) -> Outcome:
+        outcome = run_mutant(mutation, files)
+        print(f"  {outcome.mutation.name}: {outcome.status} ({outcome.seconds:.0f} s)", file=sys.stderr, flush=True)
+        return outcome
+
     with ThreadPoolExecutor(max_workers=JOBS) as pool:
-        outcomes = list(pool.map(lambda m: run_mutant(m, files), chosen))
+        outcomes = list(pool.map(run_and_say, chosen))
     print(table(outcomes))
     errors = [o for o in outcomes if o.status == "error"]
     scored = [o for o in outcomes if o.status != "error"]

@@ -14,7 +14,7 @@ import pytest
 
 from backends import get_backend
 from backends.run_gl import run_glsl_fragment
-from dsl import (Effect, Scene, abs_, clamp, cos, cross, dot, exp2, floor, fract, length, log2, max_, min_, mix,
+from dsl import (Effect, FragmentStage, Scene, abs_, clamp, cos, cross, dot, exp2, floor, fract, length, log2, max_, min_, mix,
                  normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
                  texture_lod, trace, vec2, vec3, vec4)
 from dsl.interp import evaluate, mipmapped_textures
@@ -45,6 +45,8 @@ def _ops(f):
         "reflect": w(reflect(a, normalize(b))), "select": w(select(a > b, p, a)), "matmul": m4 * w(m3 * a),
         "swizzle": a.zxyx, "construct": vec4(s, a.y, p.zx),
         "sample": texture(t, uv), "sample_lod": texture_lod(t, uv, 1.0),
+        # forms of the rows above: a component of a bool vector as the condition of a vector select
+        "select_of_a_bool_component": w(select((fa < fb).y, a, b)),
     }
 
 
@@ -73,16 +75,14 @@ def _inputs(program) -> dict:
 
 
 def test_every_float_op_is_written_alone():
-    from dsl import FragmentStage
-
     names = set(_ops(FragmentStage()))
     # derivatives and implicit levels need 2x2 quads, which one point per sample does not have;
     # tests/test_drivers.py runs them in whole frames
     wanted = set(OPS) - {"const", "input", "sample_bias"} - DERIVATIVE_OPS
-    assert names == wanted, (sorted(wanted - names), sorted(names - wanted))
+    assert wanted <= names, sorted(wanted - names)
 
 
-@pytest.mark.parametrize("op", sorted(set(OPS) - {"const", "input", "sample_bias"} - DERIVATIVE_OPS))
+@pytest.mark.parametrize("op", sorted(_ops(FragmentStage())))
 def test_op_row_computes_what_llvmpipe_computes(op):
     program = _program(op)
     emitted = get_backend("glsl").emit(program, spirv_counts=False)

@@ -111,3 +111,26 @@ def test_rewrite_abs_and_saturate_of_products_and_sums(operand):
         _check([(2, operand, p1, operand + 1), (0, 4, 1, 0)], seed=operand)
         _check([(2, operand, p1, operand + 1), (0, 4, 2, 0)], seed=operand)
     _check([(3, operand, 5, len(AXES))], seed=operand)  # max(a, 0.0 splat)
+
+
+REPRESENTATIVE = [CONSTANTS.index(c) for c in ((0.0, -1.0, 0.0), (2.0, 0.0, 0.0), (-0.5, -0.5, -0.5),
+                                                 (2.0, 2.0, 2.0), (0.0, 0.0, 0.0), (0.25, -0.75, 3.0))]
+
+
+@pytest.mark.parametrize("binary", range(len(BINARY)))
+def test_rewrite_every_binary_form_with_signed_constants_on_either_side(binary):
+    for c in REPRESENTATIVE:
+        for order in (0, len(BINARY)):  # the constant first, then second
+            for operand in range(4):
+                _check([(1, operand, binary + order, c)], seed=binary)
+
+
+@pytest.mark.parametrize("unary", range(len(UNARY)))
+def test_rewrite_every_unary_form_of_every_other_form(unary):
+    """u(v(x)) and u(a op b): a rule for u that looks through its operand (-(a - b) -> b - a,
+    saturate(sin x) -> sin x only if sin were non-negative) meets every operand form."""
+    for operand in range(4):
+        for inner in range(len(UNARY)):
+            _check([(0, operand, inner, 0), (0, 4, unary, 0)], seed=unary)
+        for binary in range(len(BINARY)):
+            _check([(2, operand, binary, operand + 1), (0, 4, unary, 0)], seed=unary)

@@ -347,29 +347,33 @@ def _nested_expressions(f):
     return values
 
 
-def test_written_groupings_read_back_as_traced():
-    """The writer parenthesizes by the op table; the readers must read each nesting back as the
-    traced program (not optimized, so nothing reorders it), to the bit, in every C-like dialect."""
+def _grouping_program(index: int):
+    """A program whose colour is the index-th nested expression alone: nothing is shared, so no
+    temporary hides the nesting and the writer's parentheses are all there is."""
     def vertex(v, scene):
-        v.position(vec4_of(v.attribute("position", dsl.vec3)))
+        v.position(dsl.vec4(v.attribute("position", dsl.vec3), 1.0))
         for name in ("pa", "pb", "pc"):
             v.out(name, v.attribute("attr_" + name, float))
 
-    def vec4_of(x):
-        return dsl.vec4(x, 1.0)
-
     def fragment(f, scene):
-        values = _nested_expressions(f)
-        for i in range(0, len(values), 4):
-            group = (values[i:i + 4] + [values[0]] * 3)[:4]
-            f.out(f"color{i // 4}" if i else "color", dsl.vec4(*group))
+        f.out("color", dsl.vec4(_nested_expressions(f)[index], 0.0, 0.0, 1.0))
 
-    program = dsl.Effect("groupings", vertex, fragment).trace(dsl.Scene(name="groupings", constants=()))
+    return dsl.Effect("groupings", vertex, fragment).trace(dsl.Scene(name="groupings", constants=()))
+
+
+def test_written_groupings_read_back_as_traced():
+    """The writer parenthesizes by the op table; the readers must read each nesting back as the
+    traced program (not optimized, so nothing reorders it), to the bit, in every C-like dialect."""
     rng = np.random.default_rng(4)
     inputs = {name: rng.uniform(-3, 3, 64) for name in ("pa", "pb", "pc")}
-    want = evaluate(program.fragment, inputs, "fp32")
-    for target in ("glsl", "hlsl", "wgsl"):
-        emitted = get_backend(target).emit(program, spirv_counts=False)
-        got = evaluate_stage_text(target, emitted, "fragment", inputs)
-        for name in want:
-            assert np.array_equal(got[name], want[name], equal_nan=True), (target, name)
+    count = len(_nested_expressions(dsl.FragmentStage()))
+    for index in range(count):
+        program = _grouping_program(index)
+        assert not [n for n in program.fragment.nodes() if n.op != "input" and len(
+            [m for m in program.fragment.nodes() if n in m.args]) > 1 and n.op != "const"], "a value is shared"
+        want = evaluate(program.fragment, inputs, "fp32")["color"]
+        for target in ("glsl", "hlsl", "wgsl"):
+            emitted = get_backend(target).emit(program, spirv_counts=False)
+            assert not emitted.stages["fragment"].bindings["temporaries"], target
+            got = evaluate_stage_text(target, emitted, "fragment", inputs)["color"]
+            assert np.array_equal(got, want, equal_nan=True), (target, emitted.stages["fragment"].text)

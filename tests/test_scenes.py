@@ -67,6 +67,9 @@ def random_inputs(nodes, n: int, rng) -> dict:
         t = node.type
         if t.is_texture:
             values[name] = rng.uniform(0, 1, (8, 8, 4))
+        elif name == "uv":  # 2x2 quads one texel of the 8x8 maps apart: level of detail 0, so a bias reaches coarser levels
+            corner = np.repeat(rng.uniform(0, 1, (n // 4, 2)), 4, axis=0)
+            values[name] = corner + np.tile([[0, 0], [1, 0], [0, 1], [1, 1]], (n // 4, 1)) / 8.0
         elif role in ("varying", "attribute"):
             values[name] = rng.normal(size=(n, t.size))
         elif name == "threshold_deg":
@@ -98,6 +101,10 @@ def test_specialized_scene_computes_what_the_unspecialized_trace_does(scene_path
         for out in special.stage(kind).outputs:
             np.testing.assert_allclose(got[out.name], expected[out.name], rtol=1e-9, atol=1e-9,
                                        err_msg=f"{scene.name} {kind} {out.name}")
+        if kind == "fragment" and "strength" in given and scene.perturb != "off":
+            # the comparison is not vacuous: these inputs see the perturbation
+            flat = evaluate(stage, dict(given, strength=np.float64(0.0)), "fp64")["color"]
+            assert not np.allclose(flat, expected["color"]), f"{scene.name}: the inputs do not see the perturbation"
 
 
 @pytest.mark.parametrize("scene_path", SCENES, ids=lambda p: p.stem)
