@@ -278,14 +278,15 @@ def test_fp16_rounds_after_every_op_kind():
 
 
 def test_fp16_fetch_is_rounded_before_it_is_used():
-    """A texel of 1/3 read in fp16 is float16(1/3) before the next op sees it."""
+    """A texel of 1/3 read in fp16 is float16(1/3) = float16(0.33325) before the next op sees it,
+    so texel - 0.33325 is exactly 0; read as an fp32 value it would be 8e-5 (times 4096: 0.33)."""
+    assert np.float16(1.0 / 3.0) == np.float16(0.33325)
     f = FragmentStage()
     texel = texture(f.texture("t"), f.varying("uv", vec2)).x
     f.out("color", vec4((texel - 0.33325) * 4096.0))
-    uv = np.full((4, 2), 0.5)
-    got = evaluate(f.stage(), {"t": np.full((2, 2, 4), 1.0 / 3.0), "uv": uv}, "fp16")["color"][:, 0]
-    third = np.float16(1.0 / 3.0)
-    assert np.array_equal(got, np.full(4, (third - np.float16(0.33325)) * np.float16(4096.0)))
+    inputs = {"t": np.full((2, 2, 4), 1.0 / 3.0), "uv": np.full((4, 2), 0.5)}
+    assert np.array_equal(evaluate(f.stage(), inputs, "fp16")["color"][:, 0], np.zeros(4))
+    assert (evaluate(f.stage(), inputs, "fp32")["color"][:, 0] > 0.3).all()
 
 
 def test_fp16_flagship_is_close_but_not_exact(flagship_fragment):
