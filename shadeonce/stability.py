@@ -34,7 +34,7 @@ LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
 FP32_TARGET = 1e-5  # the issue's bound on fp32 colour error, in-domain
 FP16_EXPLAIN = 1e-2  # fp16 errors above this get an explanation
-FP16_MAX_ERR = 0.1  # `--max-err-fp16`'s default: the flagship's worst in-domain fp16 error found is 0.06
+FP16_MAX_ERR = 0.1  # `--max-err-fp16`'s default: the flagship's worst well-conditioned fp16 error found is 0.013
 
 
 # ----- building programs with chosen guards ---------------------------------------------------------
@@ -757,7 +757,7 @@ def add_arguments(parser) -> None:
 def violations(report: dict, max_err: Mapping[str, float], guards: bool = True) -> list[str]:
     """Why the report fails: an in-domain case or search result of the program as built (guards on,
     or off where the scene says `guards = false`) with NaN or Inf, or a colour error above
-    max_err[precision]; one line each."""
+    max_err[precision] on a sample that is neither degenerate nor ill-conditioned; one line each."""
     found = []
     prefix = "" if guards else "unguarded_"
     for r in report[prefix + "cases"]:
@@ -766,9 +766,11 @@ def violations(report: dict, max_err: Mapping[str, float], guards: bool = True) 
         limit = max_err[r["precision"]]
         if r["nan"] or r["inf"]:
             found.append(f"{r['precision']} case {r['name']!r}: {r['nan']} NaN, {r['inf']} Inf; {r['worst_op']}")
-        elif r["max_abs_err"] is not None and r["max_abs_err"] > limit:
-            found.append(f"{r['precision']} case {r['name']!r}: colour error {r['max_abs_err']:.3g} > {limit:g}; "
-                         f"{r['worst_op']}")
+        # the bound is on the samples the arithmetic can get right: not where a guard clamped or
+        # the fp64 colour is ill-conditioned (CaseResult.conditioned_err)
+        elif r["conditioned_err"] is not None and r["conditioned_err"] > limit:
+            found.append(f"{r['precision']} case {r['name']!r}: colour error {r['conditioned_err']:.3g} > {limit:g} "
+                         f"on a well-conditioned sample; {r['worst_op']}")
     for r in report[prefix + "search"]:
         limit = max_err[r["precision"]]
         if r["nan_or_inf"]:

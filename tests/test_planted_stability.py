@@ -52,11 +52,14 @@ def test_a_bound_that_is_not_positive_is_refused(capsys, value):
 
 
 def test_out_of_domain_cases_do_not_count():
-    row = {"name": "huge", "precision": "fp32", "nan": 3, "inf": 1, "max_abs_err": 1.0, "in_domain": False,
-           "worst_op": "dot"}
+    row = {"name": "huge", "precision": "fp32", "nan": 3, "inf": 1, "max_abs_err": 1.0, "conditioned_err": 1.0,
+           "in_domain": False, "worst_op": "dot"}
     search = {"precision": "fp32", "nan_or_inf": False, "max_abs_err": 1e-7, "input": {}, "worst_op": "none"}
     limits = {"fp32": 1e-5, "fp16": 0.1}
     assert violations({"cases": [row], "search": [search]}, limits) == []
-    inside = dict(row, in_domain=True, nan=0, inf=0, max_abs_err=2e-5)
+    inside = dict(row, in_domain=True, nan=0, inf=0, max_abs_err=1.0, conditioned_err=2e-5)
     assert violations({"cases": [inside], "search": [search]}, limits) == \
-        ["fp32 case 'huge': colour error 2e-05 > 1e-05; dot"]
+        ["fp32 case 'huge': colour error 2e-05 > 1e-05 on a well-conditioned sample; dot"]
+    # an error only where the colour is ill-conditioned (normalizing rounding noise) does not count
+    noisy = dict(inside, conditioned_err=0.0, ill_conditioned=64)
+    assert violations({"cases": [noisy], "search": [search]}, limits) == []

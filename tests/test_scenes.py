@@ -125,7 +125,7 @@ def test_scene_inputs_are_only_what_the_scene_needs(scene_path, flagship):
 
 # ----- every scene key is read: it changes what the effect computes, or it is refused ----------------
 
-def _pool(program, kind: str, n: int, degenerate: bool) -> dict:
+def _pool(program, kind: str, n: int, case: str) -> dict:
     """The same value for a name in every variant: drawn from its domain with a seed of its own."""
     import zlib
 
@@ -138,48 +138,59 @@ def _pool(program, kind: str, n: int, degenerate: bool) -> dict:
         out[name] = random_value(input_domain(node), n, rng, max_length=10.0)
         if name == "strength":
             out[name] = np.float64(1.5)
-    if degenerate and kind == "vertex":  # every vertex exactly where the eye is: view vectors of length zero
+    if case == "degenerate" and kind == "vertex":  # every vertex exactly where the eye is: views of length zero
         out["position"] = np.zeros((n, 3))
         out["eye_pos"] = out["model"][:3, 3].copy()  # model * (0, 0, 0, 1), with no rounding
+    if case == "far" and kind == "vertex":  # a point light 100 km up: beyond half precision's range
+        out["light_pos"] = np.array([3e4, -2e4, 1e5, 1.0])
     return out
 
 
-def _colour(program, degenerate: bool = False, n: int = 64) -> np.ndarray:
+def _colour(program, case: str = "plain", n: int = 64) -> np.ndarray:
     """Vertex stage on 2n vertices, each fragment halfway between vertex i and i + n (as a
-    rasterizer interpolates), then the fragment stage: the colour the whole pipeline computes."""
-    vertex_given = _pool(program, "vertex", 2 * n, degenerate)
+    rasterizer interpolates), then the fragment stage: the colour the whole pipeline computes,
+    in fp64 (case "far": the fragment stage in fp16, as a half-precision shader runs it)."""
+    vertex_given = _pool(program, "vertex", 2 * n, case)
     varyings = evaluate(program.vertex, prepare_inputs(program, "vertex", vertex_given), "fp64")
-    fragment_given = _pool(program, "fragment", n, degenerate)
+    fragment_given = _pool(program, "fragment", n, case)
     for name, values in varyings.items():
         if name != "position":
             mid = 0.5 * (values[:n] + values[n:])
             fragment_given[name] = mid[:, 0] if mid.shape[1] == 1 else mid
     fragment_given = {k: fragment_given[k] for k in (node.attr[1] for node in user_inputs(program, "fragment"))}
+    precision = "fp16" if case == "far" else "fp64"
     with np.errstate(all="ignore"):
-        return evaluate(program.fragment, prepare_inputs(program, "fragment", fragment_given), "fp64")["color"]
+        colour = evaluate(program.fragment, prepare_inputs(program, "fragment", fragment_given), precision)["color"]
+    return colour.astype(np.float64)
+
+
+# keys whose effect is invisible on ordinary inputs by design, and the inputs that show it
+SHOWN_BY = {"guards": "degenerate",  # a guard changes nothing finite: seen where the view has no length
+            "range_reduction": "far"}  # exact in fp64 and fp32: seen in fp16, with a light beyond its range
 
 
 def _variants():
-    """(label, scene table, inputs degenerate?) for every accepted non-default value of every key."""
+    """(label, scene table, which inputs show it) for every accepted non-default value of every key."""
     from dsl.scene import CHOICES, DEFAULT, WEIGHTS
 
     out = []
     for key, accepted in CHOICES.items():
-        out += [(f"{key}={value}", {key: value}, False) for value in accepted if value != getattr(DEFAULT, key)]
-    out += [(f"weights.{w}", {"weights": {w: True}}, False) for w in WEIGHTS]
-    out += [("front_facing_only", {"front_facing_only": True}, False),
-            ("guards", {"guards": False}, True),  # guards change nothing finite: seen where the view has no length
-            ("constants", {"constants": {"strength": 0.25}}, False)]
+        out += [(f"{key}={value}", {key: value}, SHOWN_BY.get(key, "plain"))
+                for value in accepted if value != getattr(DEFAULT, key)]
+    out += [(f"weights.{w}", {"weights": {w: True}}, "plain") for w in WEIGHTS]
+    out += [("front_facing_only", {"front_facing_only": True}, "plain"),
+            ("guards", {"guards": False}, SHOWN_BY["guards"]),
+            ("constants", {"constants": {"strength": 0.25}}, "plain")]
     return out
 
 
-@pytest.mark.parametrize("label,table,degenerate", _variants(), ids=[v[0] for v in _variants()])
-def test_every_scene_key_changes_the_colour(flagship, label, table, degenerate):
+@pytest.mark.parametrize("label,table,case", _variants(), ids=[v[0] for v in _variants()])
+def test_every_scene_key_changes_the_colour(flagship, label, table, case):
     """A key that is accepted and then ignored would leave the pipeline's colour as it was."""
     from dsl.scene import scene_from_dict
 
-    base = _colour(build(flagship, scene_from_dict({}, "base.toml")), degenerate)
-    changed = _colour(build(flagship, scene_from_dict(table, "variant.toml")), degenerate)
+    base = _colour(build(flagship, scene_from_dict({}, "base.toml")), case)
+    changed = _colour(build(flagship, scene_from_dict(table, "variant.toml")), case)
     same = np.isclose(changed, base, rtol=1e-9, atol=1e-12, equal_nan=True).all()
     assert not same, f"{label}: the colour is the default scene's"
 
