@@ -310,6 +310,7 @@ def copy_tree(files: list[str], into: Path) -> None:
         target = into / rel
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / rel, target)
+    (into / f"{PLUGIN}.py").write_text(PLUGIN_TEXT)
 
 
 def environment(copy: Path) -> dict[str, str]:
@@ -333,8 +334,18 @@ def check_imports(copy: Path) -> None:
         raise SystemExit(f"mutants: the copy in {copy} imports {wrong or out}, not its own packages")
 
 
+# loaded into each copy's pytest: a killed mutant needs one failing example, not hypothesis's
+# shrinking of it to the smallest one (minutes on a property test)
+PLUGIN = "shadeonce_mutants_plugin"
+PLUGIN_TEXT = """from hypothesis import Phase, settings
+settings.register_profile("mutants", phases=[Phase.explicit, Phase.reuse, Phase.generate])
+settings.load_profile("mutants")
+"""
+
+
 def pytest_command(selection: tuple[str, ...], keyword: str | None) -> list[str]:
-    command = [str(PYTHON), "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", *selection]
+    command = [str(PYTHON), "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", PLUGIN, "--no-header",
+               *selection]
     return command + (["-k", keyword] if keyword else [])
 
 
