@@ -32,6 +32,7 @@ def write(tmp_path, text: str) -> str:
     ('[settings]\nnormal_source = "height_map"\n[settings.weights]\nhighpass = true\n',
      ["weights.highpass", "height_map"]),
     ('[constants]\nstrength = "big"\n', ["[constants] strength", "number"]),
+    ('[constants]\nstrength = inf\n', ["[constants] strength", "finite"]),
     ('space = \n', ["not valid TOML"]),
 ])
 def test_scene_errors_name_file_and_key(tmp_path, text, words, flagship):
@@ -69,6 +70,9 @@ def random_inputs(nodes, n: int, rng) -> dict:
         t = node.type
         if t.is_texture:
             values[name] = rng.uniform(0, 1, (8, 8, 4))
+        elif name == "uv":  # 2x2 quads one texel of the 8x8 maps apart: level of detail 0, so a bias reaches coarser levels
+            corner = np.repeat(rng.uniform(0, 1, (n // 4, 2)), 4, axis=0)
+            values[name] = corner + np.tile([[0, 0], [1, 0], [0, 1], [1, 1]], (n // 4, 1)) / 8.0
         elif role in ("varying", "attribute"):
             values[name] = rng.normal(size=(n, t.size))
         elif name == "threshold_deg":
@@ -100,6 +104,10 @@ def test_specialized_scene_computes_what_the_unspecialized_trace_does(scene_path
         for out in special.stage(kind).outputs:
             np.testing.assert_allclose(got[out.name], expected[out.name], rtol=1e-9, atol=1e-9,
                                        err_msg=f"{scene.name} {kind} {out.name}")
+        if kind == "fragment" and "strength" in given and flagship.settings_for(scene).perturb != "off":
+            # the comparison is not vacuous: these inputs see the perturbation
+            flat = evaluate(stage, dict(given, strength=np.float64(0.0)), "fp64")["color"]
+            assert not np.allclose(flat, expected["color"]), f"{scene.name}: the inputs do not see the perturbation"
 
 
 @pytest.mark.parametrize("scene_path", SCENES, ids=lambda p: p.stem)
@@ -187,3 +195,121 @@ def test_preshade_false_keeps_the_users_uniforms_and_the_result(flagship):
         colours.append(evaluate(program.fragment, prepare_inputs(program, "fragment", user), "fp64")["color"])
     np.testing.assert_allclose(colours[0], colours[1], rtol=1e-12, atol=1e-12)
     assert isinstance(kept, Scene) and not kept.preshade
+
+
+# ----- every scene key is read: it changes what the effect computes, or it is refused ----------------
+
+def _pool(program, kind: str, n: int, case: str) -> dict:
+    """The same value for a name in every variant: drawn from its domain with a seed of its own."""
+    import zlib
+
+    from dsl.domain import random_value, input_domain
+
+    from dsl.trace import in_trace_of
+
+    out = {}
+    for node in user_inputs(program, kind):
+        name = node.attr[1]
+        rng = np.random.default_rng(zlib.crc32(name.encode()))
+        with in_trace_of(program):  # the domains the effect declared
+            out[name] = random_value(input_domain(node), n, rng, max_length=10.0)
+        if name == "strength":
+            out[name] = np.float64(1.5)
+    if case == "degenerate" and kind == "vertex":  # every vertex exactly where the eye is: views of length zero
+        out["position"] = np.zeros((n, 3))
+        out["eye_pos"] = out["model"][:3, 3].copy()  # model * (0, 0, 0, 1), with no rounding
+    if case == "far" and kind == "vertex":  # a point light 100 km up: beyond half precision's range
+        out["light_pos"] = np.array([3e4, -2e4, 1e5, 1.0])
+    return out
+
+
+def _colour(program, case: str = "plain", n: int = 64) -> np.ndarray:
+    """Vertex stage on 2n vertices, each fragment halfway between vertex i and i + n (as a
+    rasterizer interpolates), then the fragment stage: the colour the whole pipeline computes,
+    in fp64 (case "far": the fragment stage in fp16, as a half-precision shader runs it)."""
+    vertex_given = _pool(program, "vertex", 2 * n, case)
+    varyings = evaluate(program.vertex, prepare_inputs(program, "vertex", vertex_given), "fp64")
+    fragment_given = _pool(program, "fragment", n, case)
+    for name, values in varyings.items():
+        if name != "position":
+            mid = 0.5 * (values[:n] + values[n:])
+            fragment_given[name] = mid[:, 0] if mid.shape[1] == 1 else mid
+    fragment_given = {k: fragment_given[k] for k in (node.attr[1] for node in user_inputs(program, "fragment"))}
+    precision = "fp16" if case == "far" else "fp64"
+    with np.errstate(all="ignore"):
+        colour = evaluate(program.fragment, prepare_inputs(program, "fragment", fragment_given), precision)["color"]
+    return colour.astype(np.float64)
+
+
+# keys whose effect is invisible on ordinary inputs by design, and the inputs that show it; the
+# generic keys that keep every colour by design (preshade, ranges) show in the program instead
+SHOWN_BY = {"guards": "degenerate",  # a guard changes nothing finite: seen where the view has no length
+            "range_reduction": "far",  # exact in fp64 and fp32: seen in fp16, with a light beyond its range
+            "preshade": "program", "ranges": "program"}
+
+
+def _variants():
+    """(label, scene table, which inputs show it) for every accepted non-default value of every key:
+    the flagship's own settings and the generic keys."""
+    import runpy
+
+    from conftest import FLAGSHIP
+
+    declared = runpy.run_path(str(FLAGSHIP))["effect"].settings
+    out = []
+    for key, setting in declared.items():
+        accepted = setting.choices if setting.choices is not None else (not setting.default,)
+        out += [(f"{key}={value}", {"settings": {key: value}}, SHOWN_BY.get(key, "plain"))
+                for value in accepted if value != setting.default]
+    out += [("guards", {"guards": False}, SHOWN_BY["guards"]),
+            ("preshade", {"preshade": False}, SHOWN_BY["preshade"]),
+            ("ranges", {"ranges": {"threshold_deg": [0.0, 45.0]}}, SHOWN_BY["ranges"]),
+            ("constants", {"constants": {"strength": 0.25}}, "plain")]
+    return out
+
+
+@pytest.mark.parametrize("label,table,case", _variants(), ids=[v[0] for v in _variants()])
+def test_every_scene_key_changes_the_colour(flagship, label, table, case):
+    """A key that is accepted and then ignored would leave the pipeline's colour (or, for a key that
+    keeps every colour by design, the program) as it was."""
+    from dsl import program_text
+    from dsl.scene import scene_from_dict
+
+    base_program = build(flagship, scene_from_dict({}, "base.toml"))
+    changed_program = build(flagship, scene_from_dict(table, "variant.toml"))
+    if case == "program":
+        assert program_text(changed_program) != program_text(base_program), f"{label}: the program is the same"
+        return
+    base = _colour(base_program, case)
+    changed = _colour(changed_program, case)
+    same = np.isclose(changed, base, rtol=1e-9, atol=1e-12, equal_nan=True).all()
+    assert not same, f"{label}: the colour is the default scene's"
+
+
+REFUSED = [({"perturb": "off", "weights.gloss": True}, "weights"),
+           ({"perturb": "off", "view_light": "tangential"}, "view_light"),
+           ({"masking": "per_vertex", "space": "world"}, "masking"),
+           ({"normalize": "per_vertex", "space": "world"}, "normalize"),
+           ({"normal_source": "height_map", "weights.highpass": True}, "highpass")]
+
+
+@pytest.mark.parametrize("table,word", REFUSED, ids=[w for _, w in REFUSED])
+def test_impossible_combinations_are_refused(flagship, table, word):
+    from dsl.scene import scene_from_dict
+
+    with pytest.raises(SceneError) as err:
+        flagship.settings_for(scene_from_dict({"settings": table}, "combo.toml"))
+    assert str(err.value).startswith("combo.toml: ") and word in str(err.value)
+
+
+def test_every_scene_key_is_covered(flagship):
+    """Every generic key and every setting the flagship declares has a variant above (name names
+    files only; settings holds the flagship's own keys)."""
+    from dsl.scene import GENERIC_KEYS, scene_from_dict
+
+    tables = [t for _, t, _ in _variants()]
+    covered = {k for t in tables for k in t} | {k for t in tables for k in t.get("settings", {})}
+    wanted = (set(GENERIC_KEYS) - {"name", "settings"}) | set(flagship.settings)
+    assert wanted <= covered, wanted - covered
+    named = build(flagship, scene_from_dict({"name": "dusk"}, "x.toml"))
+    assert named.scene == "dusk"
