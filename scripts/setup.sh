@@ -1,8 +1,8 @@
 # Set-up shared by scripts/main.sh and scripts/test.sh; source it, do not run it.
 #
-# Installs what the project needs and nothing it already has: Debian's Mesa packages (as root,
-# only when missing), a virtual environment in .venv, and the Python dependencies (again only
-# when pyproject.toml changed since the last install). Exports what the real drivers need.
+# Installs what the project needs and nothing it already has: Debian's Mesa packages and Chromium
+# (as root, only when missing), a virtual environment in .venv, the Python dependencies (again only
+# when pyproject.toml changed since the last install) and web/'s npm packages (when the lock changed). Exports what the real drivers need.
 
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -17,6 +17,11 @@ if ! command -v python3 >/dev/null 2>&1; then
 elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then
     debian_packages+=(python3-venv)
 fi
+# the browser tests: headless Chromium (WebGPU and WebGL2 on SwiftShader), and node/npm for the
+# pinned npm packages in web/ (three.js, Dawn's webgpu for node); a node from elsewhere is kept
+debian_packages+=(chromium)
+command -v node >/dev/null 2>&1 || debian_packages+=(nodejs)
+command -v npm >/dev/null 2>&1 || debian_packages+=(npm)
 missing=()
 for package in "${debian_packages[@]}"; do
     dpkg -s "$package" >/dev/null 2>&1 || missing+=("$package")
@@ -48,6 +53,15 @@ if [[ ! -f $stamp || $(cat "$stamp") != "$wanted" ]]; then
     say "installing the Python dependencies into .venv"
     .venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]' </dev/null >&2
     echo "$wanted" >"$stamp"
+fi
+
+# web/node_modules from web/package-lock.json, again only when the lock changed since the last install
+web_stamp=web/node_modules/.shadeonce-installed
+web_wanted=$(sha256sum web/package-lock.json | cut -d' ' -f1)
+if [[ ! -f $web_stamp || $(cat "$web_stamp") != "$web_wanted" ]]; then
+    say "installing the npm packages of web/package-lock.json into web/node_modules"
+    (cd web && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error </dev/null >&2)
+    echo "$web_wanted" >"$web_stamp"
 fi
 
 # wgpu's Vulkan loader wants a private runtime folder; PyOpenGL must pick OSMesa before import

@@ -1,0 +1,64 @@
+"""`emit --package webgpu`: NAME.webgpu.js, an ES module that builds a WebGPU render pipeline of the
+emitted WGSL, with its bind-group layout, vertex buffers and uniform buffers made from the
+reflection file's @group/@binding/@location and byte offsets, and that binds textures and
+samplers by the effect's names.
+
+The module has no dependency. Its `createEffect(device, {format})` returns an object with
+`set({name: value})` (uniforms by the effect's names; matrices column-major as WebGPU, WebGL and
+three.js hold them, a mat3 as 9 numbers), `setTexture(name, view, sampler?)` and
+`draw(pass, buffers, {vertexCount | indexBuffer, indexCount})`. Derived uniforms (preshaders)
+are computed from the user's in `set`, by the generated host code. docs/engines.md shows it in use.
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+from dsl import Program
+
+from . import PackageRefusal, defaults, js, template
+from .hostcode import derived_functions
+
+FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
+COMPONENTS = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+_SIZE = {"float": 4, "vec2": 8, "vec3": 12, "vec4": 16, "mat3": 48, "mat4": 64}
+
+
+def layout(emitted) -> dict:
+    """What the module builds from the reflection: attributes, uniform buffers, textures."""
+    stages = emitted.stages
+    vertex, fragment = stages["vertex"].bindings, stages["fragment"].bindings
+    attributes = [{"name": a["name"], "location": a["location"], "format": FORMATS[a["type"]],
+                   "stride": 4 * COMPONENTS[a["type"]]} for a in vertex["inputs"]]
+    buffers: dict[int, dict] = {}
+    for kind, bindings in (("vertex", vertex), ("fragment", fragment)):
+        for u in bindings["uniforms"]:
+            buffer = buffers.setdefault(u["binding"], {"group": u["group"], "binding": u["binding"], "stages": [],
+                                                       "size": 0, "members": []})
+            if kind not in buffer["stages"]:
+                buffer["stages"].append(kind)
+            if all(m["name"] != u["name"] for m in buffer["members"]):
+                buffer["members"].append({"name": u["name"], "type": u["type"], "offset": u["offset"]})
+            end = u["offset"] + _SIZE[u["type"]]
+            buffer["size"] = max(buffer["size"], u.get("buffer_size", 0), -(-end // 16) * 16)
+    textures: dict[str, dict] = {}
+    for kind, bindings in (("vertex", vertex), ("fragment", fragment)):
+        for t in bindings["textures"]:
+            entry = textures.setdefault(t["name"], {"name": t["name"], "group": t["group"], "binding": t["binding"],
+                                                    "samplerBinding": t["sampler_binding"], "stages": []})
+            entry["stages"].append(kind)
+    return {"entryPoints": {"vertex": vertex.get("entry_point", "vs_main"),
+                            "fragment": fragment.get("entry_point", "fs_main")},
+            "attributes": attributes, "uniformBuffers": [buffers[b] for b in sorted(buffers)],
+            "textures": list(textures.values()),
+            "colorTargets": len([o for o in fragment["outputs"] if o["role"] == "color"])}
+
+
+def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
+    wgsl = emitted["wgsl"]
+    info = layout(wgsl)
+    if any(b["group"] != 0 for b in info["uniformBuffers"] + info["textures"]):
+        raise PackageRefusal("--package webgpu: the WGSL binds outside @group(0), which this package does not lay out")
+    text = template("webgpu.js.j2").render(
+        effect=program.name, scene=program.scene, wgsl_file=name + ".wgsl", wgsl=js(wgsl.files[".wgsl"]),
+        layout=js(info), defaults=js(defaults(program)), derived=derived_functions(program))
+    return {name + ".webgpu.js": text}
