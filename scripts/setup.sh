@@ -18,10 +18,9 @@ if ! command -v python3 >/dev/null 2>&1; then
 elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then
     debian_packages+=(python3-venv)
 fi
-# the browser tests: headless Chromium (WebGPU and WebGL2 on SwiftShader), and node/npm for the
-# pinned npm packages in web/ (three.js, Dawn's webgpu for node); a node from elsewhere is kept
+# the browser tests: headless Chromium (WebGPU and WebGL2 on SwiftShader), and npm for the pinned
+# npm packages in web/ (three.js, Dawn's webgpu for node); an npm from elsewhere is kept
 debian_packages+=(chromium)
-command -v node >/dev/null 2>&1 || debian_packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || debian_packages+=(npm)
 missing=()
 for package in "${debian_packages[@]}"; do
