@@ -2,8 +2,8 @@
 
 A snippet sits between `<!-- snippet:NAME:begin -->` and `<!-- snippet:NAME:end -->` in one js
 code block, written as a user would write it: imports at the top, then top-level code that uses
-`canvas`, `mesh`, `images` and `uniforms`. `module_text` keeps the imports and wraps the rest in
-`export async function run({canvas, mesh, images, uniforms, width, height})`, so the page runs
+`canvas`, `mesh`, `images`, `uniforms` and `view` (the camera). `module_text` keeps the imports and
+wraps the rest in `export async function run({canvas, mesh, images, uniforms, camera: view, ...})`, so the page runs
 exactly the documented code with the test's scene; `effect_module` points the import of the
 flagship's package at another effect's.
 """
@@ -31,5 +31,5 @@ def module_text(code: str, output_name: str) -> str:
         (imports if line.startswith("import ") else body).append(line)
     imports = [line.replace(f"./{DOCUMENTED}.", f"./{output_name}.") for line in imports]
     indented = ["  " + line if line else "" for line in body]
-    return "\n".join([*imports, "", "export async function run({ canvas, mesh, images, uniforms, width, height }) {",
+    return "\n".join([*imports, "", "export async function run({ canvas, mesh, images, uniforms, camera: view, width, height }) {",
                       *indented, "}", ""])

@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
 from dsl import Program
 from dsl.domain import input_domain
-from dsl.host import prepare_inputs, user_inputs
+from dsl.host import derived_value, prepare_inputs, user_inputs
 from dsl.interp import evaluate
 
 from .. import preview
@@ -194,8 +195,9 @@ def quantized(texels: np.ndarray) -> np.ndarray:
 
 
 def scene_document(program: Program, view: View) -> dict:
-    """The view as a page's JSON (web/drivers/frame.js's scene): the mesh, the textures as base64
-    RGBA8 (row 0 at v = 0), every user uniform as a package takes it (matrices column-major)."""
+    """The view as a page's JSON (web/drivers/frame.js's scene): the camera (for three.js), the
+    mesh, the textures as base64 RGBA8 (row 0 at v = 0), every user uniform as a package takes it
+    (matrices column-major)."""
     import base64
 
     from . import js_value
@@ -212,8 +214,18 @@ def scene_document(program: Program, view: View) -> dict:
                             "rgba": base64.b64encode(rgba.tobytes()).decode("ascii")}
         else:
             uniforms[name] = js_value(value, node.type.name)
-    return {"width": view.width, "height": view.height,
+    forward, _, _ = look()
+    camera = {"position": list(EYE), "target": [float(x) for x in np.array(EYE) + forward], "up": [0.0, 0.0, 1.0],
+              "fov": FOV_DEG, "near": NEAR, "far": FAR}
+    return {"width": view.width, "height": view.height, "camera": camera,
             "mesh": {"attributes": {k: [float(x) for x in v.reshape(-1)] for k, v in attributes.items()},
                      "sizes": {k: int(v.shape[1]) for k, v in attributes.items()},
                      "indices": [int(i) for i in triangles.reshape(-1)]},
-            "images": images, "uniforms": uniforms}
+            "images": images, "uniforms": uniforms, "derived": derived_values(program, values)}
+
+
+def derived_values(program: Program, values: Mapping[str, object]) -> dict[str, object]:
+    """The derived uniforms' values (dsl.host, fp64), for a path that has no host code of its own."""
+    from . import js_value
+
+    return {name: js_value(derived_value(program, name, values), node.type.name) for name, node in program.derived}

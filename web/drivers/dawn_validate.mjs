@@ -12,14 +12,16 @@ const chunks = [];
 for await (const chunk of process.stdin) chunks.push(chunk);
 const shaders = JSON.parse(Buffer.concat(chunks).toString('utf8'));
 
-const adapter = await create(['backend=null']).requestAdapter();
-if (!adapter) {
-  console.error('dawn_validate: Dawn found no adapter, not even its null backend');
-  process.exit(2);
-}
-const device = await adapter.requestDevice();
-
+const gpu = create(['backend=null']);
 for (const shader of shaders) {
+  // a device of its own per shader: dawn.node 0.6.2 aborts (futex/mutex errors) when one device
+  // builds pipelines of several modules in a row
+  const adapter = await gpu.requestAdapter();
+  if (!adapter) {
+    console.error('dawn_validate: Dawn found no adapter, not even its null backend');
+    process.exit(2);
+  }
+  const device = await adapter.requestDevice();
   device.pushErrorScope('validation');
   const module = device.createShaderModule({ code: shader.code });
   const info = await module.getCompilationInfo();
@@ -50,5 +52,6 @@ for (const shader of shaders) {
     messages.push({ type: 'error', line: 0, column: 0, message: moduleError.message });
   }
   console.log(JSON.stringify({ name: shader.name, ok, messages }));
+  device.destroy();
 }
-device.destroy();
+process.exit(0);

@@ -5,9 +5,9 @@
 //
 // A case: {"id", "path": "webgpu" | "three" | "webgl2", "snippet": module URL (webgpu, three),
 // "shaders": {"vertex", "fragment"} and "bindings" (webgl2), "scene": scene URL}. A scene:
-// {"width", "height", "mesh": {"attributes": {name: [numbers]}, "sizes": {name: k}, "indices"},
-// "images": {name: {"width", "height", "rgba": base64}}, "uniforms": {name: value}} with
-// matrices column-major.
+// {"width", "height", "camera": {"position", "target", "up", "fov", "near", "far"}, "mesh": {"attributes": {name: [numbers]}, "sizes": {name: k}, "indices"},
+// "images": {name: {"width", "height", "rgba": base64}}, "uniforms": {name: value}, "derived":
+// {name: value}} with matrices column-major; raw WebGL2 takes the derived values from Python.
 
 function bytes(base64) {
   return Uint8Array.from(atob(base64), (c) => c.charCodeAt(0));
@@ -28,7 +28,7 @@ async function loadScene(url) {
     images[name] = { width: image.width, height: image.height, data: bytes(image.rgba) };
   }
   return {
-    width: scene.width, height: scene.height, uniforms: scene.uniforms, images,
+    width: scene.width, height: scene.height, camera: scene.camera, uniforms: scene.uniforms, derived: scene.derived, images,
     mesh: { attributes, sizes: scene.mesh.sizes, indices: new Uint32Array(scene.mesh.indices) },
   };
 }
@@ -127,7 +127,7 @@ function webgl2(canvas, scene, shaders, bindings) {
   for (const stage of [bindings.vertex, bindings.fragment]) {
     for (const u of stage.uniforms) {
       const location = gl.getUniformLocation(program, u.final_name);
-      const value = scene.uniforms[u.name];
+      const value = u.name in scene.uniforms ? scene.uniforms[u.name] : scene.derived[u.name];
       if (location === null) continue;
       if (u.type === 'float') gl.uniform1f(location, value);
       else if (u.type === 'mat4') gl.uniformMatrix4fv(location, false, value);

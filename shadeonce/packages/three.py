@@ -1,0 +1,62 @@
+"""`emit --package three`: NAME.three.js, an ES module that builds a THREE.RawShaderMaterial
+(glslVersion THREE.GLSL3) of the glsl_es shaders as emitted, less their `#version` line, which
+three writes itself.
+
+The mapping (docs/engines.md has it as a table): three's geometry attributes `position`,
+`normal`, `uv` and `tangent` (from `geometry.computeTangents()`) feed the effect's attributes of
+those names, aliased on the geometry when the effect calls them otherwise (ATTRIBUTES); in an
+`onBeforeRender` hook, the object's and camera's matrices give `model` (object.matrixWorld),
+`view_proj` (camera.projectionMatrix * camera.matrixWorldInverse), `normal_matrix` (the
+inverse transpose of matrixWorld's 3x3, in world space, not three's view-space normalMatrix) and
+`eye_pos` (the camera's world position), and the derived uniforms are computed from the user's
+by the generated host code. Every other uniform is declared with its default.
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+from dsl import Program
+
+from . import PackageRefusal, defaults, js, template
+from .hostcode import derived_functions
+
+# the effect's interface name -> what three.js supplies for it
+ATTRIBUTES = {"position": "position", "normal": "normal", "uv": "uv", "tangent": "tangent"}
+MATRICES = {"model": "object.matrixWorld", "view_proj": "camera.projectionMatrix * camera.matrixWorldInverse",
+            "normal_matrix": "inverse transpose of object.matrixWorld's 3x3 (world space)",
+            "eye_pos": "the camera's world position (from camera.matrixWorld)"}
+ENGINE_TYPES = {"model": "mat4", "view_proj": "mat4", "normal_matrix": "mat3", "eye_pos": "vec3"}
+
+
+def _without_version(text: str) -> str:
+    lines = text.splitlines(keepends=True)
+    if not lines or not lines[0].startswith("#version 300 es"):
+        raise PackageRefusal("--package three: the glsl_es shader does not start with #version 300 es")
+    return "".join(lines[1:])
+
+
+def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
+    es = emitted["glsl_es"]
+    vertex, fragment = es.stages["vertex"].bindings, es.stages["fragment"].bindings
+    uniforms: dict[str, dict] = {}
+    for stage in (vertex, fragment):
+        for u in stage["uniforms"]:
+            uniforms.setdefault(u["name"], {"name": u["name"], "glsl": u["final_name"], "type": u["type"]})
+    for u in uniforms.values():
+        if u["name"] in ENGINE_TYPES and ENGINE_TYPES[u["name"]] != u["type"]:
+            raise PackageRefusal(f"--package three: uniform {u['name']} is a {u['type']}; three supplies it as a "
+                                 f"{ENGINE_TYPES[u['name']]}")
+    textures = {}
+    for stage in (vertex, fragment):
+        for t in stage["textures"]:
+            textures.setdefault(t["name"], {"name": t["name"], "glsl": t["final_name"]})
+    attributes = [{"name": a["name"], "glsl": a["final_name"], "three": ATTRIBUTES.get(a["name"], a["name"])}
+                  for a in vertex["inputs"] if a["role"] == "attribute"]
+    interface = {"attributes": attributes, "uniforms": list(uniforms.values()), "textures": list(textures.values()),
+                 "engine": [n for n in ENGINE_TYPES if n in uniforms]}
+    text = template("three.js.j2").render(
+        effect=program.name, scene=program.scene, files=f"{name}.es.vert, {name}.es.frag",
+        vertex=js(_without_version(es.stages["vertex"].text)),
+        fragment=js(_without_version(es.stages["fragment"].text)),
+        interface=js(interface), defaults=js(defaults(program)), derived=derived_functions(program))
+    return {name + ".three.js": text}

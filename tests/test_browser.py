@@ -1,0 +1,174 @@
+"""Headless Chromium renders every example effect's example view (shadeonce/packages/view.py)
+through the three.js package, the WebGPU package (their documented snippets, docs/engines.md) and
+raw WebGL2 on the glsl_es files, and each frame is compared with the interpreter's: at most 2/255
+on 99.9% of pixels. A path an effect cannot take is reported as its one-line refusal; a Chromium
+that does not start fails the test. Every emitted WGSL is also validated by Dawn/Tint beside naga.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import backends
+from backends.common import BackendError, ValidationError
+from shadeonce import compile as compiler
+from shadeonce.packages import PackageRefusal, frames
+from shadeonce.packages.browser import WEB
+from shadeonce.packages.view import View, reference_image
+
+ROOT = Path(__file__).resolve().parent.parent
+EFFECTS = sorted((ROOT / "examples").glob("*.py"))
+SCENES = sorted((ROOT / "examples" / "scenes").glob("*.toml"))
+TOLERANCE = 2  # of 255
+SHARE = 0.999  # of the pixels within TOLERANCE
+BROWSER_TARGETS = ("wgsl", "glsl_es")
+
+
+def variants():
+    """(effect file, scene file or None): the flagship with every example scene, the other
+    example effects with their default scene."""
+    out = []
+    for effect in EFFECTS:
+        if effect.name == "view_dependent_bump.py":
+            out += [(effect, scene) for scene in SCENES]
+        else:
+            out.append((effect, None))
+    return out
+
+
+def variant_id(effect: Path, scene: Path | None) -> str:
+    return effect.stem + ("" if scene is None else f".{scene.stem}")
+
+
+def mismatch(frame: np.ndarray, reference: np.ndarray) -> tuple[float, int]:
+    """The share of pixels within TOLERANCE of the reference (8-bit), and the largest difference."""
+    expected = np.round(np.clip(reference, 0.0, 1.0) * 255.0)
+    diff = np.abs(frame.astype(np.float64) - expected).max(axis=2)
+    return float((diff <= TOLERANCE).mean()), int(diff.max())
+
+
+def build(effect: Path, scene: Path | None):
+    program = compiler.build_program(compiler.load_effect(str(effect)),
+                                     compiler.load_scene_arg(None if scene is None else str(scene)), str(effect))
+    emitted, refused = {}, {}
+    for target in BROWSER_TARGETS:
+        try:
+            emitted.update(compiler.emit_targets(program, [target], validate=False))
+        except compiler.UserError as err:
+            refused[target] = str(err)
+    return program, emitted, refused
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    """Every case in one Chromium page: {(variant, path): frame, refusal text or page error}, the
+    references, and a planted bug (a swizzle changed in the WebGPU package's shader)."""
+    cases, results, references = [], {}, {}
+    view = View()
+    for effect, scene in variants():
+        vid = variant_id(effect, scene)
+        program, emitted, refused = build(effect, scene)
+        references[vid] = reference_image(program, view)
+        name = compiler.output_name(program)
+        for path in frames.PATHS:
+            target = frames.NEEDS[path]
+            if target in refused:
+                results[(vid, path)] = f"refused: {refused[target]}"
+                continue
+            case_id = f"{vid}.{path}".replace(".", "_")
+            try:
+                frames.case_files(case_id, path, program, emitted, name, view)
+            except (PackageRefusal, BackendError, ValidationError) as err:
+                results[(vid, path)] = f"refused: {err}"
+                continue
+            cases.append((case_id, path, program, emitted, name, view))
+            results[(vid, path)] = case_id
+    flagship, emitted, _ = build(compiler.FLAGSHIP, None)
+    wrong = dict(emitted)
+    wgsl = emitted["wgsl"]
+    text = wgsl.files[".wgsl"]
+    assert "light.xy" in text
+    wrong["wgsl"] = type(wgsl)(wgsl.target, wgsl.stages, {".wgsl": text.replace("light.xy", "light.yx", 1)})
+    cases.append(("planted_bug", "webgpu", flagship, wrong, "view_dependent_bump", view))
+    frames_by_id = frames.render(cases)
+    out = {key: (frames_by_id[value] if not value.startswith("refused:") else value) for key, value in results.items()}
+    return out, references, frames_by_id["planted_bug"], reference_image(flagship, view)
+
+
+@pytest.mark.parametrize("path", frames.PATHS)
+@pytest.mark.parametrize("effect,scene", variants(), ids=[variant_id(*v) for v in variants()])
+def test_browser_frame_matches_interpreter(rendered, effect, scene, path):
+    results, references, _, _ = rendered
+    vid = variant_id(effect, scene)
+    got = results[(vid, path)]
+    if isinstance(got, str) and got.startswith("refused:"):
+        # the path cannot take this effect: a one-line refusal that names what it lacks is the right answer
+        assert "\n" not in got and len(got) > len("refused: ")
+        warnings.warn(f"{vid} through {path}: {got}")
+        return
+    assert not isinstance(got, str), f"{vid} through {path}: the page reports: {got}"
+    share, worst = mismatch(got, references[vid])
+    assert share >= SHARE, (f"{vid} through {path}: {100 * share:.2f}% of pixels within {TOLERANCE}/255 "
+                            f"(needs {100 * SHARE}%), worst {worst}/255")
+
+
+def test_browser_comparison_catches_a_planted_bug(rendered):
+    _, _, wrong, reference = rendered
+    assert not isinstance(wrong, str), wrong
+    share, worst = mismatch(wrong, reference)
+    assert share < SHARE and worst > 10 * TOLERANCE
+
+
+def test_reference_is_lit_and_covers_the_frame():
+    program, _, _ = build(compiler.FLAGSHIP, None)
+    image = reference_image(program, View())
+    assert (image[..., 3] > 0).all()  # the plane covers every pixel: no edge where rasterization rules differ
+    assert 0.1 < image[..., :3].mean() < 0.9 and image[..., :3].std() > 0.02
+
+
+# ----- Dawn/Tint beside naga ------------------------------------------------------------------------
+
+DAWN = WEB / "drivers" / "dawn_validate.mjs"
+FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
+
+
+def dawn(shaders: list[dict]) -> dict[str, dict]:
+    result = subprocess.run(["node", str(DAWN)], input=json.dumps(shaders), capture_output=True, text=True,
+                            timeout=120, cwd=WEB)
+    assert result.returncode == 0, f"dawn_validate.mjs: {result.stderr.strip()}"
+    return {r["name"]: r for r in map(json.loads, result.stdout.splitlines())}
+
+
+def wgsl_case(name: str, emitted) -> dict:
+    vertex = emitted.stages["vertex"].bindings
+    return {"name": name, "code": emitted.files[".wgsl"],
+            "attributes": [{"location": a["location"], "format": FORMATS[a["type"]]} for a in vertex["inputs"]],
+            "color_targets": len([o for o in emitted.stages["fragment"].bindings["outputs"] if o["role"] == "color"])}
+
+
+def test_dawn_validates_every_emitted_wgsl():
+    shaders = []
+    for effect, scene in variants():
+        program, emitted, refused = build(effect, scene)
+        if "wgsl" in refused:
+            warnings.warn(f"{variant_id(effect, scene)}: {refused['wgsl']}")
+            continue
+        backends.get_backend("wgsl").validate(emitted["wgsl"], variant_id(effect, scene))  # naga
+        shaders.append(wgsl_case(variant_id(effect, scene), emitted["wgsl"]))
+    answers = dawn(shaders)
+    assert set(answers) == {s["name"] for s in shaders}
+    failed = {name: a["messages"] for name, a in answers.items() if not a["ok"]}
+    assert not failed, f"Dawn/Tint rejects: {failed}"
+
+
+def test_dawn_rejects_a_planted_bug():
+    _, emitted, _ = build(compiler.FLAGSHIP, None)
+    case = wgsl_case("wrong", emitted["wgsl"])
+    case["code"] = case["code"].replace("light.xy *", "light.xyz *", 1)
+    answer = dawn([case])["wrong"]
+    assert not answer["ok"] and any(m["type"] == "error" and m["line"] > 0 for m in answer["messages"])
