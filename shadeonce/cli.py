@@ -21,6 +21,7 @@ COMMANDS = {  # command name -> module in shadeonce/; the module's docstring is 
     "check": "shadeonce.check",
     "tradeoff": "shadeonce.tradeoff",
     "render": "shadeonce.render",
+    "preview": "shadeonce.preview_html",
 }
 
 

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from . import compile as compiler
-from . import variants
+from . import packages, variants
 
 
 def add_arguments(parser) -> None:
@@ -22,6 +22,7 @@ def add_arguments(parser) -> None:
                         help="one or more scene files (TOML), each a variant; default: examples/scenes/default.toml's "
                              "settings, without a saving report")
     compiler.add_target_argument(parser)
+    packages.add_package_argument(parser)
     parser.add_argument("--out", metavar="DIR", default=".", help="folder to write into (default: .)")
     parser.add_argument("--no-validate", action="store_true",
                         help="skip each target's validator (glslangValidator, naga, Mesa)")
@@ -45,9 +46,11 @@ def _positive(text: str) -> int:
 
 def run(args) -> int:
     targets = compiler.resolve_targets(args.target)
+    wanted_packages = packages.resolve_packages(args.package)
     cache_dir = None if args.no_cache else Path(args.cache) if args.cache else variants.default_cache_dir()
     files = variants.build_variants(args.effect, args.scene or [None], targets, validate=not args.no_validate,
                                     jobs=args.jobs, cache_dir=cache_dir, progress=variants.stderr_progress)
+    files.update(packages.emit_packages(args.effect, args.scene or [None], wanted_packages))
     for path in compiler.write_files(args.out, files):
         print(path)
     return 0

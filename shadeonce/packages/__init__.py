@@ -82,5 +82,46 @@ def package_files(package: str, program: Program, emitted: Mapping, name: str) -
         raise KeyError(package)
     target = PACKAGES[package]
     if target not in emitted:
-        raise PackageRefusal(f"--package {package} loads the {target} target's shaders; add {target} to --target")
+        raise PackageRefusal(f"the package loads the {target} target's shaders, which were not emitted")
     return importlib.import_module(f"shadeonce.packages.{package}").files(program, emitted, name)
+
+
+def add_package_argument(parser) -> None:
+    parser.add_argument("--package", metavar="P", default=None,
+                        help=f"also write engine packages, comma-separated among {','.join(PACKAGES)}: "
+                             f"NAME.three.js, NAME.webgpu.js (docs/engines.md)")
+
+
+def resolve_packages(spec: str | None) -> list[str]:
+    from ..compile import UserError
+
+    if spec is None:
+        return []
+    names = [part.strip() for part in spec.split(",") if part.strip()]
+    unknown = [n for n in names if n not in PACKAGES]
+    if unknown or not names:
+        raise UserError(f"--package {spec}: unknown package {','.join(unknown) or '(none named)'}; "
+                        f"accepted: {', '.join(PACKAGES)}")
+    return list(dict.fromkeys(names))
+
+
+def emit_packages(effect_path: str, scene_paths, packages: list[str]) -> dict[str, bytes]:
+    """Every package file of every scene, by file name: each program is built and the targets the
+    packages load are emitted in this process (the shaders `emit` validated are the same bytes)."""
+    from .. import compile as compiler
+
+    files: dict[str, bytes] = {}
+    if not packages:
+        return files
+    effect = compiler.load_effect(effect_path)
+    for scene_path in scene_paths:
+        program = compiler.build_program(effect, compiler.load_scene_arg(scene_path), effect_path)
+        name = compiler.output_name(program)
+        emitted = compiler.emit_targets(program, sorted({PACKAGES[p] for p in packages}), validate=False)
+        for package in packages:
+            try:
+                made = package_files(package, program, emitted, name)
+            except PackageRefusal as err:
+                raise compiler.UserError(f"--package {package}: {scene_path or 'the default scene'}: {err}") from None
+            files.update({k: v.encode("utf-8") for k, v in made.items()})
+    return files

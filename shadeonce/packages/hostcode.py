@@ -10,6 +10,6 @@ from . import PackageRefusal
 def derived_functions(program: Program) -> str:
     """JS source of `function derive(values)`, returning {derived name: value}."""
     if not program.derived:
-        return "function derive(values) {\n  return {};\n}\n"
+        return "export function derive(values) {\n  return {};\n}\n"
     names = ", ".join(name for name, _ in program.derived)
     raise PackageRefusal(f"the scene derives uniforms on the host ({names}); this package has no host code for them")

@@ -31,7 +31,7 @@ ENGINE_TYPES = {"model": "mat4", "view_proj": "mat4", "normal_matrix": "mat3", "
 def _without_version(text: str) -> str:
     lines = text.splitlines(keepends=True)
     if not lines or not lines[0].startswith("#version 300 es"):
-        raise PackageRefusal("--package three: the glsl_es shader does not start with #version 300 es")
+        raise PackageRefusal("the glsl_es shader does not start with #version 300 es")
     return "".join(lines[1:])
 
 
@@ -44,7 +44,7 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
             uniforms.setdefault(u["name"], {"name": u["name"], "glsl": u["final_name"], "type": u["type"]})
     for u in uniforms.values():
         if u["name"] in ENGINE_TYPES and ENGINE_TYPES[u["name"]] != u["type"]:
-            raise PackageRefusal(f"--package three: uniform {u['name']} is a {u['type']}; three supplies it as a "
+            raise PackageRefusal(f"uniform {u['name']} is a {u['type']}; three supplies it as a "
                                  f"{ENGINE_TYPES[u['name']]}")
     textures = {}
     for stage in (vertex, fragment):

@@ -99,8 +99,12 @@ def textures(seed: int = SEED) -> dict[str, np.ndarray]:
 
 
 def default_value(node) -> object:
-    """The example's value of a user input: EXAMPLE_VALUES, else the middle of its domain."""
+    """The example's value of a user input: the view's (EXAMPLE_VALUES, the example camera and
+    light for DESIGN.md's vertex uniforms), else the middle of its domain."""
     name, t = node.attr[1], node.type
+    engine = View().engine_values()
+    if name in engine and engine[name].shape == t.shape:
+        return engine[name]
     if name in EXAMPLE_VALUES:
         return np.asarray(EXAMPLE_VALUES[name], dtype=np.float64).reshape(t.shape) if t.shape else \
             float(EXAMPLE_VALUES[name])

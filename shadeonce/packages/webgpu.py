@@ -57,7 +57,7 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
     wgsl = emitted["wgsl"]
     info = layout(wgsl)
     if any(b["group"] != 0 for b in info["uniformBuffers"] + info["textures"]):
-        raise PackageRefusal("--package webgpu: the WGSL binds outside @group(0), which this package does not lay out")
+        raise PackageRefusal("the WGSL binds outside @group(0), which this package does not lay out")
     text = template("webgpu.js.j2").render(
         effect=program.name, scene=program.scene, wgsl_file=name + ".wgsl", wgsl=js(wgsl.files[".wgsl"]),
         layout=js(info), defaults=js(defaults(program)), derived=derived_functions(program))
