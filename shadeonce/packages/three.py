@@ -18,7 +18,7 @@ from typing import Mapping
 from dsl import Program
 
 from . import PackageRefusal, defaults, js, template
-from .hostcode import derived_functions
+from ..hostcode import javascript_host_code
 
 # the effect's interface name -> what three.js supplies for it
 ATTRIBUTES = {"position": "position", "normal": "normal", "uv": "uv", "tangent": "tangent"}
@@ -58,5 +58,6 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
         effect=program.name, scene=program.scene, files=f"{name}.es.vert, {name}.es.frag",
         vertex=js(_without_version(es.stages["vertex"].text)),
         fragment=js(_without_version(es.stages["fragment"].text)),
-        interface=js(interface), defaults=js(defaults(program)), derived=derived_functions(program))
+        interface=js(interface), defaults=js(defaults(program)),
+        derived=javascript_host_code(program, f"{program.name}, scene {program.scene}"))
     return {name + ".three.js": text}

@@ -65,13 +65,13 @@ def view_matrix() -> np.ndarray:
 
 
 def projection_matrix(aspect: float = 1.0) -> np.ndarray:
-    """OpenGL's perspective (clip z in [-w, w]); WebGPU's depth range differs, but nothing here
-    tests depth, and x, y, w are the same."""
+    """A perspective with clip depth 0..w, as WebGPU (and D3D, Vulkan) clip; WebGL's -w..w holds
+    it too, so every path takes the same matrix."""
     f = 1.0 / math.tan(math.radians(FOV_DEG) / 2)
     proj = np.zeros((4, 4))
     proj[0, 0], proj[1, 1] = f / aspect, f
-    proj[2, 2] = (FAR + NEAR) / (NEAR - FAR)
-    proj[2, 3] = 2 * FAR * NEAR / (NEAR - FAR)
+    proj[2, 2] = FAR / (NEAR - FAR)
+    proj[2, 3] = FAR * NEAR / (NEAR - FAR)
     proj[3, 2] = -1.0
     return proj
 

@@ -16,7 +16,7 @@ from typing import Mapping
 from dsl import Program
 
 from . import PackageRefusal, defaults, js, template
-from .hostcode import derived_functions
+from ..hostcode import javascript_host_code
 
 FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
 COMPONENTS = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
@@ -31,20 +31,28 @@ def layout(emitted) -> dict:
                    "stride": 4 * COMPONENTS[a["type"]]} for a in vertex["inputs"]]
     buffers: dict[int, dict] = {}
     for kind, bindings in (("vertex", vertex), ("fragment", fragment)):
+        sizes = {b["binding"]: b["size"] for b in bindings.get("uniform_buffers", [])}
         for u in bindings["uniforms"]:
             buffer = buffers.setdefault(u["binding"], {"group": u["group"], "binding": u["binding"], "stages": [],
                                                        "size": 0, "members": []})
             if kind not in buffer["stages"]:
                 buffer["stages"].append(kind)
             if all(m["name"] != u["name"] for m in buffer["members"]):
-                buffer["members"].append({"name": u["name"], "type": u["type"], "offset": u["offset"]})
-            end = u["offset"] + _SIZE[u["type"]]
-            buffer["size"] = max(buffer["size"], u.get("buffer_size", 0), -(-end // 16) * 16)
+                # a matrix's columns: 16 bytes apart in WGSL's uniform layout, unless the reflection says
+                buffer["members"].append({"name": u["name"], "type": u["type"], "offset": u["offset"],
+                                          "matrixStride": u.get("matrix_stride") or 16})
+            end = -(-(u["offset"] + _SIZE[u["type"]]) // 16) * 16
+            buffer["size"] = max(buffer["size"], sizes.get(u["binding"], 0), end)
     textures: dict[str, dict] = {}
     for kind, bindings in (("vertex", vertex), ("fragment", fragment)):
         for t in bindings["textures"]:
+            state = t.get("sampler_state", {})
+            sampler = {"addressModeU": state.get("address_u", "repeat"), "addressModeV": state.get("address_v", "repeat"),
+                       "magFilter": state.get("mag_filter", "linear"), "minFilter": state.get("min_filter", "linear"),
+                       "mipmapFilter": state.get("mipmap_filter", "linear")}
             entry = textures.setdefault(t["name"], {"name": t["name"], "group": t["group"], "binding": t["binding"],
-                                                    "samplerBinding": t["sampler_binding"], "stages": []})
+                                                    "samplerBinding": t["sampler_binding"], "sampler": sampler,
+                                                    "mipmaps": bool(state.get("mipmaps", False)), "stages": []})
             entry["stages"].append(kind)
     return {"entryPoints": {"vertex": vertex.get("entry_point", "vs_main"),
                             "fragment": fragment.get("entry_point", "fs_main")},
@@ -60,5 +68,6 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
         raise PackageRefusal("the WGSL binds outside @group(0), which this package does not lay out")
     text = template("webgpu.js.j2").render(
         effect=program.name, scene=program.scene, wgsl_file=name + ".wgsl", wgsl=js(wgsl.files[".wgsl"]),
-        layout=js(info), defaults=js(defaults(program)), derived=derived_functions(program))
+        layout=js(info), defaults=js(defaults(program)),
+        derived=javascript_host_code(program, f"{program.name}, scene {program.scene}"))
     return {name + ".webgpu.js": text}
