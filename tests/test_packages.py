@@ -100,6 +100,16 @@ def test_three_package_keeps_the_shaders_and_maps_three_names(flagship_emitted):
                              "light_color"}
 
 
+def test_three_package_fills_what_the_engine_table_says_three_gives():
+    from shadeonce.engines import MAPPINGS
+    from shadeonce.packages.three import ATTRIBUTES, ENGINE_TYPES
+
+    rows = {m.name: m for m in MAPPINGS["three"]}
+    assert ATTRIBUTES == {"position": "position", "normal": "normal", "uv": "uv", "tangent": "tangent"}
+    uniforms = {name for name, m in rows.items() if m.kind == "uniform"}
+    assert set(ENGINE_TYPES) == uniforms - {"light_pos"}  # the application's light, not three's
+
+
 def test_a_package_without_its_target_refuses(flagship_emitted):
     program, emitted = flagship_emitted
     with pytest.raises(PackageRefusal, match="glsl_es"):

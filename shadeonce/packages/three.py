@@ -18,13 +18,13 @@ from typing import Mapping
 from dsl import Program
 
 from . import PackageRefusal, defaults, js, template
+from ..engines import MAPPINGS
 from ..hostcode import javascript_host_code
 
-# the effect's interface name -> what three.js supplies for it
-ATTRIBUTES = {"position": "position", "normal": "normal", "uv": "uv", "tangent": "tangent"}
-MATRICES = {"model": "object.matrixWorld", "view_proj": "camera.projectionMatrix * camera.matrixWorldInverse",
-            "normal_matrix": "inverse transpose of object.matrixWorld's 3x3 (world space)",
-            "eye_pos": "the camera's world position (from camera.matrixWorld)"}
+# the effect's attribute -> three's geometry attribute (shadeonce/engines.py's three.js rows)
+ATTRIBUTES = {m.name: m.engine for m in MAPPINGS["three"] if m.kind == "attribute"}
+# the uniforms the template's onBeforeRender fills from the object and camera, with their types;
+# light_pos is the application's (three has no one light to take it from)
 ENGINE_TYPES = {"model": "mat4", "view_proj": "mat4", "normal_matrix": "mat3", "eye_pos": "vec3"}
 
 
