@@ -19,7 +19,7 @@ from backends.common import BackendError, ValidationError
 from shadeonce import compile as compiler
 from shadeonce.packages import PackageRefusal, frames
 from shadeonce.packages.browser import WEB
-from shadeonce.packages.view import View, reference_image
+from shadeonce.packages.view import View, ViewGap, reference_image
 
 ROOT = Path(__file__).resolve().parent.parent
 EFFECTS = sorted((ROOT / "examples").glob("*.py"))
@@ -72,8 +72,16 @@ def rendered():
     view = View()
     for effect, scene in variants():
         vid = variant_id(effect, scene)
-        program, emitted, refused = build(effect, scene)
-        references[vid] = reference_image(program, view)
+        try:
+            program, emitted, refused = build(effect, scene)
+        except compiler.UserError as err:  # fails this variant's tests, not the others'
+            results.update({(vid, path): f"does not build: {err}" for path in frames.PATHS})
+            continue
+        try:
+            references[vid] = reference_image(program, view)
+        except ViewGap as gap:  # an effect whose interface the example plane cannot feed: said, not drawn
+            results.update({(vid, path): f"not drawn: {gap}" for path in frames.PATHS})
+            continue
         name = compiler.output_name(program)
         for path in frames.PATHS:
             target = frames.NEEDS[path]
@@ -96,7 +104,8 @@ def rendered():
     wrong["wgsl"] = type(wgsl)(wgsl.target, wgsl.stages, {".wgsl": text.replace("light.xy", "light.yx", 1)})
     cases.append(("planted_bug", "webgpu", flagship, wrong, "view_dependent_bump", view))
     frames_by_id = frames.render(cases)
-    out = {key: (frames_by_id[value] if not value.startswith("refused:") else value) for key, value in results.items()}
+    out = {key: (value if value.startswith(("refused:", "not drawn:", "does not build:")) else frames_by_id[value])
+           for key, value in results.items()}
     return out, references, frames_by_id["planted_bug"], reference_image(flagship, view)
 
 
@@ -106,9 +115,10 @@ def test_browser_frame_matches_interpreter(rendered, effect, scene, path):
     results, references, _, _ = rendered
     vid = variant_id(effect, scene)
     got = results[(vid, path)]
-    if isinstance(got, str) and got.startswith("refused:"):
-        # the path cannot take this effect: a one-line refusal that names what it lacks is the right answer
-        assert "\n" not in got and len(got) > len("refused: ")
+    if isinstance(got, str) and got.startswith(("refused:", "not drawn:")):
+        # the path cannot take this effect, or the example mesh lacks one of its attributes: a
+        # one-line reason that names what is missing is the answer, and it is reported
+        assert "\n" not in got and len(got) > len("not drawn: ")
         warnings.warn(f"{vid} through {path}: {got}")
         return
     assert not isinstance(got, str), f"{vid} through {path}: the page reports: {got}"

@@ -47,6 +47,20 @@ EXAMPLE_VALUES = {"ambient": preview.AMBIENT, "light_color": preview.SUN_COLOR, 
                   "masking_bias": 0.0, "retroreflection": 0.5, "light_shadowing": 0.1}
 
 
+class ViewGap(Exception):
+    """The example view has nothing to feed one of the effect's inputs (one line: which, and what it has)."""
+
+
+def mesh_attributes(program: Program) -> dict[str, np.ndarray]:
+    """The plane's attributes that the vertex stage reads; ViewGap for one the mesh lacks."""
+    attributes, _ = plane_mesh()
+    wanted = [n.attr[1] for n in user_inputs(program, "vertex") if n.attr[0] == "attribute"]
+    missing = [name for name in wanted if name not in attributes]
+    if missing:
+        raise ViewGap(f"the example mesh has no attribute {', '.join(missing)} (it has {', '.join(attributes)})")
+    return {name: attributes[name] for name in wanted}
+
+
 def look(yaw_deg: float = YAW_DEG, pitch_deg: float = PITCH_DEG) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """forward, right, up of the camera (z up)."""
     yaw, pitch = math.radians(yaw_deg), math.radians(pitch_deg)
@@ -162,13 +176,13 @@ def _pixel_quads(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
 
 def reference_image(program: Program, view: View, precision: str = "fp32") -> np.ndarray:
     """The interpreter's frame of the view: (height, width, 4), row 0 on top, 0 where not covered."""
-    attributes, triangles = plane_mesh()
+    corners, triangles = plane_mesh()
+    attributes = mesh_attributes(program)
     values = user_values(program, view)
     vs = program.vertex
     vertex_given = {k: v for k, v in values.items() if k in {n.attr[1] for n in user_inputs(program, "vertex")}}
-    vertex_given.update({n.attr[1]: attributes[n.attr[1]] for n in user_inputs(program, "vertex")
-                         if n.attr[0] == "attribute"})
-    vertex_out = evaluate(vs, prepare_inputs(program, "vertex", vertex_given), "fp64", n=len(attributes["position"]))
+    vertex_given.update(attributes)
+    vertex_out = evaluate(vs, prepare_inputs(program, "vertex", vertex_given), "fp64", n=len(corners["position"]))
     clip = vertex_out[next(o.name for o in vs.outputs if o.role == "position")]
     ndc = clip[:, :2] / clip[:, 3:4]
     points, pixels = _pixel_quads(view.width, view.height)
