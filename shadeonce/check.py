@@ -153,7 +153,8 @@ def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes):
 # glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
 # values in fp16, so that column is held to MEDIUMP_TOLERANCE (below)
 DRIVERS: dict[str, Callable] = {"glsl": _run_glsl, "hlsl": _run_hlsl, "wgsl": _run_wgsl, "arb": _run_arb,
-                                "glsl_es": _run_glsl, "glsl_vk": _run_glsl_vk, "glsl_vk_separate": _run_glsl_vk}
+                                "glsl_es": _run_glsl, "glsl_es_highp": _run_glsl, "glsl_vk": _run_glsl_vk,
+                                "glsl_vk_separate": _run_glsl_vk}
 # what an engine tolerates (issue 12: 2/255 of a colour's magnitude), for a stage with mediump values
 MEDIUMP_TOLERANCE = 2.0 / 255.0
 
@@ -325,13 +326,13 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
 
 def table(report: Report) -> str:
     lines = [f"{report.effect} ({report.scene}): {report.samples} samples, fp64 interpreter as reference, "
-             f"{report.seconds:.1f} s", f"{'target':8} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
+             f"{report.seconds:.1f} s", f"{'target':16} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
     for target, cols in report.targets.items():
         for kind, c in cols.items():
             if c.unavailable:
-                lines.append(f"{target:8} {kind:7} {'-':>11} {'-':>8} {'-':>7}  unavailable: {c.unavailable}")
+                lines.append(f"{target:16} {kind:7} {'-':>11} {'-':>8} {'-':>7}  unavailable: {c.unavailable}")
                 continue
-            lines.append(f"{target:8} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
+            lines.append(f"{target:16} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
             if c.note:
                 lines.append(f"{'':17}note: {c.note}")
     lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance")

@@ -12,10 +12,10 @@ import dsl
 from backends import get_backend, glsl
 from backends.common import ValidationError
 from dsl.pipeline import build
+from example_cases import CASES, IDS, example_program
 from shadeonce.check import MEDIUMP_TOLERANCE, compare
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = sorted((ROOT / "examples" / "scenes").glob("*.toml"))
 BACKEND = get_backend("glsl_es")
 
 
@@ -32,10 +32,10 @@ def test_flagship_golden(golden, default_program):
         golden(f"glsl_es/view_dependent_bump{suffix}", text)
 
 
-@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
-def test_every_example_scene_validates_as_es(flagship, scene):
-    emitted = BACKEND.emit(build(flagship, dsl.load_scene(str(scene))), spirv_counts=False)
-    BACKEND.validate(emitted, scene.stem)  # each file, then the pair linked
+@pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
+def test_every_example_validates_as_es(effect, scene):
+    emitted = BACKEND.emit(example_program(effect, scene), spirv_counts=False)
+    BACKEND.validate(emitted, "example")  # each file, then the pair linked
     for text in emitted.files.values():
         assert text.startswith("#version 300 es\n") and "precision highp float;" in text
 
@@ -102,3 +102,33 @@ def test_validation_error_names_file_and_line(default_program):
     with pytest.raises(ValidationError) as err:
         BACKEND.validate(emitted, "broken")
     assert str(err.value).startswith(f"broken.es.frag:{broken + 1}: glslangValidator:")
+
+
+def test_full_pipeline_plane_on_llvmpipe(default_program):
+    """Both ES stages drawn by llvmpipe (GLSL ES through ARB_ES3_compatibility), against the
+    interpreter's plane (tests/test_drivers.py), within the engine tolerance of the mediump values."""
+    import numpy as np
+    from backends import run_gl
+    from test_drivers import HEIGHT, TRIANGLES, WIDTH, interpreted_plane, plane_inputs
+
+    attributes, uniforms = plane_inputs(default_program, np.random.default_rng(7))
+    expected = interpreted_plane(default_program, attributes, uniforms)
+    e = BACKEND.emit(default_program, spirv_counts=False)
+    vertex, fragment = e.stages["vertex"], e.stages["fragment"]
+    got = run_gl.render_glsl(vertex.text, fragment.text, vertex.bindings, fragment.bindings, attributes, TRIANGLES,
+                             uniforms, WIDTH, HEIGHT)
+    assert np.abs(expected).max() > 0.05
+    assert np.abs(got - expected).max() < MEDIUMP_TOLERANCE * max(1.0, np.abs(expected).max())
+
+
+def test_highp_only_variant_matches_to_fp32(flagship):
+    """glsl_es_highp: no mediump value, so llvmpipe matches the interpreter within the fp32 tolerance."""
+    highp = get_backend("glsl_es_highp")
+    program = build(flagship, dsl.load_scene(str(ROOT / "examples" / "scenes" / "beach.toml")))
+    emitted = highp.emit(program, spirv_counts=False)
+    highp.validate(emitted, "beach")
+    assert set(emitted.files) == {".es-highp.vert", ".es-highp.frag"}
+    assert all(code.counts.extra["mediump"] == 0 and " mediump " not in code.text for code in emitted.stages.values())
+    column = compare(program, {"glsl_es_highp": emitted}, samples=1024, columns=("driver",)).targets[
+        "glsl_es_highp"]["driver"]
+    assert column.failed == 0 and column.max_abs_err < 1e-4, column.failures

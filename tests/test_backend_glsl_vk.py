@@ -14,10 +14,10 @@ import dsl
 from backends import get_backend, run_wgpu
 from backends.common import ValidationError, spirv_tool
 from dsl.pipeline import build
+from example_cases import CASES, IDS, example_program
 from shadeonce.check import compare
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = sorted((ROOT / "examples" / "scenes").glob("*.toml"))
 BACKEND = get_backend("glsl_vk")
 SEPARATE = get_backend("glsl_vk_separate")
 
@@ -37,12 +37,12 @@ def test_flagship_golden(golden, default_program):
     assert frag.extra["spirv_tex"] == 2 and 0 < frag.extra["spirv_alu"] <= frag.alu + 2, frag.as_dict()
 
 
-@pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.stem)
-def test_every_example_scene_validates_for_vulkan(flagship, scene):
-    program = build(flagship, dsl.load_scene(str(scene)))
+@pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
+def test_every_example_validates_for_vulkan(effect, scene):
+    program = example_program(effect, scene)
     for backend in (BACKEND, SEPARATE):
         emitted = backend.emit(program, spirv_counts=False)
-        backend.validate(emitted, scene.stem)  # glslang -V and spirv-val --target-env vulkan1.0 per file, then linked
+        backend.validate(emitted, "example")  # glslang -V and spirv-val --target-env vulkan1.0 per file, then linked
         for text in emitted.files.values():
             assert text.startswith("#version 450\n")
             assert not re.search(r"^uniform (float|vec\d|mat\d) ", text, re.M)  # no loose uniforms
@@ -113,3 +113,24 @@ def test_validation_error_names_file_and_line(default_program):
     with pytest.raises(ValidationError) as err:
         BACKEND.validate(emitted, "broken")
     assert str(err.value).startswith(f"broken.vk.frag:{broken + 1}: glslangValidator:")
+
+
+def test_full_pipeline_plane_on_lavapipe(default_program):
+    """Both stages' SPIR-V drawn by wgpu on lavapipe, against the interpreter's plane (tests/test_drivers.py)."""
+    import numpy as np
+    from test_drivers import HEIGHT, PLANE_TOLERANCE, TRIANGLES, WIDTH, interpreted_plane, plane_inputs
+
+    attributes, uniforms = plane_inputs(default_program, np.random.default_rng(7))
+    expected = interpreted_plane(default_program, attributes, uniforms)
+    for backend in (BACKEND, SEPARATE):
+        e = backend.emit(default_program, spirv_counts=False)
+        vertex, fragment = e.stages["vertex"], e.stages["fragment"]
+        got = run_wgpu.render_vulkan(backend.compile(vertex.text, "vertex"), backend.compile(fragment.text, "fragment"),
+                                     vertex.bindings, fragment.bindings, attributes, TRIANGLES, uniforms, WIDTH, HEIGHT)
+        assert np.abs(expected).max() > 0.05
+        assert np.abs(got - expected).max() < PLANE_TOLERANCE, backend.name
+        wrong = vertex.text.replace("dot(tangent_ws, to_eye)", "dot(tangent_ws, to_light)", 1)
+        assert wrong != vertex.text
+        got = run_wgpu.render_vulkan(backend.compile(wrong, "vertex"), backend.compile(fragment.text, "fragment"),
+                                     vertex.bindings, fragment.bindings, attributes, TRIANGLES, uniforms, WIDTH, HEIGHT)
+        assert np.abs(got - expected).max() > 100 * PLANE_TOLERANCE
