@@ -21,9 +21,8 @@ from shadeonce.packages import PackageRefusal, frames
 from shadeonce.packages.browser import WEB
 from shadeonce.packages.view import View, ViewGap, reference_image
 
-ROOT = Path(__file__).resolve().parent.parent
-EFFECTS = sorted((ROOT / "examples").glob("*.py"))
-SCENES = sorted((ROOT / "examples" / "scenes").glob("*.toml"))
+from example_cases import CASES, IDS
+
 TOLERANCE = 2  # of 255
 SHARE = 0.999  # of the pixels within TOLERANCE
 BROWSER_TARGETS = ("wgsl", "glsl_es")
@@ -31,18 +30,12 @@ BROWSER_TARGETS = ("wgsl", "glsl_es")
 
 def variants():
     """(effect file, scene file or None): the flagship with every example scene, the other
-    example effects with their default scene."""
-    out = []
-    for effect in EFFECTS:
-        if effect.name == "view_dependent_bump.py":
-            out += [(effect, scene) for scene in SCENES]
-        else:
-            out.append((effect, None))
-    return out
+    example effects with their default scene (tests/example_cases.py)."""
+    return CASES
 
 
 def variant_id(effect: Path, scene: Path | None) -> str:
-    return effect.stem + ("" if scene is None else f".{scene.stem}")
+    return IDS[CASES.index((effect, scene))]
 
 
 def mismatch(frame: np.ndarray, reference: np.ndarray) -> tuple[float, int]:
@@ -110,7 +103,7 @@ def rendered():
 
 
 @pytest.mark.parametrize("path", frames.PATHS)
-@pytest.mark.parametrize("effect,scene", variants(), ids=[variant_id(*v) for v in variants()])
+@pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
 def test_browser_frame_matches_interpreter(rendered, effect, scene, path):
     results, references, _, _ = rendered
     vid = variant_id(effect, scene)
