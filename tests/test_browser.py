@@ -96,10 +96,15 @@ def rendered():
     assert "light.xy" in text
     wrong["wgsl"] = type(wgsl)(wgsl.target, wgsl.stages, {".wgsl": text.replace("light.xy", "light.yx", 1)})
     cases.append(("planted_bug", "webgpu", flagship, wrong, "view_dependent_bump", view))
+    # the three package's mapping broken: the model's 3x3 where its inverse transpose belongs
+    cases.append(("planted_mapping_bug", "three", flagship, emitted, "view_dependent_bump", view,
+                  ("new THREE.Matrix3().getNormalMatrix(object.matrixWorld)",
+                   "new THREE.Matrix3().setFromMatrix4(object.matrixWorld)")))
     frames_by_id = frames.render(cases)
     out = {key: (value if value.startswith(("refused:", "not drawn:", "does not build:")) else frames_by_id[value])
            for key, value in results.items()}
-    return out, references, frames_by_id["planted_bug"], reference_image(flagship, view)
+    planted = {"shader": frames_by_id["planted_bug"], "mapping": frames_by_id["planted_mapping_bug"]}
+    return out, references, planted, reference_image(flagship, view)
 
 
 @pytest.mark.parametrize("path", frames.PATHS)
@@ -120,8 +125,12 @@ def test_browser_frame_matches_interpreter(rendered, effect, scene, path):
                             f"(needs {100 * SHARE}%), worst {worst}/255")
 
 
-def test_browser_comparison_catches_a_planted_bug(rendered):
-    _, _, wrong, reference = rendered
+@pytest.mark.parametrize("bug", ["shader", "mapping"])
+def test_browser_comparison_catches_a_planted_bug(rendered, bug):
+    """A swizzle changed in the WebGPU package's WGSL; the three package's normal matrix taken
+    from the model's 3x3 (the example's model scales non-uniformly, so they differ)."""
+    _, _, planted, reference = rendered
+    wrong = planted[bug]
     assert not isinstance(wrong, str), wrong
     share, worst = mismatch(wrong, reference)
     assert share < SHARE and worst > 10 * TOLERANCE

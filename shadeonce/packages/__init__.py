@@ -45,8 +45,14 @@ def template(name: str) -> jinja2.Template:
 
 
 def js(value) -> str:
-    """A JSON value as JavaScript source, keys in a stable order, on one line per top-level entry."""
-    return json.dumps(value, indent=2, sort_keys=False, ensure_ascii=False)
+    """A JSON value as JavaScript source, nested two spaces per level."""
+    return json.dumps(value, indent=2, ensure_ascii=False)
+
+
+def js_table(table: Mapping[str, object]) -> str:
+    """A flat {name: value} object as JavaScript source (and JSON), one entry per line."""
+    lines = [f"  {json.dumps(k)}: {json.dumps(v)}" for k, v in table.items()]
+    return "{\n" + ",\n".join(lines) + "\n}" if lines else "{}"
 
 
 def js_value(value, type_name: str):

@@ -24,12 +24,18 @@ PATHS = ("webgpu", "three", "webgl2")
 NEEDS = {"webgpu": "wgsl", "three": "glsl_es", "webgl2": "glsl_es"}  # the target each path loads
 
 
-def case_files(case_id: str, path: str, program, emitted: Mapping, name: str, view: View) -> tuple[dict, dict[str, str]]:
-    """One case of frame.js and the files it needs, by file name."""
+def case_files(case_id: str, path: str, program, emitted: Mapping, name: str, view: View,
+               edit: tuple[str, str] | None = None) -> tuple[dict, dict[str, str]]:
+    """One case of frame.js and the files it needs, by file name. `edit` (old, new) replaces text
+    in the package module once: how a test plants a bug in a package's mapping."""
     files = {f"{case_id}.scene.json": json.dumps(scene_document(program, view))}
     spec = {"id": case_id, "path": path, "scene": f"/case/{case_id}.scene.json"}
     if path in PACKAGES:
         for filename, text in package_files(path, program, emitted, f"{case_id}.{name}").items():
+            if edit is not None:
+                if edit[0] not in text:
+                    raise ValueError(f"{filename}: no {edit[0]!r} to replace")
+                text = text.replace(edit[0], edit[1], 1)
             files[filename] = text
         files[f"{case_id}.{path}.snippet.js"] = module_text(snippet(path), f"{case_id}.{name}")
         spec["snippet"] = f"/case/{case_id}.{path}.snippet.js"
@@ -40,8 +46,9 @@ def case_files(case_id: str, path: str, program, emitted: Mapping, name: str, vi
     return spec, files
 
 
-def render(cases: Iterable[tuple[str, str, object, Mapping, str, View]]) -> dict[str, np.ndarray | str]:
-    """{case id: (height, width, 4) uint8 frame, row 0 on top, or the page's error text}."""
+def render(cases: Iterable[tuple]) -> dict[str, np.ndarray | str]:
+    """{case id: (height, width, 4) uint8 frame, row 0 on top, or the page's error text}; a case is
+    case_files' arguments."""
     folder = Path(tempfile.mkdtemp(prefix="shadeonce-frames-"))
     try:
         specs = []

@@ -17,7 +17,7 @@ from typing import Mapping
 
 from dsl import Program
 
-from . import PackageRefusal, defaults, js, template
+from . import PackageRefusal, defaults, js, js_table, template
 from ..engines import MAPPINGS
 from ..hostcode import javascript_host_code
 
@@ -58,6 +58,6 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
         effect=program.name, scene=program.scene, files=f"{name}.es.vert, {name}.es.frag",
         vertex=js(_without_version(es.stages["vertex"].text)),
         fragment=js(_without_version(es.stages["fragment"].text)),
-        interface=js(interface), defaults=js(defaults(program)),
+        interface=js(interface), defaults=js_table(defaults(program)),
         derived=javascript_host_code(program, f"{program.name}, scene {program.scene}"))
     return {name + ".three.js": text}

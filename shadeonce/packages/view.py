@@ -3,7 +3,9 @@ of sand seen in perspective from above, its mesh, camera, light, textures and un
 the interpreter's image of it (dsl.interp on both stages), the reference a browser's frame is
 compared with.
 
-The plane is z = 0, 8 m square and wholly in front of the eye, with tangent +X, so tangent space is world space; a camera 1 m up
+The plane is z = 0 in the world, 8 m square and wholly in front of the eye, with tangent +X, so
+tangent space is world space; its mesh is in object space, under a model matrix that rotates and
+scales non-uniformly, so the host's `model` and `normal_matrix` matter; a camera 1 m up
 looks down 50 degrees, so the plane fills every pixel and each texel of the 32 x 32 sand textures
 (shadeonce/preview.py's, tiled every 2 m) covers three or more pixels: sampling is magnification
 everywhere, and the drivers' filtering cannot differ from the interpreter's by a level choice.
@@ -90,12 +92,32 @@ def projection_matrix(aspect: float = 1.0) -> np.ndarray:
     return proj
 
 
+def model_matrix() -> np.ndarray:
+    """The plane's object-to-world transform: translate * rotate (20 degrees about x, 30 about z) *
+    a non-uniform scale, so `model` is not the identity, and its 3x3 is not its own inverse
+    transpose: a host that passes one for the other, or drops either, draws another image."""
+    a, b = math.radians(20.0), math.radians(30.0)
+    rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    rz = np.array([[math.cos(b), -math.sin(b), 0], [math.sin(b), math.cos(b), 0], [0, 0, 1]])
+    m = np.eye(4)
+    m[:3, :3] = rz @ rx @ np.diag([1.0, 1.6, 0.7])
+    m[:3, 3] = (0.3, -0.2, 0.1)
+    return m
+
+
 def plane_mesh() -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """The four corners' attributes (position, normal, tangent with w = 1, uv) and two triangles."""
+    """The four corners' object-space attributes (position, normal, tangent with w = 1, uv) and two
+    triangles. In the world (model_matrix) the plane is z = 0 with normal +z and tangent +x."""
     s, near, far = PLANE_HALF, EYE[1] + 0.1, EYE[1] + 2 * PLANE_HALF  # all in front of the eye: no clipping
-    position = np.array([[-s, near, 0.0], [s, near, 0.0], [s, far, 0.0], [-s, far, 0.0]])
-    attributes = {"position": position, "normal": np.tile([0.0, 0.0, 1.0], (4, 1)),
-                  "tangent": np.tile([1.0, 0.0, 0.0, 1.0], (4, 1)), "uv": position[:, :2] / TEXTURE_METRES}
+    world = np.array([[-s, near, 0.0], [s, near, 0.0], [s, far, 0.0], [-s, far, 0.0]])
+    m = model_matrix()
+    inverse = np.linalg.inv(m[:3, :3])
+    position = (world - m[:3, 3]) @ inverse.T
+    normal = m[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # normal_matrix (inverse transpose) maps it back to +z
+    tangent = inverse @ np.array([1.0, 0.0, 0.0])  # model maps it to +x
+    attributes = {"position": position, "normal": np.tile(normal / np.linalg.norm(normal), (4, 1)),
+                  "tangent": np.tile(np.append(tangent / np.linalg.norm(tangent), 1.0), (4, 1)),
+                  "uv": world[:, :2] / TEXTURE_METRES}
     return attributes, np.array([[0, 1, 2], [0, 2, 3]])
 
 
@@ -143,7 +165,8 @@ class View:
         """What an engine computes from its scene graph: DESIGN.md's vertex uniforms."""
         sun = np.array([math.cos(math.radians(SUN_ELEVATION_DEG)), 0.3, math.sin(math.radians(SUN_ELEVATION_DEG))])
         sun /= np.linalg.norm(sun)
-        return {"model": np.eye(4), "normal_matrix": np.eye(3),
+        model = model_matrix()
+        return {"model": model, "normal_matrix": np.linalg.inv(model[:3, :3]).T,
                 "view_proj": projection_matrix(self.width / self.height) @ view_matrix(),
                 "eye_pos": np.array(EYE),
                 "light_pos": np.append(sun, 0.0) if self.directional else np.append(SUN_DISTANCE * sun, 1.0)}

@@ -15,7 +15,7 @@ from typing import Mapping
 
 from dsl import Program
 
-from . import PackageRefusal, defaults, js, template
+from . import PackageRefusal, defaults, js, js_table, template
 from ..hostcode import javascript_host_code
 
 FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
@@ -68,6 +68,6 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
         raise PackageRefusal("the WGSL binds outside @group(0), which this package does not lay out")
     text = template("webgpu.js.j2").render(
         effect=program.name, scene=program.scene, wgsl_file=name + ".wgsl", wgsl=js(wgsl.files[".wgsl"]),
-        layout=js(info), defaults=js(defaults(program)),
+        layout=js(info), defaults=js_table(defaults(program)),
         derived=javascript_host_code(program, f"{program.name}, scene {program.scene}"))
     return {name + ".webgpu.js": text}
