@@ -2,7 +2,8 @@
 #
 # Installs what the project needs and nothing it already has: Debian's Mesa packages and Chromium
 # (as root, only when missing), a virtual environment in .venv, the Python dependencies (again only
-# when pyproject.toml changed since the last install) and web/'s npm packages (when the lock changed). Exports what the real drivers need.
+# when pyproject.toml changed since the last install) and web/'s npm packages (when the lock
+# changed). Exports what the real drivers need.
 
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
