@@ -17,7 +17,7 @@ import pytest
 import backends
 from backends.common import BackendError, ValidationError
 from shadeonce import compile as compiler
-from shadeonce.packages import PackageRefusal, frames
+from shadeonce.packages import PackageRefusal, frames, webgpu
 from shadeonce.packages.browser import WEB
 from shadeonce.packages.view import View, ViewGap, reference_image
 
@@ -146,7 +146,7 @@ def test_reference_is_lit_and_covers_the_frame():
 # ----- Dawn/Tint beside naga ------------------------------------------------------------------------
 
 DAWN = WEB / "drivers" / "dawn_validate.mjs"
-FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
+FORMATS = webgpu.FORMATS
 
 
 def dawn(shaders: list[dict]) -> dict[str, dict]:
