@@ -31,5 +31,5 @@ def module_text(code: str, output_name: str) -> str:
         (imports if line.startswith("import ") else body).append(line)
     imports = [line.replace(f"./{DOCUMENTED}.", f"./{output_name}.") for line in imports]
     indented = ["  " + line if line else "" for line in body]
-    return "\n".join([*imports, "", "export async function run({ canvas, mesh, images, uniforms, camera: view, width, height }) {",
-                      *indented, "}", ""])
+    signature = "export async function run({ canvas, mesh, images, uniforms, camera: view, width, height }) {"
+    return "\n".join([*imports, "", signature, *indented, "}", ""])

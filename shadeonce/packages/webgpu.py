@@ -47,7 +47,8 @@ def layout(emitted) -> dict:
     for kind, bindings in (("vertex", vertex), ("fragment", fragment)):
         for t in bindings["textures"]:
             state = t.get("sampler_state", {})
-            sampler = {"addressModeU": state.get("address_u", "repeat"), "addressModeV": state.get("address_v", "repeat"),
+            sampler = {"addressModeU": state.get("address_u", "repeat"),
+                       "addressModeV": state.get("address_v", "repeat"),
                        "magFilter": state.get("mag_filter", "linear"), "minFilter": state.get("min_filter", "linear"),
                        "mipmapFilter": state.get("mipmap_filter", "linear")}
             entry = textures.setdefault(t["name"], {"name": t["name"], "group": t["group"], "binding": t["binding"],
