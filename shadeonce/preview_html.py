@@ -21,7 +21,7 @@ from . import compile as compiler
 from .packages import PackageRefusal, package_files, template, user_uniforms
 from .packages.browser import WEB
 from .packages.three import ENGINE_TYPES
-from .packages.view import SIZE, View, default_value, scene_document
+from .packages.view import View, default_value, scene_document
 
 PREVIEW_SIZE = 384
 SLIDER_STEPS = 200
@@ -86,5 +86,3 @@ def run(args) -> int:
         print(path)
     return 0
 
-
-__all__ = ["SIZE", "add_arguments", "page_files", "run", "sliders"]
