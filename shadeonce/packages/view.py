@@ -26,7 +26,7 @@ import numpy as np
 from dsl import Program
 from dsl.domain import input_domain
 from dsl.host import derived_value, prepare_inputs, user_inputs
-from dsl.interp import evaluate
+from dsl.interp import TextureData, evaluate, mipmapped_textures
 
 from .. import preview
 
@@ -237,8 +237,9 @@ def quantized(texels: np.ndarray) -> np.ndarray:
 
 def scene_document(program: Program, view: View) -> dict:
     """The view as a page's JSON (web/drivers/frame.js's scene): the camera (for three.js), the
-    mesh, the textures as base64 RGBA8 (row 0 at v = 0), every user uniform as a package takes it
-    (matrices column-major)."""
+    mesh, the textures as base64 RGBA8 (row 0 at v = 0; `levels`, the mip levels below level 0,
+    for those sampled with a bias or a level), every user uniform as a package takes it (matrices
+    column-major)."""
     import base64
 
     from . import js_value
@@ -246,13 +247,21 @@ def scene_document(program: Program, view: View) -> dict:
     attributes, triangles = plane_mesh()
     values = user_values(program, view)
     kinds = {n.attr[1]: n for kind in ("vertex", "fragment") for n in user_inputs(program, kind)}
+    def rgba8(texels: np.ndarray) -> dict:
+        rgba = np.round(np.clip(texels, 0.0, 1.0) * 255.0).astype(np.uint8)
+        return {"width": rgba.shape[1], "height": rgba.shape[0],
+                "rgba": base64.b64encode(rgba.tobytes()).decode("ascii")}
+
+    # a texture sampled with a bias or a level gets the interpreter's mip levels too (each the
+    # mean of 2x2 texels of the one above), as RGBA8
+    mipmapped = set().union(*(mipmapped_textures(stage) for stage in program.stages))
     images, uniforms = {}, {}
     for name, value in values.items():
         node = kinds[name]
         if node.attr[0] == "texture":
-            rgba = np.round(np.clip(value, 0.0, 1.0) * 255.0).astype(np.uint8)
-            images[name] = {"width": rgba.shape[1], "height": rgba.shape[0],
-                            "rgba": base64.b64encode(rgba.tobytes()).decode("ascii")}
+            images[name] = rgba8(value)
+            if name in mipmapped:
+                images[name]["levels"] = [rgba8(level) for level in TextureData(name, value, True).levels[1:]]
         else:
             uniforms[name] = js_value(value, node.type.name)
     forward, _, _ = look()

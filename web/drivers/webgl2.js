@@ -1,7 +1,8 @@
 // Raw WebGL2 on an effect's glsl_es files as emitted: attributes, uniforms and texture units by the
-// reflection's names, RGBA8 textures sampled bilinearly with repeat wrapping (the interpreter's
-// rules), one indexed draw. Used by the browser test (frame.js) and the HTML preview, which inlines it.
-// scene: as frame.js loads it; shaders: {vertex, fragment} texts; bindings: {vertex, fragment} reflection.
+// reflection's names, RGBA8 textures sampled bilinearly with repeat wrapping, linearly between mip
+// levels where the scene gives them (the interpreter's rules), one indexed draw. Used by the
+// browser test (frame.js) and the HTML preview, which inlines it. scene: as scene.js decodes it;
+// shaders: {vertex, fragment} texts; bindings: {vertex, fragment} reflection.
 export function drawWebGL2(canvas, scene, shaders, bindings) {
   const gl = canvas.getContext('webgl2', { antialias: false });
   if (!gl) throw new Error('webgl2: no WebGL2 context');
@@ -44,7 +45,11 @@ export function drawWebGL2(canvas, scene, shaders, bindings) {
       gl.bindTexture(gl.TEXTURE_2D, gl.createTexture());
       gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
       gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, image.width, image.height, 0, gl.RGBA, gl.UNSIGNED_BYTE, image.data);
-      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
+      image.levels.forEach((level, i) => {
+        gl.texImage2D(gl.TEXTURE_2D, i + 1, gl.RGBA8, level.width, level.height, 0, gl.RGBA, gl.UNSIGNED_BYTE, level.data);
+      });
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAX_LEVEL, image.levels.length);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, image.levels.length ? gl.LINEAR_MIPMAP_LINEAR : gl.LINEAR);
       gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
       gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.REPEAT);
       gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.REPEAT);
