@@ -54,26 +54,34 @@ def sliders(program) -> list[dict]:
 
 
 def page_files(program, size: int) -> dict[str, str]:
+    """index.html and the files beside it. A target that refuses the effect leaves its half of the
+    page to say so in one line; the other half still draws."""
     name = compiler.output_name(program)
-    emitted = compiler.emit_targets(program, ["wgsl", "glsl_es"], validate=True)
-    files = {name + ".wgsl": emitted["wgsl"].files[".wgsl"]}
-    files.update({name + suffix: text for suffix, text in emitted["glsl_es"].files.items()})
-    try:
-        package = package_files("webgpu", program, emitted, name)
-        files.update(package)
-        webgpu_module, refusal = package[name + ".webgpu.js"], None
-    except PackageRefusal as err:
-        webgpu_module, refusal = None, f"WebGPU package: {err}"
-    es = emitted["glsl_es"]
+    emitted, refusals = {}, {}
+    for target in ("wgsl", "glsl_es"):
+        try:
+            emitted.update(compiler.emit_targets(program, [target], validate=True))
+        except compiler.UserError as err:
+            refusals[target] = str(err)
+    files = {name + suffix: text for result in emitted.values() for suffix, text in result.files.items()}
+    webgpu_module, webgpu_refusal = None, refusals.get("wgsl")
+    if "wgsl" in emitted:
+        try:
+            package = package_files("webgpu", program, emitted, name)
+            files.update(package)
+            webgpu_module = package[name + ".webgpu.js"]
+        except PackageRefusal as err:
+            webgpu_refusal = f"WebGPU package: {err}"
+    es = emitted.get("glsl_es")
     view = View(width=size, height=size)
     modules = {m: (WEB / "drivers" / m).read_text() for m in MODULES}
     files["index.html"] = template("preview.html.j2").render(
         title=f"{program.name}, scene {program.scene}", size=size,
         scene=json.dumps(scene_document(program, view)),
-        shaders=json.dumps({kind: code.text for kind, code in es.stages.items()}),
-        bindings=json.dumps({kind: code.bindings for kind, code in es.stages.items()}),
-        sliders=json.dumps(sliders(program)), webgpu=json.dumps(webgpu_module), refusal=json.dumps(refusal),
-        modules=json.dumps(modules), notes=list(program.notes))
+        shaders=json.dumps({kind: code.text for kind, code in es.stages.items()} if es else None),
+        bindings=json.dumps({kind: code.bindings for kind, code in es.stages.items()} if es else None),
+        sliders=json.dumps(sliders(program)), webgpu=json.dumps(webgpu_module), refusal=json.dumps(webgpu_refusal),
+        webgl2_refusal=json.dumps(refusals.get("glsl_es")), modules=json.dumps(modules), notes=list(program.notes))
     return files
 
 
