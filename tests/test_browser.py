@@ -100,10 +100,14 @@ def rendered():
     cases.append(("planted_mapping_bug", "three", flagship, emitted, "view_dependent_bump", view,
                   ("new THREE.Matrix3().getNormalMatrix(object.matrixWorld)",
                    "new THREE.Matrix3().setFromMatrix4(object.matrixWorld)")))
+    # a user's slip: no geometry.computeTangents(); the package says so instead of drawing wrong
+    cases.append(("no_tangents", "three", flagship, emitted, "view_dependent_bump", view,
+                  ("geometry.computeTangents();", "")))
     frames_by_id = frames.render(cases)
     out = {key: (value if value.startswith(("refused:", "not drawn:", "does not build:")) else frames_by_id[value])
            for key, value in results.items()}
-    planted = {"shader": frames_by_id["planted_bug"], "mapping": frames_by_id["planted_mapping_bug"]}
+    planted = {"shader": frames_by_id["planted_bug"], "mapping": frames_by_id["planted_mapping_bug"],
+               "no_tangents": frames_by_id["no_tangents"]}
     return out, references, planted, reference_image(flagship, view)
 
 
@@ -134,6 +138,13 @@ def test_browser_comparison_catches_a_planted_bug(rendered, bug):
     assert not isinstance(wrong, str), wrong
     share, worst = mismatch(wrong, reference)
     assert share < SHARE and worst > 10 * TOLERANCE
+
+
+def test_three_package_names_a_missing_tangent_attribute(rendered):
+    _, _, planted, _ = rendered
+    answer = planted["no_tangents"]
+    assert isinstance(answer, str), "a geometry without tangents drew a frame"
+    assert "no attribute tangent" in answer and "computeTangents" in answer
 
 
 def test_reference_is_lit_and_covers_the_frame():

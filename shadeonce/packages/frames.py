@@ -27,18 +27,18 @@ NEEDS = {"webgpu": "wgsl", "three": "glsl_es", "webgl2": "glsl_es"}  # the targe
 def case_files(case_id: str, path: str, program, emitted: Mapping, name: str, view: View,
                edit: tuple[str, str] | None = None) -> tuple[dict, dict[str, str]]:
     """One case of frame.js and the files it needs, by file name. `edit` (old, new) replaces text
-    in the package module once: how a test plants a bug in a package's mapping."""
+    once in the package module or the snippet: how a test plants a bug or a user's slip."""
     files = {f"{case_id}.scene.json": json.dumps(scene_document(program, view))}
     spec = {"id": case_id, "path": path, "scene": f"/case/{case_id}.scene.json"}
     if path in PACKAGES:
-        for filename, text in package_files(path, program, emitted, f"{case_id}.{name}").items():
-            if edit is not None:
-                if edit[0] not in text:
-                    raise ValueError(f"{filename}: no {edit[0]!r} to replace")
-                text = text.replace(edit[0], edit[1], 1)
-            files[filename] = text
+        files.update(package_files(path, program, emitted, f"{case_id}.{name}"))
         files[f"{case_id}.{path}.snippet.js"] = module_text(snippet(path), f"{case_id}.{name}")
         spec["snippet"] = f"/case/{case_id}.{path}.snippet.js"
+        if edit is not None:
+            edited = [filename for filename, text in files.items() if edit[0] in text]
+            if not edited:
+                raise ValueError(f"case {case_id}: no {edit[0]!r} to replace in its package or snippet")
+            files[edited[0]] = files[edited[0]].replace(edit[0], edit[1], 1)
     else:
         es = emitted["glsl_es"]
         spec["shaders"] = {kind: code.text for kind, code in es.stages.items()}
