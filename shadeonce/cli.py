@@ -21,6 +21,7 @@ COMMANDS = {  # command name -> module in shadeonce/; its docstring starts with 
     "tradeoff": "shadeonce.tradeoff",
     "render": "shadeonce.render",
     "bench": "shadeonce.bench",
+    "preview": "shadeonce.preview_html",
 }
 
 # each command's one-line help, so `shadeonce` and `shadeonce --help` import no command module and
@@ -37,6 +38,9 @@ SUMMARIES = {
              "interpreter; and its vertex stage (shadeonce/check_vertex.py).",
     "tradeoff": "each variant's error (against the exact result and a ground truth) against its cost.",
     "render": "the note's illustrations: a sand plane under a low sun, toward and away from it.",
+    "bench": "per-fragment shading time of an effect on the real drivers, beside its counts.",
+    "preview": "an HTML page of the effect on the example mesh, WebGPU and WebGL2 side by side, with the "
+               "scene's uniforms as sliders.",
 }
 
 

@@ -24,6 +24,9 @@ def add_arguments(parser) -> None:
                         help="one or more scene files (TOML), each a variant; default: examples/scenes/default.toml's "
                              "settings, without a saving report")
     compiler.add_target_argument(parser)
+    from . import packages
+
+    packages.add_package_argument(parser)
     parser.add_argument("--out", metavar="DIR", default=".", help="folder to write into (default: .)")
     parser.add_argument("--no-validate", action="store_true",
                         help="skip each target's validator (glslangValidator, naga, Mesa)")
@@ -47,10 +50,14 @@ def _positive(text: str) -> int:
 
 def run(args) -> int:
     targets = compiler.resolve_targets(args.target)
+    from . import packages  # only here: the packages' example view needs matplotlib's image code
+
+    wanted_packages = packages.resolve_packages(args.package)
     cache_dir = None if args.no_cache else Path(args.cache) if args.cache else variants.default_cache_dir()
     files = variants.build_variants(args.effect, args.scene or [None], targets, validate=not args.no_validate,
                                     jobs=args.jobs, cache_dir=cache_dir, progress=variants.stderr_progress,
                                     refusable=compiler.refusable_targets(args.target))
+    files.update(packages.emit_packages(args.effect, args.scene or [None], wanted_packages))
     for path in compiler.write_files(args.out, files):
         print(path)
     for filename, data in files.items():  # --target all: a target that refused, said once per variant
