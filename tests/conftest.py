@@ -45,3 +45,18 @@ def flagship():
     import runpy
 
     return runpy.run_path(str(FLAGSHIP))["effect"]
+
+
+def assert_validator_names_the_broken_line(backend, program, suffix: str) -> None:
+    """An undeclared name planted in the emitted fragment shader: the validator's one-line error
+    names the file and the line of the plant."""
+    from backends.common import ValidationError
+
+    emitted = backend.emit(program, spirv_counts=False)
+    lines = emitted.files[suffix].splitlines()
+    broken = next(i for i, line in enumerate(lines) if " albedo = " in line)
+    lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
+    emitted.files[suffix] = "\n".join(lines) + "\n"
+    with pytest.raises(ValidationError) as err:
+        backend.validate(emitted, "broken")
+    assert str(err.value).startswith(f"broken{suffix}:{broken + 1}: glslangValidator:")

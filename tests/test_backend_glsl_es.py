@@ -10,7 +10,7 @@ import pytest
 
 import dsl
 from backends import get_backend, glsl
-from backends.common import ValidationError
+from conftest import assert_validator_names_the_broken_line
 from dsl.pipeline import build
 from example_cases import CASES, IDS, example_program
 from shadeonce.check import MEDIUMP_TOLERANCE, compare
@@ -94,14 +94,7 @@ def test_mediump_everywhere_is_caught(flagship, monkeypatch):
 
 
 def test_validation_error_names_file_and_line(default_program):
-    emitted = BACKEND.emit(default_program, spirv_counts=False)
-    lines = emitted.files[".es.frag"].splitlines()
-    broken = next(i for i, line in enumerate(lines) if " albedo = " in line)
-    lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
-    emitted.files[".es.frag"] = "\n".join(lines) + "\n"
-    with pytest.raises(ValidationError) as err:
-        BACKEND.validate(emitted, "broken")
-    assert str(err.value).startswith(f"broken.es.frag:{broken + 1}: glslangValidator:")
+    assert_validator_names_the_broken_line(BACKEND, default_program, ".es.frag")
 
 
 def test_full_pipeline_plane_on_llvmpipe(default_program):

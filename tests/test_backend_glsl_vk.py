@@ -12,7 +12,8 @@ import pytest
 
 import dsl
 from backends import get_backend, run_wgpu
-from backends.common import ValidationError, spirv_tool
+from backends.common import spirv_tool
+from conftest import assert_validator_names_the_broken_line
 from dsl.pipeline import build
 from example_cases import CASES, IDS, example_program
 from shadeonce.check import compare
@@ -105,14 +106,7 @@ def test_wrong_shader_is_caught(default_program):
 
 
 def test_validation_error_names_file_and_line(default_program):
-    emitted = BACKEND.emit(default_program, spirv_counts=False)
-    lines = emitted.files[".vk.frag"].splitlines()
-    broken = next(i for i, line in enumerate(lines) if " albedo = " in line)
-    lines[broken] = lines[broken].replace("=", "= undeclared_thing +", 1)
-    emitted.files[".vk.frag"] = "\n".join(lines) + "\n"
-    with pytest.raises(ValidationError) as err:
-        BACKEND.validate(emitted, "broken")
-    assert str(err.value).startswith(f"broken.vk.frag:{broken + 1}: glslangValidator:")
+    assert_validator_names_the_broken_line(BACKEND, default_program, ".vk.frag")
 
 
 def test_full_pipeline_plane_on_lavapipe(default_program):
