@@ -17,14 +17,13 @@ import importlib
 import json
 from typing import Mapping
 
-import jinja2
 import numpy as np
 
 from dsl import Program
 from dsl.host import user_inputs
 
 PACKAGES = {"three": "glsl_es", "webgpu": "wgsl"}  # package -> the target whose files it loads
-_ENV: jinja2.Environment | None = None
+_ENV = None  # a jinja2.Environment, made on first use
 
 
 class PackageRefusal(Exception):
@@ -34,6 +33,8 @@ class PackageRefusal(Exception):
 def template(name: str) -> jinja2.Template:
     """A skeleton under shadeonce/packages/templates/, with the delimiters of templates/ (none
     clashes with JavaScript's braces)."""
+    import jinja2  # here: `emit` without --package never needs it
+
     global _ENV
     if _ENV is None:
         _ENV = jinja2.Environment(
