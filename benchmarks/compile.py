@@ -15,7 +15,6 @@ import statistics
 import time
 from pathlib import Path
 
-import dsl
 from dsl.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent

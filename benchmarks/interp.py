@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-import dsl
 from dsl.interp import evaluate
 from dsl.pipeline import build
 

@@ -6,7 +6,6 @@ import re
 
 import pytest
 
-import dsl
 from backends import clike
 from backends.common import BackendError, ValidationError
 from backends.glsl import BACKEND, DIALECT

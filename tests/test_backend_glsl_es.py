@@ -89,7 +89,7 @@ def test_mediump_everywhere_is_caught(flagship, monkeypatch):
     emitted = BACKEND.emit(program, spirv_counts=False)
     report = compare(program, {"glsl_es": emitted}, samples=1024, columns=("driver",))
     column = report.targets["glsl_es"]["driver"]
-    assert column.failed > 0 and f"> tolerance" in column.failures[0]
+    assert column.failed > 0 and "> tolerance" in column.failures[0]
     assert MEDIUMP_TOLERANCE == 2.0 / 255.0
 
 

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pytest
 
-import dsl
 from backends import run_wgpu
 from backends.common import BackendError, ValidationError, run_tool, spirv_tool, tool_failure
 from backends.hlsl import BACKEND, ENTRY, HLSLBackend, cbuffer_layout

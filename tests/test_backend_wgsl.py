@@ -6,7 +6,6 @@ import re
 
 import pytest
 
-import dsl
 from backends.common import BackendError, ValidationError
 from backends.wgsl import BACKEND, uniform_layout
 from dsl.pipeline import build

@@ -12,7 +12,7 @@ import pytest
 
 from dsl import Effect, FragmentStage, Scene, cos, dot, max_, normalize, rsqrt, vec3, vec4
 from dsl.interp import evaluate
-from dsl.passes.guards import FLOOR, SAFE, find_guards
+from dsl.passes.guards import FLOOR, SAFE
 from dsl.scene import load_scene
 from shadeonce import stability as st
 

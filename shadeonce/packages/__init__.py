@@ -30,7 +30,7 @@ class PackageRefusal(Exception):
     """The package cannot carry this program (one line: what it lacks)."""
 
 
-def template(name: str) -> jinja2.Template:
+def template(name: str):
     """A skeleton under shadeonce/packages/templates/, with the delimiters of templates/ (none
     clashes with JavaScript's braces)."""
     import jinja2  # here: `emit` without --package never needs it
