@@ -234,7 +234,8 @@ CATALOGUE: tuple[Mutation, ...] = (
     Mutation("hlsl_packoffset_component", "backends/hlsl.py",
              "f\"c{register}.{'xyzw'[component // 4]}\"",
              "f\"c{register}.{'xyzw'[component // 8]}\"",
-             ("tests/test_drivers.py",), keyword="hlsl"),
+             # std140 puts the flagship's every uniform at .x; the fuzzer's s and k share c0
+             ("tests/test_drivers.py", "tests/test_fuzz.py"), keyword="hlsl or agree"),
     Mutation("wgsl_vec3_aligned_to_8", "backends/wgsl.py",
              '"vec3": (16, 12)',
              '"vec3": (8, 12)',
