@@ -44,8 +44,28 @@ def _colours(program, inputs, precision, n):
     return {k: v.astype(np.float64) for k, v in evaluate(program.fragment, inputs, precision, n=n).items()}
 
 
+def host_clamped(program, given) -> bool:
+    """Does a guard inside a uniform the host derives meet its degenerate case, an operand below
+    fp32's smallest normal? The host computes in fp64, where such a vector still has a direction,
+    but the value is a uniform: the whole batch is then the degenerate case."""
+    from dsl.ir import Output, Stage, topological
+
+    read = {node.attr[1] for node in program.fragment.inputs}  # the fragment stage's own derived uniforms
+    for name, expression in program.derived:
+        if name not in read:
+            continue
+        inputs = tuple(node for node in topological([expression]) if node.is_input)
+        probe = Stage("fragment", inputs, (Output(name, "color", expression),))
+        values = evaluate_node_values(probe, {node.attr[1]: given[node.attr[1]] for node in inputs}, "fp64", n=1)
+        if guards.clamped_samples(probe, values, 1, PRECISIONS["fp32"].smallest_normal).any():
+            return True
+    return False
+
+
 def assert_guards_invisible(guarded, unguarded, given, n, label):
     """The property of (a) for one program and one batch of user inputs."""
+    if host_clamped(guarded, given):
+        return 0
     inputs = {k: given[k] for k in user_input_names(unguarded, "fragment")}
     plain = prepare_inputs(unguarded, "fragment", inputs)
     safe = prepare_inputs(guarded, "fragment", {k: given[k] for k in user_input_names(guarded, "fragment")})
@@ -230,3 +250,27 @@ def test_the_old_guard_takes_the_highlights_away(monkeypatch):
     program = _ggx(True)
     colours, want = ggx_colours(program, 0.05, on_driver=False)
     assert np.abs(colours["fp64"] - want).max() > 0.5
+
+
+def test_a_host_derived_guard_at_its_degenerate_case_is_excused_and_only_there():
+    """normalize(u) of a uniform is hoisted to the host (fp64): with |u|^2 below FLT_MIN the guard
+    clamps and the batch is the degenerate case; with an ordinary u the comparison is made."""
+    from dsl import Effect, normalize, vec2, vec4
+    from dsl import vec3 as vec3_
+
+    def vertex(v, scene):
+        v.position(vec4(v.attribute("position", vec2), 0.0, 1.0))
+        v.out("a1", v.attribute("a1", float))
+
+    def fragment(f, scene):
+        f.out("color", vec4(normalize(f.uniform("u", vec3_)) * f.varying("a1", float), 1.0))
+
+    program = Effect("host_guard", vertex, fragment).trace()
+    guarded, unguarded = optimize(program), optimize(program, guards=False)
+    assert guarded.derived, "the normalize should be computed on the host"
+    tiny = {"u": np.array([1e-25, 2e-25, -1e-25]), "a1": np.linspace(0.5, 1.5, 8)}
+    assert host_clamped(guarded, tiny)
+    assert assert_guards_invisible(guarded, unguarded, tiny, 8, "tiny") == 0
+    ordinary = {"u": np.array([0.25, -0.5, 2.0]), "a1": np.linspace(0.5, 1.5, 8)}
+    assert not host_clamped(guarded, ordinary)
+    assert assert_guards_invisible(guarded, unguarded, ordinary, 8, "ordinary") > 0
