@@ -16,14 +16,13 @@ light on the surface, or vertex vectors that cancel when interpolated).
 """
 from __future__ import annotations
 
-import contextlib
 import contextvars
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .ir import Node
+from .ir import Node, scoped
 from .types import Type
 
 INF = math.inf
@@ -138,13 +137,9 @@ def declared_facts(type: Type, kind: str | None = None, range: tuple | None = No
 _DECLARED: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_domains", default=None)
 
 
-@contextlib.contextmanager
 def declared_in(domains: dict | None):
-    token = _DECLARED.set(domains)
-    try:
-        yield
-    finally:
-        _DECLARED.reset(token)
+    """input_domain answers from one trace's declared domains, for the duration."""
+    return scoped(_DECLARED, domains)
 
 
 def declare(role: str, name: str, facts: dict) -> None:

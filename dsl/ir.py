@@ -302,13 +302,18 @@ def stage_text(stage: Stage, with_locations: bool = False) -> str:
 
 
 @contextlib.contextmanager
-def locations_in(locations: dict | None):
-    """Node.loc answers from, and Node.make records into, one trace's `locations`, for the duration."""
-    token = _LOCATIONS.set(locations)
+def scoped(variable: contextvars.ContextVar, value):
+    """`variable` holds `value` for the duration: one trace's side tables (locations, declared domains)."""
+    token = variable.set(value)
     try:
         yield
     finally:
-        _LOCATIONS.reset(token)
+        variable.reset(token)
+
+
+def locations_in(locations: dict | None):
+    """Node.loc answers from, and Node.make records into, one trace's `locations`, for the duration."""
+    return scoped(_LOCATIONS, locations)
 
 
 def program_text(program: Program, with_locations: bool = False) -> str:

@@ -452,8 +452,9 @@ def run(args) -> int:
     targets = compiler.resolve_targets(args.target)
     emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target))
     try:
-        report = compare(program, emitted, args.samples, args.seed, reference=Reference.of(effect, scene))
-        traced = specialize(effect.trace(scene), scene)  # before any pass, without guards
+        reference = Reference.of(effect, scene)  # traced once, for both stages' columns
+        report = compare(program, emitted, args.samples, args.seed, reference=reference)
+        traced = specialize(reference.program, scene)  # the scene's constants folded, no other pass
         for target, column in compare_vertex(program, traced, emitted, min(args.samples, DEFAULT_VERTICES),
                                              args.seed).items():
             report.targets[target]["vertex"] = column
