@@ -2,8 +2,10 @@
 
     from dsl import *
 
-Types and constructors: vec2, vec3, vec4, mat3, mat4 (and Python's float); builtins as in GLSL
-(dot, normalize, saturate, mix, texture, ...); `select` for per-pixel choices.
+Types and constructors: vec2-4, ivec2-4, uvec2-4, bvec2-4, int_, uint, mat3, mat4 (and Python's
+float, int and bool), array(T, n) and struct(...); builtins as in GLSL (dot, normalize, saturate,
+mix, texture, ...); `select` for per-pixel choices; cond, fori_loop and while_loop for control
+flow; @function for functions (docs/language.md).
 """
 from .effect import Effect, FragmentStage, VertexStage
 from .ir import Node, Program, Stage, program_text, stage_text, validate
@@ -11,6 +13,8 @@ from .scene import DEFAULT as DEFAULT_SCENE, Scene, SceneError, Setting, load_sc
 from .trace import (DSLError, Value, abs_, clamp, cos, cross, dFdx, dFdy, dot, equal, exp2, floor, fract, length,
                     log2, mat3, mat4, max_, min_, mix, named, normalize, not_equal, pow_, reflect, rsqrt, saturate, select,
                     sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_lod, vec2, vec3, vec4)
+from .trace import (and_, array, bvec2, bvec3, bvec4, cond, fori_loop, function, int_, ivec2, ivec3, ivec4, not_,
+                    or_, struct, to_bool, to_float, to_int, to_uint, uint, uvec2, uvec3, uvec4, while_loop)
 
 __all__ = [
     "Effect", "VertexStage", "FragmentStage", "Program", "Stage", "Node", "Scene", "SceneError", "Setting", "DSLError",
@@ -19,4 +23,7 @@ __all__ = [
     "abs_", "clamp", "cos", "cross", "dFdx", "dFdy", "dot", "equal", "exp2", "floor", "fract", "length", "log2",
     "max_", "min_", "mix", "named", "normalize", "not_equal", "pow_", "reflect", "rsqrt", "saturate", "select", "sign",
     "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_lod",
+    "int_", "uint", "ivec2", "ivec3", "ivec4", "uvec2", "uvec3", "uvec4", "bvec2", "bvec3", "bvec4",
+    "to_float", "to_int", "to_uint", "to_bool", "and_", "or_", "not_", "array", "struct",
+    "cond", "fori_loop", "while_loop", "function",
 ]

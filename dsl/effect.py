@@ -21,7 +21,8 @@ from typing import Any, Callable
 from . import ir
 from .domain import DomainError, declare, declared_facts, declared_in, input_domain, narrowed
 from .scene import DEFAULT, Scene, SceneError, SceneSettings, Setting, resolve_settings, scene_from_dict
-from .trace import DSLError, Texture, Value, as_type, fail, lift, naming, user_location
+from .trace import DSLError, Texture, Value, apply, as_type, fail, functions_of_trace, in_region, lift, naming, \
+    user_location
 from .types import TEXTURE2D, Type
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
@@ -62,8 +63,6 @@ class _StageBuilder:
                 typical: tuple | None = None) -> Value:
         """A uniform; kind, range and typical declare its domain (dsl.domain)."""
         t = as_type(type)
-        if t.is_bool:
-            raise fail(f"uniform {name}: bool uniforms are not supported; use a scene setting or a float")
         return Value(self._declare("uniform", name, t, _domain(kind, range, typical)))
 
     def texture(self, name: str) -> Texture:
@@ -90,8 +89,8 @@ class VertexStage(_StageBuilder):
                   typical: tuple | None = None) -> Value:
         """A vertex attribute; kind, range and typical declare its domain (dsl.domain)."""
         t = as_type(type)
-        if not t.is_float or t.is_matrix:
-            raise fail(f"attribute {name}: accepted types are float, vec2, vec3 and vec4, got {t.name}")
+        if not t.is_numeric or t.is_bool or t.is_matrix:
+            raise fail(f"attribute {name}: accepted types are float, int and uint scalars and vectors, got {t.name}")
         return Value(self._declare("attribute", name, t, _domain(kind, range, typical)))
 
     def position(self, value: Any) -> None:
@@ -104,8 +103,9 @@ class VertexStage(_StageBuilder):
     def out(self, name: str, value: Any) -> None:
         """Write a varying for the fragment stage."""
         v = lift(value)
-        if not v.type.is_float or v.type.is_matrix:
-            raise fail(f"varying {name}: accepted types are float, vec2, vec3 and vec4, got {v.type.name}")
+        if not v.type.is_numeric or v.type.is_bool or v.type.is_matrix:
+            raise fail(f"varying {name}: accepted types are float, int and uint scalars and vectors (ints are "
+                       f"not interpolated: flat), got {v.type.name}")
         self._write(name, "varying", v)
 
 
@@ -120,11 +120,28 @@ class FragmentStage(_StageBuilder):
         return Value(self._declare("varying", name, as_type(type), _domain(kind, range, typical)))
 
     def out(self, name: str, value: Any) -> None:
-        """Write a fragment output (vec4)."""
+        """Write a fragment output: float, vec2, vec3 or vec4. Several outputs are render targets
+        0, 1, ... in the order they are written."""
         v = lift(value)
-        if v.type.name != "vec4":
-            raise fail(f"fragment output {name} must be a vec4, got {v.type.name}")
+        if not v.type.is_float or v.type.is_matrix:
+            raise fail(f"fragment output {name} must be a float, vec2, vec3 or vec4, got {v.type.name}")
         self._write(name, "color", v)
+
+    def discard(self, when: Any = True) -> None:
+        """Discard the fragment where the bool `when` holds (always, without one). Called
+        several times, the fragment is discarded where any holds. Call it outside cond and loop
+        bodies: compute the condition there and return it."""
+        if in_region():
+            raise fail("discard inside a cond, loop or function body: return the condition and call "
+                       "f.discard(condition) outside it")
+        w = lift(when)
+        if w.type != lift(True).type:
+            raise fail(f"f.discard(when): when is a bool, got {w.type.name}")
+        for i, out in enumerate(self._outputs):
+            if out.role == "discard":
+                self._outputs[i] = ir.Output("discard", "discard", apply("or", Value(out.node), w).node)
+                return
+        self._outputs.append(ir.Output("discard", "discard", w.node))
 
 
 class Effect:
@@ -182,7 +199,7 @@ class Effect:
         names: dict = {}
         locations: dict = {}
         domains: dict = {}
-        with naming(names, locations, domains):
+        with naming(names, locations, domains), functions_of_trace():
             self.vertex(vb, settings)
             self.fragment(fb, settings)
             vertex, fragment = vb.stage(), fb.stage()

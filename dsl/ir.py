@@ -23,9 +23,56 @@ _serial = 0
 
 def _attr_key(op: str, attr: Any) -> Any:
     if op == "const":
-        # float.hex keeps 0.0 apart from -0.0 and makes NaN equal to itself
-        return tuple(float(x).hex() for x in attr)
+        # float.hex keeps 0.0 apart from -0.0 and makes NaN equal to itself; ints and bools stay
+        return tuple(x if isinstance(x, int) else float(x).hex() for x in attr)
     return attr
+
+
+@dataclass(frozen=True)
+class Region:
+    """A body of structured control flow or of a function: parameter leaves (op "param") and
+    the results computed from them. A region may read values made outside it (captures); a
+    function's body may read only its parameters, constants, uniforms and textures."""
+
+    params: tuple["Node", ...]
+    results: tuple["Node", ...]
+
+
+@dataclass(frozen=True)
+class Function:
+    """A user function: emitted once where the target has functions, called from each use."""
+
+    name: str
+    body: Region
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.attr[2] for p in self.body.params)
+
+
+def regions(node: "Node") -> tuple[Region, ...]:
+    """The regions a node holds in its attribute (none for an op without control flow)."""
+    if node.op in ops_.REGION_OPS:
+        return (node.attr.body,) if node.op == "call" else tuple(node.attr)
+    return ()
+
+
+def with_regions(node: "Node", mapped: tuple[Region, ...]) -> "Node":
+    """`node` with its regions replaced (in the order `regions` gives them)."""
+    if mapped == regions(node):
+        return node
+    attr = replace(node.attr, body=mapped[0]) if node.op == "call" else tuple(mapped)
+    return Node.make(node.op, node.args, None, attr, node.loc)
+
+
+_param_serial = 0
+
+
+def param(type: Type, index: int, name: str, loc: str | None = None) -> "Node":
+    """A fresh parameter leaf: distinct from every other, whatever its type and name."""
+    global _param_serial
+    _param_serial += 1
+    return Node.make("param", (), type, (_param_serial, index, name), loc)
 
 
 # Where the effect made each value belongs to one trace, as its names do (dsl.trace.naming): equal
@@ -43,6 +90,8 @@ _INFERRED: dict = {}
 
 def infer(op: str, types: tuple[Type, ...], attr: Any = None) -> Type:
     """dsl.ops.infer, remembered; a type mistake is raised every time it is asked."""
+    if op in ops_.REGION_OPS:  # its attribute holds the regions: remembering it would keep them alive
+        return ops_.infer(op, types, attr)
     key = (op, types, _attr_key(op, attr))
     try:
         return _INFERRED[key]
@@ -121,10 +170,18 @@ class Node:
 
 
 def const(value, type: Type, loc: str | None = None) -> Node:
-    """A constant of `type`: a number is splatted to every component."""
-    if isinstance(value, (int, float, bool)):
+    """A constant of `type`: a number is splatted to every component. Int and uint constants
+    wrap to 32 bits, as the targets' arithmetic does."""
+    if isinstance(value, (int, float, bool)) or hasattr(value, "dtype"):
         value = (value,) * type.size
-    value = tuple(bool(v) for v in value) if type.is_bool else tuple(float(v) for v in value)
+    if type.is_bool:
+        value = tuple(bool(v) for v in value)
+    elif type.scalar == "int":
+        value = tuple((int(v) + 2 ** 31) % 2 ** 32 - 2 ** 31 for v in value)
+    elif type.scalar == "uint":
+        value = tuple(int(v) % 2 ** 32 for v in value)
+    else:
+        value = tuple(float(v) for v in value)
     if len(value) != type.size:
         raise ValueError(f"constant {value} does not fit {type.name}")
     return Node.make("const", (), type, value, loc)
@@ -137,13 +194,14 @@ def input_node(role: str, name: str, type: Type, loc: str | None = None) -> Node
 
 # ----- stages and programs -----------------------------------------------------------------
 
-OUTPUT_ROLES = ("position", "varying", "color")
+OUTPUT_ROLES = ("position", "varying", "color", "discard")
 
 
 @dataclass(frozen=True)
 class Output:
     name: str
-    role: str  # "position" (vertex clip position), "varying" (to the fragment stage), "color"
+    role: str  # "position" (vertex clip position), "varying" (to the fragment stage), "color", or
+    # "discard": a bool, the fragment is discarded where it holds (written once, as "discard")
     node: Node
 
 
@@ -231,9 +289,14 @@ def topological(roots: Iterable[Node]) -> list[Node]:
                 continue
             stack.append((node, True))
             args = node.args
+            if node.op in _REGION_OPS:  # a region's params and results come before the node holding it
+                args = tuple(x for r in regions(node) for x in (*r.params, *r.results)) + args
             if args:
                 stack.extend((a, False) for a in reversed(args) if a not in done)
     return order
+
+
+_REGION_OPS = ops_.REGION_OPS
 
 
 def use_counts(stage: Stage) -> dict[int, int]:
@@ -265,11 +328,21 @@ def _attr_text(node: Node) -> str:
     if node.op == "const":
         if node.type.is_bool:
             return "(" + ", ".join("true" if v else "false" for v in node.attr) + ")"
+        if node.type.is_int:
+            return "(" + ", ".join(str(v) for v in node.attr) + ")"
         return "(" + ", ".join(format_number(v) for v in node.attr) + ")"
     if node.op == "input":
         return f"{node.attr[0]} {node.attr[1]}"
     if node.op == "swizzle":
         return "." + "".join("xyzw"[i] for i in node.attr)
+    if node.op == "param":
+        return f"{node.attr[1]} {node.attr[2]}"
+    if node.op == "make_struct":
+        return node.attr.name
+    if node.op == "field":
+        return "." + node.attr[0]
+    if node.op in _REGION_OPS:
+        return ""  # the regions are written after the operands (stage_text)
     if node.attr is not None:
         return repr(node.attr)
     return ""
@@ -291,6 +364,8 @@ def stage_text(stage: Stage, with_locations: bool = False) -> str:
         names[id(node)] = name
         operands = ", ".join(names[id(a)] for a in node.args)
         attr = _attr_text(node)
+        if node.op in _REGION_OPS:
+            operands += "".join(_region_text(node, r, names) for r in regions(node))
         rhs = " ".join(p for p in (node.op, attr, operands) if p)
         line = f"  {name}: {node.type.name} = {rhs}"
         if with_locations and node.loc:
@@ -299,6 +374,13 @@ def stage_text(stage: Stage, with_locations: bool = False) -> str:
     for out in stage.outputs:
         lines.append(f"  out {out.role} {out.name} = {names[id(out.node)]}")
     return "\n".join(lines) + "\n"
+
+
+def _region_text(node: Node, region: Region, names: dict) -> str:
+    params = ", ".join(names[id(p)] for p in region.params)
+    results = ", ".join(names[id(r)] for r in region.results)
+    head = f" {node.attr.name}" if node.op == "call" else ""
+    return f"{head} {{({params}) -> ({results})}}"
 
 
 @contextlib.contextmanager
@@ -362,6 +444,8 @@ def validate_stage(stage: Stage) -> None:
     for node in stage.nodes():
         if node.op not in ops_.OPS:
             raise IRError(f"unknown op {node.op}")
+        if node.op == "param":
+            continue
         if node.is_input:
             if id(node) not in declared:
                 raise IRError(f"{stage.kind}: input {node.attr[1]} is used but not declared")

@@ -17,7 +17,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .types import BOOL, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type, bool_type, float_type, like
+from .types import (BOOL, FLOAT, INT, MAT3, MAT4, TEXTURE2D, UINT, VEC2, VEC3, VEC4, Type, bool_type, float_type,
+                    like, numeric_type, tuple_type)
 
 
 class OpTypeError(TypeError):
@@ -54,17 +55,25 @@ def _names(types) -> str:
 
 
 def _broadcast(types: tuple[Type, ...], want: str = "float") -> Type:
-    """GLSL-like broadcasting: every operand a float (or bool) scalar or a vector of one size."""
+    """GLSL-like broadcasting: every operand a scalar or a vector of one size, all of one
+    component kind. want is "float", "bool", "int" (int or uint), "arith" (float, int or uint)
+    or "any" (any kind, bool included); the kinds are never mixed (conversions are explicit)."""
     sizes = {t.size for t in types if not t.is_scalar}
-    bad = [t for t in types if t.scalar != want or t.is_matrix or t.is_texture]
-    if bad or len(sizes) > 1:
-        kind = "float" if want == "float" else "bool"
+    kinds = {t.scalar for t in types}
+    accepted = {"float": {"float"}, "bool": {"bool"}, "int": {"int", "uint"}, "arith": {"float", "int", "uint"},
+                "any": {"float", "int", "uint", "bool"}}[want]
+    bad = [t for t in types if t.scalar not in accepted or t.is_matrix]
+    if bad or len(sizes) > 1 or len(kinds) > 1:
+        kind = {"float": "float", "bool": "bool", "int": "int or uint", "arith": "float, int or uint",
+                "any": "float, int, uint or bool"}[want]
+        mixed = " of one component kind (convert with to_float, to_int, to_uint)" if len(kinds) > 1 and not bad \
+            and len(sizes) <= 1 else ""
         raise OpTypeError(
-            f"operands ({_names(types)}) do not match: accepted are {kind} scalars and {kind} "
-            f"vectors of one size (a scalar is broadcast to the vector's size)"
+            f"operands ({_names(types)}) do not match: accepted are {kind} scalars and vectors of one size"
+            f"{mixed} (a scalar is broadcast to the vector's size)"
         )
     size = sizes.pop() if sizes else 1
-    return float_type(size) if want == "float" else bool_type(size)
+    return numeric_type(kinds.pop(), size)
 
 
 def _same_vectors(types: tuple[Type, ...]) -> Type:
@@ -78,8 +87,17 @@ def _float_rule(types, attr):
     return _broadcast(types, "float")
 
 
+def _arith_rule(types, attr):
+    return _broadcast(types, "arith")
+
+
 def _compare_rule(types, attr):
-    t = _broadcast(types, "float")
+    t = _broadcast(types, "arith")
+    return bool_type(t.size)
+
+
+def _equality_rule(types, attr):
+    t = _broadcast(types, "any")
     return bool_type(t.size)
 
 
@@ -114,7 +132,7 @@ def _reflect_rule(types, attr):
 
 def _select_rule(types, attr):
     cond, a, b = types
-    value = _broadcast((a, b), "float") if a.is_float else _broadcast((a, b), "bool")
+    value = _broadcast((a, b), "any")
     if not cond.is_bool or (not cond.is_scalar and cond.size != value.size):
         raise OpTypeError(
             f"select(cond, a, b) takes a bool or a bool vector the size of a and b, got ({_names(types)})"
@@ -235,15 +253,75 @@ def _abs(x):
     return np.abs(x)
 
 
+def _is_integer(*xs) -> bool:
+    return np.result_type(*xs).kind in "iu"
+
+
+def _truncating_divide(a, b):
+    """C's integer division (toward zero), with x / 0 = 0: GLSL and HLSL leave it undefined."""
+    a, b = np.asarray(a), np.asarray(b)
+    safe = np.where(b == 0, 1, b).astype(b.dtype)
+    q = a // safe
+    r = a - q * safe
+    q = q + ((r != 0) & ((r < 0) != (safe < 0))).astype(q.dtype)
+    return np.where(b == 0, 0, q).astype(np.result_type(a, b))
+
+
+def _divide(a, b):
+    return _truncating_divide(a, b) if _is_integer(a, b) else np.divide(a, b)
+
+
+_divide.ufunc = np.divide  # floats divide as the ufunc does (the interpreter may write in place)
+
+
+def _remainder(a, b):
+    """C's %: a - b * (a / b), the sign of the dividend; x % 0 = 0."""
+    a, b = np.asarray(a), np.asarray(b)
+    return np.where(b == 0, 0, a - b * _truncating_divide(a, b)).astype(np.result_type(a, b))
+
+
+def _shift(left: bool):
+    def shift(a, b):
+        # the count is taken modulo 32 as HLSL and WGSL do (GLSL leaves counts >= 32 undefined)
+        a = np.asarray(a)
+        count = (np.asarray(b).astype(np.int64) & 31).astype(a.dtype)
+        return np.left_shift(a, count) if left else np.right_shift(a, count)
+    return shift
+
+
+def _converter(kind: str):
+    def convert(ctx, attr, x):
+        dtype = {"int": np.int32, "uint": np.uint32, "bool": np.bool_}.get(kind)
+        if dtype is None:
+            dtype = ctx.dtype if ctx is not None else np.float64
+        out = []
+        for c in x:
+            c = np.asarray(c)
+            if kind == "bool":
+                out.append(c != 0)
+            elif kind in ("int", "uint") and c.dtype.kind == "f":
+                # toward zero, as C; a value out of range (or NaN) is undefined in every target
+                with np.errstate(invalid="ignore"):
+                    t = np.trunc(np.nan_to_num(c.astype(np.float64), nan=0.0))
+                    t = np.clip(t, -2.0 ** 31 if kind == "int" else 0.0, 2.0 ** 31 - 1 if kind == "int" else 2.0 ** 32 - 1)
+                out.append(t.astype(dtype))
+            elif kind in ("int", "uint") and c.dtype.kind in "iu":
+                out.append(c.astype(np.int64).astype(dtype))  # two's complement reinterpretation
+            else:
+                out.append(c.astype(dtype))
+        return tuple(v if v.ndim else v[()] for v in out)
+    return convert
+
+
 # ----- the table ----------------------------------------------------------------------------
 
 C = "c"  # the spelling shared by GLSL, HLSL and WGSL unless a dialect overrides it
 
-_row(Op("add", 2, _float_rule, elementwise(np.add), infix="+", precedence=4, arb="ADD", commutative=True))
-_row(Op("sub", 2, _float_rule, elementwise(np.subtract), infix="-", precedence=4, arb="SUB"))
-_row(Op("mul", 2, _float_rule, elementwise(np.multiply), infix="*", precedence=5, arb="MUL", commutative=True))
-_row(Op("div", 2, _float_rule, elementwise(np.divide), infix="/", precedence=5))
-_row(Op("neg", 1, _float_rule, elementwise(np.negative), spell={C: "-{0}"}, precedence=6))
+_row(Op("add", 2, _arith_rule, elementwise(np.add), infix="+", precedence=4, arb="ADD", commutative=True))
+_row(Op("sub", 2, _arith_rule, elementwise(np.subtract), infix="-", precedence=4, arb="SUB"))
+_row(Op("mul", 2, _arith_rule, elementwise(np.multiply), infix="*", precedence=5, arb="MUL", commutative=True))
+_row(Op("div", 2, _arith_rule, elementwise(_divide), infix="/", precedence=5))
+_row(Op("neg", 1, _arith_rule, elementwise(np.negative), spell={C: "-{0}"}, precedence=6))
 _row(Op("lt", 2, _compare_rule, elementwise(np.less), infix="<", precedence=3,
         spell={"glsl_vector": "lessThan({0}, {1})"}))
 _row(Op("le", 2, _compare_rule, elementwise(np.less_equal), infix="<=", precedence=3,
@@ -252,20 +330,20 @@ _row(Op("gt", 2, _compare_rule, elementwise(np.greater), infix=">", precedence=3
         spell={"glsl_vector": "greaterThan({0}, {1})"}))
 _row(Op("ge", 2, _compare_rule, elementwise(np.greater_equal), infix=">=", precedence=3,
         spell={"glsl_vector": "greaterThanEqual({0}, {1})"}))
-_row(Op("eq", 2, _compare_rule, elementwise(np.equal), infix="==", precedence=2,
+_row(Op("eq", 2, _equality_rule, elementwise(np.equal), infix="==", precedence=2,
         spell={"glsl_vector": "equal({0}, {1})"}))
-_row(Op("ne", 2, _compare_rule, elementwise(np.not_equal), infix="!=", precedence=2,
+_row(Op("ne", 2, _equality_rule, elementwise(np.not_equal), infix="!=", precedence=2,
         spell={"glsl_vector": "notEqual({0}, {1})"}))
 _row(Op("dot", 2, _dot_rule, lambda ctx, attr, a, b: (_dot(a, b),), spell={C: "dot({0}, {1})"},
         commutative=True, doc="DP2 has no ARB instruction; DP3 and DP4 do"))
 _row(Op("cross", 2, _cross_rule, _cross, spell={C: "cross({0}, {1})"}, arb="XPD"))
 _row(Op("normalize", 1, _vector_rule, _normalize, spell={C: "normalize({0})"}))
 _row(Op("length", 1, _length_rule, lambda ctx, attr, x: (np.sqrt(_dot(x, x)),), spell={C: "length({0})"}))
-_row(Op("abs", 1, _float_rule, elementwise(_abs), spell={C: "abs({0})"}, arb="ABS"))
-_row(Op("sign", 1, _float_rule, elementwise(np.sign), spell={C: "sign({0})"}))
-_row(Op("min", 2, _float_rule, elementwise(np.minimum), spell={C: "min({0}, {1})"}, arb="MIN", commutative=True))
-_row(Op("max", 2, _float_rule, elementwise(np.maximum), spell={C: "max({0}, {1})"}, arb="MAX", commutative=True))
-_row(Op("clamp", 3, _float_rule, elementwise(lambda x, lo, hi: np.minimum(np.maximum(x, lo), hi)),
+_row(Op("abs", 1, _arith_rule, elementwise(_abs), spell={C: "abs({0})"}, arb="ABS"))
+_row(Op("sign", 1, _arith_rule, elementwise(np.sign), spell={C: "sign({0})"}))
+_row(Op("min", 2, _arith_rule, elementwise(np.minimum), spell={C: "min({0}, {1})"}, arb="MIN", commutative=True))
+_row(Op("max", 2, _arith_rule, elementwise(np.maximum), spell={C: "max({0}, {1})"}, arb="MAX", commutative=True))
+_row(Op("clamp", 3, _arith_rule, elementwise(lambda x, lo, hi: np.minimum(np.maximum(x, lo), hi)),
         spell={C: "clamp({0}, {1}, {2})"}))
 _row(Op("saturate", 1, _float_rule, elementwise(lambda x: np.minimum(np.maximum(x, 0), 1)),
         spell={C: "saturate({0})", "glsl": "clamp({0}, 0.0, 1.0)"}, doc="ARB: the _SAT suffix of the producer"))
@@ -302,7 +380,208 @@ _row(Op("construct", None, _construct_rule, lambda ctx, attr, *parts: tuple(c fo
 _row(Op("const", 0, _leaf_rule, None, foldable=False))
 _row(Op("input", 0, _leaf_rule, None, foldable=False))
 
-LEAVES = frozenset({"const", "input"})
+OPS["div"].numpy.per_component = np.divide  # for floats; the interpreter reuses buffers of float nodes only
+
+
+# ----- integers and bools -------------------------------------------------------------------
+
+def _logic_rule(types, attr):
+    """and/or/xor: bools (logical) or ints of one kind (bitwise)."""
+    t = _broadcast(types, "any")
+    if t.is_float:
+        raise OpTypeError(f"& | ^ take bools (logical) or int/uint (bitwise), got ({_names(types)})")
+    return t
+
+
+def _not_rule(types, attr):
+    return _logic_rule(types, attr)
+
+
+def _shift_rule(types, attr):
+    a, b = types
+    if not a.is_int or not b.is_int or a.is_matrix or b.is_matrix or (not b.is_scalar and b.size != a.size):
+        raise OpTypeError(f"<< and >> take an int or uint value and an int or uint count, got ({_names(types)})")
+    return a
+
+
+def _int_only_rule(types, attr):
+    return _broadcast(types, "int")
+
+
+def _conversion_rule(kind: str):
+    def rule(types, attr):
+        (t,) = types
+        if not t.is_numeric or t.is_matrix:
+            raise OpTypeError(f"to_{kind} converts a scalar or vector, got {t.name}")
+        return numeric_type(kind, t.size)
+    return rule
+
+
+_row(Op("rem", 2, _int_only_rule, elementwise(_remainder), infix="%", precedence=5,
+        doc="C's remainder on int/uint: the sign of the dividend"))
+_row(Op("and", 2, _logic_rule, elementwise(np.bitwise_and), infix="&", precedence=1, commutative=True,
+        doc="logical on bools, bitwise on int/uint"))
+_row(Op("or", 2, _logic_rule, elementwise(np.bitwise_or), infix="|", precedence=1, commutative=True))
+_row(Op("xor", 2, _logic_rule, elementwise(np.bitwise_xor), infix="^", precedence=1, commutative=True))
+_row(Op("not", 1, _not_rule, elementwise(np.invert), doc="logical on bools, bitwise on int/uint"))
+_row(Op("shl", 2, _shift_rule, elementwise(_shift(True)), infix="<<", precedence=4))
+_row(Op("shr", 2, _shift_rule, elementwise(_shift(False)), infix=">>", precedence=4,
+        doc="arithmetic on int, logical on uint"))
+for _kind in ("float", "int", "uint", "bool"):
+    _row(Op(f"to_{_kind}", 1, _conversion_rule(_kind), _converter(_kind),
+            doc="float to int/uint truncates toward zero; to bool is x != 0"))
+
+
+# ----- aggregates: arrays, structs and the tuples control flow returns ----------------------
+# An aggregate's value (interpreter, folder) is the tuple of its members' values, recursively.
+
+def _index_rule(types, attr):
+    array, index = types
+    if not array.is_array or not index.is_int or not index.is_scalar:
+        raise OpTypeError(f"indexing takes an array and an int or uint index, got ({_names(types)})")
+    return array.element
+
+
+def _set_index_rule(types, attr):
+    array, index, value = types
+    if not array.is_array or not index.is_int or not index.is_scalar or value != array.element:
+        raise OpTypeError(f"set_index takes (array, int, element), got ({_names(types)})")
+    return array
+
+
+def _field_rule(types, attr):
+    (t,) = types
+    name, position = attr
+    if not t.is_struct:
+        raise OpTypeError(f".{name} reads a field of a struct, not of a {t.name}")
+    if not 0 <= position < len(t.fields) or t.fields[position][0] != name:
+        raise OpTypeError(f"{t.name} has no field {name}; its fields: {', '.join(f for f, _ in t.fields)}")
+    return t.fields[position][1]
+
+
+def _get_rule(types, attr):
+    (t,) = types
+    if not t.is_tuple or not 0 <= attr < len(t.fields):
+        raise OpTypeError(f"get {attr} takes a tuple with more members, got {t.name}")
+    return t.fields[attr][1]
+
+
+def _make_array_rule(types, attr):
+    from .types import array_type
+    if not types or any(t != types[0] for t in types):
+        raise OpTypeError(f"an array's elements have one type, got ({_names(types)})")
+    return array_type(types[0], len(types))
+
+
+def _make_struct_rule(types, attr):
+    if tuple(t for _, t in attr.fields) != tuple(types):
+        raise OpTypeError(f"{attr.name} takes ({_names(t for _, t in attr.fields)}), got ({_names(types)})")
+    return attr
+
+
+def _clamped_index(index, length: int):
+    return np.clip(np.asarray(index).astype(np.int64), 0, length - 1)
+
+
+def pick(elements: tuple, index):
+    """elements[index] per sample, the index clamped to the array (every target clamps too)."""
+    index = _clamped_index(index, len(elements))
+    if index.ndim == 0:
+        return elements[int(index)]
+    return _pick_lanes(elements, index)
+
+
+def _pick_lanes(elements, index):
+    first = elements[0]
+    if isinstance(first, tuple):
+        return tuple(_pick_lanes(tuple(e[k] for e in elements), index) for k in range(len(first)))
+    stack = np.stack([np.broadcast_to(np.asarray(e), index.shape) for e in elements])
+    return np.take_along_axis(stack, index[None], 0)[0]
+
+
+def where(mask, a, b):
+    """a where mask holds, else b, through aggregates; mask is one bool per sample (or 0-d)."""
+    if isinstance(a, tuple):
+        return tuple(where(mask, x, y) for x, y in zip(a, b))
+    if np.ndim(mask) == 0:
+        return a if bool(mask) else b
+    return np.where(mask, a, b)
+
+
+def _set_index(ctx, attr, array, index, value):
+    index = _clamped_index(index[0], len(array))
+    if index.ndim == 0:
+        return tuple(value if k == int(index) else e for k, e in enumerate(array))
+    return tuple(where(index == k, value, e) for k, e in enumerate(array))
+
+
+_row(Op("index", 2, _index_rule, lambda ctx, attr, array, index: pick(array, index[0]), spell={C: "{0}[{1}]"},
+        doc="an out-of-range index is clamped to the array, in every target"))
+_row(Op("set_index", 3, _set_index_rule, _set_index, doc="the array with one element replaced"))
+_row(Op("field", 1, _field_rule, lambda ctx, attr, s: s[attr[1]], foldable=False,
+        doc="attr: (field name, its position)"))
+_row(Op("get", 1, _get_rule, lambda ctx, attr, t: t[attr], foldable=False, doc="a member of a tuple"))
+_row(Op("make_array", None, _make_array_rule, lambda ctx, attr, *elements: tuple(elements), foldable=False))
+_row(Op("make_struct", None, _make_struct_rule, lambda ctx, attr, *fields: tuple(fields), foldable=False))
+
+
+# ----- structured control flow --------------------------------------------------------------
+# A region op's attribute holds its regions (dsl.ir.Region: params and results); its operands
+# are the values it starts from. The interpreter runs them (dsl.interp); nothing folds them as
+# a whole, but passes fold inside them and simplify removes a branch on a constant.
+
+def _cond_rule(types, attr):
+    (pred,) = types
+    then, other = attr
+    if pred != BOOL:
+        raise OpTypeError(f"cond takes a bool predicate, got {pred.name}")
+    a = tuple(r.type for r in then.results)
+    b = tuple(r.type for r in other.results)
+    if a != b:
+        raise OpTypeError(f"cond's branches return different types: ({_names(a)}) and ({_names(b)})")
+    return tuple_type(a)
+
+
+def _for_rule(types, attr):
+    (body,) = attr
+    low, high, *carried = types
+    if low != INT or high != INT:
+        raise OpTypeError(f"a counted loop's bounds are ints, got ({low.name}, {high.name})")
+    params = tuple(p.type for p in body.params)
+    results = tuple(r.type for r in body.results)
+    if params != (INT, *carried) or results != tuple(carried):
+        raise OpTypeError(f"a counted loop's body takes (int, {_names(carried)}) and returns ({_names(carried)}), "
+                          f"it takes ({_names(params)}) and returns ({_names(results)})")
+    return tuple_type(tuple(carried))
+
+
+def _while_rule(types, attr):
+    test, body = attr
+    carried = tuple(types)
+    if tuple(p.type for p in test.params) != carried or tuple(r.type for r in test.results) != (BOOL,):
+        raise OpTypeError(f"a while loop's condition takes ({_names(carried)}) and returns a bool")
+    if tuple(p.type for p in body.params) != carried or tuple(r.type for r in body.results) != carried:
+        raise OpTypeError(f"a while loop's body takes and returns ({_names(carried)}), it returns "
+                          f"({_names(r.type for r in body.results)})")
+    return tuple_type(carried)
+
+
+def _call_rule(types, attr):
+    params = tuple(p.type for p in attr.body.params)
+    if tuple(types) != params:
+        raise OpTypeError(f"{attr.name} takes ({_names(params)}), got ({_names(types)})")
+    return attr.body.results[0].type
+
+
+_row(Op("cond", 1, _cond_rule, None, foldable=False, doc="then/else regions, each run where its side holds"))
+_row(Op("for", None, _for_rule, None, foldable=False, doc="for (i = low; i < high; ++i) carried = body(i, carried)"))
+_row(Op("while", None, _while_rule, None, foldable=False, doc="while (test(carried)) carried = body(carried)"))
+_row(Op("call", None, _call_rule, None, foldable=False, doc="a user function, emitted once and called"))
+_row(Op("param", 0, _leaf_rule, None, foldable=False, doc="a region's parameter"))
+
+REGION_OPS = frozenset({"cond", "for", "while", "call"})
+AGGREGATE_OPS = frozenset({"index", "set_index", "field", "get", "make_array", "make_struct"})
+LEAVES = frozenset({"const", "input", "param"})
 TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod"})
 DERIVATIVE_OPS = frozenset({"dfdx", "dfdy"})
 

@@ -16,7 +16,8 @@ from typing import Any
 from . import ir
 from .domain import declared_in
 from .ops import OpTypeError
-from .types import BOOL, FLOAT, MAT3, MAT4, VEC2, VEC3, VEC4, Type
+from .types import (BOOL, FLOAT, INT, IVEC2, IVEC3, IVEC4, MAT3, MAT4, UINT, UVEC2, UVEC3, UVEC4, VEC2, VEC3, VEC4,
+                    BVEC2, BVEC3, BVEC4, Type, array_type, struct_type)
 
 _DSL_DIR = os.path.dirname(os.path.abspath(__file__))
 
@@ -127,11 +128,27 @@ class Value:
     def __bool__(self):
         raise fail(
             f"a traced {self.type.name} has no Python truth value: it is only known when the shader "
-            f"runs; use select(cond, a, b) for a per-pixel choice, or a scene setting for a per-scene one"
+            f"runs; use select(cond, a, b) or cond(pred, then_fn, else_fn) for a per-pixel choice, "
+            f"a scene setting for a per-scene one"
         )
 
     def __iter__(self):
+        if self.type.is_array:
+            return iter([self[i] for i in range(self.type.length)])
         raise fail(f"a traced {self.type.name} cannot be iterated; take components with .x, .y or [i]")
+
+    def __len__(self) -> int:
+        if self.type.is_array:
+            return self.type.length
+        if self.type.is_vector:
+            return self.type.size
+        raise fail(f"a {self.type.name} has no length")
+
+    def set(self, index, value) -> "Value":
+        """A local array with element `index` replaced by `value` (traced values are immutable)."""
+        if not self.type.is_array:
+            raise fail(f"set(index, value) updates an array, not a {self.type.name}")
+        return apply("set_index", self, _index_value(index, self.type.length), _lift_as(value, self.type.element))
 
     def __setattr__(self, name, value):
         raise fail("traced values are immutable: build a new vector instead of assigning a component")
@@ -139,6 +156,12 @@ class Value:
     def __getattr__(self, name: str) -> "Value":
         if name.startswith("__"):
             raise AttributeError(name)
+        t = self.type
+        if t.is_struct:
+            for position, (field, _) in enumerate(t.fields):
+                if field == name:
+                    return apply("field", self, attr=(name, position))
+            raise fail(f"struct {t.name} has no field {name}; its fields: {', '.join(f for f, _ in t.fields)}")
         for letters in _SWIZZLE_SETS:
             if 1 <= len(name) <= 4 and all(c in letters for c in name):
                 indices = tuple(letters.index(c) for c in name)
@@ -154,7 +177,9 @@ class Value:
             raise fail(f"swizzle .{name} mixes letter sets; use one of {', '.join(_SWIZZLE_SETS)}")
         raise AttributeError(f"{self.type.name} has no attribute or swizzle {name!r}")
 
-    def __getitem__(self, index: int) -> "Value":
+    def __getitem__(self, index) -> "Value":
+        if self.type.is_array:
+            return apply("index", self, _index_value(index, self.type.length))
         if not isinstance(index, int) or not 0 <= index < self.type.size or not self.type.is_vector:
             raise fail(f"index {index!r} is not a component of a {self.type.name}")
         return apply("swizzle", self, attr=(index,))
@@ -173,6 +198,22 @@ class Value:
     def __neg__(self): return apply("neg", self)
     def __pos__(self): return self
     def __abs__(self): return apply("abs", self)
+    def __mod__(self, o): return apply("rem", self, o)
+    def __rmod__(self, o): return apply("rem", o, self)
+    def __and__(self, o): return apply("and", self, o)
+    def __rand__(self, o): return apply("and", o, self)
+    def __or__(self, o): return apply("or", self, o)
+    def __ror__(self, o): return apply("or", o, self)
+    def __xor__(self, o): return apply("xor", self, o)
+    def __rxor__(self, o): return apply("xor", o, self)
+    def __invert__(self): return apply("not", self)
+    def __lshift__(self, o): return apply("shl", self, o)
+    def __rlshift__(self, o): return apply("shl", o, self)
+    def __rshift__(self, o): return apply("shr", self, o)
+    def __rrshift__(self, o): return apply("shr", o, self)
+    def __floordiv__(self, o):
+        raise fail("// is not a shader operator: / on ints divides as C does (toward zero); use floor(a / b) "
+                   "for floats")
     def __lt__(self, o): return apply("lt", self, o)
     def __le__(self, o): return apply("le", self, o)
     def __gt__(self, o): return apply("gt", self, o)
@@ -200,9 +241,39 @@ def lift(x: Any) -> Value:
     raise fail(f"{x!r} of type {type(x).__name__} is not a shader value; use a number or a traced value")
 
 
+def _lift_as(x: Any, t: Type) -> Value:
+    """x as a value of t's component kind where x is a Python number (an int operand of an int
+    op is an int constant); anything else lifts as usual."""
+    if isinstance(x, Value):
+        return x
+    if isinstance(x, int) and not isinstance(x, bool) and t.scalar in ("int", "uint"):
+        return Value(ir.const(x, INT if t.scalar == "int" else UINT, user_location()))
+    if isinstance(x, (int, float)) and not isinstance(x, bool) and t.is_float:
+        return lift(float(x))
+    return lift(x)
+
+
+def _operand_kind(operands) -> Type | None:
+    kinds = [x.type for x in operands if isinstance(x, Value) and x.type.is_int]
+    return kinds[0] if kinds else None
+
+
+def _index_value(index, length: int) -> Value:
+    if isinstance(index, bool) or not isinstance(index, (int, Value)):
+        raise fail(f"an array index is an int (a Python int or a traced int), got {index!r}")
+    if isinstance(index, int):
+        if not 0 <= index < length:
+            raise fail(f"index {index} is outside an array of {length}")
+        return Value(ir.const(index, INT, user_location()))
+    if not index.type.is_int or not index.type.is_scalar:
+        raise fail(f"an array index is an int or uint scalar, got {index.type.name}")
+    return index
+
+
 def apply(op: str, *operands: Any, attr: Any = None) -> Value:
     """Build the node for op(operands), turning a type mistake into an error at the user's line."""
-    values = [lift(x) for x in operands]
+    kind = _operand_kind(operands)
+    values = [lift(x) if kind is None else _lift_as(x, kind) for x in operands]
     try:
         node = ir.Node.make(op, [v.node for v in values], None, attr, user_location())
     except OpTypeError as err:
@@ -289,7 +360,8 @@ def not_equal(a, b):
 
 
 class TypeCtor:
-    """A type name that is also its constructor: vec3(x, y, z), vec4(v.xyz, 1.0), vec3(0.5)."""
+    """A type name that is also its constructor: vec3(x, y, z), vec4(v.xyz, 1.0), vec3(0.5),
+    ivec2(i, j). The parts have the type's component kind; convert others with to_float, ..."""
 
     def __init__(self, type: Type):
         self.type = type
@@ -298,20 +370,39 @@ class TypeCtor:
         return self.type.name
 
     def __call__(self, *parts) -> Value:
-        values = [lift(p) for p in parts]
-        size = self.type.size
+        t = self.type
+        values = [_lift_as(p, t) for p in parts]
+        size = t.size
         if len(values) == 1 and values[0].type.is_scalar:
+            if values[0].type.scalar != t.scalar:
+                return apply(f"to_{t.scalar}", values[0]) if size == 1 else \
+                    self(apply(f"to_{t.scalar}", values[0]))
             values = values * size
-        if sum(v.type.size for v in values) != size or any(not v.type.is_float for v in values):
+        if len(values) == 1 and values[0].type.is_vector and values[0].type.size == size \
+                and values[0].type.scalar != t.scalar:
+            return apply(f"to_{t.scalar}", values[0])  # ivec3(v): a conversion, as in GLSL
+        if sum(v.type.size for v in values) != size or any(v.type.scalar != t.scalar or v.type.is_matrix
+                                                           for v in values):
             got = ", ".join(v.type.name for v in values)
-            raise fail(f"{self.type.name}({got}): the parts must be floats and float vectors with "
-                       f"{size} components in all, or one float to repeat")
+            raise fail(f"{t.name}({got}): the parts must be {t.scalar} scalars and vectors with "
+                       f"{size} components in all, or one scalar to repeat")
         return apply("construct", *values) if len(values) > 1 else values[0]
 
 
 vec2 = TypeCtor(VEC2)
 vec3 = TypeCtor(VEC3)
 vec4 = TypeCtor(VEC4)
+ivec2 = TypeCtor(IVEC2)
+ivec3 = TypeCtor(IVEC3)
+ivec4 = TypeCtor(IVEC4)
+uvec2 = TypeCtor(UVEC2)
+uvec3 = TypeCtor(UVEC3)
+uvec4 = TypeCtor(UVEC4)
+bvec2 = TypeCtor(BVEC2)
+bvec3 = TypeCtor(BVEC3)
+bvec4 = TypeCtor(BVEC4)
+int_ = TypeCtor(INT)
+uint = TypeCtor(UINT)
 
 
 class _MatrixType:
@@ -326,15 +417,314 @@ mat3 = _MatrixType(MAT3)
 mat4 = _MatrixType(MAT4)
 
 
+def to_float(x) -> Value:
+    """float(x) per component: exact for ints below 2**24 in magnitude."""
+    return apply("to_float", x)
+
+
+def to_int(x) -> Value:
+    """int(x) per component: a float is truncated toward zero (out of range is undefined)."""
+    return apply("to_int", x)
+
+
+def to_uint(x) -> Value:
+    """uint(x) per component: a float is truncated toward zero; an int keeps its bits."""
+    return apply("to_uint", x)
+
+
+def to_bool(x) -> Value:
+    """x != 0 per component."""
+    return apply("to_bool", x)
+
+
+def and_(a, b):
+    """a and b, per component (bools); bitwise & on ints."""
+    return apply("and", a, b)
+
+
+def or_(a, b):
+    """a or b, per component (bools); bitwise | on ints."""
+    return apply("or", a, b)
+
+
+def not_(a):
+    """not a, per component (bools); bitwise ~ on ints."""
+    return apply("not", a)
+
+
+# ----- arrays and structs -------------------------------------------------------------------
+
+class ArrayType:
+    """array(T, n): the type of n values of T, for declarations (f.uniform("lights", array(Light, 4)))
+    and, called, a local array: array(float, 4)(0.0) repeats one value, array(vec3, 2)(a, b) lists them."""
+
+    def __init__(self, element: Any, length: int):
+        try:
+            self.type = array_type(as_type(element), length)
+        except ValueError as err:
+            raise fail(f"array({element!r}, {length!r}): {err}") from None
+
+    def __repr__(self) -> str:
+        return self.type.name
+
+    def __call__(self, *elements) -> Value:
+        t = self.type
+        values = [_lift_as(e, t.element) for e in elements]
+        if len(values) == 1:
+            values = values * t.length
+        if len(values) != t.length or any(v.type != t.element for v in values):
+            got = ", ".join(v.type.name for v in values)
+            raise fail(f"{t.name}({got}): give {t.length} values of {t.element.name}, or one to repeat")
+        return apply("make_array", *values)
+
+
+def array(element: Any, length: int) -> ArrayType:
+    return ArrayType(element, length)
+
+
+class StructType:
+    """struct("Light", position=vec3, color=vec3): a struct type, declared once; called with its
+    fields by keyword (or in order), it builds a struct value; a value's fields read as light.color."""
+
+    def __init__(self, name: str, fields: dict):
+        if not isinstance(name, str) or not name.isidentifier():
+            raise fail(f"struct({name!r}, ...): a struct's name is an identifier")
+        try:
+            self.type = struct_type(name, tuple((f, as_type(t)) for f, t in fields.items()))
+        except ValueError as err:
+            raise fail(str(err)) from None
+
+    def __repr__(self) -> str:
+        return self.type.name
+
+    def __call__(self, *values, **by_name) -> Value:
+        fields = self.type.fields
+        if values and by_name or len(values) + len(by_name) != len(fields):
+            raise fail(f"{self.type.name}(...) takes its {len(fields)} fields ({', '.join(f for f, _ in fields)}), "
+                       f"in order or by name")
+        if by_name:
+            unknown = sorted(set(by_name) - {f for f, _ in fields})
+            if unknown:
+                raise fail(f"{self.type.name} has no field {unknown[0]}")
+            values = tuple(by_name[f] for f, _ in fields)
+        parts = [_lift_as(v, t) for v, (_, t) in zip(values, fields)]
+        for part, (f, t) in zip(parts, fields):
+            if part.type != t:
+                raise fail(f"{self.type.name}.{f} is a {t.name}, got {part.type.name}")
+        return apply("make_struct", *parts, attr=self.type)
+
+
+def struct(name: str, **fields) -> StructType:
+    return StructType(name, fields)
+
+
 def as_type(spec: Any) -> Type:
-    """The DSL type named by `spec`: vec3, mat4, float, bool or a Type."""
+    """The DSL type named by `spec`: vec3, mat4, float, int, bool, array(...), a struct or a Type."""
     if isinstance(spec, Type):
         return spec
     if spec is float:
         return FLOAT
     if spec is bool:
         return BOOL
-    if isinstance(spec, (TypeCtor, _MatrixType)):
+    if spec is int:
+        return INT
+    if isinstance(spec, (TypeCtor, _MatrixType, ArrayType, StructType)):
         return spec.type
-    raise fail(f"{spec!r} is not a shader type; accepted: float, bool, vec2, vec3, vec4, mat3, mat4")
+    raise fail(f"{spec!r} is not a shader type; accepted: float, int, uint, bool, vec2-4, ivec2-4, uvec2-4, "
+               f"bvec2-4, mat3, mat4, array(T, n) and structs")
 
+
+# ----- structured control flow --------------------------------------------------------------
+# Each traces its bodies once, as regions of the IR (dsl.ir.Region); the C-like targets write
+# them as if/for/while, ARB unrolls and flattens what it can. A Python `if` or `for` on Python
+# values still runs at trace time (it unrolls), as before.
+
+_REGION_DEPTH: "contextvars.ContextVar[int]" = contextvars.ContextVar("shadeonce_region_depth", default=0)
+
+
+@contextlib.contextmanager
+def _in_region():
+    token = _REGION_DEPTH.set(_REGION_DEPTH.get() + 1)
+    try:
+        yield
+    finally:
+        _REGION_DEPTH.reset(token)
+
+
+def in_region() -> bool:
+    """Tracing inside a cond, a loop or a function body."""
+    return _REGION_DEPTH.get() > 0
+
+
+def _flatten(value, what: str) -> tuple[list[Value], Any]:
+    """A body's value as a list of Values and the shape to rebuild it: a Value, or a tuple or
+    list of Values (Python numbers lift)."""
+    if isinstance(value, (tuple, list)):
+        return [lift(v) for v in value], type(value)
+    if value is None:
+        raise fail(f"{what} returned None; return the value(s) it computes")
+    return [lift(value)], None
+
+
+def _rebuild(values: list[Value], shape):
+    return values[0] if shape is None else shape(values)
+
+
+def _get_all(node: ir.Node, count: int) -> list[Value]:
+    loc = user_location()
+    return [Value(ir.Node.make("get", (node,), None, i, loc)) for i in range(count)]
+
+
+def _params(types: list[Type], names: list[str]) -> list[ir.Node]:
+    loc = user_location()
+    return [ir.param(t, i, n, loc) for i, (t, n) in enumerate(zip(types, names))]
+
+
+def _as_values(nodes) -> list[Value]:
+    return [Value(n) for n in nodes]
+
+
+def cond(pred, then_fn, else_fn, *operands):
+    """then_fn(*operands) where the bool pred holds, else else_fn(*operands), as a branch: each
+    side is computed only where it is taken. The sides return a value, or a tuple or list of
+    values, of the same types. A Python bool chooses at trace time."""
+    if isinstance(pred, bool):
+        return then_fn(*operands) if pred else else_fn(*operands)
+    p = lift(pred)
+    if p.type != BOOL:
+        raise fail(f"cond's predicate is a bool, got {p.type.name}; compare, or use any()/all() of a bvec")
+    with _in_region():
+        a, shape = _flatten(then_fn(*operands), "cond's then_fn")
+        b, shape_b = _flatten(else_fn(*operands), "cond's else_fn")
+    if [v.type for v in a] != [v.type for v in b] or (shape is None) != (shape_b is None):
+        raise fail(f"cond's branches return different types: ({', '.join(v.type.name for v in a)}) and "
+                   f"({', '.join(v.type.name for v in b)})")
+    node = ir.Node.make("cond", (p.node,), None, (ir.Region((), tuple(v.node for v in a)),
+                                                   ir.Region((), tuple(v.node for v in b))), user_location())
+    return _rebuild(_get_all(node, len(a)), shape)
+
+
+def _loop_bound(x, what: str) -> Value:
+    if isinstance(x, bool) or not isinstance(x, (int, Value)):
+        raise fail(f"{what} is an int (a Python int or a traced int), got {x!r}")
+    v = _lift_as(x, INT)
+    if v.type != INT:
+        raise fail(f"{what} is an int, got {v.type.name}; convert with to_int")
+    return v
+
+
+def fori_loop(lower, upper, body_fn, init):
+    """for (int i = lower; i < upper; ++i) carried = body_fn(i, carried); returns the carried
+    value(s): a value, or a tuple or list of values, which body_fn gets as separate arguments
+    after i and returns as a tuple or list. The bounds are Python ints or traced ints
+    (a uniform light count). A Python `for` over range() unrolls at trace time instead."""
+    low, high = _loop_bound(lower, "fori_loop's lower bound"), _loop_bound(upper, "fori_loop's upper bound")
+    start, shape = _flatten(init, "fori_loop's init")
+    types = [v.type for v in start]
+    names = _argument_names(body_fn, 1 + len(types), ["i"] + [f"carried{k}" for k in range(len(types))])
+    params = _params([INT] + types, names)
+    with _in_region():
+        result, shape_r = _flatten(body_fn(Value(params[0]), *_spread(_as_values(params[1:]), shape)),
+                                   "fori_loop's body")
+    if [v.type for v in result] != types or (shape is None) != (shape_r is None):
+        raise fail(f"fori_loop's body must return what it carries, ({', '.join(t.name for t in types)}); it "
+                   f"returned ({', '.join(v.type.name for v in result)})")
+    node = ir.Node.make("for", (low.node, high.node, *(v.node for v in start)), None,
+                        (ir.Region(tuple(params), tuple(v.node for v in result)),), user_location())
+    return _rebuild(_get_all(node, len(types)), shape)
+
+
+def while_loop(cond_fn, body_fn, init):
+    """while (cond_fn(carried)) carried = body_fn(carried); returns the carried value(s). A
+    carried tuple or list reaches both functions as separate arguments. The loop runs until every sample's condition fails (a data-dependent exit, as a ray march)."""
+    start, shape = _flatten(init, "while_loop's init")
+    types = [v.type for v in start]
+    default = [f"carried{k}" for k in range(len(types))]
+    test_params = _params(types, _argument_names(cond_fn, len(types), default))
+    body_params = _params(types, _argument_names(body_fn, len(types), default))
+    with _in_region():
+        test = lift(cond_fn(*_spread(_as_values(test_params), shape)))
+        result, shape_r = _flatten(body_fn(*_spread(_as_values(body_params), shape)), "while_loop's body")
+    if test.type != BOOL:
+        raise fail(f"while_loop's cond_fn returns a bool, got {test.type.name}")
+    if [v.type for v in result] != types or (shape is None) != (shape_r is None):
+        raise fail(f"while_loop's body must return what it carries, ({', '.join(t.name for t in types)}); it "
+                   f"returned ({', '.join(v.type.name for v in result)})")
+    node = ir.Node.make("while", tuple(v.node for v in start), None,
+                        (ir.Region(tuple(test_params), (test.node,)),
+                         ir.Region(tuple(body_params), tuple(v.node for v in result))), user_location())
+    return _rebuild(_get_all(node, len(types)), shape)
+
+
+def _spread(values: list[Value], shape) -> list:
+    """A body's arguments: the carried value, or each member of a carried tuple or list."""
+    return values if shape is not None else [values[0]]
+
+
+def _argument_names(fn, count: int, default: list[str]) -> list[str]:
+    """The Python parameter names of a body, for the emitted loop variables (else `default`)."""
+    import inspect
+    try:
+        names = [p.name for p in inspect.signature(fn).parameters.values()
+                 if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    except (TypeError, ValueError):
+        return default
+    return names if len(names) == count else default
+
+
+# ----- user functions -----------------------------------------------------------------------
+
+_FUNCTIONS: "contextvars.ContextVar[dict | None]" = contextvars.ContextVar("shadeonce_functions", default=None)
+
+
+@contextlib.contextmanager
+def functions_of_trace():
+    """Each user function is traced once per trace and argument types (see `function`)."""
+    token = _FUNCTIONS.set({})
+    try:
+        yield
+    finally:
+        _FUNCTIONS.reset(token)
+
+
+def function(fn=None, *, name: str | None = None):
+    """@function: a user function, emitted once as a function in GLSL, HLSL and WGSL (its
+    parameters named after the Python ones) and called from each use; ARB inlines it. It may read
+    its parameters, constants, uniforms and textures; pass anything else as a parameter."""
+    def wrap(fn):
+        import inspect
+        fname = name or fn.__name__
+        if not fname.isidentifier() or fname.startswith("so_"):
+            raise fail(f"@function name {fname!r}: an identifier not starting with so_")
+        pnames = [p.name for p in inspect.signature(fn).parameters.values()]
+
+        @functools.wraps(fn)
+        def call(*args):
+            if len(args) != len(pnames):
+                raise fail(f"{fname} takes {len(pnames)} argument(s) ({', '.join(pnames)}), got {len(args)}")
+            values = [lift(a) for a in args]
+            key = (fn, tuple(v.type for v in values))
+            cache = _FUNCTIONS.get()
+            f = cache.get(key) if cache is not None else None
+            if f is None:
+                params = _params([v.type for v in values], pnames)
+                with _in_region():
+                    result = lift(fn(*_as_values(params)))
+                _check_isolated(fname, result.node, params)
+                f = ir.Function(fname, ir.Region(tuple(params), (result.node,)))
+                if cache is not None:
+                    cache[key] = f
+            return apply("call", *values, attr=f)
+        call.shadeonce_function = fname
+        return call
+    return wrap if fn is None else wrap(fn)
+
+
+def _check_isolated(fname: str, result: ir.Node, params: list[ir.Node]) -> None:
+    own = set(params)
+    for node in ir.topological([result]):
+        if node.op == "param" and node not in own:
+            raise fail(f"function {fname} reads a value of the loop or function that calls it; pass it as a "
+                       f"parameter")
+        if node.is_input and node.attr[0] in ("varying", "attribute"):
+            raise fail(f"function {fname} reads {node.attr[0]} {node.attr[1]} directly; pass it as a parameter")

@@ -1,32 +1,52 @@
-"""The DSL's value types: scalars, vectors, matrices and 2D textures, and their spellings."""
+"""The DSL's value types and their spellings.
+
+Numeric values are scalars, vectors and matrices of float, int (32-bit two's complement), uint
+(32-bit) or bool components. Aggregates are built from them: fixed-size arrays, structs (declared
+once with `struct(...)` in dsl.trace) and the tuples that control flow returns (a loop's carried
+values). Textures are opaque.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+NUMERIC = frozenset({"float", "int", "uint", "bool"})
+AGGREGATE = frozenset({"array", "struct", "tuple"})
+
 
 @dataclass(frozen=True)
 class Type:
-    """A value type. `size` is the number of scalar components (0 for textures)."""
+    """A value type. `size` is the number of scalar components (0 for textures).
+
+    scalar is the component kind: "float", "int", "uint", "bool", "texture", or for an
+    aggregate "array", "struct" or "tuple". An array has `element` and `length`; a struct and a
+    tuple have `fields`, ((name, type), ...) in order."""
 
     name: str
-    scalar: str  # "float", "bool" or "texture"
+    scalar: str
     size: int
     shape: tuple[int, ...]
+    element: "Type | None" = None
+    length: int = 0
+    fields: tuple = ()
 
     def __repr__(self) -> str:
         return self.name
 
     @property
+    def is_numeric(self) -> bool:
+        return self.scalar in NUMERIC
+
+    @property
     def is_vector(self) -> bool:
-        return len(self.shape) == 1
+        return self.scalar in NUMERIC and len(self.shape) == 1
 
     @property
     def is_scalar(self) -> bool:
-        return self.shape == () and self.scalar != "texture"
+        return self.shape == () and self.scalar in NUMERIC
 
     @property
     def is_matrix(self) -> bool:
-        return len(self.shape) == 2
+        return self.scalar in NUMERIC and len(self.shape) == 2
 
     @property
     def is_float(self) -> bool:
@@ -37,8 +57,35 @@ class Type:
         return self.scalar == "bool"
 
     @property
+    def is_int(self) -> bool:
+        """int or uint components (not bool)."""
+        return self.scalar in ("int", "uint")
+
+    @property
     def is_texture(self) -> bool:
         return self.scalar == "texture"
+
+    @property
+    def is_array(self) -> bool:
+        return self.scalar == "array"
+
+    @property
+    def is_struct(self) -> bool:
+        return self.scalar == "struct"
+
+    @property
+    def is_tuple(self) -> bool:
+        return self.scalar == "tuple"
+
+    @property
+    def is_aggregate(self) -> bool:
+        return self.scalar in AGGREGATE
+
+    def field(self, name: str) -> "Type":
+        for field_name, t in self.fields:
+            if field_name == name:
+                return t
+        raise KeyError(name)
 
 
 FLOAT = Type("float", "float", 1, ())
@@ -49,27 +96,85 @@ BOOL = Type("bool", "bool", 1, ())
 BVEC2 = Type("bvec2", "bool", 2, (2,))
 BVEC3 = Type("bvec3", "bool", 3, (3,))
 BVEC4 = Type("bvec4", "bool", 4, (4,))
+INT = Type("int", "int", 1, ())
+IVEC2 = Type("ivec2", "int", 2, (2,))
+IVEC3 = Type("ivec3", "int", 3, (3,))
+IVEC4 = Type("ivec4", "int", 4, (4,))
+UINT = Type("uint", "uint", 1, ())
+UVEC2 = Type("uvec2", "uint", 2, (2,))
+UVEC3 = Type("uvec3", "uint", 3, (3,))
+UVEC4 = Type("uvec4", "uint", 4, (4,))
 MAT3 = Type("mat3", "float", 9, (3, 3))
 MAT4 = Type("mat4", "float", 16, (4, 4))
 TEXTURE2D = Type("texture2d", "texture", 0, ())
 
-ALL_TYPES = (FLOAT, VEC2, VEC3, VEC4, BOOL, BVEC2, BVEC3, BVEC4, MAT3, MAT4, TEXTURE2D)
+ALL_TYPES = (FLOAT, VEC2, VEC3, VEC4, BOOL, BVEC2, BVEC3, BVEC4, INT, IVEC2, IVEC3, IVEC4, UINT, UVEC2, UVEC3,
+             UVEC4, MAT3, MAT4, TEXTURE2D)
 BY_NAME = {t.name: t for t in ALL_TYPES}
 
-_FLOAT_BY_SIZE = {1: FLOAT, 2: VEC2, 3: VEC3, 4: VEC4}
-_BOOL_BY_SIZE = {1: BOOL, 2: BVEC2, 3: BVEC3, 4: BVEC4}
+_BY_KIND_SIZE = {(t.scalar, t.size): t for t in ALL_TYPES if t.is_scalar or t.is_vector}
 
 
 def float_type(size: int) -> Type:
     """float, vec2, vec3 or vec4 by component count."""
-    return _FLOAT_BY_SIZE[size]
+    return _BY_KIND_SIZE[("float", size)]
 
 
 def bool_type(size: int) -> Type:
     """bool, bvec2, bvec3 or bvec4 by component count."""
-    return _BOOL_BY_SIZE[size]
+    return _BY_KIND_SIZE[("bool", size)]
+
+
+def int_type(size: int) -> Type:
+    return _BY_KIND_SIZE[("int", size)]
+
+
+def uint_type(size: int) -> Type:
+    return _BY_KIND_SIZE[("uint", size)]
+
+
+def numeric_type(kind: str, size: int) -> Type:
+    """The scalar or vector of component kind `kind` ("float", "int", "uint", "bool") and `size`."""
+    return _BY_KIND_SIZE[(kind, size)]
 
 
 def like(t: Type, size: int) -> Type:
     """The type with t's scalar kind and `size` components."""
-    return bool_type(size) if t.is_bool else float_type(size)
+    return _BY_KIND_SIZE[(t.scalar, size)]
+
+
+def array_type(element: Type, length: int) -> Type:
+    """element[length]: a fixed-size array of a numeric type or a struct (arrays of arrays are not)."""
+    if not isinstance(length, int) or isinstance(length, bool) or length < 1:
+        raise ValueError(f"an array's length is a positive Python int, got {length!r}")
+    if not (element.is_numeric or element.is_struct):
+        raise ValueError(f"an array holds numbers, vectors, matrices or structs, not {element.name}")
+    return Type(f"{element.name}[{length}]", "array", element.size * length, (), element, length)
+
+
+def struct_type(name: str, fields: tuple) -> Type:
+    """A struct named `name` with ((field, type), ...)."""
+    if not fields:
+        raise ValueError(f"struct {name} has no fields")
+    names = [f for f, _ in fields]
+    if len(set(names)) != len(names):
+        raise ValueError(f"struct {name} names a field twice: {names}")
+    for field_name, t in fields:
+        if not (t.is_numeric or t.is_struct or t.is_array):
+            raise ValueError(f"struct {name}: field {field_name} cannot be a {t.name}")
+    return Type(name, "struct", sum(t.size for _, t in fields), (), fields=tuple(fields))
+
+
+def tuple_type(members: tuple) -> Type:
+    """The values a loop carries or a conditional returns, in order."""
+    return Type("tuple<" + ", ".join(t.name for t in members) + ">", "tuple", sum(t.size for t in members), (),
+                fields=tuple((str(i), t) for i, t in enumerate(members)))
+
+
+def leaves(t: Type) -> list[Type]:
+    """The numeric types an aggregate is made of, in order (a numeric type is its own leaf)."""
+    if t.is_array:
+        return leaves(t.element) * t.length
+    if t.is_struct or t.is_tuple:
+        return [leaf for _, f in t.fields for leaf in leaves(f)]
+    return [t]

@@ -85,7 +85,7 @@ def test_swizzle_of_a_matrix():
 
 def test_constructor_with_too_few_components():
     f, x = fragment_inputs()
-    assert_user_error(lambda: vec4(x["v3"]), "vec4(vec3)", "4 components in all", "one float to repeat")
+    assert_user_error(lambda: vec4(x["v3"]), "vec4(vec3)", "4 components in all", "one scalar to repeat")
     assert_user_error(lambda: vec2(x["v3"]), "vec2(vec3)", "2 components")
     assert_user_error(lambda: vec3(x["v2"], x["v2"]), "vec3(vec2, vec2)")
 
@@ -190,9 +190,9 @@ def test_duplicate_varying_output():
     assert_user_error(lambda: v.out("uv", uv), "vertex output uv is written twice")
 
 
-def test_fragment_output_must_be_vec4():
+def test_fragment_output_must_be_a_float_vector():
     f, x = fragment_inputs()
-    assert_user_error(lambda: f.out("color", x["v3"]), "must be a vec4", "got vec3")
+    assert_user_error(lambda: f.out("color", x["v3"].x > 0.0), "must be a float, vec2, vec3 or vec4", "got bool")
 
 
 @pytest.mark.parametrize("name", ["so_secret", "class", "lambda", "2d", "has space", "_x", ""])

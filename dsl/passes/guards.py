@@ -31,7 +31,8 @@ from typing import Iterable
 import numpy as np
 
 from ..domain import input_domain
-from ..ir import Node, Program, Stage, const, topological
+from ..ir import Node, Program, Region, Stage, const, regions, topological, with_regions
+from ..ops import REGION_OPS
 from ..trace import give_name, in_program_scope, name_of
 from ..types import FLOAT
 from .ranges import domain_range, is_guarded_normalize, square_sum_range
@@ -230,6 +231,8 @@ class _Rebuild:
         args = tuple(self(a) for a in node.args)
         guard = self.by_node.get(id(node))
         out = node.with_args(args) if guard is None else self.guarded(node, args, guard)
+        if node.op in REGION_OPS:
+            out = with_regions(out, tuple(Region(r.params, tuple(self(x) for x in r.results)) for r in regions(node)))
         name = name_of(node)
         if name is not None:
             give_name(out, name)

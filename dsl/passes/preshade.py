@@ -10,9 +10,10 @@ from __future__ import annotations
 from dataclasses import replace
 
 from ..ir import Node, Program, Stage, expression_text, input_node
-from ..ops import DERIVATIVE_OPS, TEXTURE_OPS
+from ..ops import AGGREGATE_OPS, DERIVATIVE_OPS, REGION_OPS, TEXTURE_OPS
 from .rewrite import Rewriter
 
+NOT_ON_HOST = REGION_OPS | AGGREGATE_OPS | {"param"}
 FREE = frozenset({"input", "const", "swizzle", "construct"})
 PREFIX = "so_pre"
 
@@ -21,10 +22,12 @@ def _uniform_only(stage: Stage) -> dict[int, bool]:
     flags: dict[int, bool] = {}
     for node in stage.nodes():
         if node.is_input:
-            flags[id(node)] = node.attr[0] == "uniform"
+            flags[id(node)] = node.attr[0] == "uniform" and node.type.is_float
         elif node.is_const:
             flags[id(node)] = True
-        elif node.op in TEXTURE_OPS or node.op in DERIVATIVE_OPS:
+        elif node.op in TEXTURE_OPS or node.op in DERIVATIVE_OPS or node.op in NOT_ON_HOST \
+                or not (node.type.is_float or node.type.is_bool):
+            # the host code (shadeonce.hostcode) computes float expressions without control flow
             flags[id(node)] = False
         else:
             flags[id(node)] = all(flags[id(a)] for a in node.args)

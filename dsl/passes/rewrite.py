@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from typing import Callable, Iterable, Mapping
 
-from ..ir import Node, Program, Stage
+from ..ir import Node, Program, Region, Stage, regions, with_regions
+from ..ops import REGION_OPS
 from ..trace import give_name, in_trace_of, name_of
 
 Rule = Callable[[Node], "Node | None"]
@@ -39,6 +40,9 @@ class Rewriter:
             done = memo.get(id(a))
             args.append(done[1] if done is not None and done[0] is a else self(a))
         result = node.with_args(tuple(args))
+        if node.op in REGION_OPS:  # the bodies are rewritten by the same rules; their params stay
+            result = with_regions(result, tuple(Region(r.params, tuple(self(x) for x in r.results))
+                                                for r in regions(node)))
         for _ in range(_MAX_STEPS):
             for rule in self._rules_of(result.op):
                 new = rule(result)

@@ -101,7 +101,7 @@ def distribute(node: Node) -> Node | None:
     Applied only when it costs no more operations than it removes, so constructors with a
     constant part (the flat normal's zeros) disappear into their users.
     """
-    if not node.type.is_vector:
+    if not node.type.is_vector or not node.type.is_float:
         return None
     for side in (0, 1):
         c, other = node.args[side], node.args[1 - side]
@@ -171,7 +171,7 @@ def div_rules(node: Node) -> Node | None:
     a, b = node.args
     if _is(b, 1):
         return _keep(a, node)
-    if b.is_const and all(v != 0 for v in b.attr):
+    if b.is_const and node.type.is_float and all(v != 0 for v in b.attr):
         # x / c -> x * (1 / c): exact for powers of two, within an ulp otherwise, and every
         # target multiplies faster than it divides (ARB has no division at all)
         return _make("mul", a, const(tuple(1.0 / v for v in b.attr), b.type, b.loc), loc=node.loc)
@@ -275,6 +275,42 @@ def select_rules(node: Node) -> Node | None:
     return None
 
 
+def get_rules(node: Node) -> Node | None:
+    """A member of control flow whose outcome is known: a branch on a constant, a counted loop
+    that never runs, a carried value the body passes through unchanged."""
+    (region_node,) = node.args
+    i = node.attr
+    if region_node.op == "cond":
+        pred = region_node.args[0]
+        if pred.is_const:
+            then, other = region_node.attr
+            return (then if pred.attr[0] else other).results[i]
+    elif region_node.op == "for":
+        low, high, *init = region_node.args
+        (body,) = region_node.attr
+        if low.is_const and high.is_const and high.attr[0] <= low.attr[0]:
+            return init[i]
+        if body.results[i] is body.params[1 + i]:
+            return init[i]
+    elif region_node.op == "while":
+        test, body = region_node.attr
+        if body.results[i] is body.params[i]:
+            return region_node.args[i]
+        if test.results[0].is_const and not test.results[0].attr[0]:
+            return region_node.args[i]
+    return None
+
+
+def aggregate_rules(node: Node) -> Node | None:
+    """A field of a struct built here, an element of an array built here at a constant index."""
+    x = node.args[0]
+    if node.op == "field" and x.op == "make_struct":
+        return x.args[node.attr[1]]
+    if node.op == "index" and x.op == "make_array" and node.args[1].is_const:
+        return x.args[max(0, min(len(x.args) - 1, node.args[1].attr[0]))]
+    return None
+
+
 def constant_second(node: Node) -> Node | None:
     """Commutative ops keep a constant operand on the right, so equal expressions hash alike."""
     if OPS[node.op].commutative and len(node.args) == 2:
@@ -302,6 +338,9 @@ RULES = {
     "normalize": [normalize_rules],
     "mix": [mix_rules],
     "select": [select_rules],
+    "get": [get_rules],
+    "field": [aggregate_rules],
+    "index": [aggregate_rules],
 }
 
 
