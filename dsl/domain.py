@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import contextvars
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -100,6 +100,8 @@ def declared_facts(type: Type, kind: str | None = None, range: tuple | None = No
                    typical: tuple | None = None) -> dict:
     """The facts an input's declaration gives (what InputDomain takes), checked against its type."""
     facts: dict = {}
+    while type.is_array:  # an array's declared domain is each element's
+        type = type.element
     if kind is not None:
         if kind not in KINDS:
             raise DomainError(f"kind={kind!r}: accepted kinds are {', '.join(map(repr, KINDS))}")
@@ -192,6 +194,15 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     t = domain.type
     if t.is_texture:
         return rng.uniform(domain.low, domain.high, size=(8, 8, 4))
+    if t.is_array:  # each element in the array's declared domain
+        element = replace(domain, type=t.element, name=f"{domain.name}[]")
+        return [random_value(element, n, rng, max_length) for _ in range(t.length)]
+    if t.is_struct:  # each field in its type's default domain
+        return {f: random_value(InputDomain(domain.role, f"{domain.name}.{f}", ft), n, rng, max_length)
+                for f, ft in t.fields}
+    shape = (n, t.size) if domain.role in ("varying", "attribute") else t.shape
+    if t.is_bool:
+        return rng.integers(0, 2, size=shape).astype(bool)
     lo, hi = domain.typical
     lo, hi = max(lo, domain.low), min(hi, domain.high)
     per_sample = domain.role in ("varying", "attribute")
@@ -208,7 +219,10 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
         return v if per_sample else v[0]
     if t.is_matrix:
         return random_matrix(domain, rng)
-    shape = (n, t.size) if per_sample else t.shape
+    if t.is_int:
+        lo = max(math.ceil(lo), 0 if t.scalar == "uint" else -2 ** 31)
+        hi = max(min(math.floor(hi), 2 ** 31 - 1), lo)
+        return rng.integers(lo, hi + 1, size=shape).astype(np.int64)
     return rng.uniform(lo, hi, size=shape)
 
 

@@ -17,8 +17,14 @@ from typing import Mapping
 
 import numpy as np
 
-from .ir import Node, Stage
-from .ops import OPS
+from .ir import Node, Stage, regions
+from .ops import OPS, REGION_OPS, where
+from .types import Type
+
+# a loop that has not ended after this many iterations on some sample is taken for one that never ends
+MAX_ITERATIONS = 1 << 16
+
+INT_DTYPES = {"int": np.int32, "uint": np.uint32, "bool": np.bool_}
 
 DTYPES = {"fp16": np.float16, "fp32": np.float32, "fp64": np.float64}
 
@@ -279,13 +285,41 @@ def mipmapped_textures(stage: Stage) -> set[str]:
 def _components(name: str, node: Node, value, n: int, dtype):
     t = node.type
     role = node.attr[0]
-    arr = np.asarray(value)
     if role in ("varying", "attribute"):
+        arr = np.asarray(value)
         want = (n,) if t.size == 1 and arr.ndim == 1 else (n, t.size)
         if arr.shape != want and arr.shape != (n, t.size):
             raise InterpError(f"input {name}: a {role} {t.name} takes shape ({n}, {t.size}), got {arr.shape}")
         arr = arr.reshape(n, t.size)
-        return tuple(np.ascontiguousarray(arr[:, i], dtype=dtype) for i in range(t.size))
+        kind = INT_DTYPES.get(t.scalar, dtype)
+        if t.is_int and arr.dtype.kind == "f" and not np.array_equal(arr, np.round(arr)):
+            raise InterpError(f"input {name}: a {role} {t.name} takes integers, got {arr.dtype} values with fractions")
+        return tuple(np.ascontiguousarray(arr[:, i].astype(np.int64) if t.is_int else arr[:, i], dtype=kind)
+                     for i in range(t.size))
+    return uniform_value(name, t, value, dtype)
+
+
+def uniform_value(name: str, t: Type, value, dtype):
+    """A uniform's value as the interpreter holds it: the tuple of its components (matrices
+    column-major), or for an array or a struct the tuple of its members' values. An array is
+    given as a sequence of its elements (an array of numbers as a NumPy array too), a struct as a
+    {field: value} mapping, an array of structs as a sequence of mappings or one mapping of
+    per-field sequences."""
+    if t.is_array:
+        if isinstance(value, dict) and t.element.is_struct:
+            try:
+                value = [{f: value[f][k] for f, _ in t.element.fields} for k in range(t.length)]
+            except (KeyError, IndexError, TypeError) as err:
+                raise InterpError(f"input {name}: {t.name} as fields of arrays: {err!r}") from None
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != t.length:
+            raise InterpError(f"input {name}: a uniform {t.name} takes {t.length} elements")
+        return tuple(uniform_value(f"{name}[{k}]", t.element, value[k], dtype) for k in range(t.length))
+    if t.is_struct:
+        if not isinstance(value, dict) or set(value) != {f for f, _ in t.fields}:
+            raise InterpError(f"input {name}: a uniform {t.name} takes a mapping of exactly its fields "
+                              f"({', '.join(f for f, _ in t.fields)})")
+        return tuple(uniform_value(f"{name}.{f}", ft, value[f], dtype) for f, ft in t.fields)
+    arr = np.asarray(value)
     want = t.shape
     if arr.shape != want:
         raise InterpError(f"input {name}: a uniform {t.name} takes shape {want}, got {arr.shape}")
@@ -294,6 +328,11 @@ def _components(name: str, node: Node, value, n: int, dtype):
         flat = arr.astype(np.float64).T.reshape(-1)  # column-major: column c, row r at c * rows + r
         assert flat.size == rows * rows
         return tuple(dtype(x) for x in flat)
+    kind = INT_DTYPES.get(t.scalar)
+    if kind is not None:
+        if t.is_int and not np.array_equal(arr, np.round(arr.astype(np.float64))):
+            raise InterpError(f"input {name}: a uniform {t.name} takes integers, got {arr.tolist()}")
+        return tuple(kind(int(x)) if t.is_int else kind(bool(x)) for x in arr.reshape(-1))
     return tuple(dtype(x) for x in arr.reshape(-1))
 
 
@@ -308,7 +347,8 @@ def evaluate(stage: Stage, inputs: Mapping[str, object], precision: str = "fp32"
     result = {}
     for out in stage.outputs:
         components = values[id(out.node)]
-        array = np.empty((n, len(components)), dtype=dtype)
+        t = out.node.type
+        array = np.empty((n, len(components)), dtype=INT_DTYPES.get(t.scalar, dtype))
         for i, c in enumerate(components):
             array[:, i] = c
         result[out.name] = array
@@ -334,15 +374,97 @@ def check_inputs(stage: Stage, inputs: Mapping[str, object]) -> None:
         raise InterpError(f"{'; '.join(parts)}; the {stage.kind} stage expects exactly: {', '.join(expected) or 'nothing'}")
 
 
+def _param_dependence(nodes: list[Node]) -> dict[int, frozenset]:
+    """For each node (by id), the region parameters it depends on. A region node depends on what
+    its operands and bodies depend on, less its own parameters: what it captures from the
+    regions around it."""
+    deps: dict[int, frozenset] = {}
+    empty = frozenset()
+    for node in nodes:
+        if node.op == "param":
+            deps[id(node)] = frozenset((id(node),))
+            continue
+        d = empty
+        for a in node.args:
+            da = deps[id(a)]
+            if da:
+                d = d | da
+        if node.op in REGION_OPS:
+            own = {id(p) for r in regions(node) for p in r.params}
+            inner = frozenset(x for r in regions(node) for res in r.results for x in deps[id(res)])
+            d = d | (inner - own)
+        deps[id(node)] = d
+    return deps
+
+
+def _run_region(ctx, attr, *args):
+    raise AssertionError("control flow runs through _Region, not as an op")
+
+
+def _step(node: Node) -> tuple:
+    fn = None if node.is_const else _run_region if node.op in REGION_OPS else OPS[node.op].numpy
+    return (id(node), node, fn, node.attr, tuple(id(a) for a in node.args))
+
+
+class _Scopes:
+    """Where each node of a stage is computed: the top level takes what depends on no region
+    parameter; a region's body takes what depends on its own parameters (and perhaps on those
+    around it). A value that depends on nothing a body changes is computed once, outside."""
+
+    def __init__(self, nodes: list[Node]):
+        self.deps = _param_dependence(nodes)
+        self.top = [n for n in nodes if not self.deps[id(n)] and n.op != "param"]
+        self.bodies: dict[int, tuple[list, ...]] = {}  # region node -> per region, its steps
+        holders = [n for n in nodes if n.op in REGION_OPS]
+        for holder in holders:
+            outer = self.deps[id(holder)]
+            per_region = []
+            for r in regions(holder):
+                own = {id(p) for p in r.params}
+                allowed = own | outer
+                members = set()
+                for node in nodes:
+                    d = self.deps[id(node)]
+                    if node.op != "param" and d and not d.isdisjoint(own) and d <= allowed:
+                        members.add(id(node))
+                per_region.append([_step(n) for n in nodes if id(n) in members])
+            self.bodies[id(holder)] = tuple(per_region)
+        # everything a region node reads from the top level, directly or through its bodies:
+        # those values stay alive until it has run
+        self.captures: dict[int, tuple[int, ...]] = {}
+        for holder in holders:
+            if self.deps[id(holder)]:
+                continue
+            self.captures[id(holder)] = tuple(self._top_reads(holder))
+
+    def _top_reads(self, holder: Node) -> list[int]:
+        seen: dict[int, None] = {}
+        stack = [holder]
+        while stack:
+            h = stack.pop()
+            reads = list(h.args) + [res for r in regions(h) for res in r.results]
+            for steps in self.bodies[id(h)]:
+                for _key, node, _fn, _attr, _args in steps:
+                    reads.extend(node.args)
+                    if node.op in REGION_OPS:
+                        stack.append(node)
+            for a in reads:
+                if not self.deps[id(a)] and a.op != "param":
+                    seen[id(a)] = None
+        return list(seen)
+
+
 class _Plan:
     """How to run one stage, worked out once: the steps in order, and after which step each
     value is last needed, so its buffers go back to the allocator while the stage runs."""
 
     def __init__(self, stage: Stage):
-        nodes = stage.nodes()
+        all_nodes = stage.nodes()
         self.mipmapped = mipmapped_textures(stage)
         self.inputs = [(id(node), node) for node in stage.inputs]
         declared = {id(node) for node in stage.inputs}
+        self.scopes = _Scopes(all_nodes) if any(n.op in REGION_OPS for n in all_nodes) else None
+        nodes = self.scopes.top if self.scopes is not None else all_nodes
         self.steps = []  # (key, node, function or None for a constant, attr, operand keys)
         for node in nodes:
             if id(node) in declared:
@@ -350,8 +472,11 @@ class _Plan:
             if node.is_input:
                 raise InterpError(f"{stage.kind} stage: {node.attr[0]} {node.attr[1]} is used but not declared; "
                                   f"declared: {', '.join(input_names(stage)) or 'nothing'}")
-            fn = None if node.is_const else OPS[node.op].numpy
-            self.steps.append((id(node), node, fn, node.attr, tuple(id(a) for a in node.args)))
+            key, node, fn, attr, args = _step(node)
+            if node.op in REGION_OPS:
+                args = self.scopes.captures[key]
+            self.steps.append((key, node, fn, attr, args))
+        self.body_constants: dict[type, dict[int, tuple]] = {}
         last_use: dict[int, int] = {}
         for i, (_key, _node, _fn, _attr, args) in enumerate(self.steps):
             for a in args:
@@ -368,13 +493,14 @@ class _Plan:
         # a sample whose every user is a swizzle fetches only the channels they pick (the
         # flagship reads three of the normal map's four): step index -> those channels
         users: dict[int, list[Node]] = {}
-        for node in nodes:
+        for node in all_nodes:
             for a in node.args:
                 users.setdefault(id(a), []).append(node)
         self.channels: dict[int, frozenset[int]] = {}
         for i, (key, node, _fn, _attr, _args) in enumerate(self.steps):
             readers = users.get(key, [])
-            if node.op == "sample" and key not in kept and readers and all(u.op == "swizzle" for u in readers):
+            if node.op == "sample" and key not in kept and readers and all(u.op == "swizzle" for u in readers) \
+                    and (self.scopes is None or all(not self.scopes.deps[id(u)] for u in readers)):
                 wanted = frozenset(c for u in readers for c in u.attr)
                 if len(wanted) < 4:
                     self.channels[i] = wanted
@@ -390,17 +516,19 @@ class _Plan:
         ours: set[tuple] = set()  # arrays made by a step here: a ufunc op or a plain sample
         for node in nodes:
             key = id(node)
-            if node.is_const:
+            if not node.type.is_numeric or node.op in REGION_OPS:
+                origin[key] = []  # aggregates, tuples and control flow: never overwritten
+            elif node.is_const:
                 origin[key] = [None] * max(node.type.size, 1)
             elif node.is_input:
                 origin[key] = [("input", key, c) for c in range(max(node.type.size, 1))]
-            elif node.op == "swizzle":
+            elif node.op == "swizzle" and origin[id(node.args[0])]:
                 origin[key] = [origin[id(node.args[0])][c] for c in node.attr]
-            elif node.op == "construct":
+            elif node.op == "construct" and all(origin[id(a)] for a in node.args):
                 origin[key] = [o for a in node.args for o in origin[id(a)]]
             else:
                 origin[key] = [(key, c) for c in range(max(node.type.size, 1))]
-                if node.op == "sample" or _ufunc_of(OPS[node.op].numpy) is not None:
+                if node.type.is_float and (node.op == "sample" or _ufunc_of(OPS[node.op].numpy) is not None):
                     ours.update(origin[key])
         alive: dict[tuple, float] = {}  # array -> the last step any value holding it is read
         for node in nodes:
@@ -410,7 +538,8 @@ class _Plan:
                     alive[o] = max(alive.get(o, -1), end)
         reuse: dict[int, tuple] = {}
         for i, (key, node, fn, _attr, args) in enumerate(self.steps):
-            if fn is None or _ufunc_of(fn) is None:
+            if fn is None or _ufunc_of(fn) is None or not node.type.is_float \
+                    or any(not origin[a] for a in args):
                 continue
             size = max(len(origin[a]) for a in args)
             reads: dict[tuple, int] = {}
@@ -438,13 +567,21 @@ class _Plan:
     def constants(self, dtype) -> dict[int, tuple]:
         hit = self._constants.get(dtype)
         if hit is None:
-            hit = {key: tuple(np.bool_(v) if node.type.is_bool else _constant(v, dtype) for v in node.attr)
-                   for key, node, fn, _attr, _args in self.steps if fn is None}
+            steps = list(self.steps)
+            if self.scopes is not None:
+                steps += [step for bodies in self.scopes.bodies.values() for body in bodies for step in body]
+            hit = {key: tuple(_constant_of(node.type, v, dtype) for v in node.attr)
+                   for key, node, fn, _attr, _args in steps if fn is None}
             self._constants[dtype] = hit
         return hit
 
 
 _FLT_MIN = float(np.finfo(np.float32).tiny)
+
+
+def _constant_of(t: Type, value, dtype):
+    kind = INT_DTYPES.get(t.scalar)
+    return kind(value) if kind is not None else _constant(value, dtype)
 
 
 def _constant(value: float, dtype):
@@ -487,6 +624,9 @@ def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | No
         for i, ((key, _node, fn, attr, args), frees) in enumerate(zip(plan.steps, plan.frees)):
             if fn is None:
                 values[key] = constants[key]
+            elif _node.op in REGION_OPS:
+                ctx.channels = None
+                values[key] = _Region(plan, ctx, constants).run(_node, values, None)
             elif i in reuse:
                 values[key] = _in_place(fn.per_component, [values[a] for a in args], reuse[i], n)
             else:
@@ -496,6 +636,79 @@ def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | No
                 for dead in frees:
                     del values[dead]
     return values, n, dtype
+
+
+class _Region:
+    """Runs structured control flow as a GPU does, as masked SIMD over the samples: `active` is
+    the samples (lanes) still running, or None for all of them. A branch runs on the lanes that
+    take it (both sides when they diverge, each masked) and a loop iterates until every active
+    lane has left it; a lane's values change only while it is active. Derivatives inside a
+    divergent branch are taken across the whole quad, as if its helper lanes ran it (GLSL leaves
+    them undefined there)."""
+
+    def __init__(self, plan: _Plan, ctx: Context, constants: dict):
+        self.plan, self.ctx, self.constants = plan, ctx, constants
+
+    def body(self, holder: Node, which: int, env: dict, active) -> dict:
+        env = dict(env)
+        for key, node, fn, attr, args in self.plan.scopes.bodies[id(holder)][which]:
+            if fn is None:
+                env[key] = self.constants[key]
+            elif node.op in REGION_OPS:
+                env[key] = self.run(node, env, active)
+            else:
+                env[key] = fn(self.ctx, attr, *[env[a] for a in args])
+        return env
+
+    def results(self, holder: Node, which: int, env: dict, active, bound: tuple = ()) -> tuple:
+        region = regions(holder)[which]
+        env = dict(env)
+        for p, value in zip(region.params, bound):
+            env[id(p)] = value
+        env = self.body(holder, which, env, active)
+        return tuple(env[id(r)] for r in region.results)
+
+    def run(self, node: Node, env: dict, active):
+        args = [env[id(a)] for a in node.args]
+        if node.op == "call":
+            return self.results(node, 0, env, active, tuple(args))[0]
+        if node.op == "cond":
+            pred = np.asarray(args[0][0])
+            if pred.ndim == 0:
+                return self.results(node, 0 if bool(pred) else 1, env, active)
+            taken = pred if active is None else pred & active
+            skipped = ~pred if active is None else ~pred & active
+            if not skipped.any():
+                return self.results(node, 0, env, active)
+            if not taken.any():
+                return self.results(node, 1, env, active)
+            return where(pred, self.results(node, 0, env, taken), self.results(node, 1, env, skipped))
+        if node.op == "for":
+            (low,), (high,), carried = args[0], args[1], tuple(args[2:])
+            i = np.asarray(low, dtype=np.int32)
+            high = np.asarray(high, dtype=np.int32)
+            for _ in range(MAX_ITERATIONS):
+                live = i < high if active is None else (i < high) & active
+                if not np.any(live):
+                    return carried
+                new = self.results(node, 0, env, live, ((i,), *carried))
+                carried = new if np.all(live) else where(live, new, carried)
+                i = (i + 1).astype(np.int32)
+            raise InterpError(f"a counted loop made at {node.loc} ran {MAX_ITERATIONS} times on some sample")
+        if node.op == "while":
+            carried = tuple(args)
+            live = active
+            for _ in range(MAX_ITERATIONS):
+                (test,) = self.results(node, 0, env, live, carried)
+                test = np.asarray(test[0])
+                live = test if live is None else test & live
+                if not np.any(live):
+                    return carried
+                new = self.results(node, 1, env, live, carried)
+                carried = new if np.all(live) else where(live, new, carried)
+            raise InterpError(f"the while loop made at {node.loc} ran {MAX_ITERATIONS} times on some sample: "
+                              f"its condition never fails there")
+        raise InterpError(f"unknown control flow {node.op}")
 
 
 def _ufunc_of(fn) -> np.ufunc | None:

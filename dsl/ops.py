@@ -163,12 +163,13 @@ def _swizzle_rule(types, attr):
 
 def _construct_rule(types, attr):
     size = sum(t.size for t in types)
-    if any(not t.is_float or t.is_matrix or t.is_texture for t in types) or not 1 <= size <= 4:
+    kinds = {t.scalar for t in types}
+    if any(not t.is_numeric or t.is_matrix for t in types) or len(kinds) != 1 or not 1 <= size <= 4:
         raise OpTypeError(
-            f"a vector is built from float scalars and vectors with 2 to 4 components in all, "
+            f"a vector is built from scalars and vectors of one component kind with 2 to 4 components in all, "
             f"got ({_names(types)})"
         )
-    return float_type(size)
+    return numeric_type(kinds.pop(), size)
 
 
 def _leaf_rule(types, attr):
@@ -263,7 +264,7 @@ def _truncating_divide(a, b):
     safe = np.where(b == 0, 1, b).astype(b.dtype)
     q = a // safe
     r = a - q * safe
-    q = q + ((r != 0) & ((r < 0) != (safe < 0))).astype(q.dtype)
+    q = q + ((r != 0) & ((a < 0) != (safe < 0))).astype(q.dtype)  # floor -> toward zero
     return np.where(b == 0, 0, q).astype(np.result_type(a, b))
 
 
@@ -581,6 +582,10 @@ _row(Op("param", 0, _leaf_rule, None, foldable=False, doc="a region's parameter"
 
 REGION_OPS = frozenset({"cond", "for", "while", "call"})
 AGGREGATE_OPS = frozenset({"index", "set_index", "field", "get", "make_array", "make_struct"})
+INTEGER_OPS = frozenset({"rem", "and", "or", "xor", "not", "shl", "shr", "to_float", "to_int", "to_uint", "to_bool"})
+# the ops of the language beyond float expressions: tests/test_language_core.py and each
+# backend's tests cover them; the float-expression fuzzer and the per-op driver tests do not
+LANGUAGE_OPS = REGION_OPS | AGGREGATE_OPS | INTEGER_OPS | {"param"}
 LEAVES = frozenset({"const", "input", "param"})
 TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod"})
 DERIVATIVE_OPS = frozenset({"dfdx", "dfdy"})

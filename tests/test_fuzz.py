@@ -21,7 +21,9 @@ VALIDATE_EVERY = 8  # the validators run external tools (~0.3 s a program); ever
 
 
 def test_recipes_reach_every_op():
-    assert set(OPS) - set(LEAVES) <= fuzz.REACHED | {"saturate"}, set(OPS) - set(LEAVES) - fuzz.REACHED
+    from dsl.ops import LANGUAGE_OPS
+    wanted = set(OPS) - set(LEAVES) - LANGUAGE_OPS
+    assert wanted <= fuzz.REACHED | {"saturate"}, wanted - fuzz.REACHED
 
 
 # ----- bugs the fuzzer found, kept as regressions -------------------------------------------------

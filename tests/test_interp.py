@@ -273,7 +273,8 @@ def test_fp16_rounds_after_every_op_kind():
         kinds = {np.asarray(c).dtype for c in values[id(node)]}
         assert kinds == {np.dtype(np.float16)}, (node.op, kinds)
         checked.add(node.op)
-    float_ops = {name for name in OPS if name not in ("lt", "le", "gt", "ge", "eq", "ne")}
+    from dsl.ops import LANGUAGE_OPS
+    float_ops = {name for name in OPS if name not in ("lt", "le", "gt", "ge", "eq", "ne")} - LANGUAGE_OPS
     assert float_ops <= checked, sorted(float_ops - checked)
 
 

@@ -195,7 +195,7 @@ def test_property_builder_covers_the_float_ops():
                 b.step(kind, p1, p1, p1 + 1, p3)
                 b.step("select", p1, 0, 1, 0)
                 seen |= {n.op for n in topological([v.node for v in b.values + b.bools])}
-    wanted = set(ops_table.OPS) - {"input", "const"}
+    wanted = set(ops_table.OPS) - {"input", "const"} - ops_table.LANGUAGE_OPS
     assert wanted <= seen, sorted(wanted - seen)
 
 

@@ -18,7 +18,7 @@ from dsl import (Effect, FragmentStage, Scene, abs_, clamp, cos, cross, dot, exp
                  normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
                  texture_lod, trace, vec2, vec3, vec4)
 from dsl.interp import evaluate, mipmapped_textures
-from dsl.ops import DERIVATIVE_OPS, OPS
+from dsl.ops import DERIVATIVE_OPS, LANGUAGE_OPS, OPS
 from dsl.types import MAT3, MAT4
 
 N = 256
@@ -78,7 +78,7 @@ def test_every_float_op_is_written_alone():
     names = set(_ops(FragmentStage()))
     # derivatives and implicit levels need 2x2 quads, which one point per sample does not have;
     # tests/test_drivers.py runs them in whole frames
-    wanted = set(OPS) - {"const", "input", "sample_bias"} - DERIVATIVE_OPS
+    wanted = set(OPS) - {"const", "input", "sample_bias"} - DERIVATIVE_OPS - LANGUAGE_OPS
     assert wanted <= names, sorted(wanted - names)
 
 

@@ -162,7 +162,7 @@ def find_guards(program: Program, pack: bool = True) -> list[Guard]:
     analysis = _Analysis(program)
     found: list[Guard] = []
     for stage in program.stages:
-        risky = [(n, analysis.risk(n)) for n in stage.nodes() if n.op in GUARDED_OPS]
+        risky = [(n, analysis.risk(n)) for n in stage.nodes() if n.op in GUARDED_OPS and n.type.is_float]
         risky = [(n, why) for n, why in risky if why]
         normalizes = [(n, why) for n, why in risky if n.op == "normalize"]
         for n, why in risky:
