@@ -173,7 +173,7 @@ def input_domain(node: Node) -> InputDomain:
     facts: dict = {}
     if role == "texture":
         facts.update(low=0.0, high=1.0, typical=(0.0, 1.0))
-    if role == "varying" and t.is_vector and t.size == 3:
+    if role == "varying" and t.is_vector and t.is_float and t.size == 3:  # int varyings are flat, not vectors
         facts.update(interpolated_vector=True, note="interpolated vector: any direction, any length including zero")
     scope = _DECLARED.get()
     if scope is not None:

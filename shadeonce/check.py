@@ -39,6 +39,7 @@ MAX_REPORTED per target and column) giving the sample's index, batch, inputs and
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -55,6 +56,7 @@ from dsl.passes.guards import clamped_samples
 
 from . import compile as compiler
 from .samples import Batch, fragment_batches
+from .stage_values import Layout, constant_value, discarded, show_value, zero_value
 
 UNIT_ROUNDOFF = 2.0 ** -24
 FLT_MIN = 2.0 ** -126  # fp32's smallest normal: a clamped operand below it is the degenerate case
@@ -218,44 +220,76 @@ class Reference:
         out = {}
         for node in self.program.fragment.inputs:
             role, name = node.attr
-            t = node.type
             if name in given:
                 out[name] = given[name]
             elif name in self.constants:
-                out[name] = np.asarray(self.constants[name], dtype=np.float64).reshape(t.shape)
-            elif t.is_texture:
-                out[name] = np.zeros((1, 1, 4))
+                out[name] = constant_value(node.type, self.constants[name])
             else:
-                out[name] = np.zeros((n, t.size) if role == "varying" else t.shape)
+                out[name] = zero_value(node.type, role, n)
         return out
 
-    def colour(self, given: Mapping[str, object], n: int, precision: str) -> np.ndarray:
-        return evaluate(self.program.fragment, self.inputs(given, n), precision, n=n)["color"].astype(np.float64)
+    def outputs(self, given: Mapping[str, object], n: int, precision: str) -> dict[str, np.ndarray]:
+        return evaluate(self.program.fragment, self.inputs(given, n), precision, n=n)
+
+def _stacked(stage, values: Mapping[int, tuple], layout: Layout, n: int) -> np.ndarray:
+    """The colour outputs of one evaluate_node_values run, side by side as `layout` says."""
+    columns = []
+    for name, _start, _size in layout.outputs:
+        columns += [np.broadcast_to(np.asarray(c, dtype=np.float64), (n,)) for c in values[id(stage.output(name).node)]]
+    return np.stack(columns, axis=1)
 
 
 def references(reference: Reference | None, program: Program, batch: Batch, inputs):
     """(fp64 reference colour, its fp32 run, which samples have a value to compare with, which must
-    at least be finite: those where `program` is finite in fp64 and in fp32). The
+    at least be finite: those where `program` is finite in fp64 and in fp32). The colour is every
+    colour output side by side (Layout). The
     reference is the traced program (without one, `program`). A sample has no value where the
     traced program is not finite, or where the operand of one of `program`'s clamps lies below
     fp32's smallest normal in fp64 or fp32: the degenerate case, or a length below fp32's normal
     range; there the reference colour is `program`'s in fp64, and only its finiteness is checked."""
-    colour = program.fragment.output("color").node
+    layout = Layout.of(program.fragment)
     runs = {p: evaluate_node_values(program.fragment, inputs, p, n=batch.n) for p in ("fp64", "fp32")}
-    ours, ours32 = (np.stack([np.broadcast_to(np.asarray(c, dtype=np.float64), (batch.n,))
-                              for c in runs[p][id(colour)]], axis=1) for p in ("fp64", "fp32"))
+    ours, ours32 = (_stacked(program.fragment, runs[p], layout, batch.n) for p in ("fp64", "fp32"))
     valued = ~(clamped_samples(program.fragment, runs["fp64"], batch.n, FLT_MIN)
                | clamped_samples(program.fragment, runs["fp32"], batch.n, FLT_MIN))
     finite_required = np.isfinite(ours).all(axis=1) & np.isfinite(ours32).all(axis=1)
     if reference is None:
         return ours, ours32, valued, finite_required
-    traced = reference.colour(batch.given, batch.n, "fp64")
-    traced32 = reference.colour(batch.given, batch.n, "fp32")
+    traced = layout.stack(reference.outputs(batch.given, batch.n, "fp64"), batch.n)
+    traced32 = layout.stack(reference.outputs(batch.given, batch.n, "fp32"), batch.n)
     valued &= np.isfinite(traced).all(axis=1)
     return np.where(valued[:, None], traced, ours), traced32, valued, finite_required
 
 
+def discard_references(reference: Reference | None, program: Program, batch: Batch, inputs):
+    """(where the reference discards, where that is unsure): the traced program's discard output
+    in fp64 (without a reference, `program`'s), unsure where its fp32 run decides otherwise, a
+    condition within rounding of its threshold, on which a conforming fp32 target may go either way."""
+    if reference is None:
+        runs = [evaluate(program.fragment, inputs, p, n=batch.n) for p in ("fp64", "fp32")]
+    else:
+        runs = [reference.outputs(batch.given, batch.n, p) for p in ("fp64", "fp32")]
+    gone, gone32 = (discarded(r, batch.n) for r in runs)
+    return gone, gone != gone32
+
+
 # ----- comparison -------------------------------------------------------------------------------
+
+@dataclass
+class OutputFigures:
+    """One output's share of a column: its largest error, its ratio to tolerance, failed samples."""
+
+    max_abs_err: float = 0.0
+    worst_ratio: float = 0.0
+    failed: int = 0
+    compared: bool = False  # False: the harness did not read it back
+
+    def as_dict(self) -> dict:
+        if not self.compared:
+            return {"unavailable": "not read back"}
+        return {"max_abs_err": self.max_abs_err, "worst_err_over_tolerance": self.worst_ratio,
+                "failed_samples": self.failed}
+
 
 @dataclass
 class Column:
@@ -270,17 +304,32 @@ class Column:
     worst_failed_ratio: float = 0.0
     unavailable: str = ""
     note: str = ""
+    # per output, for a stage with several outputs or a discard (empty for one plain output)
+    outputs: dict[str, OutputFigures] = field(default_factory=dict)
+    # the discard mask: samples whose discarding differs from the reference's, and those where the
+    # reference's fp32 and fp64 runs disagree (a condition within rounding: not compared)
+    discard_failed: int = 0
+    discard_unsure: int = 0
 
     def as_dict(self) -> dict:
         d = {"max_abs_err": self.max_abs_err, "worst_err_over_tolerance": self.worst_ratio,
              "failed_samples": self.failed}
         if self.name:
             d = {"name": self.name, **d}
+        if self.outputs:
+            d["outputs"] = {name: o.as_dict() for name, o in self.outputs.items()}
+            if "discard" in self.outputs:
+                d["outputs"]["discard"] = {"failed_samples": self.discard_failed,
+                                           "unsure_samples": self.discard_unsure}
         if self.unavailable:
             d = {"unavailable": self.unavailable}
         if self.note:
             d["note"] = self.note
         return d
+
+    def add_note(self, note: str) -> None:
+        if note and note not in self.note:
+            self.note = f"{self.note}; {note}" if self.note else note
 
 
 def stage_ops(program: Program) -> int:
@@ -298,19 +347,28 @@ def _describe(batch: Batch, inputs: Mapping, i: int, program: Program) -> str:
     for node in program.fragment.inputs:
         role, name = node.attr
         value = inputs[name]
-        if role == "varying":
-            v = np.asarray(value).reshape(batch.n, -1)[i]
-            parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})")
+        if role in ("varying", "attribute"):
+            parts.append(f"{name}={show_value(value, i, batch.n)}")
         elif role == "uniform":
-            v = np.asarray(value, dtype=np.float64).reshape(-1)
-            parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})" if v.size > 1 else f"{name}={v[0]:.9g}")
+            parts.append(f"{name}={show_value(value)}")
         else:
             parts.append(f"{name}=texture {'x'.join(map(str, np.asarray(value).shape[:2]))}")
     return " ".join(parts)
 
 
+def _fmt(a) -> str:
+    return "(" + ", ".join(f"{x:.9g}" for x in a) + ")"
+
+
+def _shown(row: np.ndarray, layout: Layout | None) -> str:
+    """A sample's colour outputs: as one vector for a plain stage, else name=vector for each."""
+    if layout is None or layout.plain:
+        return _fmt(row)
+    return " ".join(f"{name}={_fmt(row[start:start + size])}" for name, start, size in layout.outputs)
+
+
 def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.ndarray, tol: np.ndarray,
-             batch: Batch, inputs, offset: int, program: Program) -> None:
+             batch: Batch, inputs, offset: int, program: Program, layout: Layout | None = None) -> None:
     got = np.asarray(got, dtype=np.float64).reshape(ref.shape)
     with np.errstate(invalid="ignore"):
         err = np.abs(got - ref)
@@ -322,15 +380,25 @@ def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.nd
         err = np.where(unvalued, np.where(lost, np.inf, 0.0), err)
     with np.errstate(invalid="ignore"):
         ratio = np.where(unvalued, err, err / tol)  # unvalued: 0, or inf for a lost colour
-    column.max_abs_err = max(column.max_abs_err, float(err.max()))
-    column.worst_ratio = max(column.worst_ratio, float(ratio.max()))
+    column.max_abs_err = max(column.max_abs_err, float(err.max(initial=0.0)))
+    column.worst_ratio = max(column.worst_ratio, float(ratio.max(initial=0.0)))
     bad = np.nonzero((ratio > 1.0).any(axis=1))[0]
     column.failed += len(bad)
+    if layout is not None and not layout.plain:
+        for name, start, size in layout.outputs:
+            figures = column.outputs.setdefault(name, OutputFigures())
+            part, part_ratio = err[:, start:start + size], ratio[:, start:start + size]
+            figures.max_abs_err = max(figures.max_abs_err, float(part.max(initial=0.0)))
+            figures.worst_ratio = max(figures.worst_ratio, float(part_ratio.max(initial=0.0)))
+            figures.failed += int((part_ratio > 1.0).any(axis=1).sum())
+            figures.compared |= bool((~np.isnan(tol[:, start:start + size])).any())
+
     def line(i):
-        fmt = lambda a: "(" + ", ".join(f"{x:.9g}" for x in a) + ")"  # noqa: E731
-        return (f"{target} {kind}: sample {offset + i} ({batch.name} #{i}): expected {fmt(ref[i])} got "
-                f"{fmt(got[i])}, |err| {err[i].max():.3g} > tolerance {tol[i][err[i].argmax()]:.3g}; inputs: "
-                f"{_describe(batch, inputs, i, program)}")
+        j = int(ratio[i].argmax())
+        which = "" if layout is None or layout.plain else f" {layout.of_column(j)}"
+        return (f"{target} {kind}:{which} sample {offset + i} ({batch.name} #{i}): expected {_shown(ref[i], layout)} "
+                f"got {_shown(got[i], layout)}, |err| {err[i].max():.3g} > tolerance {tol[i][err[i].argmax()]:.3g}; "
+                f"inputs: {_describe(batch, inputs, i, program)}")
 
     for i in bad[:max(0, MAX_REPORTED - len(column.failures))]:
         column.failures.append(line(i))
@@ -339,6 +407,30 @@ def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.nd
         if ratios.max() > column.worst_failed_ratio:
             column.worst_failed_ratio = float(ratios.max())
             column.worst = line(bad[int(ratios.argmax())])
+
+
+def _compare_discard(column: Column, target: str, kind: str, got: np.ndarray, want: np.ndarray, unsure: np.ndarray,
+                     batch: Batch, inputs, offset: int, program: Program) -> None:
+    """A sample the reference discards must be discarded by the target, and one it keeps kept,
+    except where the reference's own fp32 run decides otherwise (`unsure`)."""
+    column.outputs.setdefault("discard", OutputFigures())
+    wrong = (got != want) & ~unsure
+    bad = np.nonzero(wrong)[0]
+    column.failed += len(bad)
+    column.discard_failed += len(bad)
+    column.discard_unsure += int(unsure.sum())
+
+    def line(i):
+        says = "discards" if want[i] else "keeps"
+        does = "discards" if got[i] else "keeps"
+        return (f"{target} {kind}: discard sample {offset + i} ({batch.name} #{i}): the reference {says} it, the target "
+                f"{does} it; inputs: {_describe(batch, inputs, i, program)}")
+
+    for i in bad[:max(0, MAX_REPORTED - len(column.failures))]:
+        column.failures.append(line(i))
+    if len(bad) and column.worst_failed_ratio < math.inf:
+        column.worst_failed_ratio = math.inf
+        column.worst = line(bad[0])
 
 
 @dataclass
@@ -364,11 +456,43 @@ class Report:
                 "targets": {t: {k: c.as_dict() for k, c in cols.items()} for t, cols in self.targets.items()}}
 
 
+def driver_outputs(got, layout: Layout, n: int) -> dict:
+    """A harness's result as {output name: (n, k) array}, with "discard" ((n,) bool) where it
+    reports one. A harness that returns one (n, 4) array gives render target 0: the first output."""
+    if isinstance(got, Mapping):
+        return dict(got)
+    return {layout.names[0]: np.asarray(got, dtype=np.float64).reshape(n, -1)}
+
+
+def _judge(col: Column, target: str, kind: str, outputs: Mapping, ref: np.ndarray, tol: np.ndarray, gone, unsure,
+           layout: Layout, batch: Batch, inputs, offset: int, program: Program) -> None:
+    """One target's outputs for one batch: the discard mask, then every colour output where the
+    reference keeps the sample (a discarded fragment has no colour)."""
+    tol = tol.copy()
+    missing = layout.missing(outputs)
+    if missing:  # a harness that reads back fewer render targets: those are not compared, and said so
+        col.add_note(f"{', '.join(missing)} not read back by the harness: not compared")
+        tol[:, layout.columns(missing)] = np.nan
+    if gone is not None:
+        if "discard" in outputs:
+            got_gone = discarded(outputs, batch.n)
+            _compare_discard(col, target, kind, got_gone, gone, unsure, batch, inputs, offset, program)
+            tol[got_gone] = np.nan  # counted above where it is wrong; no colour to compare
+        else:
+            col.add_note("the harness reports no discard mask: colours compared where the reference keeps the sample")
+        tol[gone | unsure] = np.nan
+    got = layout.stack(outputs, batch.n)
+    _compare(col, target, kind, got, ref, tol, batch, inputs, offset, program, layout)
+
+
 def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEFAULT_SAMPLES, seed: int = 0,
-            columns=("text", "driver"), reference: Reference | None = None) -> Report:
+            columns=("text", "driver"), reference: Reference | None = None,
+            drivers: Mapping[str, Callable] | None = None) -> Report:
     """Every target of `emitted` against the fp64 interpreter on fragment_batches(program, samples):
     of `reference` (the program as traced; see Reference) where that is finite, else of `program`
-    itself (None: `program` everywhere, which checks the backends alone)."""
+    itself (None: `program` everywhere, which checks the backends alone). Every colour output is
+    compared, and the discard mask where the stage discards. `drivers` replaces DRIVERS (a
+    runner per target, called as DRIVERS' are)."""
     start = time.perf_counter()
     batches = fragment_batches(program, samples, seed)
     ops = stage_ops(program)
@@ -377,6 +501,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
     report = Report(program.name, program.scene, sum(b.n for b in batches),
                     {t: {c: Column() for c in columns} for t in emitted})
     notes = {t: {} for t in emitted}
+    layout = Layout.of(program.fragment)
     offset = 0
     for batch in batches:
         inputs = prepare_inputs(program, "fragment", batch.given)
@@ -386,6 +511,11 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
             # no value, or no fp32 arithmetic that gets one: only a lost colour is an error
             tol = np.where(np.isnan(tol).any(axis=1, keepdims=True), np.inf, tol)
         tol[~finite_required & np.isinf(tol).any(axis=1)] = np.nan  # not even finiteness asked
+        gone, unsure = discard_references(reference, program, batch, inputs) if layout.discard else (None, None)
+
+        def judge(col: Column, target: str, kind: str, outputs: Mapping, tol: np.ndarray) -> None:
+            _judge(col, target, kind, outputs, ref, tol, gone, unsure, layout, batch, inputs, offset, program)
+
         for target, code in emitted.items():
             cols = report.targets[target]
             if "text" in cols:
@@ -396,8 +526,8 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                     col.unavailable = f"no text reader for {target} (backends/readback.py)"
                 elif not col.unavailable:
                     try:
-                        got = evaluate_text(target, code, "fragment", inputs, "fp32")["color"]
-                        _compare(col, target, "text", got, ref, tol, batch, inputs, offset, program)
+                        got = evaluate_text(target, code, "fragment", inputs, "fp32")
+                        judge(col, target, "text", got, tol)
                     except Exception as err:  # a reader that cannot read the text is a failure to report
                         col.unavailable = f"error: {type(err).__name__}: {err}"
             if "driver" in cols:
@@ -405,7 +535,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 if col.unavailable:
                     continue
                 try:
-                    got = DRIVERS[target](code, inputs, batch.n, mipmapped, notes[target])
+                    got = (drivers or DRIVERS)[target](code, inputs, batch.n, mipmapped, notes[target])
                 except ToolMissing:
                     raise
                 except ValidationError as err:
@@ -413,11 +543,11 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                     continue
                 col.name = notes[target].get("name", "")
                 if "wgpu_refused" in notes[target]:
-                    col.note = notes[target]["wgpu_refused"]
+                    col.add_note(notes[target]["wgpu_refused"])
                 target_tol = tol
-                if code.stages["fragment"].counts.extra.get("mediump"):
+                if isinstance(code, Emitted) and code.stages["fragment"].counts.extra.get("mediump"):
                     target_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
-                _compare(col, target, "driver", got, ref, target_tol, batch, inputs, offset, program)
+                judge(col, target, "driver", driver_outputs(got, layout, batch.n), target_tol)
         offset += batch.n
     report.seconds = time.perf_counter() - start
     return report
@@ -433,6 +563,15 @@ def table(report: Report) -> str:
                 lines.append(f"{target:16} {kind:7} {'-':>11} {'-':>8} {'-':>7}  unavailable: {c.unavailable}")
                 continue
             lines.append(f"{target:16} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
+            for name, o in sorted(c.outputs.items(), key=lambda item: item[0] == "discard"):
+                if name == "discard":
+                    unsure = f" ({c.discard_unsure} within rounding of the condition, not compared)" \
+                        if c.discard_unsure else ""
+                    lines.append(f"{'':16} {'discard':7} {'':11} {'':8} {c.discard_failed:7d}  mask{unsure}")
+                elif not o.compared:
+                    lines.append(f"{'':16} {'output':7} {'-':>11} {'-':>8} {'-':>7}  {name}: not read back")
+                else:
+                    lines.append(f"{'':16} {'output':7} {o.max_abs_err:11.3g} {o.worst_ratio:8.3f} {o.failed:7d}  {name}")
             if c.note:
                 lines.append(f"{'':17}note: {c.note}")
     lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance")

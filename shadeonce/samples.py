@@ -80,7 +80,7 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
                 given[name] = directions[idx] * length[:, None]
             elif node in vectors:
                 given[name] = directions[np.arange(n) % len(directions)] * 1.0
-            elif t.size == 2:
+            elif t.size == 2 and t.is_float:
                 given[name] = np.tile(uv_points, (len(combos), 1))
             else:
                 given[name] = random_value(domain, n, rng)
@@ -88,12 +88,16 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
             # 8x8 texels, each channel exactly 0 or 1 (a normal map's most extreme normals)
             bits = (np.arange(64)[:, None] >> np.arange(4)[None, :]) & 1
             given[name] = bits.reshape(8, 8, 4).astype(np.float64)
-        elif t.is_matrix or t.size > 1 and domain.unit:
-            given[name] = random_value(domain, 1, rng)
+        elif t.is_matrix or t.size > 1 and domain.unit or not (t.is_float or t.is_int):
+            given[name] = random_value(domain, 1, rng)  # bools, arrays and structs: in-domain at random
         else:
             ends = _uniform_extremes(domain)
             value = ends[-1]
-            given[name] = np.full(t.shape, value, dtype=np.float64) if t.shape else np.float64(value)
+            if t.is_int:  # the largest whole number in the domain
+                value = int(math.floor(min(value, 2 ** 31 - 1)))
+                given[name] = np.full(t.shape, value, dtype=np.int64)
+            else:
+                given[name] = np.full(t.shape, value, dtype=np.float64) if t.shape else np.float64(value)
     del per_vector
     return Batch("extreme", given, n)
 
