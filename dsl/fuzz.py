@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from . import trace
 from .effect import Effect, FragmentStage
+from .trace import (array, cond, fori_loop, function, to_float, to_int, while_loop)
 from .trace import (abs_, clamp, cos, cross, dFdx, dFdy, dot, exp2, floor, fract, length, log2, max_, min_, mix,
                     normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
                     texture_bias, texture_lod, vec2, vec3, vec4, mat3, mat4)
@@ -35,14 +36,37 @@ REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
            {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
             "sample", "sample_lod", "sample_bias", "dfdx", "dfdy"})
 
+# steps of the grown language (dsl/trace.py: control flow, ints, local arrays, functions), drawn
+# when a Builder is made with language=True; each makes a float value of the kind the others use
+LANGUAGE_KINDS = ["branch", "branch", "loop", "traced_loop", "march", "integer", "integer", "local_array",
+                  "call", "bool_logic"]
+REACHED_BY_LANGUAGE = {"cond", "for", "while", "call", "param", "get", "index", "set_index", "make_array",
+                       "to_float", "to_int", "rem", "and", "or", "xor", "not", "shl", "shr"}
+INT_BINARY = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b,
+              "div": lambda a, b: a / (b | 1), "rem": lambda a, b: a % (b | 1), "and": lambda a, b: a & b,
+              "or": lambda a, b: a | b, "xor": lambda a, b: a ^ b, "shl": lambda a, b: a << (b & 7),
+              "shr": lambda a, b: a >> (b & 7)}
+
+
+@function
+def fuzz_blend(x, y):
+    """A user function the recipes call, traced once per argument types."""
+    return x * 0.5 + y * y
+
+
 Step = st.tuples(st.sampled_from(KINDS), st.integers(0, 2 ** 16), st.integers(0, 2 ** 16),
                  st.integers(0, 2 ** 16), st.integers(0, 2 ** 16))
 recipes = st.lists(Step, min_size=3, max_size=30)
+LanguageStep = st.tuples(st.sampled_from(KINDS + LANGUAGE_KINDS * 2), st.integers(0, 2 ** 16),
+                         st.integers(0, 2 ** 16), st.integers(0, 2 ** 16), st.integers(0, 2 ** 16))
+language_recipes = st.lists(LanguageStep, min_size=3, max_size=30)
 
 
-def random_recipe(rng: np.random.Generator, low: int, high: int) -> list[tuple]:
-    """A recipe of low to high - 1 steps drawn from `rng`, for fixed sweeps outside hypothesis."""
-    return [(KINDS[rng.integers(len(KINDS))], *map(int, rng.integers(0, 2 ** 16, 4)))
+def random_recipe(rng: np.random.Generator, low: int, high: int, language: bool = False) -> list[tuple]:
+    """A recipe of low to high - 1 steps drawn from `rng`, for fixed sweeps outside hypothesis;
+    with `language`, steps of control flow, ints, local arrays and functions too."""
+    kinds = KINDS + LANGUAGE_KINDS * 2 if language else KINDS
+    return [(kinds[rng.integers(len(kinds))], *map(int, rng.integers(0, 2 ** 16, 4)))
             for _ in range(rng.integers(low, high))]
 
 
@@ -50,6 +74,7 @@ class Builder:
     """Turns a recipe into well-typed traced values."""
 
     def __init__(self, f: FragmentStage, derivatives: bool = True, levels: bool = True, bool_selects: bool = False):
+        self.f = f
         self.values = [f.varying("a1", float), f.varying("a2", vec2), f.varying("a3", vec3),
                        f.varying("a4", vec4), f.uniform("s", float), f.uniform("k", float),
                        f.uniform("u3", vec3)]
@@ -72,8 +97,56 @@ class Builder:
         """An operand that broadcasts with a: the same size, or (every third pick) a float."""
         return self.of_size(1 if pick % 3 == 0 else a.type.size, pick // 3)
 
+    def small_int(self, x, pick: int):
+        """An int from a float value, bounded so that no target meets an undefined conversion."""
+        if not x.type.is_scalar:
+            x = getattr(x, "xyzw"[pick % x.type.size])
+        return to_int(clamp(x * 3.0, -1000.0, 1000.0))
+
+    def language_step(self, kind: str, a, p1: int, p2: int, p3: int):
+        """One step of the grown language: a float value of a's type (or a float)."""
+        size = a.type.size
+        if kind == "branch":
+            other = self.of_size(size, p2)
+            pred = self.small_int(a, p1) > self.small_int(other, p3) if p3 % 2 else \
+                self.of_size(1, p1) > self.of_size(1, p2)
+            forms = [lambda: list(UNARY.values())[p1 % len(UNARY)](a), lambda: a * other + 1.0, lambda: other]
+            return cond(pred, forms[p2 % 3], forms[(p2 + 1 + p3 % 2) % 3])
+        if kind in ("loop", "traced_loop"):
+            bound = 1 + p1 % 4 if kind == "loop" else to_int(clamp(self.of_size(1, p2) + 2.0, 0.0, 4.0))
+            other = self.partner(a, p3)
+            return fori_loop(0, bound, lambda i, acc: acc * 0.5 + other * to_float(i), a)
+        if kind == "march":
+            limit = min_(abs_(self.of_size(1, p1)), 4.0)
+            step = 0.25 + abs_(self.of_size(1, p2)) * 0.125
+            other = self.partner(a, p3)
+            t, acc = while_loop(lambda t, acc: t < limit, lambda t, acc: (t + step, acc + other * 0.5), (0.0, a))
+            return acc + t
+        if kind == "integer":
+            i, j = self.small_int(a, p1), self.small_int(self.any(p2), p3)
+            value = list(INT_BINARY.values())[p1 % len(INT_BINARY)](i, j)
+            if p3 % 4 == 0:
+                value = ~value
+            return to_float(value)
+        if kind == "local_array":
+            b, c = self.of_size(size, p2), self.of_size(size, p3)
+            values = array(a.type, 3)(a, b, c)
+            if p1 % 2:
+                values = values.set(self.small_int(c, p1) % 3, b)
+            return values[self.small_int(b, p2)]
+        if kind == "call":
+            return fuzz_blend(a, self.partner(a, p2))
+        # bool_logic: & | ~ of comparisons choosing between two values
+        other = self.partner(a, p2)
+        x, y = self.of_size(1, p1), self.of_size(1, p3)
+        pred = [lambda: (x < y) & (y > 0.0), lambda: (x < y) | (x > 1.0), lambda: ~(x < y)][p1 % 3]()
+        return select(pred, a, other if other.type.size == size else self.of_size(size, p3))
+
     def step(self, kind: str, p0: int, p1: int, p2: int, p3: int) -> None:
         a = self.any(p0)
+        if kind in LANGUAGE_KINDS:
+            self.values.append(self.language_step(kind, a, p1, p2, p3))
+            return
         size = a.type.size
         vectors = [v for v in self.values if v.type.size > 1]
         if kind == "unary":
