@@ -397,6 +397,12 @@ def _param_dependence(nodes: list[Node]) -> dict[int, frozenset]:
     return deps
 
 
+def scope_key(holder: Node) -> int:
+    """What a region node's bodies are filed under: the node, or for a call its function, whose
+    one body every call shares."""
+    return id(holder.attr) if holder.op == "call" else id(holder)
+
+
 def _run_region(ctx, attr, *args):
     raise AssertionError("control flow runs through _Region, not as an op")
 
@@ -407,35 +413,104 @@ def _step(node: Node) -> tuple:
 
 
 class _Scopes:
-    """Where each node of a stage is computed: the top level takes what depends on no region
-    parameter; a region's body takes what depends on its own parameters (and perhaps on those
-    around it). A value that depends on nothing a body changes is computed once, outside."""
+    """Where each node of a stage is computed. A node that depends on a region's parameters is
+    computed in that region's body (the innermost such region); one that depends on none, at the
+    top level. Then each node sinks into a branch (a cond's side) that holds all its uses, so a
+    loop that only one side runs runs masked, on that side's lanes; nothing sinks into a loop or
+    a function body, where it would be computed again on every iteration or call."""
 
     def __init__(self, nodes: list[Node]):
         self.deps = _param_dependence(nodes)
-        self.top = [n for n in nodes if not self.deps[id(n)] and n.op != "param"]
-        self.bodies: dict[int, tuple[list, ...]] = {}  # region node -> per region, its steps
         holders = [n for n in nodes if n.op in REGION_OPS]
+        own_scope: dict[int, tuple] = {}  # param id -> (scope key, region index)
+        by_id: dict[int, Node] = {}  # scope key -> a holder (every call of a function shares its body)
         for holder in holders:
-            outer = self.deps[id(holder)]
-            per_region = []
-            for r in regions(holder):
-                own = {id(p) for p in r.params}
-                allowed = own | outer
-                members = set()
-                for node in nodes:
-                    d = self.deps[id(node)]
-                    if node.op != "param" and d and not d.isdisjoint(own) and d <= allowed:
-                        members.add(id(node))
-                per_region.append([_step(n) for n in nodes if id(n) in members])
-            self.bodies[id(holder)] = tuple(per_region)
+            by_id[scope_key(holder)] = holder
+            for w, r in enumerate(regions(holder)):
+                for p in r.params:
+                    own_scope[id(p)] = (scope_key(holder), w)
+        scope: dict[int, tuple | None] = {}
+        parent: dict[tuple, tuple | None] = {}
+        # the scope by dependence: the region whose parameters the node depends on, innermost
+        # (an enclosing region's parameters are captured by the inner region node too)
+        for node in reversed(nodes):  # users first: a holder is placed before its bodies' nodes
+            if node.op == "param":
+                continue
+            d = self.deps[id(node)]
+            scope[id(node)] = self._innermost(d, own_scope, by_id)
+            if node.op in REGION_OPS:
+                for w in range(len(regions(node))):
+                    parent[(scope_key(node), w)] = None  # filled below, once the holder's scope is final
+        users: dict[int, list] = {}
+        for node in nodes:
+            for a in node.args:
+                users.setdefault(id(a), []).append(id(node))
+        result_scopes: dict[int, list] = {}
+        for holder in holders:
+            for w, r in enumerate(regions(holder)):
+                for res in r.results:
+                    result_scopes.setdefault(id(res), []).append((scope_key(holder), w))
+        self.outputs: set[int] = set()
+        for node in reversed(nodes):  # users before operands: a use's scope is final when asked
+            key = id(node)
+            if node.op == "param":
+                continue
+            if node.op in REGION_OPS and node.op != "call":  # a function's body is isolated: top
+                for w in range(len(regions(node))):
+                    parent[(key, w)] = scope[key]
+            if node.is_input or node.is_const:
+                continue  # the stage's inputs and constants are there from the start
+            uses = [scope[u] for u in users.get(key, ()) if u in scope] + result_scopes.get(key, [])
+            if not uses:
+                continue
+            scope[key] = self._sunk(scope[key], uses, parent, by_id)
+        self.scope = scope
+        self.top = [n for n in nodes if n.op != "param" and scope[id(n)] is None]
+        self.bodies: dict[int, tuple[list, ...]] = {scope_key(h): tuple([] for _ in regions(h)) for h in holders}
+        for node in nodes:
+            where_ = scope.get(id(node))
+            if node.op != "param" and where_ is not None:
+                self.bodies[where_[0]][where_[1]].append(_step(node))
         # everything a region node reads from the top level, directly or through its bodies:
         # those values stay alive until it has run
         self.captures: dict[int, tuple[int, ...]] = {}
         for holder in holders:
-            if self.deps[id(holder)]:
-                continue
-            self.captures[id(holder)] = tuple(self._top_reads(holder))
+            if scope[id(holder)] is None:
+                self.captures[id(holder)] = tuple(self._top_reads(holder))
+
+    def _innermost(self, d: frozenset, own_scope: dict, by_id: dict):
+        if not d:
+            return None
+        candidates = {own_scope[p] for p in d}
+        if len(candidates) == 1:
+            return candidates.pop()
+        # nested regions: an inner region's holder depends on the outer ones' parameters
+        for c in candidates:
+            around = {own_scope[p] for p in self.deps[id(by_id[c[0]])]}
+            if candidates - {c} <= around:
+                return c
+        raise InterpError("a value depends on the parameters of regions that are not nested")
+
+    @staticmethod
+    def _sunk(current, uses: list, parent: dict, by_id: dict):
+        """The innermost scope below `current`, entered through cond sides only, that holds
+        every use (`current` itself when there is none)."""
+        paths = []
+        for u in uses:
+            chain = []
+            while u is not None and u != current:
+                chain.append(u)
+                u = parent[u]
+            if u != current:
+                return current  # a use outside: cannot happen for a legal placement, stay
+            paths.append(chain[::-1])  # from just inside `current` down to the use
+        best = current
+        for depth in range(min(len(p) for p in paths)):
+            candidate = paths[0][depth]
+            if any(p[depth] != candidate for p in paths) or by_id[candidate[0]].op != "cond":
+                break
+            best = candidate
+        return best
 
     def _top_reads(self, holder: Node) -> list[int]:
         seen: dict[int, None] = {}
@@ -443,13 +518,13 @@ class _Scopes:
         while stack:
             h = stack.pop()
             reads = list(h.args) + [res for r in regions(h) for res in r.results]
-            for steps in self.bodies[id(h)]:
+            for steps in self.bodies[scope_key(h)]:
                 for _key, node, _fn, _attr, _args in steps:
                     reads.extend(node.args)
                     if node.op in REGION_OPS:
                         stack.append(node)
             for a in reads:
-                if not self.deps[id(a)] and a.op != "param":
+                if a.op != "param" and self.scope[id(a)] is None:
                     seen[id(a)] = None
         return list(seen)
 
@@ -651,7 +726,7 @@ class _Region:
 
     def body(self, holder: Node, which: int, env: dict, active) -> dict:
         env = dict(env)
-        for key, node, fn, attr, args in self.plan.scopes.bodies[id(holder)][which]:
+        for key, node, fn, attr, args in self.plan.scopes.bodies[scope_key(holder)][which]:
             if fn is None:
                 env[key] = self.constants[key]
             elif node.op in REGION_OPS:

@@ -290,3 +290,41 @@ def test_select_of_ints_and_bool_uniforms():
 
     assert _run(_fragment_effect(fragment), {"flag": True})["o"][0].tolist() == [1, 2]
     assert _run(_fragment_effect(fragment), {"flag": False})["o"][0].tolist() == [3, 4]
+
+
+def test_one_function_called_twice_and_inside_a_branch():
+    def fragment(f, scene):
+        uv = f.varying("uv", vec2)
+        a = falloff(vec3(uv, 1.0))
+        b = cond(uv.x > 0.0, lambda: falloff(vec3(uv.yx, 2.0)), lambda: a)
+        f.out("o", vec2(a, b))
+
+    uv = np.array([[0.5, -1.0], [-0.5, 2.0], [1.0, 1.0], [-2.0, 0.0]])
+    got = _run(_fragment_effect(fragment), {"uv": uv})
+    for s, (x, y) in enumerate(uv):
+        a = 1.0 / (1.0 + x * x + y * y + 1.0)
+        b = 1.0 / (1.0 + y * y + x * x + 4.0) if x > 0 else a
+        np.testing.assert_allclose(got["o"][s], [a, b], rtol=1e-14)
+
+
+def test_interpreter_agrees_with_itself_after_the_passes_on_random_language_programs():
+    """The passes (folding, simplification, CSE, DCE) inside and across regions keep every
+    result of random programs with branches, loops, ints, local arrays and functions."""
+    from dsl import fuzz
+    from dsl.host import prepare_inputs, user_input_names
+    from dsl.pipeline import build
+    from dsl.scene import Scene
+
+    rng = np.random.default_rng(7)
+    scene = Scene(name="random", constants=())
+    for k in range(40):
+        effect = fuzz.recipe_effect(fuzz.random_recipe(rng, 3, 16, language=True), name="random")
+        traced = effect.trace(scene)
+        built = build(effect, scene, guards=False)
+        given = fuzz.random_inputs(k, 64)
+        want = evaluate(traced.fragment, {n.attr[1]: given[n.attr[1]] for n in traced.fragment.inputs}, "fp64")
+        got = evaluate(built.fragment, prepare_inputs(built, "fragment", {x: given[x] for x in
+                                                                         user_input_names(built, "fragment")}), "fp64")
+        for name in want:
+            close = np.isclose(got[name], want[name], rtol=1e-6, atol=1e-9, equal_nan=True) | ~np.isfinite(want[name])
+            assert close.all(), (k, name)
