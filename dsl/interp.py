@@ -18,7 +18,7 @@ from typing import Mapping
 import numpy as np
 
 from .ir import Node, Stage, regions
-from .ops import OPS, REGION_OPS, where
+from .ops import AGGREGATE_OPS, OPS, REGION_OPS, where
 from .types import Type
 
 # a loop that has not ended after this many iterations on some sample is taken for one that never ends
@@ -605,6 +605,13 @@ class _Plan:
                 origin[key] = [(key, c) for c in range(max(node.type.size, 1))]
                 if node.type.is_float and (node.op == "sample" or _ufunc_of(OPS[node.op].numpy) is not None):
                     ours.update(origin[key])
+        # an array an aggregate or a region holds (or may hand on unchanged: an element, a value
+        # a branch returns, a loop's initial value) is never overwritten
+        for step in self.steps:
+            node = step[1]
+            if node.op in AGGREGATE_OPS or node.op in REGION_OPS:
+                for a in step[4]:
+                    ours.difference_update(o for o in origin.get(a, ()) if o is not None)
         alive: dict[tuple, float] = {}  # array -> the last step any value holding it is read
         for node in nodes:
             end = float("inf") if id(node) in kept else last_use.get(id(node), -1)
