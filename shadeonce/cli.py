@@ -32,7 +32,7 @@ SUMMARIES = {
     "emit": "write every target's shaders, the reflection file NAME.json and, for a named scene, the saving "
             "report NAME.savings.txt.",
     "count": "each target's instruction counts per stage, next to the uber-shader's, as a table or as JSON.",
-    "eval": "run the fragment stage in the NumPy interpreter on inputs from an npz file.",
+    "eval": "run the fragment or vertex stage in the NumPy interpreter on inputs from an npz file.",
     "stability": "NaN, Inf and rounding error of an effect on the edges of its input domain.",
     "check": "each target's emitted fragment stage, read back and run on a real driver, against the fp64 "
              "interpreter; and its vertex stage (shadeonce/check_vertex.py).",
