@@ -21,14 +21,17 @@ import numpy as np
 
 import backends
 from dsl import Program, Scene
-from dsl.domain import PRECISIONS, input_domain, random_inputs
+from dsl.domain import PRECISIONS, input_domain, random_inputs, random_value
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
-from dsl.ir import Node, Stage, const
+from dsl.ir import Node, Region, Stage, const, regions, with_regions
+from dsl.ops import REGION_OPS
 from dsl.types import FLOAT
 from dsl.passes import optimize, specialize
 from dsl.trace import in_program_scope, in_trace_of
 from dsl.passes.guards import Guard, clamped_samples
+
+from .stage_values import float_leaves, map_floats
 
 LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
@@ -206,7 +209,10 @@ def _outside(program: Program, inputs: Mapping[str, object]) -> dict[str, str]:
         limits = PRECISIONS[precision]
         for name, value in inputs.items():
             d = input_domain(nodes[name])
-            arr = np.asarray(value, dtype=np.float64)
+            leaves = float_leaves(value)  # ints, bools and the structure of aggregates do not round
+            if not leaves:
+                continue
+            arr = np.concatenate([x.reshape(-1) for x in leaves]) if len(leaves) > 1 else leaves[0]
             if np.any(np.abs(arr) > limits.largest):
                 out[precision] = f"{name} is not finite in {precision}"
                 break
@@ -235,8 +241,7 @@ def _outside(program: Program, inputs: Mapping[str, object]) -> dict[str, str]:
 def _rounded(inputs: Mapping[str, object], precision: str) -> dict[str, np.ndarray]:
     dtype = PRECISIONS[precision].dtype
     with np.errstate(over="ignore"):
-        return {k: np.asarray(np.asarray(v, dtype=np.float64).astype(dtype), dtype=np.float64)
-                for k, v in inputs.items()}
+        return {k: map_floats(v, lambda a: np.asarray(a.astype(dtype), dtype=np.float64)) for k, v in inputs.items()}
 
 
 def _per_sample(components, n: int) -> np.ndarray:
@@ -270,11 +275,14 @@ def _every_rounding_moved(stage: Stage, rng: np.random.Generator, u: float) -> S
     """The stage with every arithmetic result multiplied by 1 + u or 1 - u (a random sign per
     node): one rounding of each op, made on purpose, in fp64."""
     memo: dict[int, Node] = {}
-    for node in stage.nodes():
+    for node in stage.nodes():  # a region's params and body come before it: its bodies are moved too
         new = node.with_args(tuple(memo[id(a)] for a in node.args))
+        if node.op in REGION_OPS:
+            new = with_regions(new, tuple(Region(r.params, tuple(memo[id(x)] for x in r.results))
+                                          for r in regions(node)))
         t = node.type
-        if not (node.is_input or node.is_const or node.op in ("swizzle", "construct") or t.is_bool
-                or t.is_texture or t.is_matrix):
+        if t.is_float and not (node.is_input or node.is_const or node.op in ("swizzle", "construct", "param")
+                               or t.is_matrix):
             new = Node.make("mul", (new, const(1.0 + u * float(rng.choice((-1.0, 1.0))), FLOAT)))
         memo[id(node)] = new
     return stage.with_nodes(memo[id(o.node)] for o in stage.outputs)
@@ -294,12 +302,12 @@ def ill_conditioned(stage: Stage, inputs: Mapping[str, object], n: int, precisio
     bad = np.zeros(n, dtype=bool)
     rng = np.random.default_rng(len(stage.inputs))
     for _ in range(trials):
-        moved = {}
-        for name, value in inputs.items():
-            arr = np.asarray(value, dtype=np.float64)
-            moved[name] = arr * (1.0 + u * rng.uniform(-1.0, 1.0, arr.shape))
+        moved = {name: map_floats(value, lambda a: a * (1.0 + u * rng.uniform(-1.0, 1.0, a.shape)))
+                 for name, value in inputs.items()}
         got = interp_evaluate(_every_rounding_moved(stage, rng, u), moved, "fp64", n=n)
         for name, ref in base.items():
+            if ref.dtype.kind != "f":  # the discard mask: where it flips, the colours are not compared anyway
+                continue
             with np.errstate(invalid="ignore"):
                 far = np.abs(got[name] - ref) > tolerance * ((1.0 + np.abs(ref)) if relative else 1.0)
             far |= np.isfinite(ref) & ~np.isfinite(got[name])
@@ -324,6 +332,8 @@ def output_errors(stage: Stage, low, ref, n: int, precision: str):
     abs_err = rel_err = 0.0
     per_sample = np.zeros(n)
     for out in stage.outputs:
+        if not out.node.type.is_float:  # the discard mask has no rounding error
+            continue
         lo = _per_sample(low[id(out.node)], n)
         rf = _per_sample(ref[id(out.node)], n)
         nan += int(np.isnan(lo).sum())
@@ -339,6 +349,14 @@ def output_errors(stage: Stage, low, ref, n: int, precision: str):
 
 
 def where(node: Node) -> str:
+    if node.op == "get" and node.args[0].op in REGION_OPS:
+        # a loop's or branch's body has no one value per sample: its result stands for it
+        holder = node.args[0]
+        kind = {"cond": "branch", "for": "counted loop", "while": "while loop", "call": "call of"}[holder.op]
+        name = f" {holder.attr.name}" if holder.op == "call" else ""
+        return f"{kind}{name} result {node.attr} at {holder.loc or node.loc or '<no line>'}"
+    if node.op == "call":
+        return f"call of {node.attr.name} at {node.loc or '<no line>'}"
     loc = node.loc
     probe = node
     while loc is None and probe.args:  # a swizzle the simplifier made: its operand's line
@@ -352,8 +370,13 @@ def attribute(stage: Stage, low, ref, n: int, precision: str, sample: int) -> tu
     (the sample with the worst output): its error over its operands' (at least the unit roundoff)."""
     u = PRECISIONS[precision].unit_roundoff
     floor = PRECISIONS[precision].smallest_normal
-    nodes = [nd for nd in stage.nodes() if not nd.type.is_bool and not nd.type.is_texture and nd.op != "input"]
+    # values the interpreter keeps per sample: the top level (a body's values live in its region,
+    # attributed through the region's results), numbers only (not bools, aggregates or textures)
+    nodes = [nd for nd in stage.nodes() if id(nd) in low and id(nd) in ref and nd.type.is_numeric
+             and not nd.type.is_bool]
     for nd in nodes:
+        if nd.op == "input":
+            continue
         lo = _per_sample(low[id(nd)], n)
         if not np.isfinite(lo).all():
             kind = "NaN" if np.isnan(lo).any() else "Inf"
@@ -361,9 +384,7 @@ def attribute(stage: Stage, low, ref, n: int, precision: str, sample: int) -> tu
             return f"{where(nd)}: first {kind}{also}", math.inf
     errors: dict[int, float] = {}
     best, best_amp = None, 0.0
-    for nd in stage.nodes():
-        if nd.type.is_bool or nd.type.is_texture:
-            continue
+    for nd in nodes:
         lo = _per_sample(low[id(nd)], n)[sample]
         rf = _per_sample(ref[id(nd)], n)[sample]
         err = float(np.max(np.abs(lo - rf) / np.maximum(np.abs(rf), floor)))
@@ -463,10 +484,19 @@ class _Space:
         # one texel per candidate only works where every fetch reads exactly at uv
         self.texel_per_sample = uv is not None and all(
             n.args[1] is uv for n in program.fragment.nodes() if n.op in ("sample", "sample_bias", "sample_lod"))
+        # inputs the search does not move: ints, bools, arrays and structs, drawn once from their domains
+        self.fixed: dict[str, object] = {}
+        self.fixed_per_sample: list[tuple[str, object]] = []
+        fixed_rng = np.random.default_rng(len(self.nodes))
         for node in self.nodes:
             d = input_domain(node)
             role = node.attr[0]
-            if role == "texture" and not self.texel_per_sample:
+            if not (node.type.is_float or node.type.is_texture):
+                if role in ("varying", "attribute"):
+                    self.fixed_per_sample.append((node.attr[1], d))
+                else:
+                    self.fixed[node.attr[1]] = random_value(d, 1, fixed_rng)
+            elif role == "texture" and not self.texel_per_sample:
                 self.uniform_params.append((node.attr[1], d, 4))
             elif role == "texture":
                 self.sample_params.append((node.attr[1], "texel", 4))
@@ -525,6 +555,9 @@ class _Space:
                 out[name] = np.clip(p, 0, 1)
         if self.uv_driven and self.texel_per_sample:  # uv at texel centres: candidate j reads texel j
             out["uv"] = np.stack([(np.arange(k) + 0.5) / k, np.full(k, 0.5)], axis=1)
+        for name, d in self.fixed_per_sample:
+            out[name] = random_value(d, k, np.random.default_rng(k))
+        out.update(self.fixed)
         for (name, d, size), v in zip(self.uniform_params, uniforms):
             if d.type.is_texture:
                 out[name] = np.broadcast_to(np.asarray(v, dtype=np.float64), (1, 1, 4)).copy()
@@ -579,10 +612,25 @@ def search(program: Program, precision: str, seed: int = 0, restarts: int = 6, s
     low, ref, n = run_case(program, best_inputs, precision)
     best_score = float(output_errors(program.fragment, low, ref, n, precision)[4][0])
     op, _ = attribute(program.fragment, low, ref, n, precision, 0)
-    shown = {k: [float(f"{x:.9g}") for x in
-                 (np.asarray(v, dtype=np.float64)[:1] if k in space.per_sample_names else np.asarray(v)).reshape(-1)]
-             for k, v in best_inputs.items()}
+    per_sample = space.per_sample_names | {name for name, _ in space.fixed_per_sample}
+    shown = {k: _shown(v, k in per_sample) for k, v in best_inputs.items()}
     return SearchResult(precision, best_score, shown, op, evaluations)
+
+
+def _shown(value, per_sample: bool):
+    """An input as the report's JSON gives it: the first sample's components (all of a uniform's)
+    as a flat list, an array as a list of its elements, a struct as {field: ...}."""
+    if isinstance(value, Mapping):
+        return {f: _shown(v, per_sample) for f, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_shown(v, per_sample) for v in value]
+    arr = np.asarray(value)
+    flat = (arr[:1] if per_sample else arr).reshape(-1)
+    if arr.dtype.kind == "b":
+        return [bool(x) for x in flat]
+    if arr.dtype.kind in "iu":
+        return [int(x) for x in flat]
+    return [float(f"{x:.9g}") for x in flat]
 
 
 # ----- guard costs per target ------------------------------------------------------------------------
@@ -629,9 +677,11 @@ def run_cases_on_drivers(program: Program, cases: Iterable[Case], targets: Itera
     largest difference where both are finite. In-domain cases only; fp16 has no driver here."""
     from backends import get_backend
 
-    from .check import DRIVERS
+    from .check import DRIVERS, driver_outputs
+    from .stage_values import Layout
 
     emitted = {t: get_backend(t).emit(program) for t in targets}
+    layout = Layout.of(program.fragment)
     mipmapped = mipmapped_textures(program.fragment)
     rows = []
     for case in cases:
@@ -639,9 +689,9 @@ def run_cases_on_drivers(program: Program, cases: Iterable[Case], targets: Itera
             continue
         inputs = prepare_inputs(program, "fragment", case.inputs)
         n = len(next(v for k, v in case.inputs.items() if np.ndim(v) == 2))
-        ref = interp_evaluate(program.fragment, inputs, "fp32", n=n)["color"].astype(np.float64)
+        ref = layout.stack(interp_evaluate(program.fragment, inputs, "fp32", n=n), n)
         for target, code in emitted.items():
-            got = np.asarray(DRIVERS[target](code, inputs, n, mipmapped, {}), dtype=np.float64)
+            got = layout.stack(driver_outputs(DRIVERS[target](code, inputs, n, mipmapped, {}), layout, n), n)
             bad_driver = ~np.isfinite(got)
             bad_interp = ~np.isfinite(ref)
             both = ~bad_driver & ~bad_interp
