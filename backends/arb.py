@@ -378,7 +378,7 @@ class StageWriter:
         lines.append("END")
         extra = {"indirections": indirections, "parameters": len(self.locals.locals) + len(self.pool.entries),
                  "attributes": len(self.used_attribs)}
-        counts = Counts(alu, tex, alloc.registers, extra)
+        counts = Counts(alu, tex, alloc.registers, extra, basis="arb")
         lines.append(f"# {counts.total} instructions, {alloc.registers} R-regs ({alu} ALU, {tex} TEX, "
                      f"{indirections} texture indirection{'s' if indirections != 1 else ''})")
         return "\n".join(lines) + "\n", counts, self.reflection()

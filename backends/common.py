@@ -30,13 +30,17 @@ class ToolMissing(RuntimeError):
 
 @dataclass
 class Counts:
-    """Instruction counts of one stage: total = alu + tex. `extra` holds per-target columns,
-    e.g. the SPIR-V ALU and texture ops that glslangValidator + spirv-opt -O make of GLSL."""
+    """Instruction counts of one stage. `alu`, `tex` (total = alu + tex) count what the backend
+    wrote: IR operations for the C-like targets (`basis` "ir", one per IR node: a mat4 * vec4 is
+    one), ARB instructions for ARB ("arb"). `extra` holds per-target columns, among them the
+    SPIR-V ops (`spirv_alu`, `spirv_tex`, and `spirv_basis`: which compiler made that SPIR-V)
+    that are the stage's primary count where they were measured (docs/counts.md)."""
 
     alu: int
     tex: int
     temporaries: int
     extra: dict[str, Any] = field(default_factory=dict)
+    basis: str = "ir"
 
     @property
     def total(self) -> int:
@@ -44,11 +48,25 @@ class Counts:
 
     def with_extra(self, extra: dict[str, Any]) -> "Counts":
         """These counts with more per-target columns."""
-        return Counts(self.alu, self.tex, self.temporaries, {**self.extra, **extra})
+        return Counts(self.alu, self.tex, self.temporaries, {**self.extra, **extra}, self.basis)
+
+    def primary(self) -> tuple[int, int, str]:
+        """(alu, tex, basis) of the count the tables lead with: the SPIR-V's executable ops where
+        they were measured, else the backend's own count."""
+        if "spirv_alu" in self.extra:
+            return self.extra["spirv_alu"], self.extra["spirv_tex"], self.extra.get("spirv_basis", "spirv")
+        return self.alu, self.tex, self.basis
 
     def as_dict(self) -> dict[str, Any]:
-        d = {"total": self.total, "alu": self.alu, "tex": self.tex, "temporaries": self.temporaries}
-        d.update(self.extra)
+        """{"total", "alu", "tex"} (the primary count), "temporaries", "basis" (what the primary
+        count counts), "ir_total", "ir_alu", "ir_tex" (the C-like targets' IR operations), then
+        the extra columns."""
+        alu, tex, basis = self.primary()
+        d: dict[str, Any] = {"total": alu + tex, "alu": alu, "tex": tex, "temporaries": self.temporaries,
+                             "basis": basis}
+        if self.basis == "ir":
+            d.update(ir_total=self.total, ir_alu=self.alu, ir_tex=self.tex)
+        d.update((k, v) for k, v in self.extra.items() if k != "spirv_basis")
         return d
 
 
@@ -113,16 +131,23 @@ def run_tool(name: str, args: list[str], input: bytes | None = None, cwd: str | 
 
 # ----- SPIR-V: compiling, optimizing and counting, shared by the GLSL and HLSL backends -----------
 
-# Ops that move, select or reshape values, or declare things: no arithmetic work for the GPU.
+# What "executable" means in a SPIR-V count (docs/counts.md). Only instructions inside function
+# bodies are looked at, so names, decorations, types, constants and global variables never count.
+# Inside a body these are free too: they move, select or reshape values (a GPU folds swizzles,
+# loads of uniforms and inputs and stores to outputs into the instructions that use them), declare
+# things, or mark structure (labels, merges, an unconditional branch, a return, the function's
+# bounds). Everything else is one op: arithmetic, comparisons, selects, conversions, extended
+# instructions (normalize, a matrix product: one each, as the SPIR-V has them), a conditional
+# branch or switch, a kill, and the texture instructions, counted apart.
 SPIRV_FREE_OPS = frozenset({
     "OpLoad", "OpStore", "OpAccessChain", "OpInBoundsAccessChain", "OpVectorShuffle", "OpCompositeExtract",
     "OpCompositeInsert", "OpCompositeConstruct", "OpCopyObject", "OpSampledImage", "OpImage", "OpUndef",
     "OpLabel", "OpReturn", "OpReturnValue", "OpFunction", "OpFunctionEnd", "OpFunctionParameter",
     "OpFunctionCall", "OpVariable", "OpLine", "OpNoLine", "OpNop", "OpSelectionMerge", "OpLoopMerge",
-    "OpBranch", "OpBranchConditional", "OpUnreachable", "OpKill", "OpPhi",
+    "OpBranch", "OpUnreachable", "OpPhi",
 })
 SPIRV_TEXTURE_PREFIXES = ("OpImageSample", "OpImageSparseSample", "OpImageFetch", "OpImageGather",
-                          "OpImageDrefGather", "OpImageRead")
+                          "OpImageDrefGather", "OpImageRead", "OpImageQuery")
 
 
 def spirv_op_counts(disassembly: str) -> dict[str, int]:
@@ -192,11 +217,16 @@ def spirv_tool(name: str, spirv: bytes, args: list[str], filename: str) -> subpr
         return result
 
 
-def optimized_spirv_counts(spirv: bytes, filename: str) -> dict[str, int]:
-    """Executable ALU and texture ops after `spirv-opt -O`, as {"spirv_alu", "spirv_tex"}."""
+GLSLANG_BASIS = "glslang+spirv-opt"  # Counts.primary's basis of SPIR-V that glslangValidator made
+NAGA_BASIS = "naga+spirv-opt"  # ... and of SPIR-V that naga made for Vulkan (WGSL; backends/naga_spirv.py)
+
+
+def optimized_spirv_counts(spirv: bytes, filename: str, basis: str = GLSLANG_BASIS) -> dict[str, Any]:
+    """Executable ALU and texture ops after `spirv-opt -O`, as {"spirv_alu", "spirv_tex",
+    "spirv_basis"}; `basis` names the compiler that made `spirv`."""
     optimized = spirv_tool("spirv-opt", spirv, ["-O", "-o", "opt.spv"], filename).stdout
     listing = spirv_tool("spirv-dis", optimized, [], filename).stdout.decode()
-    return spirv_op_counts(listing)
+    return {**spirv_op_counts(listing), "spirv_basis": basis}
 
 
 # ----- uniform buffers: layouts shared by the backends, bytes shared by the driver runners ---------

@@ -14,7 +14,8 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import Emitted, StageCode, ValidationError, wgpu_device
+from .common import NAGA_BASIS, Emitted, StageCode, ValidationError, optimized_spirv_counts, wgpu_device
+from .naga_spirv import naga_spirv
 
 KEYWORDS = """
 alias break case const const_assert continue continuing default diagnostic discard else enable false fn for
@@ -164,7 +165,8 @@ class WGSLBackend:
 
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
-        """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
+        """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
+        that naga makes of it for Vulkan, after spirv-opt -O (backends/naga_spirv.py)."""
         layout = _layout(program)
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
                                            layout["names"].child(), self.name)
@@ -183,6 +185,13 @@ class WGSLBackend:
                                         body.temporaries)
             bindings["entry_point"] = ENTRY[kind]
             stages[kind] = StageCode(SUFFIX, text, body.counts, bindings)
+        if spirv_counts:
+            spirv = naga_spirv(text, dict(ENTRY), [(a["location"], _FORMAT[a["type"]], 4 * _SIZE[a["type"]])
+                                                  for a in stages["vertex"].bindings["inputs"]],
+                               len(stages["fragment"].bindings["outputs"]), "shader" + SUFFIX)
+            for kind, code in stages.items():
+                code.counts = code.counts.with_extra(
+                    optimized_spirv_counts(spirv[kind], f"shader{SUFFIX} ({ENTRY[kind]})", NAGA_BASIS))
         return Emitted(self.name, stages, {SUFFIX: text})
 
     def validate(self, emitted: Emitted, basename: str = "shader") -> None:

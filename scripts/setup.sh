@@ -13,9 +13,10 @@ say() { echo "shadeonce setup: $*" >&2; }
 # Mesa's llvmpipe (OSMesa, for GLSL and ARB programs) and lavapipe (Vulkan, for WGSL through wgpu);
 # SPIRV-Cross (HLSL's SPIR-V to GLSL ES, a strict reader of its cbuffer packing; and SPIR-V back to
 # GLSL for the vertex check's transform feedback), Node.js (runs the generated NAME.host.js in the
-# tests), EGL (bench on a GPU, or Mesa's software device); python3 and its venv module when a fresh
-# machine lacks them
-debian_packages=(libosmesa6 mesa-vulkan-drivers spirv-cross nodejs libegl-mesa0)
+# tests), EGL (bench on a GPU, or Mesa's software device), GFXReconstruct (captures the SPIR-V naga
+# hands lavapipe, for WGSL's counts: backends/naga_spirv.py); python3 and its venv module when a
+# fresh machine lacks them
+debian_packages=(libosmesa6 mesa-vulkan-drivers spirv-cross nodejs libegl-mesa0 gfxreconstruct)
 if ! command -v python3 >/dev/null 2>&1; then
     debian_packages+=(python3 python3-venv)
 elif ! python3 -c 'import ensurepip, venv' >/dev/null 2>&1; then

@@ -11,7 +11,11 @@ from __future__ import annotations
 from . import compile as compiler
 from . import savings
 
-BASE_COLUMNS = ("total", "alu", "tex", "temporaries")
+# total/alu/tex: the primary count (the SPIR-V's executable ops after spirv-opt -O where it was
+# measured; ARB's instructions; else IR operations), named by basis; ir_*: the IR operations
+# (docs/counts.md). The SPIR-V columns are the primary ones again and are left out of the table.
+BASE_COLUMNS = ("total", "alu", "tex", "temporaries", "basis", "ir_total", "ir_alu", "ir_tex")
+HIDDEN_COLUMNS = ("spirv_alu", "spirv_tex")
 UBER_COLUMNS = ("total", "alu", "tex")
 
 
@@ -49,7 +53,7 @@ def table_text(report: dict) -> str:
     extra: list[str] = []
     for stages in report["targets"].values():
         for row in stages.values():
-            extra.extend(k for k in row if k not in BASE_COLUMNS and k not in extra)
+            extra.extend(k for k in row if k not in BASE_COLUMNS and k not in HIDDEN_COLUMNS and k not in extra)
     compared = "uber" in report
     uber_header = tuple(f"{kind}_{k}" for kind in ("uber", "saved") for k in UBER_COLUMNS) if compared else ()
     header = ("target", "stage", *BASE_COLUMNS, *extra, *uber_header)
