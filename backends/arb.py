@@ -233,11 +233,14 @@ def _mask(comps) -> str:
 
 class StageWriter:
     def __init__(self, program: Program, stage: Stage, varying_order: list[str],
-                 instruction_limit: int | None = None):
+                 instruction_limit: int | None = None, indirection_limit: int | None = None,
+                 limits_name: str = "spec"):
         self.program, self.stage = program, stage
         # selection already gives a lower bound on the instruction count (allocation only adds
         # gathers): past the limit, refuse before allocating registers for a program that cannot run
         self.instruction_limit = instruction_limit
+        self.indirection_limit = indirection_limit
+        self.limits_name = limits_name
         self.kind = stage.kind
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
         self.varying_order = varying_order
@@ -333,7 +336,7 @@ class StageWriter:
         selected = Selector(self.stage, self.textures, self.output_bindings).finish()
         if self.instruction_limit is not None and len(selected) > self.instruction_limit:
             raise too_many(self.kind, f"{self.program.name} ({self.program.scene})", "instructions",
-                           len(selected), self.instruction_limit, at_least=True)
+                           len(selected), self.instruction_limit, at_least=True, limits=self.limits_name)
         alloc = allocate(order(selected))
         return alloc, texture_indirections(alloc.instrs, alloc.where)
 
@@ -342,7 +345,7 @@ class StageWriter:
         if indirections > 1:
             # fetches whose coordinates are computed: grouping them by texture level may save
             # indirections (a hard limit) at the price of registers; keep whichever is better
-            limit = SPEC_LIMITS[self.kind]["indirections"]
+            limit = self.indirection_limit if self.indirection_limit is not None else SPEC_LIMITS[self.kind]["indirections"]
             other, fewer = self._allocated(schedule_by_texture_level)
             if (fewer > limit, len(other.instrs), fewer) < (indirections > limit, len(alloc.instrs), indirections):
                 alloc, indirections = other, fewer
@@ -438,20 +441,24 @@ def texture_indirections(instrs: list[Instr], where) -> int:
     return phases
 
 
-def check_limits(kind: str, counts: Counts, limits: Mapping[str, int], source: str) -> None:
+def check_limits(kind: str, counts: Counts, limits: Mapping[str, int], source: str, name: str = "spec") -> None:
     have = {"instructions": counts.total, "alu": counts.alu, "tex": counts.tex,
             "temporaries": counts.temporaries, **{k: counts.extra[k] for k in ("indirections", "parameters",
                                                                                  "attributes")}}
     for key, limit in limits.items():
         if key in have and have[key] > limit:
-            raise too_many(kind, source, key, have[key], limit)
+            raise too_many(kind, source, key, have[key], limit, limits=name)
 
 
-def too_many(kind: str, source: str, key: str, have: int, limit: int, at_least: bool = False) -> BackendError:
-    """The one-line refusal of a program past one of its limits."""
+def too_many(kind: str, source: str, key: str, have: int, limit: int, at_least: bool = False,
+             limits: str = "spec") -> BackendError:
+    """The one-line refusal of a program past one of its limits (`limits`: "spec", the ARB
+    minimums, or "native", what Mesa reports)."""
+    spec = "ARB" + ("fp" if kind == "fragment" else "vp") + "1.0"
+    by = spec if limits == "spec" else f"Mesa's native {spec} limits"
+    hint = "; --arb-limits native holds it to Mesa's limits instead" if limits == "spec" else ""
     return BackendError(f"arb {kind} program of {source}: {'at least ' if at_least else ''}{have} {key} exceed "
-                        f"the {limit} allowed by {'ARB' + ('fp' if kind == 'fragment' else 'vp') + '1.0'} "
-                        f"({have - limit} too many)")
+                        f"the {limit} allowed by {by} ({have - limit} too many){hint}")
 
 
 _LOCAL_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
@@ -538,10 +545,11 @@ class ArbBackend:
         stages, files = {}, {}
         for stage, suffix in ((lowered.vertex, ".vp"), (lowered.fragment, ".fp")):
             limit = self._limits(stage.kind) if limits else None
-            writer = StageWriter(program, stage, order, limit.get("instructions") if limit else None)
+            writer = StageWriter(program, stage, order, limit.get("instructions") if limit else None,
+                                 limit.get("indirections") if limit else None, self.limits)
             text, counts, bindings = writer.write()
             if limit is not None:
-                check_limits(stage.kind, counts, limit, f"{program.name} ({program.scene})")
+                check_limits(stage.kind, counts, limit, f"{program.name} ({program.scene})", self.limits)
             stages[stage.kind] = StageCode(suffix, text, counts, bindings)
             files[suffix] = text
         return Emitted("arb", stages, files)

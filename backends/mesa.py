@@ -179,8 +179,18 @@ def program_info(text: str, filename: str = "<arb>") -> ProgramInfo:
     return info
 
 
+_NATIVE_LIMITS: dict[str, dict[str, int]] = {}
+
+
 def native_limits(kind: str) -> dict[str, int]:
-    """The running Mesa's GL_MAX_PROGRAM_NATIVE_* limits for "vertex" or "fragment" programs."""
+    """The running Mesa's GL_MAX_PROGRAM_NATIVE_* limits for "vertex" or "fragment" programs,
+    queried once per process."""
+    if kind not in _NATIVE_LIMITS:
+        _NATIVE_LIMITS[kind] = _query_native_limits(kind)
+    return dict(_NATIVE_LIMITS[kind])
+
+
+def _query_native_limits(kind: str) -> dict[str, int]:
     ctx = context()
     target = ctx.fp.GL_FRAGMENT_PROGRAM_ARB if kind == "fragment" else ctx.vp.GL_VERTEX_PROGRAM_ARB
     limits = _query(ctx, target, _LIMIT_NAMES)

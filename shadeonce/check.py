@@ -33,6 +33,9 @@ error of the interpreter's own fp32 run of the reference (the traced program) on
   4u, and a driver may order a dot product differently, so K = 8 covers the ratio with a factor 2
   to spare.
 A wrong swizzle, operator, binding or packed component makes errors of order one, far above.
+A sample where one of the reference's comparisons lies within fp32 rounding of its threshold
+(shadeonce/thresholds.py) is compared like any other, but beyond tolerance it is counted apart,
+"near a threshold", and not failed: a correct fp32 target may take the other side of it there.
 A difference above tolerance makes the command exit 1, with one line per failing sample (at most
 MAX_REPORTED per target and column) giving the sample's index, batch, inputs and both values.
 """
@@ -55,6 +58,7 @@ from dsl.passes.guards import clamped_samples
 
 from . import compile as compiler
 from .samples import Batch, fragment_batches
+from .thresholds import near_threshold
 
 UNIT_ROUNDOFF = 2.0 ** -24
 FLT_MIN = 2.0 ** -126  # fp32's smallest normal: a clamped operand below it is the degenerate case
@@ -67,6 +71,7 @@ DEFAULT_SAMPLES = 100_000
 def add_arguments(parser) -> None:
     compiler.add_effect_arguments(parser)
     compiler.add_target_argument(parser)
+    compiler.add_arb_limits_argument(parser)
     parser.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                         help=f"random in-domain samples (default {DEFAULT_SAMPLES}); the extreme cases come on top")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random samples (default 0)")
@@ -270,10 +275,11 @@ class Column:
     worst_failed_ratio: float = 0.0
     unavailable: str = ""
     note: str = ""
+    near_threshold: int = 0  # beyond tolerance, but near a threshold (shadeonce/thresholds.py): not failed
 
     def as_dict(self) -> dict:
         d = {"max_abs_err": self.max_abs_err, "worst_err_over_tolerance": self.worst_ratio,
-             "failed_samples": self.failed}
+             "failed_samples": self.failed, "near_threshold_samples": self.near_threshold}
         if self.name:
             d = {"name": self.name, **d}
         if self.unavailable:
@@ -310,7 +316,9 @@ def _describe(batch: Batch, inputs: Mapping, i: int, program: Program) -> str:
 
 
 def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.ndarray, tol: np.ndarray,
-             batch: Batch, inputs, offset: int, program: Program) -> None:
+             batch: Batch, inputs, offset: int, program: Program, near: np.ndarray | None = None) -> None:
+    """Compare one batch into `column`; a sample of `near` (near a threshold) beyond tolerance is
+    counted in column.near_threshold and left out of the failures and the error figures."""
     got = np.asarray(got, dtype=np.float64).reshape(ref.shape)
     with np.errstate(invalid="ignore"):
         err = np.abs(got - ref)
@@ -322,6 +330,10 @@ def _compare(column: Column, target: str, kind: str, got: np.ndarray, ref: np.nd
         err = np.where(unvalued, np.where(lost, np.inf, 0.0), err)
     with np.errstate(invalid="ignore"):
         ratio = np.where(unvalued, err, err / tol)  # unvalued: 0, or inf for a lost colour
+    if near is not None:
+        apart = near & (ratio > 1.0).any(axis=1) & np.isfinite(got).all(axis=1)  # a lost colour still fails
+        column.near_threshold += int(apart.sum())
+        err, ratio = np.where(apart[:, None], 0.0, err), np.where(apart[:, None], 0.0, ratio)
     column.max_abs_err = max(column.max_abs_err, float(err.max()))
     column.worst_ratio = max(column.worst_ratio, float(ratio.max()))
     bad = np.nonzero((ratio > 1.0).any(axis=1))[0]
@@ -381,6 +393,9 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
     for batch in batches:
         inputs = prepare_inputs(program, "fragment", batch.given)
         ref, fp32, valued, finite_required = references(reference, program, batch, inputs)
+        near = near_threshold(reference.program.fragment if reference is not None else program.fragment,
+                              reference.inputs(batch.given, batch.n) if reference is not None else inputs,
+                              batch.n, ops, K, PER_OP, UNIT_ROUNDOFF) & valued
         with np.errstate(invalid="ignore"):
             tol = np.where(valued[:, None], tolerance(ref, fp32, ops), np.inf)
             # no value, or no fp32 arithmetic that gets one: only a lost colour is an error
@@ -397,7 +412,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 elif not col.unavailable:
                     try:
                         got = evaluate_text(target, code, "fragment", inputs, "fp32")["color"]
-                        _compare(col, target, "text", got, ref, tol, batch, inputs, offset, program)
+                        _compare(col, target, "text", got, ref, tol, batch, inputs, offset, program, near)
                     except Exception as err:  # a reader that cannot read the text is a failure to report
                         col.unavailable = f"error: {type(err).__name__}: {err}"
             if "driver" in cols:
@@ -417,7 +432,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 target_tol = tol
                 if code.stages["fragment"].counts.extra.get("mediump"):
                     target_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
-                _compare(col, target, "driver", got, ref, target_tol, batch, inputs, offset, program)
+                _compare(col, target, "driver", got, ref, target_tol, batch, inputs, offset, program, near)
         offset += batch.n
     report.seconds = time.perf_counter() - start
     return report
@@ -435,6 +450,9 @@ def table(report: Report) -> str:
             lines.append(f"{target:16} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
             if c.note:
                 lines.append(f"{'':17}note: {c.note}")
+            if c.near_threshold:
+                lines.append(f"{'':17}near a threshold: {c.near_threshold} samples beyond tolerance where a "
+                             f"comparison lies within fp32 rounding of its threshold; set apart, not failed")
     lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance")
     return "\n".join(lines) + "\n"
 
@@ -450,7 +468,8 @@ def run(args) -> int:
     scene = compiler.load_scene_arg(args.scene, effect)
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
-    emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target))
+    emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target),
+                                               arb_limits=args.arb_limits)
     try:
         reference = Reference.of(effect, scene)  # traced once, for both stages' columns
         report = compare(program, emitted, args.samples, args.seed, reference=reference)

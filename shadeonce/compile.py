@@ -190,6 +190,20 @@ def refusable_targets(spec: str) -> tuple[str, ...]:
 SPIRV_LEFT_OUT = "left out: --no-validate runs no external tool, and the SPIR-V counts need glslangValidator and spirv-opt"
 
 
+ARB_LIMITS = ("spec", "native")
+
+
+def backend_for(target: str, arb_limits: str = "spec"):
+    """The backend of `target`; ARB's holds its programs to `arb_limits`: "spec" (the ARBvp1.0 /
+    ARBfp1.0 minimums, the default) or "native" (what the running Mesa reports)."""
+    backend = backends.get_backend(target)
+    if arb_limits not in ARB_LIMITS:
+        raise UserError(f"--arb-limits {arb_limits!r}: accepted are {', '.join(ARB_LIMITS)}")
+    if target == "arb" and backend.limits != arb_limits:
+        backend = type(backend)(limits=arb_limits)
+    return backend
+
+
 def emit_one(backend, program: Program, spirv_counts: bool = True) -> Emitted:
     """backend.emit(program), without the SPIR-V column when asked and the backend has one."""
     if not spirv_counts and "spirv_counts" in inspect.signature(backend.emit).parameters:
@@ -198,14 +212,15 @@ def emit_one(backend, program: Program, spirv_counts: bool = True) -> Emitted:
 
 
 def emit_available(program: Program, targets: Iterable[str], validate: bool, refusable: Iterable[str] = (),
-                   spirv_counts: bool = True) -> tuple[dict[str, Emitted], dict[str, str]]:
+                   spirv_counts: bool = True, arb_limits: str = "spec") -> tuple[dict[str, Emitted], dict[str, str]]:
     """emit_targets, except that a target of `refusable` that refuses the program (a BackendError:
-    something it cannot express) is left out: (emitted, {target: its one-line refusal})."""
+    something it cannot express) is left out: (emitted, {target: its one-line refusal}).
+    arb_limits: see backend_for."""
     refusable = set(refusable)
     emitted: dict[str, Emitted] = {}
     refused: dict[str, str] = {}
     for target in targets:
-        backend = backends.get_backend(target)
+        backend = backend_for(target, arb_limits)
         try:
             result = emit_one(backend, program, spirv_counts)
             if validate:
@@ -222,10 +237,10 @@ def emit_available(program: Program, targets: Iterable[str], validate: bool, ref
 
 
 def emit_targets(program: Program, targets: Iterable[str], validate: bool,
-                 spirv_counts: bool = True) -> dict[str, Emitted]:
+                 spirv_counts: bool = True, arb_limits: str = "spec") -> dict[str, Emitted]:
     """Emit (and unless told otherwise validate) every target; a refusal is one line naming it.
     spirv_counts=False leaves out the SPIR-V column, the one part of emitting that runs tools."""
-    return emit_available(program, targets, validate, spirv_counts=spirv_counts)[0]
+    return emit_available(program, targets, validate, spirv_counts=spirv_counts, arb_limits=arb_limits)[0]
 
 
 def counts_table(emitted: Mapping[str, Emitted]) -> dict[str, dict[str, dict]]:
@@ -351,6 +366,12 @@ def add_target_argument(parser) -> None:
     parser.add_argument("--target", default="all", metavar="T",
                         help=f"comma-separated targets among {','.join(backends.KNOWN_TARGETS)}, or all (default: "
                              f"all that exist but {','.join(backends.OPTIONAL_TARGETS)})")
+
+
+def add_arb_limits_argument(parser) -> None:
+    parser.add_argument("--arb-limits", choices=ARB_LIMITS, default="spec",
+                        help="the limits ARB programs are held to: spec, the ARBvp1.0/ARBfp1.0 minimums every "
+                             "implementation has (default), or native, what the running Mesa reports")
 
 
 def program_for(args) -> Program:

@@ -22,6 +22,7 @@ UBER_COLUMNS = ("total", "alu", "tex")
 def add_arguments(parser) -> None:
     compiler.add_effect_arguments(parser)
     compiler.add_target_argument(parser)
+    compiler.add_arb_limits_argument(parser)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--uber", action="store_true",
                         help="compare with the uber-shader even without --scene (--scene always does)")
@@ -35,13 +36,15 @@ def counts_report(args) -> dict:
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
     refusable = compiler.refusable_targets(args.target)
-    emitted, refused = compiler.emit_available(program, targets, False, refusable)
+    limits = getattr(args, "arb_limits", "spec")
+    emitted, refused = compiler.emit_available(program, targets, False, refusable, arb_limits=limits)
     report = {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
     if refused:
         report["refused"] = refused
     if args.scene is not None or getattr(args, "uber", False):
         uber = compiler.build_program(effect, effect.uber_scene(), args.effect)
-        uber_counts = compiler.counts_table(compiler.emit_available(uber, targets, False, refusable)[0])
+        uber_counts = compiler.counts_table(compiler.emit_available(uber, targets, False, refusable,
+                                                                    arb_limits=limits)[0])
         report["uber"] = {"scene": uber.scene, "targets": uber_counts}
         report["saved"] = savings.saved_table(report["targets"], uber_counts)
     return report

@@ -24,6 +24,7 @@ def add_arguments(parser) -> None:
                         help="one or more scene files (TOML), each a variant; default: examples/scenes/default.toml's "
                              "settings, without a saving report")
     compiler.add_target_argument(parser)
+    compiler.add_arb_limits_argument(parser)
     from . import packages
 
     packages.add_package_argument(parser)
@@ -56,7 +57,7 @@ def run(args) -> int:
     cache_dir = None if args.no_cache else Path(args.cache) if args.cache else variants.default_cache_dir()
     files = variants.build_variants(args.effect, args.scene or [None], targets, validate=not args.no_validate,
                                     jobs=args.jobs, cache_dir=cache_dir, progress=variants.stderr_progress,
-                                    refusable=compiler.refusable_targets(args.target))
+                                    refusable=compiler.refusable_targets(args.target), arb_limits=args.arb_limits)
     files.update(packages.emit_packages(args.effect, args.scene or [None], wanted_packages))
     for path in compiler.write_files(args.out, files):
         print(path)

@@ -109,6 +109,7 @@ class Job:
     validate: bool
     report: bool  # write NAME.savings.txt
     refusable: tuple[str, ...] = ()  # targets that may refuse the program and be left out (--target all)
+    arb_limits: str = "spec"  # --arb-limits: the limits ARB programs are held to
 
     def trace_digest(self) -> str:
         """SHA-256 of every traced program this variant's files are made from (a user mistake in
@@ -136,7 +137,8 @@ class Job:
         for part in (str(CACHE_FORMAT).encode(), tree_hash.encode(), shown_path(self.effect_path).encode(),
                      trace_digest.encode(), (shown_path(self.scene_path) if self.scene_path else "").encode(),
                      ",".join(self.targets).encode(), ",".join(self.refusable).encode(),
-                     b"validate" if self.validate else b"no-validate", b"report" if self.report else b"no-report"):
+                     b"validate" if self.validate else b"no-validate", b"report" if self.report else b"no-report",
+                     self.arb_limits.encode()):
             digest.update(len(part).to_bytes(8, "little") + part)
         return digest.hexdigest()
 
@@ -160,14 +162,15 @@ _UBER: dict[tuple, tuple] = {}  # per process: (effect file, its bytes' hash, ta
 def _uber(effect, job: Job):
     # keyed by what the uber-shader is traced to, never the file's bytes (see Job.trace_digest)
     key = (os.path.abspath(job.effect_path), traced_fingerprint(effect.trace(effect.uber_scene())), job.targets,
-           job.refusable, job.validate)
+           job.refusable, job.validate, job.arb_limits)
     if key not in _UBER:
         try:
             program = compiler.build_program(effect, effect.uber_scene(), job.effect_path)
         except compiler.UserError as err:
             raise compiler.UserError(f"the uber-shader (every feature on) does not build: {err}") from None
         counts = compiler.counts_table(compiler.emit_available(program, job.targets, False, job.refusable,
-                                                               spirv_counts=job.validate)[0])
+                                                               spirv_counts=job.validate,
+                                                               arb_limits=job.arb_limits)[0])
         _UBER[key] = (program, counts)
     return _UBER[key]
 
@@ -179,7 +182,7 @@ def build_variant(job: Job) -> Built:
     scene = compiler.load_scene_arg(job.scene_path, effect)
     program = compiler.build_program(effect, scene, job.effect_path)
     emitted, refused = compiler.emit_available(program, job.targets, job.validate, job.refusable,
-                                               spirv_counts=job.validate)
+                                               spirv_counts=job.validate, arb_limits=job.arb_limits)
     files = compiler.output_files(program, emitted, refused, spirv_counts=job.validate)
     name = compiler.output_name(program)
     if job.report:
@@ -250,7 +253,7 @@ def _label(job: Job, scene_name: str) -> str:
 def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets: Sequence[str], validate: bool,
                    jobs: int | None = None, cache_dir: Path | None = None, report: bool | None = None,
                    progress: Callable[[str], None] | None = None,
-                   refusable: Sequence[str] = ()) -> dict[str, bytes]:
+                   refusable: Sequence[str] = (), arb_limits: str = "spec") -> dict[str, bytes]:
     """The files of every variant, by file name, in sorted order; nothing is written here.
 
     A variant that fails makes this raise one UserError naming its scene (the first failing scene in
@@ -273,7 +276,8 @@ def build_variants(effect_path: str, scene_paths: Sequence[str | None], targets:
                                      f"the variants' files would have the same names")
         names[scene.name] = str(path)
     scene_names = list(names)
-    all_jobs = [Job(effect_path, path, tuple(targets), validate, report, tuple(refusable)) for path in unique]
+    all_jobs = [Job(effect_path, path, tuple(targets), validate, report, tuple(refusable), arb_limits)
+                for path in unique]
     cache = Cache(cache_dir)
     keys = [job.cache_key(TREE_HASH_AT_IMPORT, job.trace_digest()) for job in all_jobs]
     results: dict[int, Built | str] = {}
