@@ -4,9 +4,13 @@ With --scene (or --uber) the scene's counts stand beside those of the uber-shade
 on, every constant a uniform: the effect's uber scene, Effect.uber_scene; for the flagship the
 settings of examples/scenes/everything.toml) and the difference, uber minus scene. The JSON keeps DESIGN.md's
 shape under "targets" and adds "uber" ({"scene", "targets"}) and "saved" ({TARGET: {STAGE: ...}})
-beside it.
+beside it. A target that refuses the program keeps its row, with its reason ("refused"). A stage
+with loops adds, per loop, its IR operations per iteration and its trip count where it is known
+("loops", dsl/loops.py), whichever targets can write it.
 """
 from __future__ import annotations
+
+from dsl.loops import loop_counts
 
 from . import compile as compiler
 from . import savings
@@ -41,6 +45,9 @@ def counts_report(args) -> dict:
     report = {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
     if refused:
         report["refused"] = refused
+    loops = {stage.kind: found for stage in program.stages if (found := loop_counts(stage))}
+    if loops:
+        report["loops"] = loops
     if args.scene is not None or getattr(args, "uber", False):
         uber = compiler.build_program(effect, effect.uber_scene(), args.effect)
         uber_counts = compiler.counts_table(compiler.emit_available(uber, targets, False, refusable,
@@ -81,6 +88,14 @@ def table_text(report: dict) -> str:
         lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip())
         if r[1] == "refused":
             lines[-1] = f"{r[0].ljust(widths[0])}  refused: {report['refused'][r[0]]}"
+    for stage, found in report.get("loops", {}).items():
+        for loop in found:
+            per = f"{loop['alu_per_iteration']} alu + {loop['tex_per_iteration']} tex IR ops per iteration"
+            if loop["trip_count"] is None:
+                trips = f"trip count unknown ({loop['trip']})"
+            else:
+                trips = f"{loop['trip_count']} iterations ({loop['trip']})"
+            lines.append(f"loop: {stage} {loop['loop']} at {loop['line'] or '?'}: {per}, {trips}")
     return "\n".join(lines) + "\n"
 
 

@@ -159,8 +159,10 @@ def _reason(combos: list[tuple[str, ...]], mine: Mapping[str, object]) -> str:
 
 def report_text(effect: Effect, scene: Scene, program: Program, counts: Mapping[str, Mapping[str, Mapping]],
                 uber_program: Program, uber_counts: Mapping[str, Mapping[str, Mapping]],
-                uber: Scene | None = None, builder: Callable[[Effect, Scene], Program] = build) -> str:
-    """NAME.savings.txt: what the scene leaves out of the uber-shader and why, and what it saves."""
+                uber: Scene | None = None, builder: Callable[[Effect, Scene], Program] = build,
+                refused: Mapping[str, str] | None = None) -> str:
+    """NAME.savings.txt: what the scene leaves out of the uber-shader and why, and what it saves;
+    a target that refused the scene (`refused`: {target: its one-line reason}) keeps its row."""
     uber = uber if uber is not None else effect.uber_scene()
     mine, theirs = settings(effect, scene), settings(effect, uber)
     keys = differing_keys(effect, scene, uber)
@@ -227,7 +229,7 @@ def report_text(effect: Effect, scene: Scene, program: Program, counts: Mapping[
 
     lines.append("")
     lines.append("instructions per target and stage (total = alu + tex): scene, uber-shader, saved")
-    lines.extend(counts_lines(counts, uber_counts))
+    lines.extend(counts_lines(counts, uber_counts, refused))
     return "\n".join(lines) + "\n"
 
 
@@ -238,18 +240,23 @@ def saved_table(counts: Mapping[str, Mapping[str, Mapping]], uber_counts: Mappin
             for target, stages in counts.items() if target in uber_counts}
 
 
-def counts_lines(counts, uber_counts) -> list[str]:
+def counts_lines(counts, uber_counts, refused: Mapping[str, str] | None = None) -> list[str]:
+    """The table's lines; a target that refused the uber-shader shows "refused" there, one that
+    refused the scene a row with its reason."""
     saved = saved_table(counts, uber_counts)
     rows = [("target", "stage", "total", "uber", "saved", "alu", "uber", "saved", "tex", "uber", "saved")]
     for target, stages in counts.items():
-        if target not in uber_counts:  # the target refused the uber-shader
-            continue
         for stage, row in stages.items():
             cells = [target, stage]
             for k in ("total", "alu", "tex"):
-                cells += [str(row[k]), str(uber_counts[target][stage][k]), str(saved[target][stage][k])]
+                if target in uber_counts:
+                    cells += [str(row[k]), str(uber_counts[target][stage][k]), str(saved[target][stage][k])]
+                else:  # the target refused the uber-shader
+                    cells += [str(row[k]), "refused", "-"]
             rows.append(tuple(cells))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return ["  " + "  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip()
-            for r in rows]
+    lines = ["  " + "  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip()
+             for r in rows]
+    lines += [f"  {target.ljust(widths[0])}  refused: {reason}" for target, reason in (refused or {}).items()]
+    return lines
 

@@ -192,7 +192,7 @@ def build_variant(job: Job) -> Built:
             return compiler.build_program(effect_, scene_, job.effect_path)
 
         text = savings.report_text(effect, scene, program, compiler.counts_table(emitted), uber_program,
-                                   uber_counts, builder=rebuild)
+                                   uber_counts, builder=rebuild, refused=refused)
         files[name + ".savings.txt"] = text.encode("utf-8")
     # the code that built this is the code hashed at import only if nothing changed since
     return Built(name, files, TREE_HASH_AT_IMPORT if source_tree_hash() == TREE_HASH_AT_IMPORT else None, traced)
