@@ -468,8 +468,9 @@ def run(args) -> int:
     scene = compiler.load_scene_arg(args.scene, effect)
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
+    # no SPIR-V counts: check shows none, and they cost a glslang run per stage and a capture for WGSL
     emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target),
-                                               arb_limits=args.arb_limits)
+                                               spirv_counts=False, arb_limits=args.arb_limits)
     try:
         reference = Reference.of(effect, scene)  # traced once, for both stages' columns
         report = compare(program, emitted, args.samples, args.seed, reference=reference)

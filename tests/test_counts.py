@@ -182,41 +182,6 @@ def test_native_refusal_names_mesas_limits():
     check_limits("fragment", counts, {"alu": counts.alu}, "one_product (bare)", "native")
 
 
-def _loops_effect():
-    from dsl import fori_loop, to_float, while_loop
-
-    def vertex(v, scene):
-        v.position(v.uniform("view_proj", mat4) * vec4(v.attribute("position", vec3), 1.0))
-        v.out("uv", v.attribute("uv", vec2))
-
-    def fragment(f, scene):
-        uv = f.varying("uv", vec2)
-        step = f.uniform("step", vec2)
-        albedo = f.texture("albedo_map")
-        blur = fori_loop(0, 4, lambda i, acc: acc + texture(albedo, uv + step * to_float(i)), vec4(0.0))
-        lights = fori_loop(0, f.uniform("light_count", int), lambda i, acc: acc * 0.5 + to_float(i), 0.0)
-        depth = while_loop(lambda d: d < texture(albedo, uv * d).x, lambda d: d + 0.125, 0.0)
-        f.out("color", blur * lights + depth)
-
-    return Effect("loops", vertex, fragment)
-
-
-def test_loops_report_per_iteration_and_trip_count(tmp_path, capsys):
-    from dsl.loops import loop_counts
-
-    program = build(_loops_effect(), Scene(constants=()))
-    rows = {row["loop"] + ("" if row["trip_count"] is None else "4"): row for row in loop_counts(program.fragment)}
-    # blur: to_float, mul, add, sample, add; lights: mul, to_float, add; the march: the test's
-    # mul, sample, lt (swizzles are free) and the body's add
-    assert rows["for4"] | {"line": ""} == {"loop": "for", "line": "", "alu_per_iteration": 4, "tex_per_iteration": 1,
-                                           "trip_count": 4, "trip": "constant bounds"}
-    assert (rows["for"]["alu_per_iteration"], rows["for"]["tex_per_iteration"], rows["for"]["trip"]) == \
-        (3, 0, "traced bound")
-    assert (rows["while"]["alu_per_iteration"], rows["while"]["tex_per_iteration"], rows["while"]["trip"]) == \
-        (3, 1, "data-dependent exit")
-    assert rows["for4"]["line"].endswith("test_counts.py:" + str(_loops_effect.__code__.co_firstlineno + 11))  # the blur line
-
-
 def test_savings_table_keeps_a_refused_target_in_its_row():
     from shadeonce.savings import counts_lines
 
@@ -229,7 +194,7 @@ def test_savings_table_keeps_a_refused_target_in_its_row():
     assert lines[-1].split(None, 2) == ["arb", "refused:", "arb fragment program of x (y): 65 alu exceed the 48 allowed"]
 
 
-LOOP_EFFECT = """from dsl import Effect, fori_loop, mat4, texture, to_float, vec2, vec3, vec4
+LOOP_EFFECT = """from dsl import Effect, fori_loop, mat4, texture, to_float, to_int, vec2, vec3, vec4, while_loop
 
 
 def vertex(v, scene):
@@ -238,25 +203,49 @@ def vertex(v, scene):
 
 
 def fragment(f, scene):
-    uv = f.varying("uv", vec2)
-    step = f.uniform("step", vec2)
-    blur = fori_loop(0, 4, lambda i, acc: acc + texture(f.texture("albedo_map"), uv + step * to_float(i)), vec4(0.0))
-    f.out("color", blur * 0.25)
+    uv, step, albedo = f.varying("uv", vec2), f.uniform("step", vec2), f.texture("albedo_map")
+    blur = fori_loop(0, 4, lambda i, acc: acc + texture(albedo, uv + step * to_float(i)), vec4(0.0))
+    lights = fori_loop(0, to_int(f.uniform("light_count", float)), lambda i, acc: acc * 0.5 + to_float(i), 0.0)
+    depth = while_loop(lambda d: d < texture(albedo, uv * d).x, lambda d: d + 0.125, 0.0)
+    f.out("color", blur * lights + depth)
 
 
-effect = Effect("blur", vertex, fragment)
+effect = Effect("loops", vertex, fragment)
 """
 
 
+def test_loops_report_per_iteration_and_trip_count(tmp_path):
+    from dsl.loops import loop_counts
+    from shadeonce.compile import load_effect
+
+    path = tmp_path / "loops.py"
+    path.write_text(LOOP_EFFECT)
+    program = build(load_effect(str(path)), Scene(constants=()))
+    rows = {row["loop"] + ("" if row["trip_count"] is None else "4"): row for row in loop_counts(program.fragment)}
+    # blur: to_float, mul, add, sample, add; lights: mul, to_float, add; the march: the test's
+    # mul, sample, lt (swizzles are free) and the body's add
+    assert rows["for4"] == {"loop": "for", "line": f"{path}:11", "alu_per_iteration": 4, "tex_per_iteration": 1,
+                            "trip_count": 4, "trip": "constant bounds"}
+    assert (rows["for"]["alu_per_iteration"], rows["for"]["tex_per_iteration"], rows["for"]["trip"]) == \
+        (3, 0, "traced bound")
+    assert (rows["while"]["alu_per_iteration"], rows["while"]["tex_per_iteration"], rows["while"]["trip"]) == \
+        (3, 1, "data-dependent exit")
+
+
 def test_the_count_table_lists_the_loops_whatever_the_targets_refuse(tmp_path, capsys):
-    path = tmp_path / "blur.py"
+    path = tmp_path / "loops.py"
     path.write_text(LOOP_EFFECT)
     code, out, err = cli(capsys, "count", path, "--json")
     assert code == 0, err
     report = json.loads(out)
-    assert report["loops"] == {"fragment": [{"loop": "for", "line": f"{path}:12", "alu_per_iteration": 4,
-                                             "tex_per_iteration": 1, "trip_count": 4, "trip": "constant bounds"}]}
+    assert [row["trip"] for row in report["loops"]["fragment"]] == ["constant bounds", "traced bound",
+                                                                    "data-dependent exit"], report["loops"]
+    assert report["loops"]["fragment"][0] == {"loop": "for", "line": f"{path}:11", "alu_per_iteration": 4,
+                                              "tex_per_iteration": 1, "trip_count": 4, "trip": "constant bounds"}
     code, table, err = cli(capsys, "count", path)
     assert code == 0, err
-    assert table.splitlines()[-1] == (f"loop: fragment for at {path}:12: 4 alu + 1 tex IR ops per iteration, "
-                                      f"4 iterations (constant bounds)")
+    assert table.splitlines()[-3:] == [
+        f"loop: fragment for at {path}:11: 4 alu + 1 tex IR ops per iteration, 4 iterations (constant bounds)",
+        f"loop: fragment for at {path}:12: 3 alu + 0 tex IR ops per iteration, trip count unknown (traced bound)",
+        f"loop: fragment while at {path}:13: 3 alu + 1 tex IR ops per iteration, trip count unknown "
+        f"(data-dependent exit)"]
