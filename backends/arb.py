@@ -30,6 +30,7 @@ from dsl.trace import names_of_program
 from dsl.ir import Program, Stage, format_number
 
 from .arb_alloc import allocate
+from .arb_flatten import AGGREGATE_LEAVES, registers
 from .arb_lower import lower_program
 from .arb_select import SCALAR, VECTOR, Instr, Ref, Selector, schedule, schedule_by_texture_level
 from .common import BackendError, Counts, Emitted, StageCode, ValidationError
@@ -81,12 +82,15 @@ def _same_source(ref: Ref, first: Ref, where) -> bool:
         return False
     if ref.kind == "t":
         return where[ref.key.id][0] == where[first.key.id][0]
+    if ref.kind == "r":
+        return ref.key[:3] == first.key[:3]
     return ref.key[0] is first.key[0]
 
 
 @dataclass
 class Local:
-    kind: str  # "vector" (home of one vector uniform), "matrix" (one row), "pack" (scalars), "derived"
+    kind: str  # "vector" (home of one vector uniform), "matrix" (one row), "block" (one register of a uniform
+    # array or struct), "pack" (scalars), "derived"
     name: str  # how the text refers to it
     terms: list  # 4 x (str | None)
     owner: str | None = None
@@ -126,9 +130,25 @@ class Locals:
         common = set.intersection(*sets)
         return min(common) if common else None
 
+    def block(self, root) -> int:
+        """The first of the consecutive locals that hold a uniform array or struct, leaf by leaf
+        (arb_flatten.registers): what ARBvp1.0's relative addressing indexes."""
+        name = root.attr[1]
+        if name in self.homes:
+            return self.homes[name]
+        first = len(self.locals)
+        for j, terms in enumerate(_block_terms(name, root.type)):
+            self._add(Local("block", f"{arb_name(name)}[{j}]", terms + [None] * (4 - len(terms)), name))
+        self.homes[name] = first
+        return first
+
     def _home(self, node) -> int:
         name = node.attr[1]
         if name in self.homes:
+            return self.homes[name]
+        if node in AGGREGATE_LEAVES:
+            root, offset = AGGREGATE_LEAVES[node]
+            self.homes[name] = self.block(root) + offset
             return self.homes[name]
         t = node.type
         first = len(self.locals)
@@ -188,6 +208,20 @@ class Locals:
         return index, [wanted.index(t) for t in terms], flip
 
 
+def _block_terms(path: str, t) -> list[list[str]]:
+    """What each register of a uniform aggregate's block holds, in the order of arb_flatten."""
+    if t.is_array:
+        return [terms for k in range(t.length) for terms in _block_terms(f"{path}[{k}]", t.element)]
+    if t.is_struct:
+        return [terms for f, ft in t.fields for terms in _block_terms(f"{path}.{f}", ft)]
+    if t.is_matrix:
+        rows = t.shape[0]
+        return [[f"{path}[{r}][{c}]" for c in range(rows)] for r in range(rows)]
+    if t.is_scalar:
+        return [[path]]
+    return [[f"{path}.{XYZW[k]}" for k in range(t.size)]]
+
+
 class ConstantPool:
     """One PARAM array of literal vectors; each value stored once, several values per vector."""
 
@@ -242,13 +276,14 @@ class StageWriter:
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
         self.varying_order = varying_order
         outputs = {}
-        colors = [o for o in stage.outputs if o.role == "color"]
-        if len(colors) > 1:  # without OPTION ARB_draw_buffers there is one result.color
-            raise BackendError(f"{colors[1].node.loc or '<no effect line>'}: the arb target cannot write more than "
-                               f"one colour output (got {', '.join(o.name for o in colors)})")
+        colors = [o.name for o in stage.outputs if o.role == "color"]
+        # several render targets: result.color[n] under OPTION ARB_draw_buffers, which Mesa has
+        self.draw_buffers = len(colors) > 1
         for o in stage.outputs:
-            if o.role == "color":
-                outputs[o.name] = "result.color"
+            if o.role == "discard":
+                outputs[o.name] = "KIL"
+            elif o.role == "color":
+                outputs[o.name] = f"result.color[{colors.index(o.name)}]" if self.draw_buffers else "result.color"
             elif o.role == "position":
                 outputs[o.name] = "result.position"
             else:
@@ -263,6 +298,7 @@ class StageWriter:
             raise BackendError(f"{stage.inputs_of('texture')[0].loc}: the arb target cannot sample textures in "
                                f"the vertex stage (ARBvp1.0 has no texture instructions)")
         self.locals = Locals(stage)
+        self.relative = False  # an operand reads through A0.x: the program declares ADDRESS A0
         self.pool = ConstantPool()
         self.used_attribs: set[str] = set()
 
@@ -271,7 +307,7 @@ class StageWriter:
         if not live:
             raise BackendError("an instruction operand reads nothing")
         first = live[0]
-        per_register = first.kind == "t" or (first.kind == "i" and first.key[0].attr[0] != "uniform")
+        per_register = first.kind in ("t", "r") or (first.kind == "i" and first.key[0].attr[0] != "uniform")
         if per_register and not all(_same_source(r, first, where) for r in live):
             # the allocator gathers an operand's scalars into one register with one sign; reaching
             # here means it did not, and writing the operand would drop a sign or a register
@@ -281,6 +317,13 @@ class StageWriter:
             neg = first.neg
             comps = [where[r.key.id][1] if r is not None else None for r in refs]
             reg = f"R{where[first.key.id][0]}"
+        elif first.kind == "r":
+            root, _address, offset, _ = first.key
+            self.locals.block(root)
+            self.relative = True
+            neg = first.neg
+            comps = [r.key[3] if r is not None else None for r in refs]
+            reg = f"{arb_name(root.attr[1])}[A0.x{f' + {offset}' if offset else ''}]"
         elif first.kind == "i" and first.key[0].attr[0] != "uniform":
             neg = first.neg
             name = first.key[0].attr[1]
@@ -302,6 +345,9 @@ class StageWriter:
         return ("-" if neg else "") + text + _swizzle(comps)
 
     def instruction(self, ins: Instr, where) -> str:
+        if ins.opcode in ("KIL", "ARL"):  # no destination: KIL tests, ARL loads A0.x
+            target = "A0.x, " if ins.opcode == "ARL" else ""
+            return f"{ins.opcode} {target}{self.operand(ins.srcs[0], where)};"
         opcode = ins.opcode + ("_SAT" if ins.sat else "")
         if ins.out is not None:
             dest = ins.out[0] + _mask(ins.out[1])
@@ -348,10 +394,14 @@ class StageWriter:
                 alloc, indirections = other, fewer
         instrs = alloc.instrs
         body = [self.instruction(ins, alloc.where) for ins in instrs]
-        tex = sum(1 for i in instrs if i.is_texture)
+        tex = sum(1 for i in instrs if i.is_texture or i.opcode == "KIL")  # Mesa counts KIL a texture instruction
         alu = len(instrs) - tex
         header = "!!ARBfp1.0" if self.kind == "fragment" else "!!ARBvp1.0"
         lines = [header, f"# {self.program.name}, scene {self.program.scene}: {self.kind} stage, written by shadeonce"]
+        if self.draw_buffers:
+            lines.append("OPTION ARB_draw_buffers;")
+        if any(i.opcode == "ARL" for i in instrs):
+            lines.append("ADDRESS A0;")
         for node in (self.stage.inputs_of("varying") if self.kind == "fragment" else self.stage.inputs_of("attribute")):
             name = node.attr[1]
             if name in self.used_attribs:
@@ -359,14 +409,15 @@ class StageWriter:
         local_names = [local.name for local in self.locals.locals]
         matrices = {}
         for i, local in enumerate(self.locals.locals):
-            if local.kind == "matrix":
+            if local.kind in ("matrix", "block"):
                 matrices.setdefault(local.owner, []).append(i)
             else:
                 shown = " ".join(t or "unused" for t in local.terms)
                 lines.append(f"PARAM {local.name} = program.local[{i}];{'':<4}# {shown}")
         for owner, idx in matrices.items():
+            what = "registers" if self.locals.locals[idx[0]].kind == "block" else "rows"
             lines.append(f"PARAM {arb_name(owner)}[{len(idx)}] = {{ program.local[{idx[0]}..{idx[-1]}] }};"
-                         f"    # rows of {owner}")
+                         f"    # {what} of {owner}")
         if self.pool.entries:
             vectors = ", ".join("{" + ", ".join(format_number(v) for v in e + [0.0] * (4 - len(e))) + "}"
                                 for e in self.pool.entries)
@@ -402,6 +453,9 @@ class StageWriter:
             entry = {"name": name, "type": node.type.name, "binding": list(dict.fromkeys(places))}
             if node.type.is_matrix:
                 entry["layout"] = "rows: program.local[i + r] holds row r, so DP4 with it computes M * v"
+            elif node.type.is_aggregate:
+                entry["layout"] = (f"{registers(node.type)} consecutive locals, one per vector or scalar leaf and one per "
+                                   f"matrix row, in declaration order; `locals` names what each holds")
             uniforms.append(entry)
         return {
             "inputs": inputs,
@@ -454,16 +508,36 @@ def too_many(kind: str, source: str, key: str, have: int, limit: int, at_least: 
                         f"({have - limit} too many)")
 
 
-_LOCAL_TERM = re.compile(r"(-?)([A-Za-z_]\w*)(?:\.([xyzw])|\[(\d)\]\[(\d)\])?")
+_LOCAL_TERM = re.compile(r"(-?)([A-Za-z_]\w*)((?:\[\d+\]|\.\w+)*)")
+_STEP = re.compile(r"\[(\d+)\]|\.(\w+)")
+
+
+def _walk(value: Any, path: str, term: str, binding: str) -> float:
+    """One number of a uniform's value down a term's path: [k] indexes an array (a matrix's
+    [row][column] too), .name a struct's field (a mapping by name) or a vector's component."""
+    for index, name in _STEP.findall(path):
+        if index:
+            value = value[int(index)]
+        elif isinstance(value, Mapping):
+            value = value[name]
+        elif len(name) == 1 and name in XYZW:
+            value = np.asarray(value, dtype=np.float64).reshape(-1)[XYZW.index(name)]
+        else:
+            raise ValueError(f"{binding} holds {term!r}, but the value given has no field {name}")
+    value = np.asarray(value, dtype=np.float64)
+    if value.size != 1:
+        raise ValueError(f"{binding} holds {term!r}, but that is not one number of the value given")
+    return float(value.reshape(-1)[0])
 
 
 def local_values(locals_: Mapping[str, list[str]], uniforms: Mapping[str, Any],
                  unused: float = 0.0) -> dict[str, tuple[float, ...]]:
     """program.local[i] (the reflection's key) -> its 4 values, from the reflection's terms:
-    "ambient.x", "-strength", "model[0][3]" (row 0, column 3), a number such as "1.0", or
-    "unused" (given the value `unused`), and the user's uniforms (arrays shaped as `eval` takes
-    them: (), (3,), (4, 4) with [row][column]). A term it cannot compute is a ValueError, a
-    missing uniform a KeyError, each naming the local."""
+    "ambient.x", "-strength", "model[0][3]" (row 0, column 3), "lights[2].position.y" (an array
+    element's field), a number such as "1.0", or "unused" (given the value `unused`), and the
+    user's uniforms (arrays shaped as `eval` takes them: (), (3,), (4, 4) with [row][column];
+    an array of them stacked, a struct as a mapping of its fields). A term it cannot compute is
+    a ValueError, a missing uniform a KeyError, each naming the local."""
     values = {}
     for binding, terms in locals_.items():
         out = []
@@ -478,19 +552,11 @@ def local_values(locals_: Mapping[str, list[str]], uniforms: Mapping[str, Any],
                 except ValueError:
                     raise ValueError(f"{binding} holds {term!r}, which is no uniform term or number") from None
                 continue
-            sign, name, comp, row, col = m.groups()
+            sign, name, path = m.groups()
             if name not in uniforms:
                 raise KeyError(f"{binding} needs uniform {name}, which was not given")
-            arr = np.asarray(uniforms[name], dtype=np.float64)
-            if comp is not None:
-                v = arr.reshape(-1)[XYZW.index(comp)]
-            elif row is not None:
-                v = arr[int(row), int(col)]
-            else:
-                if arr.size != 1:
-                    raise ValueError(f"{binding} holds {term!r}, but {name} is not a scalar")
-                v = arr.reshape(-1)[0]
-            out.append(-float(v) if sign else float(v))
+            v = _walk(uniforms[name], path, term, binding)
+            out.append(-v if sign else v)
         values[binding] = tuple(out)
     return values
 

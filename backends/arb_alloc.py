@@ -26,6 +26,8 @@ class Allocation:
 def _group_key(ref: Ref, where) -> tuple:
     if ref.kind == "t":
         return ("t", where[ref.key.id][0], ref.neg)
+    if ref.kind == "r":  # one element register through A0.x
+        return ("r", ref.key[1], ref.key[2], ref.neg)
     if ref.kind == "i" and ref.key[0].attr[0] != "uniform":
         return ("i", id(ref.key[0]), ref.neg)
     return ("p",)  # uniforms and constants: resolved together into one PARAM later

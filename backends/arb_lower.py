@@ -34,6 +34,7 @@ from dsl.passes.simplify import construct_rules, select_rules, swizzle_rules
 from dsl.trace import give_name, name_of
 from dsl.types import FLOAT
 
+from .arb_flatten import flatten_stage
 from .common import BackendError
 
 Rule = Callable[[Node], "Node | None"]
@@ -499,7 +500,9 @@ def replace_nodes(stage: Stage, table: dict[int, Node]) -> Stage:
 
 
 def lower_stage(stage: Stage) -> Stage:
-    """The stage as the ARB writer takes it: cost rules, then math rules, to a fixed point."""
+    """The stage as the ARB writer takes it: control flow, integers and aggregates flattened
+    (backends/arb_flatten.py), cost rules, then math rules, to a fixed point."""
+    stage = flatten_stage(stage)
     stage = replace_nodes(stage, unfold_scaled(stage))
     for make in cost_passes():
         stage = _run(stage, make(use_counts(stage)))

@@ -15,6 +15,7 @@ from typing import Any
 from dsl.ir import Node, Stage, use_counts
 from dsl.trace import name_of
 
+from .arb_flatten import field_offset, registers
 from .common import BackendError
 
 # operand shapes: how an instruction's operands line up with what it writes
@@ -49,8 +50,8 @@ class Atom:
 class Ref:
     """A scalar an operand reads: a temporary's atom, a component of an input, or a number."""
 
-    kind: str  # "t" atom, "i" input component, "c" constant
-    key: Any  # Atom, (input Node, component), or float
+    kind: str  # "t" atom, "i" input component, "c" constant, "r" relative (ARBvp1.0 A0.x)
+    key: Any  # Atom, (input Node, component), float, or (uniform aggregate, address Ref, register, component)
     neg: bool = False
 
     def negated(self) -> "Ref":
@@ -88,16 +89,79 @@ class Selector:
         self.memo: dict[int, tuple[Ref, ...]] = {}
         self.producers: dict[int, list[Instr]] = {}
         self.instrs: list[Instr] = []
+        self.a0: Ref | None = None  # the address ARL last loaded into A0.x
+        self.addresses: dict[tuple[int, int], Ref] = {}
 
     # ---- helpers
     def _emit(self, node: Node, opcode: str, shape: str, srcs, width: int | None = None, **kw) -> tuple[Ref, ...]:
         name = name_of(node)
         width = node.type.size if width is None else width
         dests = [Atom(name) for _ in range(width)]
-        ins = Instr(opcode, shape, list(dests), [list(s) for s in srcs], name=name, **kw)
+        srcs = self._addressed([list(s) for s in srcs])
+        ins = Instr(opcode, shape, list(dests), srcs, name=name, **kw)
         self.instrs.append(ins)
         self.producers.setdefault(id(node), []).append(ins)
         return tuple(Ref("t", a) for a in dests)
+
+    def _addressed(self, srcs: list[list]) -> list[list]:
+        """Load A0.x for an instruction's relative operands (ARBvp1.0 has one address register):
+        the scalars of every address but the last are first moved to a temporary."""
+        addresses = list(dict.fromkeys(r.key[1] for s in srcs for r in s if r is not None and r.kind == "r"))
+        for address in addresses[:-1]:
+            mine = list(dict.fromkeys(r for s in srcs for r in s if r is not None and r.kind == "r"
+                                      and r.key[1] == address))
+            self._load(address)
+            atoms = [Atom(None) for _ in mine]
+            self.instrs.append(Instr("MOV", VECTOR, atoms, [mine], name="gather"))
+            moved = {r: Ref("t", a) for r, a in zip(mine, atoms)}
+            srcs = [[moved.get(r, r) if r is not None else None for r in s] for s in srcs]
+        if addresses:
+            self._load(addresses[-1])
+        return srcs
+
+    def _load(self, address: Ref, into: list | None = None) -> None:
+        if self.a0 != address:
+            (self.instrs if into is None else into).append(Instr("ARL", SCALAR, [], [[address]], out=("A0.x", ())))
+            self.a0 = address
+
+    def _chain(self, node: Node) -> tuple[Node, Node, int]:
+        """(uniform array, its dynamic index, register offset in the element) of a read such as
+        field(index(lights, to_int(i)), position), which arb_flatten leaves for relative addressing."""
+        offset = 0
+        while node.op in ("field", "index"):
+            inner = node.args[0]
+            if node.op == "field":
+                offset += field_offset(inner.type, node.attr[1])
+            elif node.args[1].is_const:
+                offset += int(node.args[1].attr[0]) * registers(inner.type.element)
+            elif inner.is_input and node.args[1].op == "to_int":
+                return inner, node.args[1].args[0], offset
+            else:
+                break
+            node = inner
+        raise BackendError(f"{node.loc or '<effect>'}: a dynamic index the arb target cannot address")
+
+    def _address(self, root: Node, index: Node) -> Ref:
+        """The scalar ARL loads: the element index times the registers an element takes."""
+        stride = registers(root.type.element)
+        key = (id(index), stride)
+        hit = self.addresses.get(key)
+        if hit is None:
+            x = self.value(index)[0]
+            if stride != 1:
+                x = self._emit(index, "MUL", VECTOR, [[x], [_const_ref(stride)]], width=1)[0]
+            hit = self.addresses[key] = x
+        return hit
+
+    def _relative(self, node: Node) -> list[Ref]:
+        """The components of an element read through A0.x: matrices by rows, as locals hold them."""
+        root, index, offset = self._chain(node)
+        address = self._address(root, index)
+        t = node.type
+        if t.is_matrix:
+            rows = t.shape[0]
+            return [Ref("r", (root, address, offset + k % rows, k // rows)) for k in range(t.size)]
+        return [Ref("r", (root, address, offset, k)) for k in range(t.size)]
 
     def _wide(self, refs: tuple[Ref, ...], width: int) -> list[Ref]:
         return list(refs) * width if len(refs) == 1 else list(refs)
@@ -140,7 +204,9 @@ class Selector:
             cond = args[0]
             return [cond.args[0], args[1], args[2]] if cond.op == "lt" else []
         if op == "matmul":
-            return [args[1]]
+            return [args[1]] if args[0].op not in ("index", "field") else [args[1], self._chain(args[0])[1]]
+        if op in ("index", "field"):
+            return [self._chain(node)[1]]
         if op in ("sample", "sample_bias"):
             return list(args[1:])
         return list(args)
@@ -158,6 +224,11 @@ class Selector:
             if node.type.is_bool:
                 raise BackendError(f"{where}: a boolean constant outside a select has no arb form")
             return tuple(_const_ref(v) for v in node.attr)
+        if op in ("index", "field"):
+            if node.type.is_matrix:
+                raise BackendError(f"{where}: the arb target reads a matrix from a uniform array only to multiply "
+                                   f"a vector by it")
+            return tuple(self._relative(node))
         if op == "swizzle":
             x = self.value(args[0])
             return tuple(x[i] for i in node.attr)
@@ -276,6 +347,8 @@ class Selector:
         vec = list(self.value(v))
         if m.is_input:
             comp = [Ref("i", (m, k)) for k in range(m.type.size)]
+        elif m.op in ("index", "field"):
+            comp = self._relative(m)
         elif m.is_const:
             comp = [_const_ref(x) for x in m.attr]
         else:
@@ -288,7 +361,12 @@ class Selector:
 
     # ---- outputs and clean-up
     def finish(self) -> list[Instr]:
-        outputs = [(self.bindings[o.name], list(self.value(o.node))) for o in self.stage.outputs]
+        for o in self.stage.outputs:
+            if o.role == "discard":  # KIL: the fragment dies where the (flattened) value is negative
+                (kill,) = self.value(o.node)
+                self.instrs.append(Instr("KIL", SCALAR, [], self._addressed([[kill]]), out=("KIL", ())))
+        outputs = [(self.bindings[o.name], list(self.value(o.node))) for o in self.stage.outputs
+                   if o.role != "discard"]
         reads: dict[int, int] = {}
         for ins in self.instrs:
             for s in ins.srcs:
@@ -333,12 +411,16 @@ class Selector:
                     continue
                 if r.kind == "t":
                     key = ("t", id(owner[r.key.id]), r.neg)
+                elif r.kind == "r":
+                    key = ("r", r.key[1], r.key[2], r.neg)
                 elif r.kind == "i" and r.key[0].attr[0] != "uniform":
                     key = ("i", id(r.key[0]), r.neg)
                 else:
                     key = ("p",)
                 groups.setdefault(key, []).append(c)
-            for comps in groups.values():
+            for key, comps in groups.items():
+                if key[0] == "r":
+                    self._load(key[1], moves)
                 moves.append(Instr("MOV", VECTOR, [None] * len(comps), [[refs[c] for c in comps]],
                                    out=(binding, tuple(comps)), name=None))
         instrs = self.instrs + moves
