@@ -177,7 +177,7 @@ class Locals:
         consts = [t for t, r in zip(terms, refs) if r.kind == "c"]
         if len(owners) == 1 and not any(r.neg != flip for r in uniform):
             node = nodes[next(iter(owners))]
-            if node.type.is_vector or node.type.is_matrix:
+            if node.type.is_vector or node.type.is_matrix or node in AGGREGATE_LEAVES:
                 home = self._home(node)
                 span = node.type.shape[0] if node.type.is_matrix else 1
                 for i in range(home, home + span):
@@ -188,7 +188,7 @@ class Locals:
                         for t in missing:
                             self._fill(i, t)
                         return i, [local.terms.index(t) for t in terms], flip
-        if all(r.key[0].type.is_scalar for r in uniform):
+        if all(r.key[0].type.is_scalar and r.key[0] not in AGGREGATE_LEAVES for r in uniform):
             for i in list(self.open_packs):  # in index order: packs are opened in order
                 local = self.locals[i]
                 missing = [t for t in wanted if t not in local.terms]
@@ -516,8 +516,9 @@ def _walk(value: Any, path: str, term: str, binding: str) -> float:
     """One number of a uniform's value down a term's path: [k] indexes an array (a matrix's
     [row][column] too), .name a struct's field (a mapping by name) or a vector's component."""
     for index, name in _STEP.findall(path):
-        if index:
-            value = value[int(index)]
+        if index:  # an array of structs may come as one mapping of per-field sequences
+            value = {f: v[int(index)] for f, v in value.items()} if isinstance(value, Mapping) \
+                else value[int(index)]
         elif isinstance(value, Mapping):
             value = value[name]
         elif len(name) == 1 and name in XYZW:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
+import re
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
@@ -101,17 +102,23 @@ def batches(n: int, per_draw: int):
 
 
 class _Target:
-    """An RGBA32F framebuffer object of width x height, bound while alive."""
+    """An RGBA32F framebuffer object of width x height (with `attachments` colour targets), bound
+    while alive."""
 
-    def __init__(self, GL, width: int, height: int):
+    def __init__(self, GL, width: int, height: int, attachments: int = 1):
         self.GL = GL
         self.width, self.height = width, height
+        self.background = (0.0, 0.0, 0.0, 0.0)
         self.fbo = GL.glGenFramebuffers(1)
-        self.colour = GL.glGenRenderbuffers(1)
+        self.colours = [GL.glGenRenderbuffers(1) for _ in range(attachments)]
+        self.colour = self.colours[0]
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self.fbo)
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self.colour)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA32F, width, height)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self.colour)
+        for k, colour in enumerate(self.colours):
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, colour)
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA32F, width, height)
+            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + k, GL.GL_RENDERBUFFER, colour)
+        if attachments > 1:
+            GL.glDrawBuffers(attachments, [GL.GL_COLOR_ATTACHMENT0 + k for k in range(attachments)])
         if GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) != GL.GL_FRAMEBUFFER_COMPLETE:
             raise ValidationError("Mesa: the RGBA32F framebuffer is incomplete")
         GL.glViewport(0, 0, width, height)
@@ -121,13 +128,15 @@ class _Target:
 
     def clear(self) -> None:
         GL = self.GL
-        GL.glClearColor(0, 0, 0, 0)
+        GL.glClearColor(*self.background)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT)
 
-    def read(self) -> np.ndarray:
+    def read(self, attachment: int = 0) -> np.ndarray:
         """The target as (height * width, 4) float64, row 0 first (the bottom row in GL terms)."""
         GL = self.GL
         GL.glFinish()
+        if len(self.colours) > 1:
+            GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0 + attachment)
         pixels = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_FLOAT)
         return np.asarray(pixels, dtype=np.float64).reshape(-1, 4)
 
@@ -135,7 +144,7 @@ class _Target:
         GL = self.GL
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
         GL.glDeleteFramebuffers(1, [self.fbo])
-        GL.glDeleteRenderbuffers(1, [self.colour])
+        GL.glDeleteRenderbuffers(len(self.colours), self.colours)
 
 
 def points_target(GL, n: int) -> _Target:
@@ -145,14 +154,17 @@ def points_target(GL, n: int) -> _Target:
 
 def draw_points(GL, target: _Target, n: int, bind_batch) -> np.ndarray:
     """The n samples as 1-pixel points, as many per draw as the target has pixels;
-    bind_batch(start, stop) binds one batch's vertex data. Returns the (n, 4) colours."""
-    out = np.empty((n, 4))
+    bind_batch(start, stop) binds one batch's vertex data. Returns the (n, 4) colours, or with
+    several colour targets a (targets, n, 4) array."""
+    count = len(target.colours)
+    out = np.empty((count, n, 4))
     for start, stop in batches(n, target.width * target.height):
         bind_batch(start, stop)
         target.clear()
         GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
-        out[start:stop] = target.read()[:stop - start]
-    return out
+        for k in range(count):
+            out[k, start:stop] = target.read(k)[:stop - start]
+    return out[0] if count == 1 else out
 
 
 class _SampleAttributes:
@@ -440,15 +452,19 @@ def render_glsl(vertex_text: str, fragment_text: str, vertex_bindings: Mapping, 
 # ----- ARB, in Mesa's compatibility context ---------------------------------------------------------
 
 def run_arb_fragment(text: str, texcoords: Mapping[int, np.ndarray], locals_: Mapping[int, Sequence[float]],
-                     textures: Mapping[int, TextureData], n: int, filename: str = "shader.fp") -> np.ndarray:
+                     textures: Mapping[int, TextureData], n: int, filename: str = "shader.fp",
+                     colours: int = 1, background: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> np.ndarray:
     """An ARB fragment program on n samples, through backends/mesa.py's context and assembler:
     fragment.texcoord[unit] from `texcoords` ((n, k) arrays), program.local[i] from `locals_`,
     texture[unit] from `textures`. The points go in vertex arrays, batched, so 100,000 samples
-    take a fraction of a second. Returns (n, 4) float64."""
+    take a fraction of a second. Returns (n, 4) float64; a program writing `colours` > 1
+    result.color[k] (ARB_draw_buffers) gives (colours, n, 4). A discarded sample keeps
+    `background`."""
     ctx = mesa.context()
     GL, fp = ctx.GL, ctx.fp
     program, _info = mesa.assemble(text, filename)
-    target = points_target(GL, n)
+    target = _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)), colours)
+    target.background = tuple(float(c) for c in background)
     names = []
     try:
         GL.glClampColor(GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_FALSE)
@@ -546,6 +562,65 @@ def render_arb(vertex_text: str, fragment_text: str, vertex_locals: Mapping[int,
             GL.glDeleteTextures(names)
         fp.glDeleteProgramsARB(2, [vertex_program, fragment_program])
         target.close()
+
+
+def run_arb_vertex(text: str, attributes: Mapping[int, np.ndarray], locals_: Mapping[int, Sequence[float]],
+                   n: int, filename: str = "shader.vp") -> dict[str, np.ndarray]:
+    """An ARB vertex program on n vertices, through backends/mesa.py's context: vertex.attrib[i]
+    from `attributes` ((n, k) arrays), program.local[i] from `locals_`. Each vertex is drawn as a
+    point on a pixel of its own: the program's result.position goes to a spare texcoord and a
+    spare attribute places the point; a fragment program copies one result.texcoord[k] to the
+    colour per draw. Returns {"result.position": (n, 4), "result.texcoord[k]": (n, 4), ...}."""
+    ctx = mesa.context()
+    GL, fp, vp = ctx.GL, ctx.fp, ctx.vp
+    used = sorted({int(k) for k in re.findall(r"result\.texcoord\[(\d+)\]", text)})
+    spare_coord = max(used, default=-1) + 1
+    spare_attrib = max([*attributes, *map(int, re.findall(r"vertex\.attrib\[(\d+)\]", text))], default=-1) + 1
+    head, body = text.split("\n", 1)
+    body = body.replace("result.position", "so_clip_position")
+    body = re.sub(r"^END$", f"MOV result.position, so_pixel;\nMOV result.texcoord[{spare_coord}], so_clip_position;"
+                  f"\nEND", body, flags=re.M)
+    captured = f"{head}\nTEMP so_clip_position;\nATTRIB so_pixel = vertex.attrib[{spare_attrib}];\n{body}"
+    vertex_program, _ = mesa.assemble(captured, filename)
+    outputs = {"result.position": spare_coord, **{f"result.texcoord[{k}]": k for k in used}}
+    results: dict[str, np.ndarray] = {}
+    for name, coord in outputs.items():
+        copy, _ = mesa.assemble(f"!!ARBfp1.0\nMOV result.color, fragment.texcoord[{coord}];\nEND\n", "copy.fp")
+        target = points_target(GL, n)
+        arrays: list[np.ndarray] = []
+        try:
+            GL.glClampColor(GL.GL_CLAMP_FRAGMENT_COLOR, GL.GL_FALSE)
+            GL.glClampColor(GL.GL_CLAMP_READ_COLOR, GL.GL_FALSE)
+            GL.glPointSize(1.0)
+            fp.glBindProgramARB(vp.GL_VERTEX_PROGRAM_ARB, vertex_program)
+            for index, value in sorted(locals_.items()):
+                fp.glProgramLocalParameter4fARB(vp.GL_VERTEX_PROGRAM_ARB, index, *(float(c) for c in value))
+            fp.glBindProgramARB(fp.GL_FRAGMENT_PROGRAM_ARB, copy)
+            GL.glEnable(vp.GL_VERTEX_PROGRAM_ARB)
+            GL.glEnable(fp.GL_FRAGMENT_PROGRAM_ARB)
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+
+            def bind_batch(start: int, stop: int) -> None:
+                arrays[:] = [np.ascontiguousarray(np.hstack([pixel_centres(stop - start, target.width, target.height),
+                                                             np.zeros((stop - start, 1), np.float32),
+                                                             np.ones((stop - start, 1), np.float32)]))]
+                GL.glVertexAttribPointer(spare_attrib, 4, GL.GL_FLOAT, GL.GL_FALSE, 0, arrays[0])
+                GL.glEnableVertexAttribArray(spare_attrib)
+                for index, data in attributes.items():
+                    arrays.append(np.ascontiguousarray(np.asarray(data, dtype=np.float32).reshape(n, -1)[start:stop]))
+                    GL.glVertexAttribPointer(index, arrays[-1].shape[1], GL.GL_FLOAT, GL.GL_FALSE, 0, arrays[-1])
+                    GL.glEnableVertexAttribArray(index)
+
+            results[name] = draw_points(GL, target, n, bind_batch)
+        finally:
+            for index in (spare_attrib, *attributes):
+                GL.glDisableVertexAttribArray(index)
+            GL.glDisable(vp.GL_VERTEX_PROGRAM_ARB)
+            GL.glDisable(fp.GL_FRAGMENT_PROGRAM_ARB)
+            fp.glDeleteProgramsARB(1, [copy])
+            target.close()
+    fp.glDeleteProgramsARB(1, [vertex_program])
+    return results
 
 
 # ----- SPIR-V (HLSL through glslang), through GL_ARB_gl_spirv ------------------------------------------

@@ -1,0 +1,286 @@
+"""The language on the arb target: control flow, integers, bools, aggregates, discard and outputs.
+
+Each construct is emitted as ARB assembly, run by Mesa's ARB path on llvmpipe and compared with
+the interpreter (dsl/interp.py) sample by sample; what ARB cannot express is refused in one line
+naming the construct and the effect's line, while the other targets go on; small effects have
+golden ARB text."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from backends import run_gl
+from backends.arb import ArbBackend, BACKEND, fill_locals
+from backends.common import BackendError
+from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, mat4, not_, or_, saturate,
+                 select, struct, to_float, to_int, vec2, vec3, vec4, while_loop)
+from dsl.host import prepare_inputs
+from dsl.interp import evaluate
+from dsl.pipeline import build
+from dsl.scene import Scene
+
+BARE = Scene(constants=())
+N = 512
+BACKGROUND = (-7.0, -7.0, -7.0, -7.0)  # what a discarded sample keeps on Mesa
+Light = struct("Light", position=vec3, color=vec3)
+
+
+def _unit(binding: str) -> int:
+    return int(re.search(r"\[(\d+)\]", binding).group(1))
+
+
+def _vertex(v, scene):
+    v.position(vec4(v.attribute("position", vec3), 1.0))
+    v.out("uv", v.attribute("uv", vec2))
+
+
+def _uv(seed: int = 2) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.0, 2.0, size=(N, 2))
+
+
+def run_fragment(program, uniforms: dict, uv: np.ndarray, backend=BACKEND):
+    """Mesa's colours (one array per colour output) and the interpreter's outputs, same inputs."""
+    emitted = backend.emit(program)
+    code = emitted.stages["fragment"]
+    uniforms = prepare_inputs(program, "fragment", {"uv": uv, **uniforms})
+    want = evaluate(program.fragment, uniforms, "fp64")
+    colours = [o for o in program.fragment.outputs if o.role == "color"]
+    got = run_gl.run_arb_fragment(code.text, {_unit(x["binding"]): uv for x in code.bindings["inputs"]},
+                                  fill_locals(code.bindings, uniforms), {}, N, colours=len(colours),
+                                  background=BACKGROUND)
+    got = [got] if len(colours) == 1 else list(got)
+    return {o.name: g for o, g in zip(colours, got)}, want, code
+
+
+def assert_same(program, uniforms: dict, uv=None, atol: float = 1e-5):
+    uv = _uv() if uv is None else uv
+    got, want, code = run_fragment(program, uniforms, uv)
+    kept = ~want["discard"][:, 0] if "discard" in want else np.ones(N, bool)
+    for name, colour in got.items():
+        size = want[name].shape[1]
+        np.testing.assert_allclose(colour[kept, :size], want[name][kept].astype(np.float64), atol=atol,
+                                   err_msg=f"{name}\n{code.text}")
+        if size < 4:  # the widened components: (x, 0, 0, 1)
+            np.testing.assert_array_equal(colour[kept, size:], np.tile((0.0, 0.0, 1.0)[size - 1:], (kept.sum(), 1)))
+        assert np.all(colour[~kept] == BACKGROUND[0]), "a discarded sample was written"
+    return code
+
+
+# ----- effects, each reaching a few constructs -------------------------------------------------------
+
+@function
+def falloff(d):
+    return 1.0 / (1.0 + dot(d, d))
+
+
+def _lights_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    lights = f.uniform("lights", array(Light, 3))
+    p = vec3(uv, 0.0)
+
+    def add_light(i, total):
+        light = lights[i]
+        return total + light.color * falloff(light.position - p)
+
+    total = fori_loop(0, len(lights), add_light, vec3(0.0, 0.0, 0.0))
+    f.out("color", vec4(total, 1.0))
+
+
+LIGHTS = Effect("arb_lights", _vertex, _lights_fragment)
+LIGHTS_UNIFORMS = {"lights": [{"position": [0.2, 0.3, 0.5], "color": [1.0, 0.5, 0.25]},
+                              {"position": [1.0, -0.5, 0.2], "color": [0.1, 0.9, 0.3]},
+                              {"position": [-0.4, 1.5, 1.0], "color": [0.6, 0.2, 0.8]}]}
+
+
+def _branch_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    k = f.uniform("k", float)
+    a, b = cond(uv.x > uv.y, lambda: (uv.x * k, uv.y + 1.0), lambda: (uv.y - k, uv.x * uv.y))
+    f.out("color", vec4(a, b, select(uv.x < 0.5, k, 2.0 * k), 1.0))
+
+
+BRANCH = Effect("arb_branch", _vertex, _branch_fragment)
+
+
+def _integer_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    b = f.uniform("b", int)
+    i = to_int(uv * 10.0)
+    q, r = i / b, i % b
+    small = select(i.x < i.y, i.x - b, i.y * b)
+    f.out("color", to_float(ivec4(q, r)))
+    f.out("more", vec2(to_float(small), to_float(i.x + i.y)))
+
+
+INTEGER = Effect("arb_integer", _vertex, _integer_fragment)
+
+
+def _bool_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    flag = f.uniform("flag", bool)
+    inside = and_(uv.x > 0.0, uv.x < 1.0)
+    either = or_(not_(inside), uv.y > 0.5)
+    picked = select(and_(either, flag), 1.0, 0.25)
+    f.out("color", vec4(to_float(inside), to_float(either != flag), picked, to_float(not_(either))))
+
+
+BOOL = Effect("arb_bool", _vertex, _bool_fragment)
+
+
+def _discard_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    f.discard(or_(uv.x < 0.2, uv.y > 1.5))
+    f.out("color", vec3(uv, 0.5))
+
+
+DISCARD = Effect("arb_discard", _vertex, _discard_fragment)
+
+
+def _index_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+    weights = f.uniform("weights", array(float, 4))
+    i = to_int(uv.x * 4.0)  # -4 .. 8: outside the array on both sides, clamped
+    local = fori_loop(0, 4, lambda k, a: a.set(k, to_float(k) * uv.y), array(float, 4)(0.0, 0.0, 0.0, 0.0))
+    local = local.set(to_int(uv.y * 3.0), 9.0)
+    f.out("color", vec2(weights[i], local[i]))
+
+
+INDEX = Effect("arb_index", _vertex, _index_fragment)
+INDEX_UNIFORMS = {"weights": np.array([0.5, 1.5, -2.0, 4.0])}
+
+
+@pytest.mark.parametrize("effect, uniforms", [
+    (LIGHTS, LIGHTS_UNIFORMS), (BRANCH, {"k": 0.75}), (BOOL, {"flag": True}), (BOOL, {"flag": False}),
+    (DISCARD, {}), (INDEX, INDEX_UNIFORMS)], ids=["lights", "branch", "bool_true", "bool_false", "discard", "index"])
+def test_construct_runs_on_mesa_as_the_interpreter_says(effect, uniforms):
+    assert_same(build(effect, BARE), uniforms)
+
+
+@pytest.mark.parametrize("b", [-3, 2, 7])
+def test_integer_division_and_remainder_follow_c_on_mesa(b):
+    code = assert_same(build(INTEGER, BARE), {"b": b}, atol=0.0)
+    assert "OPTION ARB_draw_buffers;" in code.text and "result.color[1]" in code.text
+
+
+def test_a_discarded_sample_is_killed_where_the_condition_holds():
+    code = assert_same(build(DISCARD, BARE), {})
+    assert any(line.startswith("KIL ") for line in code.text.splitlines())
+    assert code.counts.tex == 1  # Mesa counts KIL among the texture instructions
+
+
+# ----- the vertex program: skinning through ARL and relative addressing --------------------------------
+
+BONES = 100
+
+
+def _skinning_vertex(v, scene):
+    position = vec4(v.attribute("position", vec3), 1.0)
+    ids = v.attribute("bone_ids", ivec4)
+    weights = v.attribute("weights", vec4)
+    bones = v.uniform("bones", array(mat4, BONES))
+    skinned = vec4(0.0, 0.0, 0.0, 0.0)
+    for k in range(4):
+        skinned = skinned + (bones[ids[k]] * position) * weights[k]
+    v.position(skinned)
+    v.out("uv", skinned.xy * 0.5)
+
+
+def _uv_fragment(f, scene):
+    f.out("color", vec4(f.varying("uv", vec2), 0.0, 1.0))
+
+
+SKINNING = Effect("arb_skinning", _skinning_vertex, _uv_fragment)
+
+
+def _skinning_inputs(rng):
+    bones = rng.normal(size=(BONES, 4, 4))
+    ids = rng.integers(-3, BONES + 3, size=(N, 4))  # a few outside the array: clamped
+    return {"position": rng.normal(size=(N, 3)), "bone_ids": ids, "weights": rng.uniform(0, 1, size=(N, 4)),
+            "bones": bones}
+
+
+def test_skinning_indexes_bones_with_relative_addressing_under_native_limits():
+    program = build(SKINNING, BARE)
+    with pytest.raises(BackendError, match=r"parameters exceed the 96 allowed by ARBvp1\.0"):
+        BACKEND.emit(program)
+    native = ArbBackend(limits="native")
+    emitted = native.emit(program)
+    native.validate(emitted, "skinning")
+    code = emitted.stages["vertex"]
+    assert "ADDRESS A0;" in code.text and re.search(r"DP[4H] \S+, \S+, bones\[A0\.x \+ 3\]", code.text)
+    inputs = prepare_inputs(program, "vertex", _skinning_inputs(np.random.default_rng(4)))
+    want = evaluate(program.vertex, inputs, "fp64")
+    attributes = {_unit(x["binding"]): inputs[x["name"]] for x in code.bindings["inputs"]}
+    got = run_gl.run_arb_vertex(code.text, attributes, fill_locals(code.bindings, inputs), N)
+    np.testing.assert_allclose(got["result.position"], want["position"], rtol=1e-5, atol=1e-4)
+    uv = next(o["binding"] for o in code.bindings["outputs"] if o["name"] == "uv")
+    np.testing.assert_allclose(got[uv][:, :2], want["uv"], rtol=1e-5, atol=1e-4)
+
+
+# ----- refusals: one line, the construct and the effect's line; the other targets go on ----------------
+
+def _refused_fragment(kind):
+    def fragment(f, scene):
+        uv = f.varying("uv", vec2)
+        if kind == "while":
+            x = while_loop(lambda t: t < 1.0, lambda t: t + uv.x + 0.5, uv.y)
+        elif kind == "traced_bound":
+            x = fori_loop(0, f.uniform("count", int), lambda i, t: t + uv.x, 0.0)
+        elif kind == "bits":
+            x = to_float(to_int(uv.x * 8.0) & int_(3))
+        else:
+            x = to_float(to_int(uv.x * 8.0) << int_(2))
+        f.out("color", vec4(x, 0.0, 0.0, 1.0))
+    return fragment
+
+
+@pytest.mark.parametrize("kind, words", [
+    ("while", "a while_loop"), ("traced_bound", "a fori_loop with a traced bound"),
+    ("bits", "the integer bit operation and"), ("shift", "the integer shift shl")])
+def test_what_arb_cannot_express_is_refused_in_one_line_and_the_other_targets_go_on(kind, words):
+    from shadeonce import compile as compiler
+
+    program = build(Effect(f"refused_{kind}", _vertex, _refused_fragment(kind)), BARE)
+    with pytest.raises(BackendError) as info:
+        BACKEND.emit(program)
+    message = str(info.value)
+    assert "\n" not in message
+    assert re.match(rf"\S*test_arb_language\.py:\d+: {re.escape(words)}", message), message
+    # the C-like targets of this branch do not write the new ops yet: arb alone shows the refusal kept aside
+    emitted, refused = compiler.emit_available(program, ["arb"], False, ["arb"])
+    assert emitted == {} and refused == {"arb": message}
+
+
+def test_a_while_refusal_names_the_users_line():
+    program = build(Effect("refused_while", _vertex, _refused_fragment("while")), BARE)
+    line = _refused_fragment.__code__.co_firstlineno + 4
+    with pytest.raises(BackendError, match=rf"test_arb_language\.py:{line}: a while_loop"):
+        BACKEND.emit(program)
+
+
+# ----- golden text and counts ---------------------------------------------------------------------------
+
+SMALL = {"arb_lights": LIGHTS, "arb_branch": BRANCH, "arb_integer": INTEGER, "arb_bool": BOOL, "arb_discard": DISCARD,
+         "arb_index": INDEX}
+
+
+@pytest.mark.parametrize("name", sorted(SMALL))
+def test_golden(golden, name):
+    emitted = BACKEND.emit(build(SMALL[name], BARE))
+    golden(f"arb/{name}.fp", emitted.files[".fp"])  # the vertex programs are the same pass-through
+    BACKEND.validate(emitted, name)
+
+
+def test_skinning_golden(golden):
+    emitted = ArbBackend(limits="native").emit(build(SKINNING, BARE))
+    golden("arb/arb_skinning.vp", emitted.files[".vp"])
+
+
+def test_flattening_leaves_a_program_without_the_new_constructs_alone(flagship):
+    from backends.arb_flatten import flatten_stage
+
+    program = build(flagship, flagship.default_scene)
+    for stage in program.stages:
+        assert flatten_stage(stage) is stage
