@@ -439,6 +439,8 @@ class StageWriter:
         for node in (self.stage.inputs_of("varying") if self.kind == "fragment" else self.stage.inputs_of("attribute")):
             inputs.append({"name": node.attr[1], "arb_name": arb_name(node.attr[1]), "type": node.type.name,
                            "binding": self.attribs[node.attr[1]]})
+        # a colour narrower than vec4 is written widened; its reflection says how much the user's is
+        sizes = {o.name: o.node.type.size for o in self.program.stage(self.kind).outputs if o.role == "color"}
         uniforms = []
         holders: dict[str, list[tuple[int, int]]] = {}  # uniform name -> (local, component) of its terms
         for i, local in enumerate(self.locals.locals):
@@ -463,7 +465,8 @@ class StageWriter:
             "locals": {f"program.local[{i}]": [t or "unused" for t in local.terms]
                        for i, local in enumerate(self.locals.locals)},
             "textures": [{"name": n, "binding": f"texture[{i}]"} for n, i in self.textures.items()],
-            "outputs": [{"name": name, "binding": b} for name, b in self.output_bindings.items()],
+            "outputs": [{"name": name, "binding": b, **({"size": sizes[name]} if sizes.get(name, 4) != 4 else {})}
+                        for name, b in self.output_bindings.items()],
         }
 
 

@@ -105,6 +105,10 @@ def _split_ref(tree: Tree) -> tuple[str, str | None]:
             parts.append(f"[{child.children[0]}]")
         elif isinstance(child, Tree) and child.data == "span":
             parts.append(f"[{child.children[0]}..{child.children[1]}]")
+        elif isinstance(child, Tree) and child.data == "relative":
+            register, component, *offset = (str(c) for c in child.children)
+            shift = int(offset[1]) * (-1 if offset[0] == "-" else 1) if offset else 0
+            parts.append(f"[{register}.{component}{shift:+d}]")
     text = "".join(parts)[1:]
     head, dot, last = text.rpartition(".")
     if dot and _SWIZZLE.match(last) and not head.endswith("."):
@@ -171,10 +175,19 @@ def _instruction(stmt: Tree, filename: str) -> Instruction:
     opcode = str(opcode_tok)
     saturate = opcode.endswith("_SAT")
     base = opcode[:-4] if saturate else opcode
-    dst_name, mask = _split_ref(stmt.children[1])
+    operands = stmt.children[1:]
+    if base == "KIL":
+        dst_name, mask = "", None
+    else:
+        first = operands[0]
+        body = [c for c in first.children if isinstance(c, Tree)][0]
+        if body.data != "ref" or any(isinstance(c, Token) and c.type == "NEG" for c in first.children):
+            raise ArbReadError(f"{filename}:{opcode_tok.line}: {base} writes a register, not a negated or literal operand")
+        dst_name, mask = _split_ref(body)
+        operands = operands[1:]
     srcs: list[Operand] = []
     target = None
-    for child in stmt.children[2:]:
+    for child in operands:
         if isinstance(child, Token) and child.type == "TARGET":
             target = str(child)
             continue
@@ -210,6 +223,7 @@ def run(program: ArbProgram, bindings: Mapping[str, object], n: int, dtype=np.fl
     TextureData (or an (H, W, 4) array). Returns every written result binding -> (n, 4), NaN
     where no instruction wrote."""
     regs: dict[str, np.ndarray] = {}
+    address: dict[str, np.ndarray] = {}  # ADDRESS registers (A0.x) -> per-sample integers
     ctx = Context(dtype, n)
     undefined = np.full((n, 4), np.nan, dtype=dtype)
 
@@ -238,7 +252,10 @@ def run(program: ArbProgram, bindings: Mapping[str, object], n: int, dtype=np.fl
         else:
             name = resolve(op.name)
             m = re.fullmatch(r"(\w+)\[(\d+)\]", name)
-            if name in regs:
+            rel = re.fullmatch(r"(\w+)\[(\w+)\.x([+-]\d+)\]", name)
+            if rel and rel.group(1) in program.params:
+                value = relative(rel.group(1), rel.group(2), int(rel.group(3)), ins)
+            elif name in regs:
                 value = regs[name]
             elif name in program.temps:
                 value = undefined  # read before any write: undefined by the spec
@@ -256,6 +273,16 @@ def run(program: ArbProgram, bindings: Mapping[str, object], n: int, dtype=np.fl
         value = value[:, list(op.swizzle)]
         return -value if op.negate else value
 
+    def relative(array: str, register: str, offset: int, ins: Instruction) -> np.ndarray:
+        """array[A0.x + offset] per sample; outside the array the spec leaves it undefined: NaN."""
+        if register not in address:
+            raise ArbReadError(f"{where(ins)}: {array}[{register}.x{offset:+d}] before any ARL loads {register}")
+        entries = program.params[array]
+        stacked = np.stack([np.broadcast_to(entry_value(e, ins), (n, 4)) for e in entries] + [undefined])
+        index = address[register] + offset
+        index = np.where((index >= 0) & (index < len(entries)), index, len(entries)).astype(np.int64)
+        return stacked[index, np.arange(n)]
+
     def texture(unit: int, ins: Instruction) -> TextureData:
         tex = bindings.get(f"texture[{unit}]")
         if tex is None:
@@ -264,9 +291,17 @@ def run(program: ArbProgram, bindings: Mapping[str, object], n: int, dtype=np.fl
                                                                     unit in mipmapped_units(program))
 
     results: dict[str, np.ndarray] = {}
+    killed = np.zeros(n, dtype=bool)
     with np.errstate(all="ignore"):
         for ins in program.instructions:
             s = [read(o, ins) for o in ins.srcs]
+            if ins.opcode == "KIL":  # the sample dies where any component is negative
+                killed |= (s[0] < 0).any(axis=1)
+                results["KIL"] = killed[:, None].copy()
+                continue
+            if ins.opcode == "ARL":  # A0.x = floor(src.x), an integer per sample
+                address[resolve(ins.dst)] = np.floor(s[0][:, 0].astype(np.float64))
+                continue
             value = _execute(ins, s, lambda unit: texture(unit, ins), ctx, dtype, where(ins))
             if ins.saturate:
                 value = np.minimum(np.maximum(value, 0), 1)
@@ -398,7 +433,12 @@ def evaluate(text: str, reflection: Mapping, inputs: Mapping[str, Any], precisio
         written = results.get(binding)
         if written is None:
             raise ArbReadError(f"{filename}: no instruction writes {binding} (output {entry['name']})")
-        if binding in ("result.color", "result.position"):
+        if binding == "KIL":  # the discard output: where the program killed the sample
+            outputs[entry["name"]] = written.astype(bool)
+            continue
+        if "size" in entry:  # a colour narrower than vec4, widened by the writer
+            size = entry["size"]
+        elif binding.startswith("result.color") or binding == "result.position":
             size = 4
         elif varying_types and entry["name"] in varying_types:
             size = BY_NAME[varying_types[entry["name"]]].size

@@ -284,3 +284,38 @@ def test_flattening_leaves_a_program_without_the_new_constructs_alone(flagship):
     program = build(flagship, flagship.default_scene)
     for stage in program.stages:
         assert flatten_stage(stage) is stage
+
+
+# ----- read-back: the text reader runs what was written, KIL, ARL and relative addressing included -------
+
+@pytest.mark.parametrize("name", sorted(SMALL))
+def test_the_text_reader_runs_the_small_effects_as_the_interpreter(name):
+    from backends import readback_arb
+
+    program = build(SMALL[name], BARE)
+    uniforms = {"arb_lights": LIGHTS_UNIFORMS, "arb_branch": {"k": 0.75}, "arb_integer": {"b": -3},
+                "arb_bool": {"flag": True}, "arb_discard": {}, "arb_index": INDEX_UNIFORMS}[name]
+    inputs = prepare_inputs(program, "fragment", {"uv": _uv(), **uniforms})
+    code = BACKEND.emit(program).stages["fragment"]
+    got = readback_arb.evaluate(code.text, code.bindings, inputs, "fp64")
+    want = evaluate(program.fragment, inputs, "fp64")
+    assert set(got) == set(want)
+    kept = ~want["discard"][:, 0] if "discard" in want else np.ones(N, bool)
+    for key in want:
+        if key == "discard":
+            np.testing.assert_array_equal(got[key], want[key])
+        else:
+            np.testing.assert_allclose(got[key][kept], want[key][kept].astype(np.float64), atol=1e-9)
+
+
+def test_the_text_reader_runs_skinning_through_relative_addressing():
+    from backends import readback_arb
+
+    program = build(SKINNING, BARE)
+    code = ArbBackend(limits="native").emit(program).stages["vertex"]
+    inputs = prepare_inputs(program, "vertex", _skinning_inputs(np.random.default_rng(6)))
+    got = readback_arb.evaluate(code.text, code.bindings, inputs, "fp64")
+    want = evaluate(program.vertex, inputs, "fp64")
+    np.testing.assert_allclose(got["position"], want["position"], atol=1e-9)
+    planted = code.text.replace("bones[A0.x + 3]", "bones[A0.x + 2]", 1)  # a wrong row must show
+    assert not np.allclose(readback_arb.evaluate(planted, code.bindings, inputs, "fp64")["position"], want["position"])
