@@ -234,6 +234,9 @@ class Flattener:
             return tuple(self._select(c, x, y, loc) for x, y in zip(a, b))
         if c.is_const and len(set(c.attr)) == 1:
             return a if c.attr[0] else b
+        if a.type.is_matrix or a.type.is_texture:  # CMP chooses vectors: a matrix would be a select per row
+            raise BackendError(f"{loc or '<effect>'}: a {a.type.name} chosen per sample (by a branch or a dynamic "
+                               f"index in the {self.kind} program) cannot be written for the arb target")
         if a.type.is_bool:
             return self.as_bool(_make("select", c, self.as01(a, loc), self.as01(b, loc), loc=loc), loc)
         return _make("select", c, a, b, loc=loc)

@@ -219,6 +219,48 @@ def test_skinning_indexes_bones_with_relative_addressing_under_native_limits():
     np.testing.assert_allclose(got[uv][:, :2], want["uv"], rtol=1e-5, atol=1e-4)
 
 
+Lamp = struct("Lamp", position=vec3, color=vec3, power=float)
+
+
+def _lamps_vertex(v, scene):
+    p = v.attribute("position", vec3)
+    which = v.attribute("which", int)
+    lamps = v.uniform("lamps", array(Lamp, 5))
+    tints = v.uniform("tints", array(vec3, 3))
+    lamp = lamps[which]
+    v.position(vec4(p + lamp.position * lamp.power, 1.0))
+    v.out("uv", (lamp.color * tints[which + 1]).xy)
+
+
+LAMPS = Effect("arb_lamps", _lamps_vertex, _uv_fragment)
+
+
+def test_vertex_program_reads_fields_of_struct_arrays_through_A0():
+    program = build(LAMPS, BARE)
+    code = BACKEND.emit(program).stages["vertex"]
+    assert re.search(r"lamps\[A0\.x \+ 2\]\.x", code.text), code.text  # power: the third register of a Lamp
+    rng = np.random.default_rng(8)
+    given = {"position": rng.normal(size=(N, 3)), "which": rng.integers(-2, 7, size=N),
+             "lamps": [{"position": rng.normal(size=3), "color": rng.normal(size=3), "power": rng.normal()}
+                       for _ in range(5)], "tints": rng.normal(size=(3, 3))}
+    inputs = prepare_inputs(program, "vertex", given)
+    want = evaluate(program.vertex, inputs, "fp64")
+    attributes = {_unit(x["binding"]): inputs[x["name"]] for x in code.bindings["inputs"]}
+    got = run_gl.run_arb_vertex(code.text, attributes, fill_locals(code.bindings, inputs), N)
+    np.testing.assert_allclose(got["result.position"], want["position"], atol=1e-5)
+    np.testing.assert_allclose(got["result.texcoord[0]"][:, :2], want["uv"], atol=1e-5)
+
+
+def test_a_matrix_chosen_per_fragment_is_refused():
+    def fragment(f, scene):
+        uv = f.varying("uv", vec2)
+        frames = f.uniform("frames", array(mat4, 3))
+        f.out("color", frames[to_int(uv.x * 3.0)] * vec4(uv, 0.0, 1.0))
+
+    with pytest.raises(BackendError, match=r"test_arb_language\.py:\d+: a mat4 chosen per sample"):
+        BACKEND.emit(build(Effect("frames", _vertex, fragment), BARE))
+
+
 # ----- refusals: one line, the construct and the effect's line; the other targets go on ----------------
 
 def _refused_fragment(kind):
