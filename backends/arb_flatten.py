@@ -341,8 +341,11 @@ class Flattener:
         if t.is_struct:
             return tuple(self._relative(_make("field", node, loc=node.loc, attr=(f, i)))
                          for i, (f, _ft) in enumerate(t.fields))
-        if not (t.is_float or t.is_matrix):
+        if t.is_texture:
             raise refuse(node, f"a {t.name} read from a uniform array through a dynamic index")
+        if t.is_int or t.is_bool:  # the host sets every local as floats: read as one, a bool as 0/1
+            read = _make("to_float", node, loc=node.loc)
+            return self.as_bool(read, node.loc) if t.is_bool else read
         return node
 
     # ---- control flow

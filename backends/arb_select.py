@@ -205,8 +205,8 @@ class Selector:
             return [cond.args[0], args[1], args[2]] if cond.op == "lt" else []
         if op == "matmul":
             return [args[1]] if args[0].op not in ("index", "field") else [args[1], self._chain(args[0])[1]]
-        if op in ("index", "field"):
-            return [self._chain(node)[1]]
+        if op in ("index", "field") or op == "to_float" and args[0].op in ("index", "field"):
+            return [self._chain(node if op != "to_float" else args[0])[1]]
         if op in ("sample", "sample_bias"):
             return list(args[1:])
         return list(args)
@@ -224,6 +224,8 @@ class Selector:
             if node.type.is_bool:
                 raise BackendError(f"{where}: a boolean constant outside a select has no arb form")
             return tuple(_const_ref(v) for v in node.attr)
+        if op == "to_float" and args[0].op in ("index", "field"):  # an int or bool element: a float local
+            return tuple(self._relative(args[0]))
         if op in ("index", "field"):
             if node.type.is_matrix:
                 raise BackendError(f"{where}: the arb target reads a matrix from a uniform array only to multiply "

@@ -104,6 +104,20 @@ def _branch_fragment(f, scene):
 BRANCH = Effect("arb_branch", _vertex, _branch_fragment)
 
 
+def _nested_fragment(f, scene):
+    uv = f.varying("uv", vec2)
+
+    def step_(i, total, count):
+        near = falloff(vec3(uv - to_float(i) * 0.25, 0.0))
+        return cond(near > 0.5, lambda: (total + near, count + int_(1)), lambda: (total * 0.5, count))
+
+    total, count = fori_loop(0, 3, step_, (0.0, int_(0)))
+    f.out("color", vec2(total, to_float(count)))
+
+
+NESTED = Effect("arb_nested", _vertex, _nested_fragment)
+
+
 def _integer_fragment(f, scene):
     uv = f.varying("uv", vec2)
     b = f.uniform("b", int)
@@ -153,7 +167,8 @@ INDEX_UNIFORMS = {"weights": np.array([0.5, 1.5, -2.0, 4.0])}
 
 @pytest.mark.parametrize("effect, uniforms", [
     (LIGHTS, LIGHTS_UNIFORMS), (BRANCH, {"k": 0.75}), (BOOL, {"flag": True}), (BOOL, {"flag": False}),
-    (DISCARD, {}), (INDEX, INDEX_UNIFORMS)], ids=["lights", "branch", "bool_true", "bool_false", "discard", "index"])
+    (DISCARD, {}), (INDEX, INDEX_UNIFORMS), (NESTED, {})],
+    ids=["lights", "branch", "bool_true", "bool_false", "discard", "index", "nested"])
 def test_construct_runs_on_mesa_as_the_interpreter_says(effect, uniforms):
     assert_same(build(effect, BARE), uniforms)
 
@@ -227,8 +242,10 @@ def _lamps_vertex(v, scene):
     which = v.attribute("which", int)
     lamps = v.uniform("lamps", array(Lamp, 5))
     tints = v.uniform("tints", array(vec3, 3))
+    steps = v.uniform("steps", array(int, 5))
     lamp = lamps[which]
-    v.position(vec4(p + lamp.position * lamp.power, 1.0))
+    lift = select(v.uniform("lit", array(bool, 5))[which], to_float(steps[which]), 0.5)
+    v.position(vec4(p + lamp.position * lamp.power, lift))
     v.out("uv", (lamp.color * tints[which + 1]).xy)
 
 
@@ -242,7 +259,8 @@ def test_vertex_program_reads_fields_of_struct_arrays_through_A0():
     rng = np.random.default_rng(8)
     given = {"position": rng.normal(size=(N, 3)), "which": rng.integers(-2, 7, size=N),
              "lamps": [{"position": rng.normal(size=3), "color": rng.normal(size=3), "power": rng.normal()}
-                       for _ in range(5)], "tints": rng.normal(size=(3, 3))}
+                       for _ in range(5)], "tints": rng.normal(size=(3, 3)),
+             "steps": np.array([3, -1, 4, 1, -5]), "lit": np.array([True, False, True, True, False])}
     inputs = prepare_inputs(program, "vertex", given)
     want = evaluate(program.vertex, inputs, "fp64")
     attributes = {_unit(x["binding"]): inputs[x["name"]] for x in code.bindings["inputs"]}
@@ -305,7 +323,7 @@ def test_a_while_refusal_names_the_users_line():
 # ----- golden text and counts ---------------------------------------------------------------------------
 
 SMALL = {"arb_lights": LIGHTS, "arb_branch": BRANCH, "arb_integer": INTEGER, "arb_bool": BOOL, "arb_discard": DISCARD,
-         "arb_index": INDEX}
+         "arb_index": INDEX, "arb_nested": NESTED}
 
 
 @pytest.mark.parametrize("name", sorted(SMALL))
@@ -336,7 +354,7 @@ def test_the_text_reader_runs_the_small_effects_as_the_interpreter(name):
 
     program = build(SMALL[name], BARE)
     uniforms = {"arb_lights": LIGHTS_UNIFORMS, "arb_branch": {"k": 0.75}, "arb_integer": {"b": -3},
-                "arb_bool": {"flag": True}, "arb_discard": {}, "arb_index": INDEX_UNIFORMS}[name]
+                "arb_bool": {"flag": True}, "arb_discard": {}, "arb_index": INDEX_UNIFORMS, "arb_nested": {}}[name]
     inputs = prepare_inputs(program, "fragment", {"uv": _uv(), **uniforms})
     code = BACKEND.emit(program).stages["fragment"]
     got = readback_arb.evaluate(code.text, code.bindings, inputs, "fp64")
