@@ -306,6 +306,14 @@ class ExpressionWriter:
             tex, sampler = self.interface.textures[node.args[0].attr[1]]
             rest = [strip_parentheses(self.expr(a)[0]) for a in node.args[1:]]
             return template.format(None, *rest, tex=tex, sampler=sampler), PRIMARY
+        if "{args}" in template:  # a constructor-like call (dsl.ops' matrix rows): type and operands
+            parts = [strip_parentheses(self.operand(node, a, False)[0]) for a in node.args]
+            return template.format(type=self.dialect.type_name(node.type), args=", ".join(parts)), PRIMARY
+        if "[{attr}]" in template:  # an index (a matrix column): the operand binds as a postfix
+            text, prec = self.expr(node.args[0])
+            if prec < PRIMARY or text.startswith("-"):
+                text = f"({text})"
+            return template.format(text, attr=node.attr), PRIMARY
         if template.startswith("-"):  # prefix negation
             text, prec = self.expr(node.args[0])
             if prec < UNARY or text.startswith("-"):

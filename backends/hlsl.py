@@ -17,6 +17,7 @@ SPIR-V column.
 """
 from __future__ import annotations
 
+from dsl.passes.expand import expand_for
 from dsl.trace import names_of_program
 from dsl.ir import Program
 
@@ -200,6 +201,7 @@ class HLSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
         column, which runs glslangValidator and spirv-opt."""
+        program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
         layout = _layout(program, self.packing)
         bodies = {}
         for stage in program.stages:

@@ -44,7 +44,11 @@ def _same(*names: str) -> dict[str, tuple[tuple[str, tuple[int, ...]], ...]]:
 
 # builtins spelled alike in all three languages, and meaning the DSL op of the same name
 _SHARED = _same("dot", "cross", "normalize", "length", "abs", "sign", "min", "max", "clamp", "step", "smoothstep",
-                "sqrt", "pow", "exp2", "log2", "sin", "cos", "floor", "reflect")
+                "sqrt", "pow", "exp2", "log2", "sin", "cos", "floor", "reflect",
+                # issue 10 point 5
+                "exp", "log", "tan", "asin", "acos", "trunc", "ceil", "transpose", "determinant")
+# spelled alike in HLSL and WGSL (GLSL: atan with two arguments, roundEven, outerProduct, inverse)
+_HLSL_WGSL = {"atan": (("atan", ()),), "atan2": (("atan2", ()),), "round": (("round", ()),)}
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,7 @@ class ReaderDialect:
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
     cast_widens: bool = False  # HLSL: `(float3)x` widens a scalar
+    index_reads_rows: bool = False  # HLSL: m[i] is row i of a matrix (GLSL and WGSL: column i)
 
 
 GLSL = ReaderDialect(
@@ -74,7 +79,9 @@ GLSL = ReaderDialect(
     builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),),
               "mix": (("mix", ()), ("select", (2, 1, 0))), "dFdx": (("dfdx", ()),), "dFdy": (("dfdy", ()),),
               "lessThan": (("lt", ()),), "lessThanEqual": (("le", ()),), "greaterThan": (("gt", ()),),
-              "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),)},
+              "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),),
+              "atan": (("atan", ()), ("atan2", ())), "mod": (("mod", ()),), "fma": (("fma", ()),),
+              "roundEven": (("round", ()),), "inverse": (("inverse", ()),), "outerProduct": (("outer", ()),)},
     texture_calls={("texture", 2): ("sample", 0, 1, None), ("texture", 3): ("sample_bias", 0, 1, 2),
                    ("textureLod", 3): ("sample_lod", 0, 1, 2)},
     aggregate_equality=True,
@@ -87,10 +94,10 @@ HLSL = ReaderDialect(
            "SamplerState": SAMPLER},
     builtins={**_SHARED, "rsqrt": (("rsqrt", ()),), "frac": (("fract", ()),), "lerp": (("mix", ()),),
               "saturate": (("saturate", ()),), "rcp": (("rcp", ()),), "ddx": (("dfdx", ()),),
-              "ddy": (("dfdy", ()),), "mul": (("matmul", ()),)},
+              "ddy": (("dfdy", ()),), "mul": (("matmul", ()),), **_HLSL_WGSL, "mad": (("fma", ()),)},
     texture_calls={("Sample", 2): ("sample", None, 2, None), ("SampleBias", 3): ("sample_bias", None, 2, 3),
                    ("SampleLevel", 3): ("sample_lod", None, 2, 3)},
-    matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True,
+    matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True, index_reads_rows=True,
 )
 
 WGSL = ReaderDialect(
@@ -100,7 +107,7 @@ WGSL = ReaderDialect(
            "texture_2d<f32>": TEXTURE2D, "sampler": SAMPLER},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
-              "dpdy": (("dfdy", ()),)},
+              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),)},
     texture_calls={("textureSample", 3): ("sample", 0, 2, None), ("textureSampleBias", 4): ("sample_bias", 0, 2, 3),
                    ("textureSampleLevel", 4): ("sample_lod", 0, 2, 3)},
 )
@@ -349,7 +356,7 @@ class Runner:
         return self.apply(tree, op, [a, b])
 
     def matrix_product(self, tree, a: Value, b: Value) -> Value:
-        if a.type.is_matrix and b.type.is_vector:
+        if a.type.is_matrix and (b.type.is_vector or b.type.is_matrix):
             return self.apply(tree, "matmul", [a, b])
         if a.type.is_vector and b.type.is_matrix:  # a row vector: v * M is transpose(M) * v
             return self.apply(tree, "matmul", [self.transpose(b), a])
@@ -392,6 +399,16 @@ class Runner:
         if indices is None:
             raise self.fail(tree, f"`.{name}` is neither a member nor a swizzle")
         return self.apply(tree, "swizzle", [value], indices)
+
+    def e_index(self, tree, env):
+        base, index = tree.children
+        value = self.expr(base, env)
+        i = int(index)
+        if value.type.is_matrix:
+            if self.d.index_reads_rows:  # HLSL: row i, which is column i of the transpose
+                value = self.apply(tree, "transpose", [value])
+            return self.apply(tree, "column", [value], i)
+        return self.apply(tree, "swizzle", [value], (i,))
 
     def arguments(self, tree, env) -> list[Value]:
         if tree is None or (not tree.children) or tree.children == [None]:
@@ -449,6 +466,10 @@ class Runner:
             if args[0].type.scalar != t.scalar:
                 raise self.fail(tree, f"{t}({args[0].type}) converts between bool and float, which shadeonce never writes")
             return Value(t, args[0].c * t.size)
+        if t.is_matrix and len(args) == t.shape[0] and all(a.type.is_vector for a in args):
+            return self.apply(tree, "rows" if self.d.matrix_constructor_by_rows else "columns", args)
+        if t == MAT3 and len(args) == 1 and args[0].type == MAT4:  # GLSL's mat3(m): the upper-left 3x3
+            return self.apply(tree, "mat3_of", args)
         if t.is_matrix:
             if len(args) != t.size or not all(a.type == FLOAT for a in args):
                 raise self.fail(tree, f"a {t} is built from {t.size} floats here")
@@ -473,6 +494,8 @@ class Runner:
         """A value stored to a declaration of type t (or cast to it)."""
         if value.type == t:
             return value
+        if how == "cast" and (value.type, t) == (MAT4, MAT3):  # HLSL's (float3x3)m: the upper-left 3x3
+            return self.apply(tree, "mat3_of", [value])
         if value.type.is_scalar and (t.is_vector or t.is_scalar) and (how == "cast" and self.d.cast_widens
                                                                       or self.d.implicit_truncation):
             if value.type.scalar != t.scalar:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 
+from dsl.passes.expand import expand_for
 from dsl.trace import names_of_program
 from dsl.ir import Program
 
@@ -165,6 +166,7 @@ class WGSLBackend:
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
+        program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
         layout = _layout(program)
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
                                            layout["names"].child(), self.name)

@@ -11,6 +11,8 @@ from .scene import DEFAULT as DEFAULT_SCENE, Scene, SceneError, Setting, load_sc
 from .trace import (DSLError, Value, abs_, clamp, cos, cross, dFdx, dFdy, dot, equal, exp2, floor, fract, length,
                     log2, mat3, mat4, max_, min_, mix, named, normalize, not_equal, pow_, reflect, rsqrt, saturate, select,
                     sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_lod, vec2, vec3, vec4)
+from .trace import (acos, asin, atan, atan2, ceil, determinant, exp, fma, inverse, log, mod, outer, round_, tan,
+                    transpose, trunc)
 
 __all__ = [
     "Effect", "VertexStage", "FragmentStage", "Program", "Stage", "Node", "Scene", "SceneError", "Setting", "DSLError",
@@ -19,4 +21,7 @@ __all__ = [
     "abs_", "clamp", "cos", "cross", "dFdx", "dFdy", "dot", "equal", "exp2", "floor", "fract", "length", "log2",
     "max_", "min_", "mix", "named", "normalize", "not_equal", "pow_", "reflect", "rsqrt", "saturate", "select", "sign",
     "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_lod",
+    # issue 10 point 5
+    "acos", "asin", "atan", "atan2", "ceil", "determinant", "exp", "fma", "inverse", "log", "mod", "outer", "round_",
+    "tan", "transpose", "trunc",
 ]

@@ -124,9 +124,10 @@ def _select_rule(types, attr):
 
 def _matmul_rule(types, attr):
     m, v = types
-    if (m, v) in ((MAT4, VEC4), (MAT3, VEC3)):
+    if (m, v) in ((MAT4, VEC4), (MAT3, VEC3), (MAT4, MAT4), (MAT3, MAT3)):
         return v
-    raise OpTypeError(f"matrix times vector takes (mat4, vec4) or (mat3, vec3), got ({_names(types)})")
+    raise OpTypeError(f"matrix times vector or matrix takes (mat4, vec4), (mat3, vec3), (mat4, mat4) or "
+                      f"(mat3, mat3), got ({_names(types)})")
 
 
 def _sample_rule(types, attr):
@@ -196,6 +197,9 @@ def _reflect(ctx, attr, i, n):
 
 
 def _matmul(ctx, attr, m, v):
+    if len(v) == len(m):  # matrix times matrix: column by column
+        rows = {9: 3, 16: 4}[len(m)]
+        return tuple(c for j in range(rows) for c in _matmul(ctx, attr, m, v[j * rows:(j + 1) * rows]))
     rows = len(v)
     out = []
     for r in range(rows):
@@ -301,6 +305,218 @@ _row(Op("swizzle", 1, _swizzle_rule, lambda ctx, attr, x: tuple(x[i] for i in at
 _row(Op("construct", None, _construct_rule, lambda ctx, attr, *parts: tuple(c for p in parts for c in p)))
 _row(Op("const", 0, _leaf_rule, None, foldable=False))
 _row(Op("input", 0, _leaf_rule, None, foldable=False))
+
+# ===== builtins of issue 10 point 5: float functions and matrix algebra ==========================
+# Rows below add exp ... ceil and the matrix ops. Matrices are column-major tuples (see the module
+# docstring); `columns` builds one from its columns, `rows` from its rows (the form a cofactor
+# expansion gives, and HLSL's constructor), `column` (attr: the index) reads one column.
+
+
+def _square_rule(types, attr):
+    (m,) = types
+    if m not in (MAT3, MAT4):
+        raise OpTypeError(f"expected a mat3 or a mat4, got {m.name}")
+    return m
+
+
+def _determinant_rule(types, attr):
+    _square_rule(types, attr)
+    return FLOAT
+
+
+def _column_rule(types, attr):
+    (m,) = types
+    _square_rule(types, attr)
+    n = m.shape[0]
+    if not isinstance(attr, int) or not 0 <= attr < n:
+        raise OpTypeError(f"column {attr!r} is not a column of a {m.name} (0 to {n - 1})")
+    return float_type(n)
+
+
+def _matrix_of_vectors_rule(types, attr):
+    n = len(types)
+    if n not in (3, 4) or any(t != float_type(n) for t in types):
+        raise OpTypeError(f"a matrix is built from three vec3 (mat3) or four vec4 (mat4), got ({_names(types)})")
+    return MAT3 if n == 3 else MAT4
+
+
+def _outer_rule(types, attr):
+    if types not in ((VEC3, VEC3), (VEC4, VEC4)):
+        raise OpTypeError(f"outer(column, row) takes (vec3, vec3) or (vec4, vec4), got ({_names(types)})")
+    return MAT3 if types[0] == VEC3 else MAT4
+
+
+def _mat3_of_rule(types, attr):
+    if types != (MAT4,):
+        raise OpTypeError(f"mat3(m) takes the upper-left 3x3 of a mat4, got ({_names(types)})")
+    return MAT3
+
+
+def matrix_order(m: tuple) -> int:
+    """Rows (= columns) of a square matrix given as its components."""
+    return {9: 3, 16: 4}[len(m)]
+
+
+def _transpose(ctx, attr, m):
+    n = matrix_order(m)
+    return tuple(m[r * n + c] for c in range(n) for r in range(n))
+
+
+def _column(ctx, attr, m):
+    n = matrix_order(m)
+    return tuple(m[attr * n:(attr + 1) * n])
+
+
+def _from_rows(ctx, attr, *rows):
+    n = len(rows)
+    return tuple(rows[r][c] for c in range(n) for r in range(n))
+
+
+def _mod(x, y):
+    # GLSL's definition, floor semantics: the result takes y's sign (C's fmod truncates)
+    return x - y * np.floor(x / y)
+
+
+class TupleAlgebra:
+    """Vector algebra on component tuples: what `inverse_rows` and `determinant_of` compute with
+    in the interpreter (dsl.passes.expand gives the same formulas over IR nodes)."""
+
+    @staticmethod
+    def cross(a, b):
+        return _cross(None, None, a, b)
+
+    @staticmethod
+    def dot(a, b):
+        return _dot(a, b)
+
+    @staticmethod
+    def scale(v, s):
+        return tuple(c * s for c in v)
+
+    @staticmethod
+    def add(a, b):
+        return tuple(x + y for x, y in zip(a, b))
+
+    @staticmethod
+    def sub(a, b):
+        return tuple(x - y for x, y in zip(a, b))
+
+    @staticmethod
+    def sum(a, b):  # of two scalars
+        return a + b
+
+    @staticmethod
+    def neg(s):
+        return -s
+
+    @staticmethod
+    def part(v, i):
+        return v[i] if isinstance(i, int) else tuple(v[k] for k in i)
+
+    @staticmethod
+    def extend(v3, w):
+        return (*v3, w)
+
+    @staticmethod
+    def rcp(s):
+        return 1.0 / s
+
+
+def _mat4_terms(cols, alg):
+    """The 2x2 sub-determinants of a mat4 with columns a, b, c, d gathered as four 3-vectors:
+    s = a x b, t = c x d (upper rows), u = a b.w - b a.w, v = c d.w - d c.w (against the last row)."""
+    a, b, c, d = (alg.part(col, (0, 1, 2)) for col in cols)
+    x, y, z, w = (alg.part(col, 3) for col in cols)
+    s, t = alg.cross(a, b), alg.cross(c, d)
+    u = alg.sub(alg.scale(a, y), alg.scale(b, x))
+    v = alg.sub(alg.scale(c, w), alg.scale(d, z))
+    return (a, b, c, d), (x, y, z, w), (s, t, u, v)
+
+
+def determinant_of(cols, alg):
+    """det of the matrix whose columns are `cols` (3 or 4 of them), by cofactors."""
+    if len(cols) == 3:
+        return alg.dot(alg.cross(cols[0], cols[1]), cols[2])
+    _abcd, _xyzw, (s, t, u, v) = _mat4_terms(cols, alg)
+    return alg.sum(alg.dot(s, v), alg.dot(t, u))
+
+
+def inverse_rows(cols, alg):
+    """The rows of the inverse of the matrix with columns `cols`: its adjugate over its determinant.
+    Row i of the inverse is orthogonal to every column but column i, so for a mat3 it is the cross
+    product of the other two columns (scaled by 1/det); a mat4 builds the same from the 2x2 terms."""
+    if len(cols) == 3:
+        a, b, c = cols
+        rows = (alg.cross(b, c), alg.cross(c, a), alg.cross(a, b))
+        inv = alg.rcp(alg.dot(rows[2], c))
+        return tuple(alg.scale(r, inv) for r in rows)
+    (a, b, c, d), (x, y, z, w), (s, t, u, v) = _mat4_terms(cols, alg)
+    inv = alg.rcp(determinant_of(cols, alg))
+    s, t, u, v = (alg.scale(e, inv) for e in (s, t, u, v))
+    return (alg.extend(alg.add(alg.cross(b, v), alg.scale(t, y)), alg.neg(alg.dot(b, t))),
+            alg.extend(alg.sub(alg.cross(v, a), alg.scale(t, x)), alg.dot(a, t)),
+            alg.extend(alg.add(alg.cross(d, u), alg.scale(s, w)), alg.neg(alg.dot(d, s))),
+            alg.extend(alg.sub(alg.cross(u, c), alg.scale(s, z)), alg.dot(c, s)))
+
+
+def _columns_of(m):
+    n = matrix_order(m)
+    return [tuple(m[c * n:(c + 1) * n]) for c in range(n)]
+
+
+def _inverse(ctx, attr, m):
+    return _from_rows(ctx, attr, *inverse_rows(_columns_of(m), TupleAlgebra))
+
+
+def _determinant(ctx, attr, m):
+    return (determinant_of(_columns_of(m), TupleAlgebra),)
+
+
+_row(Op("exp", 1, _float_rule, elementwise(np.exp), spell={C: "exp({0})"}, doc="ARB: EX2 of x * log2(e)"))
+_row(Op("log", 1, _float_rule, elementwise(np.log), spell={C: "log({0})"}, doc="ARB: LG2 times ln(2)"))
+_row(Op("tan", 1, _float_rule, elementwise(np.tan), spell={C: "tan({0})"}, doc="ARB: SIN times RCP of COS"))
+_row(Op("asin", 1, _float_rule, elementwise(np.arcsin), spell={C: "asin({0})"}, doc="ARB: refused"))
+_row(Op("acos", 1, _float_rule, elementwise(np.arccos), spell={C: "acos({0})"}, doc="ARB: refused"))
+_row(Op("atan", 1, _float_rule, elementwise(np.arctan), spell={C: "atan({0})"}, doc="ARB: refused"))
+_row(Op("atan2", 2, _float_rule, elementwise(np.arctan2), spell={C: "atan2({0}, {1})", "glsl": "atan({0}, {1})"},
+        doc="atan2(y, x), the angle of (x, y) in [-pi, pi]; ARB: refused"))
+_row(Op("mod", 2, _float_rule, elementwise(_mod), spell={"glsl": "mod({0}, {1})"},
+        doc="x - y * floor(x / y) (GLSL's); HLSL's fmod and WGSL's % truncate, so they get the expansion"))
+_row(Op("fma", 3, _float_rule, elementwise(lambda a, b, c: a * b + c),
+        spell={"glsl": "({0} * {1} + {2})", "hlsl": "mad({0}, {1}, {2})", "wgsl": "fma({0}, {1}, {2})"},
+        doc="a * b + c, fused or not (GLSL 330 and ES 300 have no fma(); HLSL's fma is for doubles); ARB: MAD"))
+_row(Op("trunc", 1, _float_rule, elementwise(np.trunc), spell={C: "trunc({0})"}, doc="ARB: CMP of floor(x), -floor(-x)"))
+_row(Op("round", 1, _float_rule, elementwise(np.rint),
+        spell={C: "round({0})", "glsl": "roundEven({0})"},
+        doc="to the nearest integer, halves to even (GLSL's roundEven; HLSL's and WGSL's round); ARB: expanded"))
+_row(Op("ceil", 1, _float_rule, elementwise(np.ceil), spell={C: "ceil({0})"}, doc="ARB: -floor(-x)"))
+_row(Op("transpose", 1, _square_rule, _transpose, spell={C: "transpose({0})"},
+        doc="ARB: transpose(M) * v of a uniform M by rows (MUL, MAD)"))
+_row(Op("inverse", 1, _square_rule, _inverse, spell={"glsl": "inverse({0})"},
+        doc="HLSL and WGSL have none: expanded into cofactors (dsl.passes.expand)"))
+_row(Op("determinant", 1, _determinant_rule, _determinant, spell={C: "determinant({0})"}))
+_row(Op("outer", 2, _outer_rule, lambda ctx, attr, c, r: tuple(ci * rj for rj in r for ci in c),
+        spell={"glsl": "outerProduct({0}, {1})"}, doc="outer(c, r) = c * transpose(r): column j is c * r[j]"))
+_row(Op("columns", None, _matrix_of_vectors_rule, lambda ctx, attr, *cols: tuple(x for c in cols for x in c),
+        spell={"glsl": "{type}({args})", "hlsl": "transpose({type}({args}))", "wgsl": "{type}({args})"},
+        doc="mat4(c0, c1, c2, c3): HLSL's constructor takes rows, hence the transpose"))
+_row(Op("rows", None, _matrix_of_vectors_rule, _from_rows,
+        spell={"glsl": "transpose({type}({args}))", "hlsl": "{type}({args})", "wgsl": "transpose({type}({args}))"},
+        doc="a matrix from its rows: what a cofactor expansion gives"))
+_row(Op("column", 1, _column_rule, _column, spell={"glsl": "{0}[{attr}]", "wgsl": "{0}[{attr}]",
+                                                   "hlsl": "transpose({0})[{attr}]"},
+        doc="column attr of a matrix (HLSL indexes rows)"))
+_row(Op("mat3_of", 1, _mat3_of_rule, lambda ctx, attr, m: tuple(m[c * 4 + r] for c in range(3) for r in range(3)),
+        spell={"glsl": "mat3({0})", "hlsl": "((float3x3){0})"},
+        doc="the upper-left 3x3 of a mat4; WGSL has no such constructor: expanded into columns"))
+
+# ULPs a conforming implementation may be off for ops whose precision the specifications leave
+# loose (Vulkan's precision table: atan and atan2 4096 ULP, asin and acos inherited from atan2;
+# Mesa's llvmpipe is off by up to ~1500 ULP on asin): shadeonce.check allows for them per use
+LOOSE_PRECISION_ULPS = {"asin": 4096, "acos": 4096, "atan": 4096, "atan2": 4096}
+
+MATRIX_OPS = frozenset({"transpose", "inverse", "determinant", "outer", "columns", "rows", "column", "mat3_of"})
+# ===== end of the builtins of issue 10 point 5 =================================================
 
 LEAVES = frozenset({"const", "input"})
 TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod"})

@@ -155,6 +155,8 @@ class Value:
         raise AttributeError(f"{self.type.name} has no attribute or swizzle {name!r}")
 
     def __getitem__(self, index: int) -> "Value":
+        if self.type.is_matrix and isinstance(index, int) and 0 <= index < self.type.shape[0]:
+            return apply("column", self, attr=index)  # m[j] is column j, as in GLSL
         if not isinstance(index, int) or not 0 <= index < self.type.size or not self.type.is_vector:
             raise fail(f"index {index!r} is not a component of a {self.type.name}")
         return apply("swizzle", self, attr=(index,))
@@ -245,6 +247,24 @@ reflect = _builtin("reflect", "reflect(i, n) = i - 2 dot(n, i) n")
 dFdx = _builtin("dfdx", "the screen-space x derivative (fragment stage only)")
 dFdy = _builtin("dfdy", "the screen-space y derivative (fragment stage only)")
 
+# ----- builtins of issue 10 point 5 (rows in dsl/ops.py's marked section) -----
+exp = _builtin("exp", "e ** x")
+log = _builtin("log", "the natural logarithm of x")
+tan = _builtin("tan", "tan(x), radians")
+asin = _builtin("asin", "arcsine of x in [-1, 1], in [-pi/2, pi/2]")
+acos = _builtin("acos", "arccosine of x in [-1, 1], in [0, pi]")
+atan = _builtin("atan", "arctangent of x, in [-pi/2, pi/2] (two operands: atan2)")
+atan2 = _builtin("atan2", "atan2(y, x): the angle of the point (x, y), in [-pi, pi]")
+mod = _builtin("mod", "mod(x, y) = x - y * floor(x / y), GLSL's (the result has y's sign)")
+fma = _builtin("fma", "fma(a, b, c) = a * b + c (a target may or may not fuse it)")
+trunc = _builtin("trunc", "x rounded toward zero")
+round_ = _builtin("round", "x rounded to the nearest integer, halves to the even one (GLSL's roundEven)")
+ceil = _builtin("ceil", "the smallest integer not below x")
+transpose = _builtin("transpose", "transpose(m) of a mat3 or mat4")
+inverse = _builtin("inverse", "inverse(m) of a mat3 or mat4 (undefined where the determinant is 0)")
+determinant = _builtin("determinant", "determinant(m) of a mat3 or mat4")
+outer = _builtin("outer", "outer(c, r): the matrix c * transpose(r) of two vec3 or two vec4 (GLSL's outerProduct)")
+
 
 def named(name: str, value: Any) -> Any:
     """Give a value a name that emitted code uses for its temporary; returns the value."""
@@ -315,11 +335,27 @@ vec4 = TypeCtor(VEC4)
 
 
 class _MatrixType:
+    """A matrix type name that is also its constructor: mat4(c0, c1, c2, c3) from columns,
+    mat3(m) of a mat4 (its upper-left 3x3)."""
+
     def __init__(self, type: Type):
         self.type = type
 
     def __repr__(self) -> str:
         return self.type.name
+
+    def __call__(self, *parts) -> Value:
+        values = [lift(p) for p in parts]
+        n = self.type.shape[0]
+        if n == 3 and len(values) == 1 and values[0].type == MAT4:
+            return apply("mat3_of", values[0])
+        if len(values) == 1 and values[0].type == self.type:
+            return values[0]
+        if len(values) != n or any(v.type.size != n or not v.type.is_vector or not v.type.is_float for v in values):
+            got = ", ".join(v.type.name for v in values)
+            raise fail(f"{self.type.name}({got}): a {self.type.name} is built from {n} vec{n} columns"
+                       + (", or from a mat4 (its upper-left 3x3)" if n == 3 else ""))
+        return apply("columns", *values)
 
 
 mat3 = _MatrixType(MAT3)

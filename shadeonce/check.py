@@ -32,6 +32,8 @@ error of the interpreter's own fp32 run of the reference (the traced program) on
   measures it on that very sample: e32_i. Its per-op bound is 0.5u where a driver's is up to 2u or
   4u, and a driver may order a dot product differently, so K = 8 covers the ratio with a factor 2
   to spare.
+An op whose precision the specifications leave loose (asin, acos, atan, atan2: 4096 ULP in Vulkan's
+table) counts in OPS as the roundings its ULPs make (stage_ops), so only a stage using one is looser.
 A wrong swizzle, operator, binding or packed component makes errors of order one, far above.
 A difference above tolerance makes the command exit 1, with one line per failing sample (at most
 MAX_REPORTED per target and column) giving the sample's index, batch, inputs and both values.
@@ -51,6 +53,7 @@ from backends.common import Emitted, ToolMissing, ValidationError, uniform_block
 from dsl.host import prepare_inputs
 from dsl.interp import TextureData, evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Program
+from dsl.ops import LOOSE_PRECISION_ULPS
 from dsl.passes.guards import clamped_samples
 
 from . import compile as compiler
@@ -284,7 +287,11 @@ class Column:
 
 
 def stage_ops(program: Program) -> int:
-    return sum(1 for node in program.fragment.nodes() if not node.is_input and not node.is_const)
+    """OPS of the tolerance: each operation counts once, one whose precision the specifications
+    leave loose (dsl.ops.LOOSE_PRECISION_ULPS, e.g. atan's 4096 ULP) as many times as its ULPs
+    (an ULP of fp32 is at most 2u) make PER_OP roundings."""
+    return sum(max(1, int(LOOSE_PRECISION_ULPS.get(node.op, 0) * 2 // PER_OP))
+               for node in program.fragment.nodes() if not node.is_input and not node.is_const)
 
 
 def tolerance(ref: np.ndarray, fp32: np.ndarray, ops: int) -> np.ndarray:

@@ -1,0 +1,71 @@
+"""Small effects that use the builtins of issue 10 point 5, for the backend, driver and golden tests.
+
+BUILTINS uses every one of them (exp ... ceil, matrix products, transpose, inverse, determinant,
+outer products, matrix constructors from columns and mat3(mat4)); ARB refuses its asin, acos and
+atan. BUILTINS_ARB is the part ARB assembly can express: exp, log, tan, mod, fma, trunc, round,
+ceil, a matrix product applied to a vector and a transposed uniform matrix. The matrices that
+are inverted are built from varyings, so no preshader moves them to the host; each is the
+identity plus a small varying part, so it stays well conditioned. Values sit away from the
+points where floor, ceil, trunc and round jump only as random samples do.
+"""
+from __future__ import annotations
+
+from dsl import (Effect, acos, asin, atan, atan2, ceil, determinant, dot, exp, fma, inverse, log, mat3, mat4, mod,
+                 outer, round_, tan, transpose, trunc, vec2, vec3, vec4)
+
+
+def _vertex(v, scene):
+    corner = v.attribute("corner", vec2)
+    v.position(v.uniform("clip_from_quad", mat4) * vec4(corner, 0.0, 1.0))
+    v.out("wave", vec3(corner * 0.5, 0.25))
+    v.out("shear", vec4(corner * 0.125, 0.0625, -0.125))
+
+
+def _float_part(f):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    period = f.uniform("period", float, range=(0.25, 4.0))
+    spread = f.uniform("spread", vec3, range=(-8.0, 8.0))
+    grown = exp(wave) + log(wave * wave + 0.5)
+    bent = tan(wave * 1.2) * 0.25
+    wrapped = mod(spread * wave * 5.0, period) + mod(spread, -period) * 0.125
+    fused = fma(wave, spread, vec3(0.5, -0.25, 1.0))
+    snapped = trunc(spread * wave) + round_(spread * 1.3) - ceil(spread * wave * 0.7)
+    return wave, grown + bent + wrapped * 0.5 + fused * 0.125 + snapped * 0.0625
+
+
+def _matrix_part(f, wave):
+    shear = f.varying("shear", vec4, range=(-0.2, 0.2))
+    frame = f.uniform("frame", mat4)
+    tilt = f.uniform("tilt", mat4)
+    near_identity = mat4(vec4(1.0, shear.x, 0.0, shear.y), vec4(shear.z, 1.0, shear.w, 0.0),
+                         vec4(0.0, shear.y, 1.0, shear.x), vec4(shear.w, 0.0, shear.z, 1.0))
+    warp = near_identity
+    undone = inverse(warp * frame) * vec4(wave, 1.0)
+    upper = mat3(tilt) * wave + transpose(mat3(frame)) * wave
+    flat = mat3(vec3(1.0, shear.x, shear.y), vec3(shear.z, 1.0, 0.0), vec3(shear.w, 0.0, 1.0))
+    unflat = inverse(flat) * wave * determinant(flat) + determinant(warp) * 0.5
+    spread_out = outer(wave, vec3(0.5, 1.0, -1.0)) * wave + (outer(shear, vec4(wave, 1.0)) * shear).xyz
+    return undone.xyz * 0.25 + upper * 0.125 + unflat + spread_out + (frame * tilt * vec4(wave, 1.0)).xyz * 0.125
+
+
+def _angles(wave):
+    return asin(wave * 0.9) + acos(wave.zxy * 0.8) * 0.5 + atan(wave * 3.0) + atan2(wave.yzx, wave + 1.5)
+
+
+def _fragment(f, scene):
+    wave, floats = _float_part(f)
+    f.out("color", vec4(floats + _matrix_part(f, wave) + _angles(wave) * 0.25, dot(wave, wave)))
+
+
+def _fragment_arb(f, scene):
+    wave, floats = _float_part(f)
+    frame = f.uniform("frame", mat4)
+    tilt = f.uniform("tilt", mat4)
+    moved = (frame * tilt * vec4(wave, 1.0)).xyz + (transpose(frame) * vec4(wave, 0.5)).xyz
+    f.out("color", vec4(floats + moved * 0.125, dot(wave, wave)))
+
+
+BUILTINS = Effect("builtins", _vertex, _fragment)
+BUILTINS_ARB = Effect("builtins_arb", _vertex, _fragment_arb)
+# the line where BUILTINS makes its asin: ARB's refusal must name it
+ASIN_LINE = _angles.__code__.co_firstlineno + 1
