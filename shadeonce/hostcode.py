@@ -20,6 +20,9 @@ from __future__ import annotations
 import math
 
 from dsl.ir import Node, Program, topological
+from dsl.ops import OPS
+from dsl.passes.expand import rules as expansion_rules
+from dsl.passes.rewrite import Rewriter
 
 # op -> (Python, JavaScript) over scalar components {0}, {1}, {2}
 SCALAR = {
@@ -54,6 +57,28 @@ SCALAR = {
     "floor": ("np.floor({0})", "Math.floor({0})"),
     "fract": ("({0} - np.floor({0}))", "({0} - Math.floor({0}))"),
     "select": ("({1} if {0} else {2})", "({0} ? {1} : {2})"),
+    # issue 10 point 5
+    "exp": ("np.exp({0})", "Math.exp({0})"),
+    "log": ("np.log({0})", "Math.log({0})"),
+    "tan": ("np.tan({0})", "Math.tan({0})"),
+    "asin": ("np.arcsin({0})", "Math.asin({0})"),
+    "acos": ("np.arccos({0})", "Math.acos({0})"),
+    "atan": ("np.arctan({0})", "Math.atan({0})"),
+    "atan2": ("np.arctan2({0}, {1})", "Math.atan2({0}, {1})"),
+    "mod": ("({0} - {1} * np.floor({0} / {1}))", "({0} - {1} * Math.floor({0} / {1}))"),
+    "fma": ("({0} * {1} + {2})", "({0} * {1} + {2})"),
+    "trunc": ("np.trunc({0})", "Math.trunc({0})"),
+    # halves to even: Math.round takes a half up, so a half goes through the even neighbour
+    "round": ("np.rint({0})", "(Math.abs({0} % 1.0) === 0.5 ? 2.0 * Math.round({0} / 2.0) : Math.round({0}))"),
+    "ceil": ("np.ceil({0})", "Math.ceil({0})"),
+}
+# matrix ops that only move components (dsl.ops' rows; inverse and determinant are expanded into
+# cofactors first, dsl.passes.expand): component lists from the operands' component lists
+SHUFFLES = {
+    "transpose": lambda m: list(OPS["transpose"].numpy(None, None, m)),
+    "columns": lambda *cols: [x for c in cols for x in c],
+    "rows": lambda *rows: list(OPS["rows"].numpy(None, None, *rows)),
+    "mat3_of": lambda m: list(OPS["mat3_of"].numpy(None, None, m)),
 }
 LANGUAGES = ("python", "javascript")
 
@@ -133,8 +158,17 @@ class _Writer:
             self.bind(node, [f"{ic} - 2.0 * {d} * {nc}" for ic, nc in zip(i, n)])
         elif node.op == "matmul":
             m, v = c
-            rows = len(v)
-            self.bind(node, [" + ".join(f"{m[col * rows + r]} * {v[col]}" for col in range(rows)) for r in range(rows)])
+            rows = {9: 3, 16: 4}[len(m)]
+            columns = [v[j * rows:(j + 1) * rows] for j in range(len(v) // rows)]  # one for a vector
+            self.bind(node, [" + ".join(f"{m[col * rows + r]} * {x[col]}" for col in range(rows))
+                             for x in columns for r in range(rows)])
+        elif node.op in SHUFFLES:
+            self.components[id(node)] = SHUFFLES[node.op](*c)
+        elif node.op == "column":
+            rows = node.type.size
+            self.components[id(node)] = c[0][node.attr * rows:(node.attr + 1) * rows]
+        elif node.op == "outer":
+            self.bind(node, [f"{x} * {y}" for y in c[1] for x in c[0]])
         elif node.op in SCALAR:
             template = SCALAR[node.op][0 if py else 1]
             size = max(len(x) for x in c)
@@ -146,7 +180,9 @@ class _Writer:
 def _write(program: Program, language: str):
     writer = _Writer(language)
     results = []
+    expand = Rewriter(expansion_rules(["inverse", "determinant"]))  # into ops written per component
     for name, expression in program.derived:
+        expression = expand(expression)
         for node in topological([expression]):
             if id(node) not in writer.components:
                 writer.node(node)

@@ -69,3 +69,20 @@ BUILTINS = Effect("builtins", _vertex, _fragment)
 BUILTINS_ARB = Effect("builtins_arb", _vertex, _fragment_arb)
 # the line where BUILTINS makes its asin: ARB's refusal must name it
 ASIN_LINE = _angles.__code__.co_firstlineno + 1
+
+
+def _host_builtins_fragment(f, scene):
+    """Uniform-only builtins, which the preshader moves into derived uniforms (host code)."""
+    frame = f.uniform("frame", mat4)
+    gain = f.uniform("gain", vec3, range=(-3.0, 3.0))
+    steady = mat4(*(frame[j] + vec4(*(4.0 if i == j else 0.0 for i in range(4))) for j in range(4)))
+    undone = inverse(steady) * vec4(gain, 1.0) + transpose(frame) * frame * vec4(gain, 0.0)
+    turned = inverse(mat3(steady)) * gain * determinant(steady) + outer(gain, gain.zxy) * gain
+    shaped = exp(gain * 0.5) + log(gain * gain + 1.0) + tan(gain * 0.4) + asin(gain * 0.3) + acos(gain * 0.3)
+    cut = atan(gain) + atan2(gain, gain.yzx) + mod(gain * 3.0, 0.7) + fma(gain, gain, gain) + trunc(gain * 2.2)
+    snapped = round_(gain * 2.0) + ceil(gain * 1.7) + round_(vec3(2.5, -3.5, 0.5))
+    wave = f.varying("wave", vec3)
+    f.out("color", vec4((turned + shaped + cut + snapped) * wave, 1.0) + undone * wave.x)
+
+
+HOST_BUILTINS = Effect("host_builtins", _vertex, _host_builtins_fragment)

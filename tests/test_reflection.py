@@ -22,6 +22,7 @@ from dsl.pipeline import build
 from shadeonce import compile as compiler
 from shadeonce.cli import main
 from shadeonce.hostcode import host_files
+from builtin_effects import HOST_BUILTINS
 from small_effects import PLAIN, quad_vertex
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -146,7 +147,7 @@ HOST_OPS = Effect("host_ops", quad_vertex, _host_ops_fragment)
 
 def _programs(flagship):
     programs = [build(flagship, dsl.load_scene(str(s))) for s in SCENES]
-    programs = [p for p in programs if p.derived] + [build(HOST_OPS, PLAIN)]
+    programs = [p for p in programs if p.derived] + [build(HOST_OPS, PLAIN), build(HOST_BUILTINS, PLAIN)]
     assert len(programs) >= 3 and all(p.derived for p in programs)
     return programs
 

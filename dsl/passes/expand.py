@@ -14,6 +14,7 @@ from typing import Callable
 from ..ir import Node, Program, const
 from ..ops import OPS, determinant_of, inverse_rows
 from ..types import FLOAT
+from .rewrite import rewrite_program
 
 Rule = Callable[[Node], "Node | None"]
 
@@ -140,8 +141,6 @@ def lacking(dialect: str) -> list[str]:
 
 def expand_for(program: Program, dialect: str) -> Program:
     """The program with every builtin `dialect` lacks expanded (unchanged when it uses none)."""
-    from .rewrite import rewrite_program
-
     used = {n.op for stage in program.stages for n in stage.nodes()}
     missing = [op for op in lacking(dialect) if op in used]
     return rewrite_program(program, rules(missing)) if missing else program
