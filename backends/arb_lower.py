@@ -28,6 +28,7 @@ from dataclasses import replace
 from typing import Callable
 
 from dsl.ir import Node, Program, Stage, const, use_counts
+from dsl.passes.expand import rules as expansion_rules
 from dsl.passes.fold import fold_node
 from dsl.passes.rewrite import Rewriter
 from dsl.passes.simplify import construct_rules, select_rules, swizzle_rules
@@ -64,6 +65,8 @@ def lower_normalize(node: Node) -> Node | None:
 
 def lower_div(node: Node) -> Node | None:
     a, b = node.args
+    if a.is_splat(1.0) and b.type == node.type:  # 1 / b (as a cofactor expansion writes it) is RCP alone
+        return _make("rcp", b, loc=node.loc)
     return _make("mul", a, _make("rcp", b, loc=node.loc), loc=node.loc)
 
 
@@ -171,6 +174,97 @@ def refuse_lod(node: Node) -> Node | None:
                        f"ARBfp1.0 has TEX, TXB (bias) and TXP but no explicit level of detail")
 
 
+# ----- builtins of issue 10 point 5 -----------------------------------------------------------
+
+LOG2_E = 1.4426950408889634
+LN_2 = 0.6931471805599453
+
+
+def lower_exp(node: Node) -> Node | None:
+    (x,) = node.args
+    return _make("exp2", _make("mul", x, _f(LOG2_E), loc=node.loc), loc=node.loc)
+
+
+def lower_log(node: Node) -> Node | None:
+    (x,) = node.args
+    return _make("mul", _make("log2", x, loc=node.loc), _f(LN_2), loc=node.loc)
+
+
+def lower_tan(node: Node) -> Node | None:
+    (x,) = node.args
+    return _make("mul", _make("sin", x, loc=node.loc), _make("rcp", _make("cos", x, loc=node.loc), loc=node.loc),
+                 loc=node.loc)
+
+
+def lower_ceil(node: Node) -> Node | None:
+    (x,) = node.args
+    return _make("neg", _make("floor", _make("neg", x, loc=node.loc), loc=node.loc), loc=node.loc)
+
+
+def lower_trunc(node: Node) -> Node | None:
+    """floor toward zero: CMP of x's sign between -floor(-x) and floor(x)."""
+    (x,) = node.args
+    return _make("select", _make("lt", x, _zero()), lower_ceil(node), _make("floor", x, loc=node.loc), loc=node.loc)
+
+
+def lower_round(node: Node) -> Node | None:
+    """Halves to even: t = floor(x + 0.5) rounds a half up; where t - x is exactly 0.5 (SGE: it
+    is never more) and t is odd (fract(t / 2) is then 0.5), step back by one. x + 0.5 rounds in
+    fp32, so an x within an ULP below a half may go up (the C-like targets' round has no such edge)."""
+    (x,) = node.args
+    t = _make("floor", _make("add", x, _f(0.5), loc=node.loc), loc=node.loc)
+    tie = _make("step", _f(0.5), _make("sub", t, x, loc=node.loc), loc=node.loc)
+    odd = _make("mul", _make("fract", _make("mul", t, _f(0.5), loc=node.loc), loc=node.loc), _f(2.0), loc=node.loc)
+    return _make("sub", t, _make("mul", tie, odd, loc=node.loc), loc=node.loc)
+
+
+def product_to_vector(node: Node) -> Node | None:
+    """(A * B) * v = A * (B * v): ARB multiplies a vector by a uniform matrix only; a matrix
+    built from columns times v is the columns weighted by v's components (MUL, MAD); one built
+    from rows is a dot product per row."""
+    m, v = node.args
+    if not v.type.is_vector:
+        return None
+    if m.op == "matmul":
+        a, b = m.args
+        return _make("matmul", a, _make("matmul", b, v, loc=node.loc), loc=node.loc)
+    if m.op == "columns":
+        terms = [_make("mul", c, _make("swizzle", v, attr=(j,)), loc=node.loc) for j, c in enumerate(m.args)]
+        total = terms[0]
+        for t in terms[1:]:
+            total = _make("add", total, t, loc=node.loc)
+        return total
+    if m.op == "rows":
+        return _make("construct", *(_make("dot", r, v, loc=node.loc) for r in m.args), loc=node.loc)
+    return None
+
+
+def refuse_leftover_matrices(stage: Stage) -> None:
+    """A matrix op left once the expansions and the rules above have run has no ARB form."""
+    for node in stage.nodes():
+        if node.op not in ("columns", "rows", "column", "transpose"):
+            continue
+        if node.op == "transpose" and node.args[0].is_input:
+            continue  # transpose(M) * v of a uniform M: the writer reads M by rows (MUL, MAD)
+        raise BackendError(f"{node.loc or '<effect>'}: {node.op} of a {node.args[0].type.name} cannot be written for "
+                           f"the arb target: ARB multiplies vectors by uniform matrices only (M * v, transpose(M) * v); "
+                           f"a matrix of uniforms alone becomes a uniform the host computes (scene preshade = true)")
+
+
+def refuse_angle(node: Node) -> Node | None:
+    raise BackendError(f"{node.loc or '<effect>'}: {node.op} cannot be written for the arb target: ARB assembly "
+                       f"has no inverse trigonometric instruction")
+
+
+BUILTIN_MATH = {
+    **expansion_rules(["inverse", "determinant", "outer", "mod", "fma", "mat3_of"]),
+    "exp": [lower_exp], "log": [lower_log], "tan": [lower_tan], "ceil": [lower_ceil], "trunc": [lower_trunc],
+    "round": [lower_round], "asin": [refuse_angle], "acos": [refuse_angle], "atan": [refuse_angle],
+    "atan2": [refuse_angle],
+}
+BUILTIN_MATH["matmul"] = [product_to_vector]
+del BUILTIN_MATH["*"]  # the shared rules fold already
+
 _SHARED_MATH = {
     "*": [fold_node],
     "swizzle": [swizzle_rules],
@@ -184,6 +278,7 @@ _SHARED_MATH = {
     "reflect": [lower_reflect],
     "smoothstep": [lower_smoothstep],
     "sign": [lower_sign],
+    **BUILTIN_MATH,
 }
 
 # a condition the lowering itself folds to a constant is a plain choice (simplify.select_rules)
@@ -191,6 +286,7 @@ FRAGMENT_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select],
                  "dfdx": [refuse_derivative], "dfdy": [refuse_derivative], "sample_lod": [refuse_lod]}
 
 VERTEX_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select, vertex_select], "mix": [vertex_mix],
+               "tan": [unsupported("ARBvp1.0", "vertex programs have no SIN or COS")],
                "sin": [unsupported("ARBvp1.0", "vertex programs have no SIN")],
                "cos": [unsupported("ARBvp1.0", "vertex programs have no COS")],
                "sample": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],
@@ -503,7 +599,9 @@ def lower_stage(stage: Stage) -> Stage:
     stage = replace_nodes(stage, unfold_scaled(stage))
     for make in cost_passes():
         stage = _run(stage, make(use_counts(stage)))
-    return _run(stage, VERTEX_MATH if stage.kind == "vertex" else FRAGMENT_MATH)
+    stage = _run(stage, VERTEX_MATH if stage.kind == "vertex" else FRAGMENT_MATH)
+    refuse_leftover_matrices(stage)
+    return stage
 
 
 def lower_program(program: Program) -> Program:

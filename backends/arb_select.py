@@ -274,6 +274,14 @@ class Selector:
         m, v = node.args
         rows = m.type.shape[0]
         vec = list(self.value(v))
+        if m.op == "transpose" and m.args[0].is_input:
+            # transpose(M) * v is M's rows weighted by v's components: MUL, then a MAD per row
+            base, total = m.args[0], None
+            for r in range(rows):
+                row = [Ref("i", (base, c * rows + r)) for c in range(rows)]
+                srcs = [row, [vec[r]] * rows] + ([list(total)] if total is not None else [])
+                total = self._emit(node, "MUL" if total is None else "MAD", VECTOR, srcs)
+            return total
         if m.is_input:
             comp = [Ref("i", (m, k)) for k in range(m.type.size)]
         elif m.is_const:

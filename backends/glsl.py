@@ -95,7 +95,10 @@ DIALECT = clike.Dialect(
 MEDIUMP_BOUND = 2.0
 MAGNIFYING_OPS = frozenset({"normalize", "rsqrt", "rcp", "div", "sqrt", "length", "log2", "pow", "exp2",
                             "floor", "fract", "step", "smoothstep", "lt", "le", "gt", "ge", "eq", "ne",
-                            "dfdx", "dfdy", "sample", "sample_bias", "sample_lod"})
+                            "dfdx", "dfdy", "sample", "sample_bias", "sample_lod",
+                            # issue 10 point 5: steep, periodic or jumping functions, and inverses
+                            "exp", "log", "tan", "asin", "acos", "atan", "atan2", "mod", "trunc", "round",
+                            "ceil", "inverse", "determinant"})
 
 
 @dataclass(frozen=True)

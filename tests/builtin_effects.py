@@ -2,8 +2,10 @@
 
 BUILTINS uses every one of them (exp ... ceil, matrix products, transpose, inverse, determinant,
 outer products, matrix constructors from columns and mat3(mat4)); ARB refuses its asin, acos and
-atan. BUILTINS_ARB is the part ARB assembly can express: exp, log, tan, mod, fma, trunc, round,
-ceil, a matrix product applied to a vector and a transposed uniform matrix. The matrices that
+atan. BUILTINS_ARB and BUILTINS_ARB_MATRIX are the parts ARB assembly can express (in two, for
+ARBfp1.0's 48 instructions): exp, log, tan, mod, fma, trunc, round, ceil; a matrix product and a
+transposed uniform matrix applied to a vector, and a mat3 built from varyings inverted, its
+determinant and an outer product. The matrices that
 are inverted are built from varyings, so no preshader moves them to the host; each is the
 identity plus a small varying part, so it stays well conditioned. Values sit away from the
 points where floor, ceil, trunc and round jump only as random samples do.
@@ -59,14 +61,23 @@ def _fragment(f, scene):
 
 def _fragment_arb(f, scene):
     wave, floats = _float_part(f)
+    f.out("color", vec4(floats, dot(wave, wave)))
+
+
+def _fragment_arb_matrix(f, scene):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    shear = f.varying("shear", vec4, range=(-0.2, 0.2))
     frame = f.uniform("frame", mat4)
     tilt = f.uniform("tilt", mat4)
     moved = (frame * tilt * vec4(wave, 1.0)).xyz + (transpose(frame) * vec4(wave, 0.5)).xyz
-    f.out("color", vec4(floats + moved * 0.125, dot(wave, wave)))
+    flat = mat3(vec3(1.0, shear.x, shear.y), vec3(shear.z, 1.0, 0.0), vec3(shear.w, 0.0, 1.0))
+    unflat = inverse(flat) * wave + outer(wave, shear.xyz) * wave * determinant(flat)
+    f.out("color", vec4(moved * 0.125 + unflat, dot(wave, wave)))
 
 
 BUILTINS = Effect("builtins", _vertex, _fragment)
 BUILTINS_ARB = Effect("builtins_arb", _vertex, _fragment_arb)
+BUILTINS_ARB_MATRIX = Effect("builtins_arb_matrix", _vertex, _fragment_arb_matrix)
 # the line where BUILTINS makes its asin: ARB's refusal must name it
 ASIN_LINE = _angles.__code__.co_firstlineno + 1
 
