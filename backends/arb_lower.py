@@ -246,7 +246,8 @@ def refuse_leftover_matrices(stage: Stage) -> None:
             continue
         if node.op == "transpose" and node.args[0].is_input:
             continue  # transpose(M) * v of a uniform M: the writer reads M by rows (MUL, MAD)
-        raise BackendError(f"{node.loc or '<effect>'}: {node.op} of a {node.args[0].type.name} cannot be written for "
+        matrix = node.type if node.type.is_matrix else node.args[0].type
+        raise BackendError(f"{node.loc or '<effect>'}: {node.op} of a {matrix.name} cannot be written for "
                            f"the arb target: ARB multiplies vectors by uniform matrices only (M * v, transpose(M) * v); "
                            f"a matrix of uniforms alone becomes a uniform the host computes (scene preshade = true)")
 

@@ -59,6 +59,20 @@ def _fragment(f, scene):
     f.out("color", vec4(floats + _matrix_part(f, wave) + _angles(wave) * 0.25, dot(wave, wave)))
 
 
+def _floats_fragment(f, scene):
+    wave, floats = _float_part(f)
+    f.out("color", vec4(floats, 1.0))
+
+
+def _angles_fragment(f, scene):
+    f.out("color", vec4(_angles(f.varying("wave", vec3, range=(-0.9, 0.9))), 1.0))
+
+
+def _matrices_fragment(f, scene):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    f.out("color", vec4(_matrix_part(f, wave), 1.0))
+
+
 def _fragment_arb(f, scene):
     wave, floats = _float_part(f)
     f.out("color", vec4(floats, dot(wave, wave)))
@@ -76,6 +90,10 @@ def _fragment_arb_matrix(f, scene):
 
 
 BUILTINS = Effect("builtins", _vertex, _fragment)
+# the same in three parts, so that each is checked with its own tolerance (the angles' is looser)
+FLOATS = Effect("builtin_floats", _vertex, _floats_fragment)
+ANGLES = Effect("builtin_angles", _vertex, _angles_fragment)
+MATRICES = Effect("builtin_matrices", _vertex, _matrices_fragment)
 BUILTINS_ARB = Effect("builtins_arb", _vertex, _fragment_arb)
 BUILTINS_ARB_MATRIX = Effect("builtins_arb_matrix", _vertex, _fragment_arb_matrix)
 # the line where BUILTINS makes its asin: ARB's refusal must name it

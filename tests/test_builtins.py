@@ -1,0 +1,250 @@
+"""The builtins of issue 10 point 5: the interpreter and the constant folder against formulas
+written here independently (NumPy's own functions, np.linalg), every target's text and driver
+against the interpreter, refusals in one line, planted bugs caught, and golden files."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import backends
+import dsl
+from dsl import DEFAULT_SCENE, DSLError, Scene, mat3, mat4, vec3, vec4
+from dsl.effect import FragmentStage
+from dsl.interp import evaluate
+from dsl.ir import Node, Output, Stage, const
+from dsl.passes.fold import fold_node
+from dsl.pipeline import build
+from dsl.types import FLOAT
+from backends.common import BackendError
+from shadeonce.check import compare
+
+from builtin_effects import (ANGLES, ASIN_LINE, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FLOATS, MATRICES)
+from test_drivers import corrupt
+
+NO_PRESHADE = Scene(name="no_preshade", constants=(), preshade=False)
+N = 257
+RNG = np.random.default_rng(10)
+
+# op -> (DSL builtin, operand ranges, an independent formula, relative tolerance)
+FLOAT_FUNCTIONS = {
+    "exp": (dsl.exp, [(-20.0, 20.0)], lambda x: np.power(np.e, x), 1e-13),
+    "log": (dsl.log, [(1e-6, 1e6)], lambda x: np.log2(x) / np.log2(np.e), 1e-13),
+    "tan": (dsl.tan, [(-1.5, 1.5)], lambda x: np.sin(x) / np.cos(x), 1e-12),
+    "asin": (dsl.asin, [(-1.0, 1.0)], lambda x: np.arctan2(x, np.sqrt(1.0 - x * x)), 1e-12),
+    "acos": (dsl.acos, [(-1.0, 1.0)], lambda x: np.arctan2(np.sqrt(1.0 - x * x), x), 1e-12),
+    "atan": (dsl.atan, [(-50.0, 50.0)], lambda x: np.arcsin(x / np.sqrt(1.0 + x * x)), 1e-12),
+    "atan2": (dsl.atan2, [(-5.0, 5.0), (-5.0, 5.0)], lambda y, x: np.array([math.atan2(a, b) for a, b in zip(y, x)]),
+              1e-13),
+    # GLSL's mod: the remainder with the divisor's sign (Python's % on floats is the same)
+    "mod": (dsl.mod, [(-40.0, 40.0), (-3.0, 3.0)], lambda x, y: np.array([a % b for a, b in zip(x, y)]), 1e-9),
+    "fma": (dsl.fma, [(-4.0, 4.0)] * 3, lambda a, b, c: np.add(np.multiply(a, b), c), 1e-15),
+    "trunc": (dsl.trunc, [(-9.0, 9.0)], lambda x: np.fix(x), 0.0),
+    "round": (dsl.round_, [(-9.0, 9.0)], lambda x: np.round(x), 0.0),
+    "ceil": (dsl.ceil, [(-9.0, 9.0)], lambda x: -np.floor(-x), 0.0),
+}
+
+
+def _stage(build_outputs, names_types):
+    """A fragment stage over per-sample varyings, its outputs of any type (the interpreter takes them)."""
+    f = FragmentStage()
+    values = [f.varying(name, t) for name, t in names_types]
+    outputs = tuple(Output(f"out{i}", "color", dsl.trace.lift(v).node) for i, v in enumerate(build_outputs(*values)))
+    return Stage("fragment", tuple(v.node for v in values), outputs)
+
+
+def _uniform(ranges):
+    return [RNG.uniform(lo, hi, size=N) for lo, hi in ranges]
+
+
+@pytest.mark.parametrize("op", sorted(FLOAT_FUNCTIONS))
+def test_interpreter_agrees_with_an_independent_formula(op):
+    builtin, ranges, formula, rtol = FLOAT_FUNCTIONS[op]
+    operands = _uniform(ranges)
+    stage = _stage(lambda *v: [builtin(*v)], [(f"x{i}", float) for i in range(len(ranges))])
+    got = evaluate(stage, {f"x{i}": x for i, x in enumerate(operands)}, "fp64")["out0"][:, 0]
+    want = formula(*operands)
+    np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * 1e-3)
+
+
+def test_round_takes_halves_to_even_and_trunc_ceil_mod_their_signs():
+    x = np.array([0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 2.4999, -2.5001, 3.7, -3.7])
+    stage = _stage(lambda v: [dsl.round_(v), dsl.trunc(v), dsl.ceil(v), dsl.mod(v, -2.0), dsl.mod(v, 2.0)],
+                   [("x", float)])
+    out = evaluate(stage, {"x": x}, "fp64")
+    assert out["out0"][:, 0].tolist() == [0.0, 2.0, 2.0, -0.0, -2.0, -2.0, 2.0, -3.0, 4.0, -4.0]
+    assert out["out1"][:, 0].tolist() == [0.0, 1.0, 2.0, -0.0, -1.0, -2.0, 2.0, -2.0, 3.0, -3.0]
+    assert out["out2"][:, 0].tolist() == [1.0, 2.0, 3.0, -0.0, -1.0, -2.0, 3.0, -2.0, 4.0, -3.0]
+    assert np.all(out["out3"][:, 0] <= 0) and np.all(out["out4"][:, 0] >= 0)  # the divisor's sign
+
+
+def _matrices(n, count, conditioned=True):
+    m = RNG.normal(size=(count, n, n))
+    return m + (n * np.eye(n) if conditioned else 0.0)
+
+
+def _columns_inputs(m):
+    """Per-sample matrices as the varyings c0.. of their columns."""
+    n = m.shape[1]
+    return {f"c{j}": m[:, :, j] for j in range(n)}
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_matrix_ops_agree_with_numpy(n):
+    vec = vec3 if n == 3 else vec4
+    ctor = mat3 if n == 3 else mat4
+    a, b = _matrices(n, N), _matrices(n, N, conditioned=False)
+    v = RNG.normal(size=(N, n))
+
+    def outputs(*values):
+        cols_a, cols_b, x = values[:n], values[n:2 * n], values[-1]
+        ma, mb = ctor(*cols_a), ctor(*cols_b)
+        return [dsl.inverse(ma) * x, dsl.determinant(mb), dsl.transpose(mb) * x, (ma * mb) * x,
+                dsl.outer(x, cols_b[0]) * cols_b[1], ma[n - 1], mb * x]
+
+    names = [(f"c{j}", vec) for j in range(n)] + [(f"d{j}", vec) for j in range(n)] + [("x", vec)]
+    stage = _stage(outputs, names)
+    inputs = {**_columns_inputs(a), **{f"d{j}": b[:, :, j] for j in range(n)}, "x": v}
+    out = evaluate(stage, inputs, "fp64")
+    mv = lambda m, x: np.einsum("sij,sj->si", m, x)  # noqa: E731
+    np.testing.assert_allclose(out["out0"], mv(np.linalg.inv(a), v), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(out["out1"][:, 0], np.linalg.det(b), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(out["out2"], mv(np.transpose(b, (0, 2, 1)), v), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out["out3"], mv(a @ b, v), rtol=1e-10, atol=1e-10)
+    outer = np.einsum("si,sj->sij", v, b[:, :, 0])
+    np.testing.assert_allclose(out["out4"], mv(outer, b[:, :, 1]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out["out5"], a[:, :, n - 1], rtol=0, atol=0)
+    np.testing.assert_allclose(out["out6"], mv(b, v), rtol=1e-12, atol=1e-12)
+
+
+def test_mat3_of_mat4_is_the_upper_left_block():
+    m = _matrices(4, N)
+    stage = _stage(lambda *c: [mat3(mat4(*c[:4])) * c[4]], [(f"c{j}", vec4) for j in range(4)] + [("x", vec3)])
+    v = RNG.normal(size=(N, 3))
+    got = evaluate(stage, {**_columns_inputs(m), "x": v}, "fp64")["out0"]
+    np.testing.assert_allclose(got, np.einsum("sij,sj->si", m[:, :3, :3], v), rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("op", sorted(FLOAT_FUNCTIONS))
+def test_constant_folder_uses_the_op_table(op):
+    builtin, ranges, formula, rtol = FLOAT_FUNCTIONS[op]
+    operands = [float(x[0]) for x in _uniform(ranges)]
+    node = Node.make(op, [const(x, FLOAT) for x in operands])
+    folded = fold_node(node)
+    assert folded is not None and folded.is_const
+    np.testing.assert_allclose(folded.attr[0], formula(*(np.array([x]) for x in operands))[0], rtol=rtol,
+                               atol=rtol * 1e-3)
+
+
+def test_constant_matrix_inverse_folds():
+    m = _matrices(3, 1)[0]
+    columns = [const(tuple(m[:, j]), dsl.types.VEC3) for j in range(3)]
+    built = fold_node(Node.make("columns", columns))
+    inverse = fold_node(Node.make("inverse", [built]))
+    np.testing.assert_allclose(np.array(inverse.attr).reshape(3, 3).T, np.linalg.inv(m), rtol=1e-12)
+
+
+def test_matrix_constructor_mistakes_name_the_line():
+    with pytest.raises(DSLError) as err:
+        mat4(vec3(1.0), vec3(1.0), vec3(1.0), vec3(1.0))
+    assert str(err.value).startswith("tests/test_builtins.py:")
+    assert "mat4(vec3, vec3, vec3, vec3)" in str(err.value) and "4 vec4 columns" in str(err.value)
+
+
+# ----- every target against the interpreter ---------------------------------------------------------
+
+def emit(program, target):
+    backend = backends.get_backend(target)
+    return backend.emit(program) if target == "arb" else backend.emit(program, spirv_counts=False)
+
+
+CLIKE = ("glsl", "glsl_es", "glsl_vk", "hlsl", "wgsl")
+CASES = [(effect, scene, target) for effect in (FLOATS, ANGLES, MATRICES) for target in CLIKE
+         for scene in ((DEFAULT_SCENE, NO_PRESHADE) if effect is MATRICES else (DEFAULT_SCENE,))]
+CASES += [(BUILTINS_ARB, DEFAULT_SCENE, "arb"), (BUILTINS_ARB_MATRIX, DEFAULT_SCENE, "arb"),
+          (BUILTINS_ARB_MATRIX, NO_PRESHADE, "arb")]
+
+
+@pytest.mark.parametrize("effect,scene,target", CASES,
+                         ids=[f"{e.name}-{s.name}-{t}" for e, s, t in CASES])
+def test_every_target_agrees_with_the_interpreter(effect, scene, target):
+    program = build(effect, scene)
+    emitted = emit(program, target)
+    backends.get_backend(target).validate(emitted, effect.name)
+    columns = ("text", "driver") if target in backends.TARGETS else ("driver",)
+    report = compare(program, {target: emitted}, samples=1024, columns=columns)
+    for name in columns:
+        column = report.targets[target][name]
+        assert not column.unavailable, column.unavailable
+        assert column.failed == 0, column.failures[:3]
+
+
+@pytest.mark.parametrize("target,old,new", [
+    ("hlsl", "floor(", "ceil("),  # mod expanded with the wrong rounding: fmod's, not GLSL's
+    ("wgsl", "transpose(mat4x4<f32>(", "(mat4x4<f32>("),  # the cofactor rows taken as columns
+    ("glsl", "trunc(", "floor("),  # toward zero is not downward for negative values
+    ("arb", "CMP ", "MAD "),  # trunc's choice between floor(x) and -floor(-x)
+])
+def test_a_planted_bug_in_a_builtin_is_caught(target, old, new):
+    effect = {"hlsl": FLOATS, "wgsl": MATRICES, "glsl": FLOATS, "arb": BUILTINS_ARB}[target]
+    program = build(effect, NO_PRESHADE if target != "arb" else DEFAULT_SCENE)
+    emitted = corrupt(emit(program, target), old, new)
+    report = compare(program, {target: emitted}, samples=1024, columns=("driver",))
+    assert report.targets[target]["driver"].failed > 0
+
+
+# ----- refusals --------------------------------------------------------------------------------------
+
+def test_arb_refuses_an_inverse_trigonometric_function_at_its_line():
+    with pytest.raises(BackendError) as err:
+        emit(build(BUILTINS, DEFAULT_SCENE), "arb")
+    message = str(err.value)
+    assert message.startswith(f"tests/builtin_effects.py:{ASIN_LINE}: asin cannot be written for the arb target")
+    assert "\n" not in message
+
+
+def test_arb_refuses_a_matrix_it_cannot_multiply_and_the_other_targets_go_on():
+    def fragment(f, scene):
+        shear = f.varying("shear", vec4)
+        frame = f.uniform("frame", mat4)
+        f.out("color", dsl.inverse(mat4(shear, shear.yzwx, shear.zwxy, shear.wxyz) * frame) * shear)
+
+    effect = dsl.Effect("uniform_times_varying_inverse", BUILTINS.vertex, fragment)
+    program = build(effect, DEFAULT_SCENE)
+    with pytest.raises(BackendError) as err:
+        emit(program, "arb")
+    line = fragment.__code__.co_firstlineno + 3
+    assert str(err.value).startswith(f"tests/test_builtins.py:{line}: columns of a mat4 cannot be written for the arb")
+    for target in ("glsl", "hlsl", "wgsl"):
+        backends.get_backend(target).validate(emit(program, target), effect.name)
+
+
+def test_arb_vertex_program_refuses_tan():
+    def vertex(v, scene):
+        corner = v.attribute("corner", dsl.vec2)
+        v.position(vec4(dsl.tan(corner), 0.0, 1.0))
+        v.out("wave", vec3(corner, 0.0))
+        v.out("shear", vec4(0.0))
+
+    effect = dsl.Effect("vertex_tan", vertex, FLOATS.fragment)
+    with pytest.raises(BackendError) as err:
+        emit(build(effect, DEFAULT_SCENE), "arb")
+    assert "tan has no lowering for the arb target (ARBvp1.0)" in str(err.value)
+
+
+# ----- golden files ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("target,suffixes", [("glsl", (".vert", ".frag")), ("hlsl", (".hlsl",)),
+                                             ("wgsl", (".wgsl",))])
+def test_builtins_golden(golden, target, suffixes):
+    emitted = emit(build(BUILTINS, NO_PRESHADE), target)
+    for suffix in suffixes:
+        golden(f"{target}/builtins{suffix}", emitted.files[suffix])
+
+
+@pytest.mark.parametrize("effect", [BUILTINS_ARB, BUILTINS_ARB_MATRIX], ids=lambda e: e.name)
+def test_builtins_arb_golden(golden, effect):
+    emitted = emit(build(effect, DEFAULT_SCENE if effect is BUILTINS_ARB else NO_PRESHADE), "arb")
+    for suffix in (".vp", ".fp"):
+        golden(f"arb/{effect.name}{suffix}", emitted.files[suffix])
