@@ -259,6 +259,11 @@ class StageWriter:
         else:
             self.attribs = {n.attr[1]: f"fragment.texcoord[{varying_order.index(n.attr[1])}]"
                             for n in stage.inputs_of("varying")}
+            for node in stage.inputs_of("builtin"):  # f.frag_coord; ARBfp1.0 has no front-facing input
+                if node.attr[1] != "frag_coord":
+                    raise BackendError(f"{node.loc or '<no effect line>'}: f.{node.attr[1]} cannot be written for the "
+                                       f"arb target: ARBfp1.0 has no front-facing fragment attribute")
+                self.attribs[node.attr[1]] = "fragment.position"
         if self.kind == "vertex" and stage.inputs_of("texture"):
             raise BackendError(f"{stage.inputs_of('texture')[0].loc}: the arb target cannot sample textures in "
                                f"the vertex stage (ARBvp1.0 has no texture instructions)")
@@ -352,7 +357,9 @@ class StageWriter:
         alu = len(instrs) - tex
         header = "!!ARBfp1.0" if self.kind == "fragment" else "!!ARBvp1.0"
         lines = [header, f"# {self.program.name}, scene {self.program.scene}: {self.kind} stage, written by shadeonce"]
-        for node in (self.stage.inputs_of("varying") if self.kind == "fragment" else self.stage.inputs_of("attribute")):
+        per_sample = (self.stage.inputs_of("varying") + self.stage.inputs_of("builtin") if self.kind == "fragment"
+                      else self.stage.inputs_of("attribute"))
+        for node in per_sample:
             name = node.attr[1]
             if name in self.used_attribs:
                 lines.append(f"ATTRIB {arb_name(name)} = {self.attribs[name]};")
@@ -403,6 +410,8 @@ class StageWriter:
             if node.type.is_matrix:
                 entry["layout"] = "rows: program.local[i + r] holds row r, so DP4 with it computes M * v"
             uniforms.append(entry)
+        builtins = [{"name": n.attr[1], "arb_name": arb_name(n.attr[1]), "type": n.type.name,
+                     "binding": self.attribs[n.attr[1]]} for n in self.stage.inputs_of("builtin")]
         return {
             "inputs": inputs,
             "uniforms": uniforms,
@@ -410,6 +419,7 @@ class StageWriter:
                        for i, local in enumerate(self.locals.locals)},
             "textures": [{"name": n, "binding": f"texture[{i}]"} for n, i in self.textures.items()],
             "outputs": [{"name": name, "binding": b} for name, b in self.output_bindings.items()],
+            **({"builtins": builtins} if builtins else {}),
         }
 
 

@@ -257,7 +257,15 @@ def refuse_angle(node: Node) -> Node | None:
                        f"has no inverse trigonometric instruction")
 
 
+def refuse_front_facing(node: Node) -> Node | None:
+    if node.attr == ("builtin", "front_facing"):
+        raise BackendError(f"{node.loc or '<effect>'}: f.front_facing cannot be written for the arb target: "
+                           f"ARBfp1.0 has no front-facing fragment attribute")
+    return None
+
+
 BUILTIN_MATH = {
+    "input": [refuse_front_facing],
     **expansion_rules(["inverse", "determinant", "outer", "mod", "fma", "mat3_of"]),
     "exp": [lower_exp], "log": [lower_log], "tan": [lower_tan], "ceil": [lower_ceil], "trunc": [lower_trunc],
     "round": [lower_round], "asin": [refuse_angle], "acos": [refuse_angle], "atan": [refuse_angle],

@@ -131,6 +131,7 @@ VULKAN = Profile("glsl_vk", "GLSL 450 for Vulkan", "#version 450", {"vertex": ".
                  spirv_val_args=("--target-env", "vulkan1.0"))
 VULKAN_SEPARATE = replace(VULKAN, target="glsl_vk_separate", title="GLSL 450 for Vulkan, separate samplers",
                           suffixes={"vertex": ".vks.vert", "fragment": ".vks.frag"}, separate_samplers=True)
+BUILTIN_INPUTS = {"frag_coord": "gl_FragCoord", "front_facing": "gl_FrontFacing"}
 UNIFORM_BLOCKS = {"vertex": ("so_VertexUniforms", 0), "fragment": ("so_FragmentUniforms", 1)}
 FIRST_TEXTURE_BINDING = 2
 
@@ -170,6 +171,7 @@ class _StageDeclarations:
     textures: list = field(default_factory=list)
     outputs: list = field(default_factory=list)
     buffers: list = field(default_factory=list)  # reflection of the stage's uniform blocks
+    builtins: list = field(default_factory=list)  # fragment inputs the pipeline gives (gl_FragCoord, ...)
 
 
 def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclarations]:
@@ -214,6 +216,9 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 uniforms.setdefault(name, names.claim(final))
                 decls.uniforms.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
                                                         f"uniform {final}"))
+            elif role == "builtin":  # f.frag_coord, f.front_facing
+                final = BUILTIN_INPUTS[name]
+                decls.builtins.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name, final))
             else:
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
@@ -372,6 +377,8 @@ class GLSLBackend:
                 bindings["precision"] = {"default": "highp",
                                          "mediump": [name for name, _ in body.temporaries if name in body.qualified]}
             bindings["uniform_buffers"] = decls.buffers
+            if decls.builtins:
+                bindings["builtins"] = [d.reflection() for d in decls.builtins]
             stages[kind] = StageCode(suffix, text, counts, bindings)
         return Emitted(self.name, stages, files)
 

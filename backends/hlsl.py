@@ -73,6 +73,9 @@ DIALECT = clike.Dialect(
 
 SUFFIX = ".hlsl"
 ENTRY = {"vertex": ("vs_main", "vert"), "fragment": ("ps_main", "frag")}
+# a fragment stage's builtin inputs: (expression, semantic)
+BUILTIN_INPUTS = {"frag_coord": ("so_in.so_position", "SV_Position"),
+                  "front_facing": ("so_front_facing", "SV_IsFrontFace")}
 CBUFFER = {"vertex": ("so_VertexUniforms", 0), "fragment": ("so_FragmentUniforms", 1)}
 ATTRIBUTE_SEMANTICS = {"position": "POSITION", "normal": "NORMAL", "tangent": "TANGENT", "color": "COLOR"}
 # glslang puts t, s and b registers into one binding space; shift them apart
@@ -130,7 +133,7 @@ def _layout(program: Program, packing: str) -> dict:
     for stage in program.stages:
         cbuffer, register = CBUFFER[stage.kind]
         refs, texture_refs, lvalues = {}, {}, {}
-        inputs, uniforms, texture_decls, outputs = [], [], [], []
+        inputs, uniforms, texture_decls, outputs, builtins = [], [], [], [], []
         uniform_nodes = stage.inputs_of("uniform")
         for node, (offset, size) in zip(uniform_nodes, cbuffer_layout([n.type for n in uniform_nodes], packing)):
             name = node.attr[1]
@@ -164,6 +167,11 @@ def _layout(program: Program, packing: str) -> dict:
                 decl = next(v for v in varyings if v.name == name)
                 inputs.append(decl)
                 refs[name] = f"so_in.{decl.final}"
+            elif role == "builtin":  # f.frag_coord: the varyings' SV_Position; f.front_facing: a parameter
+                final, semantic = BUILTIN_INPUTS[name]
+                builtins.append(clike.Declaration(role, name, final, DIALECT.type_name(node.type), node.type.name,
+                                                  semantic, {"semantic": semantic}))
+                refs[name] = final
         for i, out in enumerate(o for o in stage.outputs if o.role == "color"):
             outputs.append(clike.Declaration("color", out.name, DIALECT.mangle(out.name),
                                              DIALECT.type_name(out.node.type), out.node.type.name,
@@ -182,7 +190,9 @@ def _layout(program: Program, packing: str) -> dict:
         stages[stage.kind] = {"interface": clike.StageInterface(refs, texture_refs, lvalues), "inputs": inputs,
                               "buffers": buffers,
                               "uniforms": uniforms, "textures": texture_decls, "outputs": outputs,
-                              "cbuffer": cbuffer, "register": f"b{register}"}
+                              "cbuffer": cbuffer, "register": f"b{register}", "builtins": builtins,
+                              "parameters": "".join(f", {d.type} {d.final} : {d.binding}" for d in builtins
+                                                    if not d.final.startswith("so_in."))}
     return {"names": globals_, "textures": list(textures.values()), "varyings": varyings, "stages": stages}
 
 
@@ -226,6 +236,8 @@ class HLSLBackend:
                                         body.temporaries)
             bindings["entry_point"] = ENTRY[kind][0]
             bindings["uniform_buffers"] = info["buffers"]
+            if info["builtins"]:
+                bindings["builtins"] = [d.reflection() for d in info["builtins"]]
             stages[kind] = StageCode(SUFFIX, text, counts, bindings)
         return Emitted(self.name, stages, {SUFFIX: text})
 

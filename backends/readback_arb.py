@@ -373,12 +373,13 @@ def evaluate(text: str, reflection: Mapping, inputs: Mapping[str, Any], precisio
     missing = [k for k in expected if k not in inputs]
     if missing:
         raise ArbReadError(f"{filename}: missing inputs {', '.join(missing)}; the stage reads {', '.join(expected)}")
-    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in reflection.get("inputs", [])}
+    per_sample = reflection.get("inputs", []) + reflection.get("builtins", [])  # fragment.position: f.frag_coord
+    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in per_sample}
     if len(sizes) > 1:
         raise ArbReadError(f"{filename}: per-sample inputs disagree on the number of samples: {sorted(sizes)}")
     n = (sizes.pop() if sizes else 1) if n is None else n
     bound: dict[str, Any] = {}
-    for entry in reflection.get("inputs", []):
+    for entry in per_sample:
         size = BY_NAME[entry["type"]].size
         value = np.asarray(inputs[entry["name"]], dtype=np.float64).reshape(n, size)
         # vertex attributes default to (0, 0, 0, 1); interpolants the vertex stage leaves unwritten are undefined

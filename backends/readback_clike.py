@@ -157,6 +157,7 @@ class Function:
     parameter: Declaration | None
     statements: list[Tree]
     line: int
+    extra_parameters: list = field(default_factory=list)  # Declarations of builtin inputs (front facing)
 
 
 @dataclass
@@ -233,8 +234,11 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
         return_type, name, parameter = item.children[:3]
         param = (Declaration(str(parameter.children[1]), str(parameter.children[0]))
                  if parameter is not None else None)
-        module.functions[str(name)] = Function(str(name), str(return_type), param, list(item.children[3:]),
-                                               _line(item))
+        rest = list(item.children[3:])
+        extra = [Declaration(str(p.children[1]), str(p.children[0]), {"semantic": str(p.children[2])})
+                 for p in rest if _kind(p) == "extra_parameter"]
+        module.functions[str(name)] = Function(str(name), str(return_type), param,
+                                               [s for s in rest if _kind(s) != "extra_parameter"], _line(item), extra)
 
 
 def _wgsl_attributes(children) -> dict[str, Any]:
@@ -266,11 +270,16 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
         role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
+        extra = []
+        for p in [c for c in rest if isinstance(c, Tree) and _kind(c) == "extra_parameter"]:
+            pname, ptype = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
+            extra.append(Declaration(str(pname), _type_text(ptype), _wgsl_attributes(p.children)))
+        rest = [c for c in rest if not (isinstance(c, Tree) and _kind(c) == "extra_parameter")]
         name, parameter, return_type = rest[:3]
         param = (Declaration(str(parameter.children[0]), _type_text(parameter.children[1]))
                  if parameter is not None else None)
         module.functions[str(name)] = Function(str(name), _type_text(return_type), param, list(rest[3:]),
-                                               _line(item))
+                                               _line(item), extra)
 
 
 # ----- values ----------------------------------------------------------------------------------------
@@ -557,7 +566,9 @@ class Runner:
 
 def _components(name: str, t: Type, value, n: int, dtype, role: str):
     arr = np.asarray(value)
-    if role in ("varying", "attribute"):
+    if role == "builtin" and t.is_bool:  # front_facing, per sample
+        return (np.broadcast_to(arr.astype(bool).reshape(-1), (n,)).copy(),)
+    if role in ("varying", "attribute", "builtin"):
         if arr.shape not in ((n, t.size),) + (((n,),) if t.size == 1 else ()):
             raise ReadbackError(f"input {name}: a {role} {t.name} takes shape ({n}, {t.size}), got {arr.shape}")
         arr = arr.reshape(n, t.size)
@@ -570,7 +581,8 @@ def _components(name: str, t: Type, value, n: int, dtype, role: str):
 
 
 def _sample_count(bindings: Mapping, inputs: Mapping[str, Any]) -> int:
-    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in bindings.get("inputs", []) if e["name"] in inputs}
+    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in bindings.get("inputs", []) + bindings.get("builtins", [])
+             if e["name"] in inputs}
     if len(sizes) > 1:
         raise ReadbackError(f"per-sample inputs disagree on the number of samples: {sorted(sizes)}")
     return sizes.pop() if sizes else 1
@@ -638,6 +650,9 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
             env[name] = Value(TEXTURE2D, TextureData(entry_name, inputs[entry_name], True))
     if parameter is not None:
         env[parameter[0]] = parameter[1]
+    for entry in bindings.get("builtins", []):  # HLSL's and WGSL's front-facing parameter
+        if any(p.name == entry["final_name"] for p in function.extra_parameters):
+            env[entry["final_name"]] = value(entry, "builtin")
     runner.module_types = {d.name: runner.type_of(None, d.type_name)
                            for d in module.globals.get("out", []) if d.type_name in dialect.types}
     runner.module_types["gl_Position"] = VEC4
@@ -690,6 +705,8 @@ def _bind_glsl(module, function, bindings, value, env, runner, filename):
         if decl is None:
             raise ReadbackError(f"{filename}: no sampler2D named {entry['final_name']}")
         env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+    for entry in bindings.get("builtins", []):  # gl_FragCoord, gl_FrontFacing
+        env[entry["final_name"]] = value(entry, "builtin")
     return None
 
 
@@ -707,6 +724,13 @@ def _bind_struct_parameter(module, function, bindings, value, runner, filename, 
                                 f"{entry[key]} (for {entry['name']})")
         _check_type(runner, decl, entry, filename)
         struct[decl.name] = value(entry, entry["role"])
+    for entry in bindings.get("builtins", []):  # f.frag_coord as so_in.so_position; others are parameters
+        base, _, member = entry["final_name"].partition(".")
+        if base == function.parameter.name and member:
+            struct[member] = value(entry, "builtin")
+        elif not any(p.name == entry["final_name"] for p in function.extra_parameters):
+            raise ReadbackError(f"{filename}: {function.name} has no parameter {entry['final_name']} "
+                                f"(for {entry['name']})")
     return function.parameter.name, struct
 
 

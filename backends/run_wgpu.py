@@ -75,7 +75,8 @@ def passthrough_vertex_wgsl(varyings: Sequence[dict]) -> str:
         "struct so_PointIn {", *fields_in, "}",
         "struct so_PointOut {", *fields_out, "}",
         "@vertex", "fn vs_main(so_in: so_PointIn) -> so_PointOut {",
-        "    var so_out: so_PointOut;", "    so_out.so_position = vec4<f32>(so_in.so_pixel, 0.0, 1.0);",
+        # depth 0.5 (clip z 0.5 here, 0 in GL's [-1, 1]), so f.frag_coord.z is what run_gl gives
+        "    var so_out: so_PointOut;", "    so_out.so_position = vec4<f32>(so_in.so_pixel, 0.5, 1.0);",
         *copies, "    return so_out;", "}", ""])
 
 
@@ -181,11 +182,14 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
     for start in range(0, n, width * height):
         stop = min(n, start + width * height)
         i = np.arange(stop - start)
+        # sample i at column i % width and row i // width counted from the top, WebGPU's and
+        # Vulkan's origin, so that its @builtin(position) is what GL's gl_FragCoord is in run_gl
+        # (shadeonce.samples.window_inputs); _render's rows come bottom first, hence the flip back
         x = ((i % width) + 0.5) / width * 2.0 - 1.0
-        y = ((i // width) + 0.5) / height * 2.0 - 1.0
+        y = 1.0 - ((i // width) + 0.5) / height * 2.0
         pixels = np.stack([x, y], axis=1)
         image = _render(dev, pipeline, resources, [pixels] + [c[start:stop] for c in columns], stop - start,
-                        width, height)
+                        width, height)[::-1]
         out[start:stop] = image.reshape(-1, 4)[:stop - start]
     return out
 

@@ -73,6 +73,9 @@ DIALECT = clike.Dialect(
 
 SUFFIX = ".wgsl"
 ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
+# a fragment stage's builtin inputs: (expression, attribute)
+BUILTIN_INPUTS = {"frag_coord": ("so_in.so_position", "@builtin(position)"),
+                  "front_facing": ("so_front_facing", "@builtin(front_facing)")}
 UNIFORMS = {"vertex": ("so_VertexUniforms", "so_vertex_uniforms", 0),
             "fragment": ("so_FragmentUniforms", "so_fragment_uniforms", 1)}
 FIRST_TEXTURE_BINDING = 2
@@ -110,7 +113,7 @@ def _layout(program: Program) -> dict:
     for stage in program.stages:
         struct, variable, binding = UNIFORMS[stage.kind]
         refs, texture_refs, lvalues = {}, {}, {}
-        inputs, uniforms, texture_decls, outputs = [], [], [], []
+        inputs, uniforms, texture_decls, outputs, builtins = [], [], [], [], []
         uniform_nodes = stage.inputs_of("uniform")
         for node, offset in zip(uniform_nodes, uniform_layout([n.type for n in uniform_nodes])):
             name = node.attr[1]
@@ -140,6 +143,11 @@ def _layout(program: Program) -> dict:
                 decl = next(v for v in varyings if v.name == name)
                 inputs.append(decl)
                 refs[name] = f"so_in.{decl.final}"
+            elif role == "builtin":  # f.frag_coord: the varyings' @builtin(position); f.front_facing: a parameter
+                final, attribute = BUILTIN_INPUTS[name]
+                builtins.append(clike.Declaration(role, name, final, DIALECT.type_name(node.type), node.type.name,
+                                                  attribute))
+                refs[name] = final
         if stage.kind == "vertex":
             outputs = [clike.Declaration("position", "position", "so_position", "vec4<f32>", "vec4",
                                          "@builtin(position)")] + varyings
@@ -151,7 +159,9 @@ def _layout(program: Program) -> dict:
         for out in stage.outputs:
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
+        parameters = "".join(f", {d.binding} {d.final}: {d.type}" for d in builtins if not d.final.startswith("so_in."))
         stages[stage.kind] = {"interface": clike.StageInterface(refs, texture_refs, lvalues), "inputs": inputs,
+                              "builtins": builtins, "parameters": parameters,
                               "uniforms": uniforms, "textures": texture_decls, "outputs": outputs,
                               "struct": struct, "variable": variable, "binding": binding}
     return {"names": globals_, "textures": list(textures.values()), "varyings": varyings, "stages": stages}
@@ -184,6 +194,8 @@ class WGSLBackend:
             bindings = clike.reflection(info["inputs"], info["uniforms"], info["textures"], info["outputs"],
                                         body.temporaries)
             bindings["entry_point"] = ENTRY[kind]
+            if info["builtins"]:
+                bindings["builtins"] = [d.reflection() for d in info["builtins"]]
             stages[kind] = StageCode(SUFFIX, text, body.counts, bindings)
         return Emitted(self.name, stages, {SUFFIX: text})
 

@@ -22,7 +22,7 @@ from . import ir
 from .domain import DomainError, declare, declared_facts, declared_in, input_domain, narrowed
 from .scene import DEFAULT, Scene, SceneError, SceneSettings, Setting, resolve_settings, scene_from_dict
 from .trace import DSLError, Texture, Value, as_type, fail, lift, naming, user_location
-from .types import TEXTURE2D, Type
+from .types import BOOL, TEXTURE2D, VEC4, Type
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 RESERVED_PREFIX = "so_"  # backends mangle with this prefix; user names may not start with it
@@ -118,6 +118,18 @@ class FragmentStage(_StageBuilder):
                 typical: tuple | None = None) -> Value:
         """A varying written by the vertex stage; kind, range and typical declare its domain."""
         return Value(self._declare("varying", name, as_type(type), _domain(kind, range, typical)))
+
+    @property
+    def frag_coord(self) -> Value:
+        """The fragment's window position, vec4: x and y at the pixel's centre (0.5, 1.5, ...)
+        with the origin where the target's API puts it (lower left in OpenGL, upper left in
+        Direct3D, Vulkan and WebGPU), z its depth in [0, 1], w 1 / the clip position's w."""
+        return Value(self._declare("builtin", "frag_coord", VEC4))
+
+    @property
+    def front_facing(self) -> Value:
+        """bool: the fragment belongs to a front-facing primitive (points and lines always are)."""
+        return Value(self._declare("builtin", "front_facing", BOOL))
 
     def out(self, name: str, value: Any) -> None:
         """Write a fragment output (vec4)."""

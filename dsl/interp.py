@@ -280,7 +280,9 @@ def _components(name: str, node: Node, value, n: int, dtype):
     t = node.type
     role = node.attr[0]
     arr = np.asarray(value)
-    if role in ("varying", "attribute"):
+    if role == "builtin" and t.is_bool:  # front_facing, per sample
+        return (np.broadcast_to(arr.astype(bool).reshape(-1), (n,)).copy(),)
+    if role in ("varying", "attribute", "builtin"):
         want = (n,) if t.size == 1 and arr.ndim == 1 else (n, t.size)
         if arr.shape != want and arr.shape != (n, t.size):
             raise InterpError(f"input {name}: a {role} {t.name} takes shape ({n}, {t.size}), got {arr.shape}")
@@ -521,7 +523,8 @@ def _in_place(ufunc, operands: list[tuple], reuse: tuple, n: int) -> tuple:
 
 
 def _sample_count(stage: Stage, inputs: Mapping[str, object]) -> int:
-    sizes = {np.asarray(inputs[n.attr[1]]).shape[0] for n in stage.inputs if n.attr[0] in ("varying", "attribute")
+    sizes = {np.asarray(inputs[n.attr[1]]).shape[0] for n in stage.inputs
+             if n.attr[0] in ("varying", "attribute", "builtin")
              and np.asarray(inputs[n.attr[1]]).ndim >= 1}
     if len(sizes) > 1:
         raise InterpError(f"per-sample inputs disagree on the number of samples: {sorted(sizes)}")

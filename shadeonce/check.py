@@ -305,7 +305,7 @@ def _describe(batch: Batch, inputs: Mapping, i: int, program: Program) -> str:
     for node in program.fragment.inputs:
         role, name = node.attr
         value = inputs[name]
-        if role == "varying":
+        if role in ("varying", "builtin"):
             v = np.asarray(value).reshape(batch.n, -1)[i]
             parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})")
         elif role == "uniform":

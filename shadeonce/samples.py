@@ -69,6 +69,8 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
     given: dict = {}
     for node in nodes:
         role, name = node.attr
+        if role == "builtin":
+            continue  # where the driver draws the sample (with_window_inputs)
         domain = input_domain(node)
         t = node.type
         if role == "varying":
@@ -100,8 +102,31 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
 
 @in_program_scope
 def random_batch(program: Program, n: int, rng: np.random.Generator, name: str) -> Batch:
-    given = {node.attr[1]: random_value(input_domain(node), n, rng) for node in user_inputs(program, "fragment")}
+    given = {node.attr[1]: random_value(input_domain(node), n, rng) for node in user_inputs(program, "fragment")
+             if node.attr[0] != "builtin"}
     return Batch(name, given, n)
+
+
+POINTS_WIDTH = 512  # the drivers' targets (backends/run_gl.py, run_wgpu.py): sample i of a draw is pixel i % 512, i // 512
+
+
+def window_inputs(n: int) -> dict[str, np.ndarray]:
+    """frag_coord and front_facing of n samples as every driver harness draws them: one point per
+    sample, sample i at column i % POINTS_WIDTH and row i // POINTS_WIDTH counted from the origin
+    of the target's API (GL's lower left, Vulkan's and WebGPU's upper left), at depth 0.5 with
+    clip w = 1; a point is front-facing."""
+    i = np.arange(n)
+    coord = np.stack([i % POINTS_WIDTH + 0.5, i // POINTS_WIDTH + 0.5, np.full(n, 0.5), np.ones(n)], axis=1)
+    return {"frag_coord": coord, "front_facing": np.ones(n, dtype=bool)}
+
+
+def with_window_inputs(batch: Batch, program: Program) -> Batch:
+    """The batch with the stage's builtin inputs (dsl.effect: f.frag_coord, f.front_facing) filled in."""
+    builtins = {n.attr[1] for n in program.fragment.inputs if n.attr[0] == "builtin"}
+    if not builtins:
+        return batch
+    window = window_inputs(batch.n)
+    return Batch(batch.name, {**batch.given, **{k: window[k] for k in builtins}}, batch.n)
 
 
 def _as_quads(batch: Batch, program: Program) -> Batch:
@@ -119,4 +144,5 @@ def fragment_batches(program: Program, samples: int, seed: int = 0) -> list[Batc
     for i, start in enumerate(range(0, wanted, BATCH)):
         batches.append(random_batch(program, min(BATCH, wanted - start), rng, f"random {i}"))
     batches.append(extreme_batch(program, rng))
-    return [_as_quads(b, program) for b in batches] if quads else batches
+    batches = [_as_quads(b, program) for b in batches] if quads else batches
+    return [with_window_inputs(b, program) for b in batches]

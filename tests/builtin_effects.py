@@ -12,7 +12,8 @@ points where floor, ceil, trunc and round jump only as random samples do.
 """
 from __future__ import annotations
 
-from dsl import (Effect, acos, asin, atan, atan2, ceil, determinant, dot, exp, fma, inverse, log, mat3, mat4, mod,
+from dsl import (Effect, acos, asin, atan, atan2, ceil, determinant, dot, exp, floor as floor_, fma, inverse, log, mat3,
+                 mat4, mod, select,
                  outer, round_, tan, transpose, trunc, vec2, vec3, vec4)
 
 
@@ -115,3 +116,19 @@ def _host_builtins_fragment(f, scene):
 
 
 HOST_BUILTINS = Effect("host_builtins", _vertex, _host_builtins_fragment)
+
+
+def _window_fragment(f, scene):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    position = f.frag_coord
+    checker = mod(floor_(position.x * 0.25) + floor_(position.y * 0.125), 2.0)
+    f.out("color", vec4(position.xy * 0.001 + wave.xy, position.z + checker, position.w))
+
+
+def _facing_fragment(f, scene):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    f.out("color", vec4(select(f.front_facing, wave, -wave), 1.0))
+
+
+WINDOW = Effect("builtin_frag_coord", _vertex, _window_fragment)
+FACING = Effect("builtin_front_facing", _vertex, _facing_fragment)

@@ -96,13 +96,14 @@ def test_op_without_spelling_is_refused():
 def test_every_op_is_spelled_for_every_c_like_dialect():
     from backends.hlsl import DIALECT as HLSL
     from backends.wgsl import DIALECT as WGSL
+    from dsl.passes.expand import lacking
 
     for dialect in (DIALECT, HLSL, WGSL):
         for name, row in OPS.items():
             if name in LEAVES or name in clike.FREE_OPS:
                 continue
             spelled = (name in dialect.texture_spell or dialect.name in row.spell or row.infix is not None
-                       or "c" in row.spell)
+                       or "c" in row.spell or name in lacking(dialect.name))  # else expanded before writing
             assert spelled, f"{name} has no spelling for {dialect.name}"
 
 

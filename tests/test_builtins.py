@@ -20,7 +20,8 @@ from dsl.types import FLOAT
 from backends.common import BackendError
 from shadeonce.check import compare
 
-from builtin_effects import (ANGLES, ASIN_LINE, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FLOATS, MATRICES)
+from builtin_effects import (ANGLES, ASIN_LINE, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FACING, FLOATS,
+                             MATRICES, WINDOW)
 from test_drivers import corrupt
 
 NO_PRESHADE = Scene(name="no_preshade", constants=(), preshade=False)
@@ -164,6 +165,7 @@ CASES = [(effect, scene, target) for effect in (FLOATS, ANGLES, MATRICES) for ta
          for scene in ((DEFAULT_SCENE, NO_PRESHADE) if effect is MATRICES else (DEFAULT_SCENE,))]
 CASES += [(BUILTINS_ARB, DEFAULT_SCENE, "arb"), (BUILTINS_ARB_MATRIX, DEFAULT_SCENE, "arb"),
           (BUILTINS_ARB_MATRIX, NO_PRESHADE, "arb")]
+CASES += [(WINDOW, DEFAULT_SCENE, t) for t in CLIKE + ("arb",)] + [(FACING, DEFAULT_SCENE, t) for t in CLIKE]
 
 
 @pytest.mark.parametrize("effect,scene,target", CASES,
@@ -185,9 +187,13 @@ def test_every_target_agrees_with_the_interpreter(effect, scene, target):
     ("wgsl", "transpose(mat4x4<f32>(", "(mat4x4<f32>("),  # the cofactor rows taken as columns
     ("glsl", "trunc(", "floor("),  # toward zero is not downward for negative values
     ("arb", "CMP ", "MAD "),  # trunc's choice between floor(x) and -floor(-x)
+    ("wgsl", "so_in.so_position", "so_in.so_position.yxzw"),  # the window position's axes swapped
+    ("glsl", "gl_FragCoord", "gl_FragCoord.yxzw"),
+    ("hlsl", "so_front_facing ?", "!so_front_facing ?"),  # front and back swapped
 ])
 def test_a_planted_bug_in_a_builtin_is_caught(target, old, new):
     effect = {"hlsl": FLOATS, "wgsl": MATRICES, "glsl": FLOATS, "arb": BUILTINS_ARB}[target]
+    effect = {"so_in.so_position": WINDOW, "gl_FragCoord": WINDOW, "so_front_facing ?": FACING}.get(old, effect)
     program = build(effect, NO_PRESHADE if target != "arb" else DEFAULT_SCENE)
     emitted = corrupt(emit(program, target), old, new)
     report = compare(program, {target: emitted}, samples=1024, columns=("driver",))
@@ -231,6 +237,27 @@ def test_arb_vertex_program_refuses_tan():
     with pytest.raises(BackendError) as err:
         emit(build(effect, DEFAULT_SCENE), "arb")
     assert "tan has no lowering for the arb target (ARBvp1.0)" in str(err.value)
+
+
+def test_the_window_inputs_are_where_the_harness_draws_each_sample():
+    """f.frag_coord of sample i is pixel (i % 512, i // 512) at depth 0.5, on every driver; the
+    interpreter is given the same, so a shader that shows them shows the pixel grid."""
+    from shadeonce.samples import window_inputs
+
+    given = window_inputs(1030)
+    assert given["frag_coord"][513].tolist() == [1.5, 1.5, 0.5, 1.0]
+    assert given["front_facing"].all()
+    program = build(WINDOW, DEFAULT_SCENE)
+    inputs = {"wave": np.zeros((1030, 3)), **{k: given[k] for k in ("frag_coord",)}}
+    colour = evaluate(program.fragment, inputs, "fp64")["color"]
+    np.testing.assert_allclose(colour[513, :2], [0.0015, 0.0015])
+
+
+def test_arb_refuses_front_facing():
+    with pytest.raises(BackendError) as err:
+        emit(build(FACING, DEFAULT_SCENE), "arb")
+    assert "f.front_facing cannot be written for the arb target: ARBfp1.0 has no front-facing" in str(err.value)
+    assert str(err.value).startswith("tests/builtin_effects.py:")
 
 
 # ----- golden files ------------------------------------------------------------------------------------
