@@ -28,12 +28,23 @@ BINARY = {"add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a,
 TERNARY = {"clamp": clamp, "mix": mix, "smoothstep": smoothstep}
 COMPARE = {"lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, b: a > b,
            "ge": lambda a, b: a >= b, "eq": trace.equal, "ne": trace.not_equal}
+# issue 10 point 5, as kinds of their own so that the recipes kept as regressions keep their meaning;
+# operands are kept in each function's domain (asin of a sine), so values stay finite
+BUILTIN = {"exp": lambda a, b: trace.exp(trace.apply("saturate", a) * 4.0 - 2.0), "log": lambda a, b: trace.log(abs_(a) + 0.5),
+           "tan": lambda a, b: trace.tan(sin(a)), "asin": lambda a, b: trace.asin(sin(a)),
+           "acos": lambda a, b: trace.acos(cos(a)), "atan": lambda a, b: trace.atan(a),
+           "atan2": lambda a, b: trace.atan2(a, b), "mod": lambda a, b: trace.mod(a, abs_(b) + 0.5),
+           "fma": lambda a, b: trace.fma(a, b, a), "trunc": lambda a, b: trace.trunc(a),
+           "round": lambda a, b: trace.round_(a), "ceil": lambda a, b: trace.ceil(a)}
+MATRIX = ("matrix_product", "transpose", "inverse", "determinant", "outer", "columns", "column", "mat3_of")
 KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot", "cross", "normalize", "length",
-         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const"])
+         "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const",
+         "builtin", "matrix"])
 # ops the recipes reach (besides input and const); tests check this covers the table
 REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
            {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
-            "sample", "sample_lod", "sample_bias", "dfdx", "dfdy"})
+            "sample", "sample_lod", "sample_bias", "dfdx", "dfdy"} | set(BUILTIN) | set(MATRIX) - {"matrix_product"}
+           | {"rows"})
 
 Step = st.tuples(st.sampled_from(KINDS), st.integers(0, 2 ** 16), st.integers(0, 2 ** 16),
                  st.integers(0, 2 ** 16), st.integers(0, 2 ** 16))
@@ -131,10 +142,41 @@ class Builder:
                 value = value.xyz
         elif kind == "derivative" and self.derivatives:
             value = (dFdx, dFdy)[p1 % 2](a)
+        elif kind == "builtin":
+            value = list(BUILTIN.values())[p1 % len(BUILTIN)](a, self.partner(a, p2))
+        elif kind == "matrix":
+            value = self.matrix(MATRIX[p1 % len(MATRIX)], p0, p2, p3)
         else:
             c = CONSTANTS[p1 % len(CONSTANTS)]
             value = CTOR[len(c)](*c) if isinstance(c, tuple) else trace.lift(c)
         self.values.append(value)
+
+
+    def matrix(self, form: str, p0: int, p2: int, p3: int):
+        """A vector through one of the matrix builtins: uniform matrices, matrices built from the
+        program's vectors (kept near the identity where one is inverted, so it stays invertible)."""
+        n = 3 if p0 % 2 else 4
+        m, ctor = (self.m3, mat3) if n == 3 else (self.m4, mat4)
+        v = self.of_size(n, p2)
+        units = [[1.0 if i == j else 0.0 for i in range(n)] for j in range(n)]
+        built = ctor(*(self.of_size(n, p2 + j) * 0.25 + CTOR[n](*units[j]) for j in range(n)))
+        if form == "matrix_product":
+            return (m * built) * v
+        if form == "transpose":
+            return trace.transpose(m if p3 % 2 else built) * v
+        if form == "inverse":
+            return trace.inverse(built) * v
+        if form == "determinant":
+            return trace.determinant(built if p3 % 2 else m) * v
+        if form == "outer":
+            return trace.outer(v, self.of_size(n, p3)) * v
+        if form == "columns":
+            return built * v
+        if form == "column":
+            return (m if p3 % 2 else built)[p3 % n]
+        if p3 % 3 == 0:  # a matrix from its rows, as the expansions write inverses
+            return trace.apply("rows", *(built[j] for j in range(n))) * v
+        return mat3(self.m4) * self.of_size(3, p2)
 
 
 def as_vec4(v):

@@ -69,4 +69,7 @@ def derived_value(program: Program, name: str, given: Mapping[str, object]) -> n
     inputs = _host_inputs(program, [name])
     probe = Stage("fragment", tuple(inputs), (Output(name, "color", expression),))
     value = evaluate(probe, {n.attr[1]: given[n.attr[1]] for n in inputs}, "fp64", n=1)[name][0]
+    if expression.type.is_matrix:  # components are column by column; a uniform is given [row][column]
+        rows = expression.type.shape[0]
+        return value.reshape(rows, rows).T.copy()
     return value.reshape(expression.type.shape) if expression.type.shape else np.float64(value[0])

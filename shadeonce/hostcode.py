@@ -11,7 +11,7 @@ interpreter and WebGL hold them.
 
 The Python file defines `derive(uniforms)`: a mapping of the user's uniforms (numbers, sequences,
 [row][column] matrices as the DSL and `shadeonce eval` take them) to {derived name: float or
-list}. The JavaScript file exports the same `derive`; a vector or matrix may be an array, a
+list; a matrix as [row][column] lists}. The JavaScript file exports the same `derive`; a vector or matrix may be an array, a
 nested [row][column] array, or an object with toArray() (three.js's Vector3, Color, Matrix4, whose
 arrays are column-major).
 """
@@ -190,13 +190,21 @@ def _write(program: Program, language: str):
     return writer, results
 
 
+def _listed(parts: list[str], expression: Node) -> str:
+    """A vector's components as a list; a matrix's as [row][column] lists, as uniforms are given."""
+    if not expression.type.is_matrix:
+        return "[" + ", ".join(parts) + "]"
+    n = expression.type.shape[0]
+    return "[" + ", ".join("[" + ", ".join(parts[c * n + r] for c in range(n)) + "]" for r in range(n)) + "]"
+
+
 def python_host_code(program: Program, title: str) -> str:
     """NAME.host.py: `derive(uniforms)` and the names it reads and returns."""
     writer, results = _write(program, "python")
     body = [f"        {line}" for line in writer.lines]
     returned = []
     for name, expression, parts in results:
-        value = f"float({parts[0]})" if len(parts) == 1 else "[" + ", ".join(f"float({p})" for p in parts) + "]"
+        value = f"float({parts[0]})" if len(parts) == 1 else _listed([f"float({p})" for p in parts], expression)
         returned.append(f"            {name!r}: {value},")
     inputs = sorted(writer.inputs)
     unpack = [f"        so_in[{name!r}] = so_components(uniforms[{name!r}], {writer.inputs[name].type.is_matrix})"
@@ -239,7 +247,7 @@ def javascript_host_code(program: Program, title: str) -> str:
     inputs = sorted(writer.inputs)
     returned = []
     for name, expression, parts in results:
-        value = parts[0] if len(parts) == 1 else "[" + ", ".join(parts) + "]"
+        value = parts[0] if len(parts) == 1 else _listed(parts, expression)
         returned.append(f"    {name}: {value},")
     unpack = [f"  so_in.{name} = soComponents(uniforms.{name}, {str(writer.inputs[name].type.is_matrix).lower()});"
               for name in inputs]

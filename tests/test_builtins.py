@@ -18,7 +18,7 @@ from dsl.passes.fold import fold_node
 from dsl.pipeline import build
 from dsl.types import FLOAT
 from backends.common import BackendError
-from shadeonce.check import compare
+from shadeonce.check import Reference, compare
 
 from builtin_effects import (ANGLES, ASIN_LINE, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FACING, FLOATS,
                              MATRICES, WINDOW)
@@ -175,7 +175,8 @@ def test_every_target_agrees_with_the_interpreter(effect, scene, target):
     emitted = emit(program, target)
     backends.get_backend(target).validate(emitted, effect.name)
     columns = ("text", "driver") if target in backends.TARGETS else ("driver",)
-    report = compare(program, {target: emitted}, samples=1024, columns=columns)
+    # against the program as traced, so a pass (a preshader's derived matrix) is checked too
+    report = compare(program, {target: emitted}, samples=1024, columns=columns, reference=Reference.of(effect, scene))
     for name in columns:
         column = report.targets[target][name]
         assert not column.unavailable, column.unavailable

@@ -17,8 +17,10 @@ from backends.run_gl import run_glsl_fragment
 from dsl import (Effect, FragmentStage, Scene, abs_, clamp, cos, cross, dot, exp2, floor, fract, length, log2, max_, min_, mix,
                  normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
                  texture_lod, trace, vec2, vec3, vec4)
+import dsl
+from dsl import mat3, mat4
 from dsl.interp import evaluate, mipmapped_textures
-from dsl.ops import DERIVATIVE_OPS, OPS
+from dsl.ops import DERIVATIVE_OPS, LOOSE_PRECISION_ULPS, OPS
 from dsl.types import MAT3, MAT4
 
 N = 256
@@ -47,6 +49,15 @@ def _ops(f):
         "sample": texture(t, uv), "sample_lod": texture_lod(t, uv, 1.0),
         # forms of the rows above: a component of a bool vector as the condition of a vector select
         "select_of_a_bool_component": w(select((fa < fb).y, a, b)),
+        # issue 10 point 5; round at fa + 0.5 meets exact halves, which go to the even neighbour
+        "exp": w(dsl.exp(a)), "log": w(dsl.log(p)), "tan": w(dsl.tan(a * 0.5)), "asin": w(dsl.asin(s)),
+        "acos": w(dsl.acos(s)), "atan": w(dsl.atan(a)), "atan2": w(dsl.atan2(a, b)), "mod": w(dsl.mod(a, p)),
+        "fma": w(dsl.fma(a, b, p)), "trunc": w(dsl.trunc(a)), "round": w(dsl.round_(fa + 0.5)),
+        "ceil": w(dsl.ceil(a)), "transpose": dsl.transpose(m4) * w(a),
+        "inverse": dsl.inverse(mat4(*(m4[j] + vec4(*(3.0 if i == j else 0.0 for i in range(4))) for j in range(4))))
+        * w(a), "determinant": w(dsl.determinant(m3)), "outer": w(dsl.outer(a, b) * p),
+        "columns": mat4(w(a), w(b), w(p), vec4(s)) * w(b), "column": m4[2] * w(a),
+        "rows": trace.apply("rows", w(a), w(b), w(p), vec4(s)) * w(b), "mat3_of": w(mat3(m4) * a),
     }
 
 
@@ -91,5 +102,7 @@ def test_op_row_computes_what_llvmpipe_computes(op):
     code = emitted.stages["fragment"]
     got = run_glsl_fragment(code.text, code.bindings, inputs, N, mipmapped_textures(program.fragment))
     err = np.abs(got - want) / (1.0 + np.abs(want))
-    assert np.isfinite(got).all() and err.max() <= 2e-5, (op, float(err.max()), got[err.max(axis=1) > 2e-5][:2],
+    # asin, acos, atan: 4096 ULP allowed (dsl.ops.LOOSE_PRECISION_ULPS); llvmpipe's are off by up to ~1500
+    bound = max(2e-5, LOOSE_PRECISION_ULPS.get(op, 0) * 2.0 ** -23)
+    assert np.isfinite(got).all() and err.max() <= bound, (op, float(err.max()), got[err.max(axis=1) > 2e-5][:2],
                                                           want[err.max(axis=1) > 2e-5][:2])
