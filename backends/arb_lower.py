@@ -248,13 +248,12 @@ def refuse_leftover_matrices(stage: Stage) -> None:
             continue  # transpose(M) * v of a uniform M: the writer reads M by rows (MUL, MAD)
         matrix = node.type if node.type.is_matrix else node.args[0].type
         raise BackendError(f"{node.loc or '<effect>'}: {node.op} of a {matrix.name} cannot be written for "
-                           f"the arb target: ARB multiplies vectors by uniform matrices only (M * v, transpose(M) * v); "
-                           f"a matrix of uniforms alone becomes a uniform the host computes (scene preshade = true)")
+                           f"the arb target: ARB multiplies vectors by uniform matrices only (M * v, "
+                           f"transpose(M) * v); a matrix of uniforms alone becomes a uniform the host computes "
+                           f"(scene preshade = true)")
 
 
-def refuse_angle(node: Node) -> Node | None:
-    raise BackendError(f"{node.loc or '<effect>'}: {node.op} cannot be written for the arb target: ARB assembly "
-                       f"has no inverse trigonometric instruction")
+refuse_angle = unsupported("ARBfp1.0 and ARBvp1.0", "ARB assembly has no inverse trigonometric instruction")
 
 
 def refuse_front_facing(node: Node) -> Node | None:

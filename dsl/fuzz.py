@@ -30,7 +30,7 @@ COMPARE = {"lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, 
            "ge": lambda a, b: a >= b, "eq": trace.equal, "ne": trace.not_equal}
 # issue 10 point 5, as kinds of their own so that the recipes kept as regressions keep their meaning;
 # operands are kept in each function's domain (asin of a sine), so values stay finite
-BUILTIN = {"exp": lambda a, b: trace.exp(trace.apply("saturate", a) * 4.0 - 2.0), "log": lambda a, b: trace.log(abs_(a) + 0.5),
+BUILTIN = {"exp": lambda a, b: trace.exp(saturate(a) * 4.0 - 2.0), "log": lambda a, b: trace.log(abs_(a) + 0.5),
            "tan": lambda a, b: trace.tan(sin(a)), "asin": lambda a, b: trace.asin(sin(a)),
            "acos": lambda a, b: trace.acos(cos(a)), "atan": lambda a, b: trace.atan(a),
            "atan2": lambda a, b: trace.atan2(a, b), "mod": lambda a, b: trace.mod(a, abs_(b) + 0.5),

@@ -563,7 +563,8 @@ _row(Op("mod", 2, _float_rule, elementwise(_mod), spell={"glsl": "mod({0}, {1})"
 _row(Op("fma", 3, _float_rule, elementwise(lambda a, b, c: a * b + c),
         spell={"glsl": "({0} * {1} + {2})", "hlsl": "mad({0}, {1}, {2})", "wgsl": "fma({0}, {1}, {2})"},
         doc="a * b + c, fused or not (GLSL 330 and ES 300 have no fma(); HLSL's fma is for doubles); ARB: MAD"))
-_row(Op("trunc", 1, _float_rule, elementwise(np.trunc), spell={C: "trunc({0})"}, doc="ARB: CMP of floor(x), -floor(-x)"))
+_row(Op("trunc", 1, _float_rule, elementwise(np.trunc), spell={C: "trunc({0})"},
+        doc="ARB: CMP of floor(x), -floor(-x)"))
 _row(Op("round", 1, _float_rule, elementwise(np.rint),
         spell={C: "round({0})", "glsl": "roundEven({0})"},
         doc="to the nearest integer, halves to even (GLSL's roundEven; HLSL's and WGSL's round); ARB: expanded"))

@@ -11,9 +11,9 @@ interpreter and WebGL hold them.
 
 The Python file defines `derive(uniforms)`: a mapping of the user's uniforms (numbers, sequences,
 [row][column] matrices as the DSL and `shadeonce eval` take them) to {derived name: float or
-list; a matrix as [row][column] lists}. The JavaScript file exports the same `derive`; a vector or matrix may be an array, a
-nested [row][column] array, or an object with toArray() (three.js's Vector3, Color, Matrix4, whose
-arrays are column-major).
+list; a matrix as [row][column] lists}. The JavaScript file exports the same `derive`; a vector or
+matrix may be an array, a nested [row][column] array, or an object with toArray() (three.js's
+Vector3, Color, Matrix4, whose arrays are column-major).
 """
 from __future__ import annotations
 

@@ -107,7 +107,8 @@ def random_batch(program: Program, n: int, rng: np.random.Generator, name: str) 
     return Batch(name, given, n)
 
 
-POINTS_WIDTH = 512  # the drivers' targets (backends/run_gl.py, run_wgpu.py): sample i of a draw is pixel i % 512, i // 512
+# the drivers' targets are this wide (backends/run_gl.py, run_wgpu.py): sample i of a draw is pixel (i % 512, i // 512)
+POINTS_WIDTH = 512
 
 
 def window_inputs(n: int) -> dict[str, np.ndarray]:

@@ -207,7 +207,7 @@ def test_arb_refuses_an_inverse_trigonometric_function_at_its_line():
     with pytest.raises(BackendError) as err:
         emit(build(BUILTINS, DEFAULT_SCENE), "arb")
     message = str(err.value)
-    assert message.startswith(f"tests/builtin_effects.py:{ASIN_LINE}: asin cannot be written for the arb target")
+    assert message.startswith(f"tests/builtin_effects.py:{ASIN_LINE}: asin has no lowering for the arb target")
     assert "\n" not in message
 
 
