@@ -297,6 +297,11 @@ class StageWriter:
         else:
             self.attribs = {n.attr[1]: f"fragment.texcoord[{varying_order.index(n.attr[1])}]"
                             for n in stage.inputs_of("varying")}
+            for node in stage.inputs_of("builtin"):  # f.frag_coord; ARBfp1.0 has no front-facing input
+                if node.attr[1] != "frag_coord":
+                    raise BackendError(f"{node.loc or '<no effect line>'}: f.{node.attr[1]} cannot be written for the "
+                                       f"arb target: ARBfp1.0 has no front-facing fragment attribute")
+                self.attribs[node.attr[1]] = "fragment.position"
         if self.kind == "vertex" and stage.inputs_of("texture"):
             raise BackendError(f"{stage.inputs_of('texture')[0].loc}: the arb target cannot sample textures in "
                                f"the vertex stage (ARBvp1.0 has no texture instructions)")
@@ -405,7 +410,9 @@ class StageWriter:
             lines.append("OPTION ARB_draw_buffers;")
         if any(i.opcode == "ARL" for i in instrs):
             lines.append("ADDRESS A0;")
-        for node in (self.stage.inputs_of("varying") if self.kind == "fragment" else self.stage.inputs_of("attribute")):
+        per_sample = (self.stage.inputs_of("varying") + self.stage.inputs_of("builtin") if self.kind == "fragment"
+                      else self.stage.inputs_of("attribute"))
+        for node in per_sample:
             name = node.attr[1]
             if name in self.used_attribs:
                 lines.append(f"ATTRIB {arb_name(name)} = {self.attribs[name]};")
@@ -462,6 +469,8 @@ class StageWriter:
                 entry["layout"] = (f"{registers(node.type)} consecutive locals, one per vector or scalar leaf and one per "
                                    f"matrix row, in declaration order; `locals` names what each holds")
             uniforms.append(entry)
+        builtins = [{"name": n.attr[1], "arb_name": arb_name(n.attr[1]), "type": n.type.name,
+                     "binding": self.attribs[n.attr[1]]} for n in self.stage.inputs_of("builtin")]
         return {
             "inputs": inputs,
             "uniforms": uniforms,
@@ -470,6 +479,7 @@ class StageWriter:
             "textures": [{"name": n, "binding": f"texture[{i}]"} for n, i in self.textures.items()],
             "outputs": [{"name": name, "binding": b, **({"size": sizes[name]} if sizes.get(name, 4) != 4 else {})}
                         for name, b in self.output_bindings.items()],
+            **({"builtins": builtins} if builtins else {}),
         }
 
 
