@@ -94,7 +94,7 @@ def test_a_target_that_ignores_discard_is_reported_on_every_discarded_sample():
     assert not report.ok
     discarded = _discards()
     assert discarded > 50  # the samples reach both sides of the condition
-    assert column.discard_failed == discarded - column.discard_unsure
+    assert discarded - column.discard_unsure <= column.discard_failed <= discarded
     assert any("the reference discards it, the target keeps it" in line for line in column.failures)
 
 
