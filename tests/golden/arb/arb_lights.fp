@@ -10,7 +10,6 @@ MOV R0.w, lights[4].z;
 DP3 R0.w, R0.xyzz, R0.xyww;
 ADD R0.w, R0.w, so_const[0].x;
 RCP R0.w, R0.w;
-MUL R0.w, so_const[0].x, R0.w;
 SUB R0.xy, lights[2].xyyy, uv.xyyy;
 MOV R0.z, lights[2].z;
 MOV R1.xy, R0.xyyy;
@@ -18,7 +17,6 @@ MOV R1.z, lights[2].z;
 DP3 R0.z, R0.xyzz, R1.xyzz;
 ADD R0.z, R0.z, so_const[0].x;
 RCP R0.z, R0.z;
-MUL R0.z, so_const[0].x, R0.z;
 SUB R0.xy, lights[0].xyyy, uv.xyyy;
 MOV R1.xy, R0.xyyy;
 MOV R1.z, lights[0].z;
@@ -27,10 +25,9 @@ MOV R2.z, lights[0].z;
 DP3 R1.w, R1.xyzz, R2.xyzz;
 ADD R1.w, R1.w, so_const[0].x;
 RCP R1.w, R1.w;
-MUL R1.w, so_const[0].x, R1.w;
 MAD R1.xyz, lights[1].xyzz, R1.w, so_const[0].y;
 MAD R0.xyz, lights[3].xyzz, R0.z, R1.xyzz;
 MAD result.color.xyz, lights[5].xyzz, R0.w, R0.xyzz;
 MOV result.color.w, so_const[0].x;
 END
-# 28 instructions, 3 R-regs (28 ALU, 0 TEX, 0 texture indirections)
+# 25 instructions, 3 R-regs (25 ALU, 0 TEX, 0 texture indirections)

@@ -9,7 +9,6 @@ MOV R0.w, so_const[0].y;
 DP3 R0.w, R0.xyzz, R0.xyww;
 ADD R0.w, R0.w, so_const[0].z;
 RCP R0.w, R0.w;
-MUL R0.w, so_const[0].z, R0.w;
 SUB R0.z, so_const[0].x, R0.w;
 SUB R0.xy, uv.xyyy, so_const[0].w;
 MOV R1.xy, R0.xyyy;
@@ -19,7 +18,6 @@ MOV R2.z, so_const[0].y;
 DP3 R1.w, R1.xyzz, R2.xyzz;
 ADD R1.w, R1.w, so_const[0].z;
 RCP R1.w, R1.w;
-MUL R1.w, so_const[0].z, R1.w;
 SUB R0.y, so_const[0].x, R1.w;
 SUB R1.xy, uv.xyyy, so_const[0].y;
 MOV R1.z, so_const[0].y;
@@ -28,7 +26,6 @@ MOV R2.z, so_const[0].y;
 DP3 R1.z, R1.xyzz, R2.xyzz;
 ADD R1.z, R1.z, so_const[0].z;
 RCP R1.z, R1.z;
-MUL R1.z, so_const[0].z, R1.z;
 SUB R0.x, so_const[0].x, R1.z;
 ADD R1.z, so_const[0].y, R1.z;
 CMP R1.z, R0.x, R1.z, so_const[0].y;
@@ -45,4 +42,4 @@ ADD R0.y, R0.w, so_const[0].z;
 CMP result.color.y, R0.z, R0.y, R0.w;
 MOV result.color.zw, so_const[0].yyyz;
 END
-# 41 instructions, 3 R-regs (41 ALU, 0 TEX, 0 texture indirections)
+# 38 instructions, 3 R-regs (38 ALU, 0 TEX, 0 texture indirections)
