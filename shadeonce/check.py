@@ -43,6 +43,7 @@ MAX_REPORTED per target and column) giving the sample's index, batch, inputs and
 """
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import sys
@@ -93,20 +94,36 @@ def _textures_of(bindings, inputs, mipmapped, key) -> dict[int, TextureData]:
     return {key(t): TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped) for t in bindings["textures"]}
 
 
-def _run_glsl(emitted: Emitted, inputs, n, mipmapped, notes):
+def reads_every_output(run: Callable) -> bool:
+    """Does this harness (or runner) take every_output=True, to give {output name: (n, size)} for
+    every render target instead of target 0 as one (n, 4) array?"""
+    try:
+        return "every_output" in inspect.signature(run).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _every_output(run: Callable, *args, every_output: bool = False):
+    """run(*args), asking it for every render target where the caller wants them and it can."""
+    return run(*args, every_output=True) if every_output and reads_every_output(run) else run(*args)
+
+
+def _run_glsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
     from backends import run_gl
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_gl.driver_name())
-    return run_gl.run_glsl_fragment(code.text, code.bindings, inputs, n, mipmapped)
+    return _every_output(run_gl.run_glsl_fragment, code.text, code.bindings, inputs, n, mipmapped,
+                         every_output=every_output)
 
 
-def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes):
+def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
     from backends import run_wgpu
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_wgpu.driver_name())
-    return run_wgpu.run_wgsl_fragment(code.text, code.bindings, inputs, n, mipmapped)
+    return _every_output(run_wgpu.run_wgsl_fragment, code.text, code.bindings, inputs, n, mipmapped,
+                         every_output=every_output)
 
 
 def hlsl_varyings(inputs: list[dict]) -> list[dict]:
@@ -560,7 +577,9 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 if col.unavailable:
                     continue
                 try:
-                    got = (drivers or DRIVERS)[target](code, inputs, batch.n, mipmapped, notes[target])
+                    run = (drivers or DRIVERS)[target]
+                    got = _every_output(run, code, inputs, batch.n, mipmapped, notes[target],
+                                        every_output=not layout.plain)
                 except ToolMissing:
                     raise
                 except ValidationError as err:

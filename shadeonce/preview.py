@@ -30,6 +30,7 @@ from dsl.host import prepare_inputs, user_input_names  # noqa: E402
 from dsl.interp import evaluate  # noqa: E402
 
 from . import compile as compiler  # noqa: E402
+from .stage_values import Layout  # noqa: E402
 
 EYE_HEIGHT = 1.7  # metres
 PITCH_DEG = -28.0  # looking down, so every pixel sees sand and the horizon sits just above the frame
@@ -120,6 +121,14 @@ def _from_quads(samples: np.ndarray, width: int, height: int) -> np.ndarray:
     return image.reshape(height, SUPERSAMPLE, width, SUPERSAMPLE, 4).mean(axis=(1, 3))
 
 
+def rgba(colour: np.ndarray) -> np.ndarray:
+    """An (N, k) output as (N, 4) pixels: a float as grey, a vec2 as red and green, opaque unless
+    the output has an alpha of its own."""
+    n, k = colour.shape
+    rgb = np.repeat(colour, 3, axis=1) if k == 1 else np.c_[colour, np.zeros(n)] if k == 2 else colour[:, :3]
+    return np.c_[rgb, colour[:, 3] if k == 4 else np.ones(n)]
+
+
 def render_view(program: Program, textures: dict, yaw_deg: float, strength: float,
                 width: int, height: int) -> np.ndarray:
     """One view as (height, width, 4) float values of the fragment stage's color, in fp32."""
@@ -127,9 +136,14 @@ def render_view(program: Program, textures: dict, yaw_deg: float, strength: floa
     given.update(view_varyings(yaw_deg, width, height))
     given.update({"strength": np.float64(strength), "ambient": np.array(AMBIENT), "light_color": np.array(SUN_COLOR)})
     expected = user_input_names(program, "fragment")
+    unsupplied = [k for k in expected if k not in given]
+    if unsupplied:
+        raise compiler.UserError(f"{program.name}: the beach preview gives {', '.join(sorted(given))}; the effect's "
+                                 f"fragment stage also reads {', '.join(unsupplied)} (the preview is the flagship's)")
     given = {k: v for k, v in given.items() if k in expected}
-    color = evaluate(program.fragment, prepare_inputs(program, "fragment", given), "fp32")["color"]
-    return _from_quads(color.astype(np.float64), width, height)
+    outputs = evaluate(program.fragment, prepare_inputs(program, "fragment", given), "fp32")
+    colour = outputs[Layout.of(program.fragment).names[0]].astype(np.float64)  # render target 0
+    return _from_quads(rgba(colour), width, height)
 
 
 def comparison(program: Program, textures: dict, yaw_deg: float, width: int, height: int):

@@ -26,7 +26,7 @@ from . import compile as compiler
 from . import preview
 from . import tradeoff
 from .groundtruth import Surface
-from .variants_catalog import BY_NAME, PLAIN, REFERENCE
+from .variants_catalog import BY_NAME, PLAIN, REFERENCE, require_variants
 
 AZIMUTH_STEP_DEG = 5.0
 SAND_COLOUR = np.array(preview.SAND)
@@ -135,6 +135,13 @@ def run(args) -> int:
     out = Path(args.out)
     if not out.parent.is_dir():
         raise compiler.UserError(f"--out {args.out}: no folder {out.parent}")
+    from dsl.scene import SceneError
+
+    try:
+        shown = [BY_NAME[name] for name in dict.fromkeys([*ROWS, args.variant]) if name in BY_NAME]
+        require_variants(effect, args.effect, shown)
+    except SceneError as err:
+        raise compiler.UserError(str(err)) from None
     images = frames(effect, args.variant, args.roughness, args.sun_elevation, args.width, args.height)
     views = ("toward", "away") if args.view == "both" else (args.view,)
     preview.write_png(out, grid(images, views))

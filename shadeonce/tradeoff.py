@@ -47,12 +47,13 @@ from dsl import Program
 from dsl.host import prepare_inputs, user_input_names
 from dsl.interp import evaluate
 from dsl.pipeline import build
+from dsl.scene import SceneError
 
 from . import compile as compiler
 from . import preview
 from .groundtruth import (SWEEP_POLAR_DEG, SWEEP_RELATIVE_AZIMUTH_DEG, Surface, direction, oren_nayar,
                           smith_reflectance, truth_reflectances, truth_sweep)
-from .variants_catalog import BY_NAME, MASKING_DEFAULTS, PLAIN, REFERENCE, VARIANTS, Variant
+from .variants_catalog import BY_NAME, MASKING_DEFAULTS, PLAIN, REFERENCE, VARIANTS, Variant, require_variants
 
 ROUGHNESS = (0.25, 0.5, 1.0)  # RMS slopes of the sand patches (Beckmann alpha)
 HEADLINE_ROUGHNESS = 0.5  # the figures without a roughness in their name are for this patch
@@ -857,6 +858,10 @@ def fit_report(effect, variants: Sequence[Variant], surfaces: Sequence[Surface],
 def run(args) -> int:
     effect = compiler.load_effect(args.effect)
     variants = _selected(args.variants)
+    try:
+        require_variants(effect, args.effect, variants if args.variants else VARIANTS)
+    except SceneError as err:
+        raise compiler.UserError(str(err)) from None
     if args.runs < 1:
         raise compiler.UserError(f"--runs {args.runs}: must be at least 1")
     if args.fit:

@@ -31,6 +31,24 @@ def _variant(name: str, doc: str, precision: str = "fp32", guards: bool = True, 
     return Variant(name, scene_from_dict(data, f"<variant {name}>"), doc, precision, guards)
 
 
+def require_variants(effect, path: str, variants) -> None:
+    """A one-line error unless `effect` takes every variant's scene: the variants are the
+    flagship's settings and constants, on the note's beach."""
+    from dsl.scene import SceneError
+
+    for variant in variants:
+        try:
+            effect.settings_for(variant.scene)
+            uniforms = {n.attr[1] for stage in effect.trace(variant.scene).stages for n in stage.inputs_of("uniform")}
+        except SceneError as err:
+            raise SceneError(f"{path}: the variants compared here are the flagship's (shadeonce/variants_catalog.py), "
+                             f"and effect {effect.name} does not take them: {err}") from None
+        missing = [name for name, _ in variant.scene.constants if name not in uniforms]
+        if missing:
+            raise SceneError(f"{path}: the variants compared here are the flagship's (shadeonce/variants_catalog.py); "
+                             f"effect {effect.name} has no uniform {missing[0]}")
+
+
 REFERENCE = "note_per_pixel"  # evaluated in fp64, the exact result the others are measured against
 PLAIN = "plain_normal_map"
 
