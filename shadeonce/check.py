@@ -40,6 +40,14 @@ A sample where one of the reference's comparisons lies within fp32 rounding of i
 "near a threshold", and not failed: a correct fp32 target may take the other side of it there.
 A difference above tolerance makes the command exit 1, with one line per failing sample (at most
 MAX_REPORTED per target and column) giving the sample's index, batch, inputs and both values.
+
+Every colour output is compared (any name, float to vec4, render targets in order), side by side
+in one matrix (shadeonce/stage_values.py: Layout), and each is reported by name where there are
+several. A stage that discards is compared on its mask both ways: a sample the reference discards
+must be discarded by the target, one it keeps must be kept, except where the reference's own fp32
+run decides otherwise or the condition lies near its threshold; colours are compared only where
+the reference keeps the sample. A harness that reads back render target 0 only, or reports no
+discard mask, leaves the rest uncompared and says so in its column's note.
 """
 from __future__ import annotations
 

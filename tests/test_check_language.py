@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -133,18 +134,20 @@ def test_glsl_with_its_render_targets_swapped_fails_on_the_driver():
     effect = EFFECTS["two_outputs"]
     program = build(effect, DEFAULT_SCENE)
     emitted = get_backend("glsl").emit(program, spirv_counts=False)
-    code = emitted.stages["fragment"]
-    text = code.text.replace("location = 0", "location = 9").replace("location = 1", "location = 0") \
-        .replace("location = 9", "location = 1")
-    assert text != code.text
-    planted = dataclasses.replace(emitted, stages={**emitted.stages, "fragment": dataclasses.replace(code, text=text)})
+    planted = _with_text(emitted, lambda text: text.replace("location = 0", "location = 9")
+                         .replace("location = 1", "location = 0").replace("location = 9", "location = 1"))
     clean = compare(program, {"glsl": emitted}, 300, columns=("driver",), drivers=DRIVERS)
     dirty = compare(program, {"glsl": planted}, 300, columns=("driver",), drivers=DRIVERS)
     assert clean.ok, "\n".join(clean.failures())
     assert not dirty.ok and dirty.targets["glsl"]["driver"].outputs["FragColor"].failed > 0
 
 
-@pytest.mark.parametrize("name", ["two_outputs"])
+# the targets on main that express each effect today (the others refuse it in their column); the
+# C-like targets join as their writers learn control flow, ints and aggregates
+EXPRESSED = {"two_outputs": {"glsl", "hlsl", "wgsl", "arb"}, "branch": {"arb"}, "counted_loop": {"arb"}}
+
+
+@pytest.mark.parametrize("name", sorted(EXPRESSED))
 def test_the_check_command_passes_on_the_targets_that_express_the_effect(name, tmp_path, capsys):
     path = tmp_path / f"{name}.py"
     path.write_text("import sys\nsys.path.insert(0, %r)\nfrom language_effects import EFFECTS\neffect = EFFECTS[%r]\n"
@@ -153,6 +156,30 @@ def test_the_check_command_passes_on_the_targets_that_express_the_effect(name, t
     out = capsys.readouterr()
     assert status == 0, out.err
     report = json.loads(out.out)
-    compared = [t for t, cols in report["targets"].items()
-                if "driver" in cols and "unavailable" not in cols["driver"]]
-    assert {"glsl", "wgsl"} <= set(compared), report["targets"]
+    compared = {t for t, cols in report["targets"].items() if "driver" in cols and "unavailable" not in cols["driver"]}
+    assert EXPRESSED[name] <= compared, report["targets"]
+    for target, cols in report["targets"].items():
+        for kind, col in cols.items():
+            assert "unavailable" not in col or not col["unavailable"].startswith("error"), (target, kind, col)
+
+
+def _with_text(emitted, change):
+    code = emitted.stages["fragment"]
+    text = change(code.text)
+    assert text != code.text
+    return dataclasses.replace(emitted, stages={**emitted.stages, "fragment": dataclasses.replace(code, text=text)})
+
+
+def test_arb_text_whose_kil_never_kills_is_reported_as_ignoring_discard():
+    effect = EFFECTS["discarding"]
+    program = build(effect, DEFAULT_SCENE)
+    emitted = get_backend("arb").emit(program)
+    # the KIL kept, on a value that is never negative: the discard is ignored
+    planted = _with_text(emitted, lambda text: re.sub(r"^KIL [^;]*;", "KIL so_const[0].y;", text, flags=re.M))
+    reference = Reference.of(effect, DEFAULT_SCENE)
+    clean = compare(program, {"arb": emitted}, 300, columns=("text",), reference=reference)
+    dirty = compare(program, {"arb": planted}, 300, columns=("text",), reference=reference)
+    assert clean.ok, "\n".join(clean.failures())
+    column = dirty.targets["arb"]["text"]
+    assert not dirty.ok and column.discard_failed > 50
+    assert all("the reference discards it, the target keeps it" in line for line in column.failures)
