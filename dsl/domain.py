@@ -200,12 +200,12 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     if t.is_struct:  # each field in its type's default domain
         return {f: random_value(InputDomain(domain.role, f"{domain.name}.{f}", ft), n, rng, max_length)
                 for f, ft in t.fields}
-    shape = (n, t.size) if domain.role in ("varying", "attribute") else t.shape
+    shape = (n, t.size) if domain.role in ("varying", "attribute", "builtin") else t.shape
     if t.is_bool:
         return rng.integers(0, 2, size=shape).astype(bool)
     lo, hi = domain.typical
     lo, hi = max(lo, domain.low), min(hi, domain.high)
-    per_sample = domain.role in ("varying", "attribute")
+    per_sample = domain.role in ("varying", "attribute", "builtin")
     if domain.interpolated_vector:
         longest = min(max_length, domain.high) if math.isfinite(domain.high) else max_length
         lengths = np.exp(rng.uniform(math.log(1e-2), math.log(longest), size=(n, 1)))

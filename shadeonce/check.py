@@ -72,7 +72,7 @@ from dsl.passes.guards import clamped_samples
 from . import compile as compiler
 from .samples import Batch, fragment_batches
 from .thresholds import near_threshold
-from .stage_values import Layout, constant_value, discarded, show_value, zero_value
+from .stage_values import PER_SAMPLE, Layout, constant_value, discarded, show_value, zero_value
 
 UNIT_ROUNDOFF = 2.0 ** -24
 FLT_MIN = 2.0 ** -126  # fp32's smallest normal: a clamped operand below it is the degenerate case
@@ -385,7 +385,7 @@ def _describe(batch: Batch, inputs: Mapping, i: int, program: Program) -> str:
     for node in program.fragment.inputs:
         role, name = node.attr
         value = inputs[name]
-        if role in ("varying", "attribute", "builtin"):
+        if role in PER_SAMPLE:
             parts.append(f"{name}={show_value(value, i, batch.n)}")
         elif role == "uniform":
             parts.append(f"{name}={show_value(value)}")

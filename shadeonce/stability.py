@@ -31,7 +31,7 @@ from dsl.passes import optimize, specialize
 from dsl.trace import in_program_scope, in_trace_of
 from dsl.passes.guards import Guard, clamped_samples
 
-from .stage_values import float_leaves, map_floats
+from .stage_values import PER_SAMPLE, float_leaves, map_floats
 
 LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
@@ -492,7 +492,7 @@ class _Space:
             d = input_domain(node)
             role = node.attr[0]
             if not (node.type.is_float or node.type.is_texture):
-                if role in ("varying", "attribute"):
+                if role in PER_SAMPLE:
                     self.fixed_per_sample.append((node.attr[1], d))
                 else:
                     self.fixed[node.attr[1]] = random_value(d, 1, fixed_rng)
@@ -504,11 +504,12 @@ class _Space:
                 self.sample_params.append((node.attr[1], "vector", d.type.size + 1))
                 if math.isfinite(d.high):
                     self.length_cap[node.attr[1]] = d.high
-            elif role == "varying":
+            elif role in PER_SAMPLE:
                 self.sample_params.append((node.attr[1], "plain", d.type.size))
             elif not node.type.is_matrix:
                 self.uniform_params.append((node.attr[1], d, node.type.size))
-        self.per_sample_names = {name for name, kind, _ in self.sample_params if kind != "texel"} | {"uv"}
+        self.per_sample_names = {name for name, kind, _ in self.sample_params if kind != "texel"} | {"uv"} \
+            | {name for name, _ in self.fixed_per_sample}
         self.uv_driven = "uv" in {node.attr[1] for node in self.nodes}
 
     def random_samples(self, rng, k):
@@ -612,8 +613,7 @@ def search(program: Program, precision: str, seed: int = 0, restarts: int = 6, s
     low, ref, n = run_case(program, best_inputs, precision)
     best_score = float(output_errors(program.fragment, low, ref, n, precision)[4][0])
     op, _ = attribute(program.fragment, low, ref, n, precision, 0)
-    per_sample = space.per_sample_names | {name for name, _ in space.fixed_per_sample}
-    shown = {k: _shown(v, k in per_sample) for k, v in best_inputs.items()}
+    shown = {k: _shown(v, k in space.per_sample_names) for k, v in best_inputs.items()}
     return SearchResult(precision, best_score, shown, op, evaluations)
 
 

@@ -18,6 +18,9 @@ from dsl.ir import Stage
 from dsl.types import Type
 
 
+PER_SAMPLE = ("varying", "attribute", "builtin")  # input roles with a value per sample
+
+
 @dataclass(frozen=True)
 class Layout:
     """The colour outputs of a fragment stage as (name, first column, size), in render-target
@@ -93,7 +96,7 @@ def zero_value(t: Type, role: str, n: int):
     if t.is_struct:
         return {f: zero_value(ft, role, n) for f, ft in t.fields}
     dtype = bool if t.is_bool else np.int64 if t.is_int else np.float64
-    return np.zeros((n, t.size) if role in ("varying", "attribute") else t.shape, dtype=dtype)
+    return np.zeros((n, t.size) if role in PER_SAMPLE else t.shape, dtype=dtype)
 
 
 def constant_value(t: Type, value):

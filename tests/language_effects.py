@@ -4,8 +4,8 @@ uniforms, a uniform array of structs read by a function, two outputs of other na
 Each declares its inputs' domains, so the samples are what a host would give."""
 from __future__ import annotations
 
-from dsl import (Effect, array, cond, dot, fori_loop, function, ivec2, length, max_, struct, to_float, to_int, vec2,
-                 vec3, vec4, while_loop)
+from dsl import (Effect, array, cond, dot, fori_loop, function, ivec2, length, max_, select, struct, to_float, to_int,
+                 vec2, vec3, vec4, while_loop)
 
 
 def quad_vertex(v, scene):
@@ -72,6 +72,12 @@ def _two_outputs(f, scene):
     f.out("BrightColor", max_(length(uv) - 0.5, 0.0))
 
 
+def _window(f, scene):
+    uv = f.varying("uv", vec2, range=(-1.0, 1.0))
+    pixel = f.frag_coord.xy * 0.001
+    f.out("FragColor", vec4(select(f.front_facing, vec3(pixel, uv.x), vec3(1.0)), 1.0))
+
+
 EFFECTS = {
     "branch": Effect("branch", quad_vertex, _branch),
     "counted_loop": Effect("counted_loop", quad_vertex, _counted_loop),
@@ -80,4 +86,5 @@ EFFECTS = {
     "int_uniforms": Effect("int_uniforms", quad_vertex, _int_uniforms),
     "lights": Effect("lights", quad_vertex, _lights),
     "two_outputs": Effect("two_outputs", quad_vertex, _two_outputs),
+    "window": Effect("window", quad_vertex, _window),
 }
