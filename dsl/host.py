@@ -72,4 +72,5 @@ def derived_value(program: Program, name: str, given: Mapping[str, object]) -> n
     if expression.type.is_matrix:  # components are column by column; a uniform is given [row][column]
         rows = expression.type.shape[0]
         return value.reshape(rows, rows).T.copy()
-    return value.reshape(expression.type.shape) if expression.type.shape else np.float64(value[0])
+    # a scalar keeps its kind: float64, or the int, uint or bool it is
+    return value.reshape(expression.type.shape) if expression.type.shape else value[0]
