@@ -56,7 +56,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
 import numpy as np
@@ -155,7 +155,7 @@ def _once(notes: dict, key: str, make: Callable):
     return notes[key]
 
 
-def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
+def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
     from backends import run_gl, run_wgpu
     from backends.hlsl import BACKEND as HLSL
 
@@ -176,7 +176,8 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
                 resources.textures.append((i, 16 + int(t["sampler_register"][1:]),
                                            TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped)))
             notes.setdefault("name", run_wgpu.driver_name() + ", HLSL through glslang SPIR-V")
-            return run_wgpu.run_fragment(module, entry, varyings, resources, inputs, n)
+            return _every_output(run_wgpu.run_fragment, module, entry, varyings, resources, inputs, n,
+                                 every_output=every_output)
         except run_wgpu.DriverUnavailable as err:
             notes["wgpu_refused"] = str(err)
     notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
@@ -184,7 +185,8 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     spirv = _once(notes, "spirv", lambda: run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"])))
     blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
     textures = _textures_of(b, inputs, mipmapped, lambda t: int(t["register"][1:]))
-    return run_gl.run_spirv_fragment(spirv, entry, varyings, blocks, textures, inputs, n)
+    return _every_output(run_gl.run_spirv_fragment, spirv, entry, varyings, blocks, textures, inputs, n,
+                         every_output=every_output)
 
 
 def arb_stage_inputs(bindings, inputs, mipmapped, per_sample: bool = True):
@@ -198,22 +200,23 @@ def arb_stage_inputs(bindings, inputs, mipmapped, per_sample: bool = True):
     return by_index, fill_locals(bindings, inputs), textures
 
 
-def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes):
+def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
     from backends import run_gl
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "ARB_fragment_program"))
     texcoords, locals_, textures = arb_stage_inputs(code.bindings, inputs, mipmapped)
-    return run_gl.run_arb_fragment(code.text, texcoords, locals_, textures, n)
+    return _every_output(run_gl.run_arb_fragment, code.text, texcoords, locals_, textures, n, every_output=every_output)
 
 
-def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes):
+def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
     from backends import get_backend, run_wgpu
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_wgpu.driver_name() + ", Vulkan GLSL through glslang SPIR-V")
     spirv = _once(notes, "spirv", lambda: get_backend(emitted.target).compile(code.text, "fragment"))
-    return run_wgpu.run_vulkan_fragment(spirv, code.bindings, inputs, n, mipmapped)
+    return _every_output(run_wgpu.run_vulkan_fragment, spirv, code.bindings, inputs, n, mipmapped,
+                         every_output=every_output)
 
 
 # glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
@@ -468,8 +471,8 @@ def _compare_discard(column: Column, target: str, kind: str, got: np.ndarray, wa
     def line(i):
         says = "discards" if want[i] else "keeps"
         does = "discards" if got[i] else "keeps"
-        return (f"{target} {kind}: discard sample {offset + i} ({batch.name} #{i}): the reference {says} it, the target "
-                f"{does} it; inputs: {_describe(batch, inputs, i, program)}")
+        return (f"{target} {kind}: discard sample {offset + i} ({batch.name} #{i}): the reference {says} it, "
+                f"the target {does} it; inputs: {_describe(batch, inputs, i, program)}")
 
     for i in bad[:max(0, MAX_REPORTED - len(column.failures))]:
         column.failures.append(line(i))
@@ -519,6 +522,8 @@ def _judge(col: Column, target: str, kind: str, outputs: Mapping, ref: np.ndarra
         col.add_note(f"{', '.join(missing)} not read back by the harness: not compared")
         tol[:, layout.columns(missing)] = np.nan
     if gone is not None:
+        if kind == "text" and "discard" not in outputs:  # a reader gives the mask of any text that discards
+            outputs = {**outputs, "discard": np.zeros((batch.n, 1), dtype=bool)}
         if "discard" in outputs:
             got_gone = discarded(outputs, batch.n)
             _compare_discard(col, target, kind, got_gone, gone, unsure, batch, inputs, offset, program)
@@ -547,6 +552,8 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                     {t: {c: Column() for c in columns} for t in emitted})
     notes = {t: {} for t in emitted}
     layout = Layout.of(program.fragment)
+    if reference is not None and Layout.of(reference.program.fragment).discard:  # a pass must not drop it
+        layout = replace(layout, discard=True)
     offset = 0
     for batch in batches:
         inputs = prepare_inputs(program, "fragment", batch.given)
@@ -623,7 +630,8 @@ def table(report: Report) -> str:
                 elif not o.compared:
                     lines.append(f"{'':16} {'output':7} {'-':>11} {'-':>8} {'-':>7}  {name}: not read back")
                 else:
-                    lines.append(f"{'':16} {'output':7} {o.max_abs_err:11.3g} {o.worst_ratio:8.3f} {o.failed:7d}  {name}")
+                    lines.append(f"{'':16} {'output':7} {o.max_abs_err:11.3g} {o.worst_ratio:8.3f} {o.failed:7d}  "
+                                 f"{name}")
             if c.note:
                 lines.append(f"{'':17}note: {c.note}")
             if c.near_threshold:

@@ -4,6 +4,8 @@ uniforms, a uniform array of structs read by a function, two outputs of other na
 Each declares its inputs' domains, so the samples are what a host would give."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from dsl import (Effect, array, cond, dot, fori_loop, function, ivec2, length, max_, select, struct, to_float, to_int,
                  vec2, vec3, vec4, while_loop)
 
@@ -76,6 +78,14 @@ def _window(f, scene):
     uv = f.varying("uv", vec2, range=(-1.0, 1.0))
     pixel = f.frag_coord.xy * 0.001
     f.out("FragColor", vec4(select(f.front_facing, vec3(pixel, uv.x), vec3(1.0)), 1.0))
+
+
+def effect_file(folder: Path, name: str) -> Path:
+    """An effect file for the command line that defines `effect` as EFFECTS[name]."""
+    path = folder / f"{name}.py"
+    path.write_text(f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+                    f"from language_effects import EFFECTS\neffect = EFFECTS[{name!r}]\n")
+    return path
 
 
 EFFECTS = {

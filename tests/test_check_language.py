@@ -22,7 +22,7 @@ from dsl.pipeline import build
 from shadeonce.check import DRIVERS, Reference, compare, table
 from shadeonce.cli import main
 
-from language_effects import EFFECTS
+from language_effects import EFFECTS, effect_file
 
 SAMPLES = 400
 
@@ -40,8 +40,8 @@ def interpreter_target(program, change=None):
 def _check(name, change=None, samples=SAMPLES):
     effect = EFFECTS[name]
     program = build(effect, DEFAULT_SCENE)
-    return compare(program, {"target": program}, samples, columns=("driver",), reference=Reference.of(effect, DEFAULT_SCENE),
-                   drivers={"target": interpreter_target(program, change)})
+    return compare(program, {"target": program}, samples, columns=("driver",),
+                   reference=Reference.of(effect, DEFAULT_SCENE), drivers={"target": interpreter_target(program, change)})
 
 
 @pytest.mark.parametrize("name", sorted(EFFECTS))
@@ -149,10 +149,7 @@ EXPRESSED = {"two_outputs": {"glsl", "hlsl", "wgsl", "arb"}, "branch": {"arb"}, 
 
 @pytest.mark.parametrize("name", sorted(EXPRESSED))
 def test_the_check_command_passes_on_the_targets_that_express_the_effect(name, tmp_path, capsys):
-    path = tmp_path / f"{name}.py"
-    path.write_text("import sys\nsys.path.insert(0, %r)\nfrom language_effects import EFFECTS\neffect = EFFECTS[%r]\n"
-                    % (str(__import__("pathlib").Path(__file__).parent), name))
-    status = main(["check", str(path), "--samples", "300", "--target", "all", "--json"])
+    status = main(["check", str(effect_file(tmp_path, name)), "--samples", "300", "--target", "all", "--json"])
     out = capsys.readouterr()
     assert status == 0, out.err
     report = json.loads(out.out)
@@ -183,3 +180,16 @@ def test_arb_text_whose_kil_never_kills_is_reported_as_ignoring_discard():
     column = dirty.targets["arb"]["text"]
     assert not dirty.ok and column.discard_failed > 50
     assert all("the reference discards it, the target keeps it" in line for line in column.failures)
+
+
+def test_a_pass_that_drops_the_discard_is_seen_through_the_traced_reference():
+    effect = EFFECTS["discarding"]
+    program = build(effect, DEFAULT_SCENE)
+    fragment = dataclasses.replace(program.fragment,
+                                   outputs=tuple(o for o in program.fragment.outputs if o.role != "discard"))
+    dropped = dataclasses.replace(program, fragment=fragment)  # what a pass that loses the discard would build
+    emitted = get_backend("arb").emit(dropped)
+    assert "KIL" not in emitted.stages["fragment"].text
+    report = compare(dropped, {"arb": emitted}, 300, columns=("text",), reference=Reference.of(effect, DEFAULT_SCENE))
+    column = report.targets["arb"]["text"]
+    assert not report.ok and column.discard_failed > 50

@@ -14,17 +14,10 @@ from dsl.interp import evaluate
 from dsl.pipeline import build
 from shadeonce import compile as compiler
 
-from language_effects import EFFECTS
+from language_effects import effect_file as _effect_file
 from test_cli import FLAGSHIP, assert_one_line_error, cli
 
 N = 16
-
-
-def _effect_file(tmp_path, name):
-    path = tmp_path / f"{name}.py"
-    path.write_text("import sys\nsys.path.insert(0, %r)\nfrom language_effects import EFFECTS\neffect = EFFECTS[%r]\n"
-                    % (str(__import__("pathlib").Path(__file__).parent), name))
-    return path
 
 
 def _run(capsys, tmp_path, effect, given, *extra):

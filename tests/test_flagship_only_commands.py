@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from test_cli import assert_one_line_error, cli
-from test_eval_stages import _effect_file
+from language_effects import effect_file as _effect_file
 
 
 @pytest.mark.parametrize("command, extra", [
