@@ -77,10 +77,19 @@ def test_operands_of_parenthesized_operators_keep_their_parentheses():
         assert np.array_equal(got, want), target
 
 
-def test_arb_refuses_a_second_colour_output():
+def test_arb_writes_a_second_colour_output_through_draw_buffers():
+    """Once refused (every colour went to result.color, so the last one won); now each output has
+    its own result.color[n] under ARB_draw_buffers, and the read-back gives each its value."""
     program = build(fuzz.recipe_effect(TWO_COLOURS), SCENE)
-    with pytest.raises(BackendError, match="more than one colour output"):
-        get_backend("arb").emit(program)
+    emitted = get_backend("arb").emit(program)
+    text = emitted.stages["fragment"].text
+    assert "OPTION ARB_draw_buffers;" in text and "result.color[0]" in text and "result.color[1]" in text
+    given = fuzz.random_inputs(0, 16)
+    inputs = {n.attr[1]: given[n.attr[1]] for n in program.fragment.inputs}
+    got = evaluate_stage_text("arb", emitted, "fragment", inputs, n=16)
+    want = evaluate(program.fragment, inputs, "fp32", n=16)
+    for name in ("color", "extra"):
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-6)
 
 
 @pytest.mark.parametrize("batch", range(2))

@@ -394,3 +394,13 @@ def test_select_with_a_constant_condition_per_component_picks_each_component():
     given = {"l": rng.normal(size=(8, 3)), "n": rng.normal(size=(8, 3))}
     got = evaluate(optimized.fragment, given, "fp64", n=8)["color"]
     np.testing.assert_array_equal(got[:, :3], np.c_[given["l"][:, 0], given["n"][:, 1], given["l"][:, 2]])
+
+
+def test_the_range_of_a_clamp_reaches_down_to_its_lower_bound():
+    """clamp(0, a, a) is a, which may be negative: its range is not [0, ...], so abs() of it stays
+    (found by the property test: abs(clamp(k, a1, a1)) with k fixed to 0 lost its abs)."""
+    from dsl.passes.ranges import value_range
+    f = FragmentStage()
+    a = f.varying("a", float)
+    node = dsl.clamp(0.0, a, a).node
+    assert value_range(node)[0] == -float("inf")

@@ -157,10 +157,8 @@ def _range(node: Node, rec) -> tuple[float, float]:
         return (min(r[0][0], r[1][0]), min(r[0][1], r[1][1]))
     if op == "max":
         return (max(r[0][0], r[1][0]), max(r[0][1], r[1][1]))
-    if op == "clamp":
-        lo = min(max(r[0][0], r[1][0]), r[2][1])
-        hi = max(min(r[0][1], r[2][1]), r[1][0])
-        return (lo, hi)
+    if op == "clamp":  # min(max(x, lo), hi), bound by bound
+        return (min(max(r[0][0], r[1][0]), r[2][0]), min(max(r[0][1], r[1][1]), r[2][1]))
     if op == "sqrt":
         return (math.sqrt(max(r[0][0], 0.0)), math.sqrt(r[0][1]) if r[0][1] >= 0 else 0.0)
     if op == "exp2":
