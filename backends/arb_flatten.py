@@ -31,7 +31,7 @@ from __future__ import annotations
 import weakref
 from dataclasses import replace
 
-from dsl.ir import Node, Output, Program, Stage, const, input_node, regions
+from dsl.ir import Node, Program, Stage, const, input_node, regions
 from dsl.ops import REGION_OPS
 from dsl.types import FLOAT, INT, Type, float_type
 

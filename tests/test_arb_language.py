@@ -14,7 +14,7 @@ import pytest
 from backends import run_gl
 from backends.arb import ArbBackend, BACKEND, fill_locals
 from backends.common import BackendError
-from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, mat4, not_, or_, saturate,
+from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, mat4, not_, or_,
                  select, struct, to_float, to_int, vec2, vec3, vec4, while_loop)
 from dsl.host import prepare_inputs
 from dsl.interp import evaluate

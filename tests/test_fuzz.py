@@ -9,7 +9,6 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from backends import get_backend
-from backends.common import BackendError
 from backends.readback import evaluate_stage_text
 from dsl import fuzz
 from dsl.interp import evaluate
@@ -40,7 +39,7 @@ NEGATED_GATHER_SEED = 1952717349
 # refused it ("select on a const condition"); the lowering now resolves it with simplify.select_rules
 CONSTANT_CHOICE = [('unary', 13303, 54017, 63337, 12603), ('matmul', 1588, 53075, 59465, 35664), ('derivative', 43980, 42672, 52462, 24192), ('binary', 11646, 46126, 50481, 59538), ('unary', 42187, 1836, 28886, 45245), ('binary', 26032, 19500, 11204, 20010), ('ternary', 24679, 48312, 34998, 48823), ('length', 27554, 38264, 11006, 22615), ('reflect', 49593, 15158, 50901, 45248), ('reflect', 32101, 240, 26816, 35023), ('unary', 20919, 50807, 20106, 17674), ('derivative', 3133, 55718, 3986, 61379), ('ternary', 29083, 30601, 60565, 54156), ('normalize', 1417, 52912, 60936, 59029), ('derivative', 50300, 8300, 33795, 24895), ('derivative', 33315, 11720, 31293, 50719), ('ternary', 37361, 21067, 43968, 28429), ('binary', 34925, 6056, 17293, 3878), ('const', 49290, 22386, 52262, 6923), ('unary', 18607, 34462, 45686, 1193)]
 CONSTANT_CHOICE_SEED = 3350039443
-# backends/arb.py wrote every colour output to result.color, so the last one won (now refused)
+# backends/arb.py wrote every colour output to result.color, so the last one won (now result.color[n])
 TWO_COLOURS = [("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0)]
 
 
@@ -77,10 +76,14 @@ def test_operands_of_parenthesized_operators_keep_their_parentheses():
         assert np.array_equal(got, want), target
 
 
-def test_arb_refuses_a_second_colour_output():
+def test_arb_writes_each_colour_output_to_its_own_draw_buffer():
     program = build(fuzz.recipe_effect(TWO_COLOURS), SCENE)
-    with pytest.raises(BackendError, match="more than one colour output"):
-        get_backend("arb").emit(program)
+    emitted = get_backend("arb").emit(program)
+    text = emitted.stages["fragment"].text
+    colours = [o.name for o in program.fragment.outputs if o.role == "color"]
+    assert len(colours) == 2 and "OPTION ARB_draw_buffers;" in text
+    assert all(f"result.color[{k}]" in text for k in range(2))
+    get_backend("arb").validate(emitted, "two_colours")
 
 
 @pytest.mark.parametrize("batch", range(2))
