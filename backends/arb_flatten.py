@@ -149,6 +149,9 @@ class Flattener:
             return const(tuple(1.0 if v else 0.0 for v in b.attr), float_type(b.type.size), loc)
         if b.op == "gt" and b.args[1].is_splat(0.0) and b.args[0] in self.bits:
             return b.args[0]
+        if b.op in ("ge", "le"):  # a >= b is SGE a, b: one instruction (step(edge, x) is x >= edge)
+            x, edge = b.args if b.op == "ge" else b.args[::-1]
+            return _make("step", edge, x, loc=loc)
         one, zero = const(1.0, float_type(b.type.size)), const(0.0, float_type(b.type.size))
         return _make("select", b, one, zero, loc=loc)
 

@@ -138,6 +138,7 @@ def _bool_fragment(f, scene):
     either = or_(not_(inside), uv.y > 0.5)
     picked = select(and_(either, flag), 1.0, 0.25)
     f.out("color", vec4(to_float(inside), to_float(either != flag), picked, to_float(not_(either))))
+    f.out("steps", vec2(to_float(uv.y >= 0.25), to_float(uv.x <= uv.y)))  # SGE each
 
 
 BOOL = Effect("arb_bool", _vertex, _bool_fragment)
