@@ -295,9 +295,9 @@ class Flattener:
         q = _make("sub", q, _make("select", _make("lt", r, zero, loc=loc), one, zero, loc=loc), loc=loc)
         negative = _make("lt", _make("mul", a, b, loc=loc), zero, loc=loc)
         q = _make("select", negative, _make("neg", q, loc=loc), q, loc=loc)
-        q = _make("select", _make("eq", b, zero, loc=loc), zero, q, loc=loc)
+        by_zero = _make("eq", b, zero, loc=loc)
         rem = _make("sub", a, _make("mul", b, q, loc=loc), loc=loc)
-        return q, rem
+        return _make("select", by_zero, zero, q, loc=loc), _make("select", by_zero, zero, rem, loc=loc)
 
     # ---- aggregates
     def _aggregate(self, node: Node, args):

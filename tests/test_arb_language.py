@@ -174,7 +174,7 @@ def test_construct_runs_on_mesa_as_the_interpreter_says(effect, uniforms):
     assert_same(build(effect, BARE), uniforms)
 
 
-@pytest.mark.parametrize("b", [-3, 2, 7])
+@pytest.mark.parametrize("b", [-3, 0, 2, 7])  # x / 0 and x % 0 are 0, as the interpreter says
 def test_integer_division_and_remainder_follow_c_on_mesa(b):
     code = assert_same(build(INTEGER, BARE), {"b": b}, atol=0.0)
     assert "OPTION ARB_draw_buffers;" in code.text and "result.color[1]" in code.text

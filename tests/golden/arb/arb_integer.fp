@@ -24,14 +24,14 @@ ADD R2.xy, R2.xyyy, R2.zwww;
 CMP R1.zw, R1.zzzw, so_const[0].z, so_const[0].x;
 SUB R2.xy, R2.xyyy, R1.zwww;
 CMP R1.xy, R1.xyyy, -R2.xyyy, R2.xyyy;
-CMP R0.xy, -R0.xyyy, R1.xyyy, so_const[0].x;
-MAD result.color[0].zw, -b.x, R0.xxxy, R0.zzzw;
-SUB R1.w, R0.z, R0.w;
-SUB R1.z, R0.z, b.x;
-MUL R1.y, R0.w, b.x;
-CMP result.color[1].x, R1.w, R1.z, R1.y;
+CMP result.color[0].xy, -R0.xyyy, R1.xyyy, so_const[0].x;
+MAD R1.xy, -b.x, R1.xyyy, R0.zwww;
+CMP result.color[0].zw, -R0.xxxy, R1.xxxy, so_const[0].x;
+SUB R0.y, R0.z, R0.w;
+SUB R0.x, R0.z, b.x;
+MUL R1.w, R0.w, b.x;
+CMP result.color[1].x, R0.y, R0.x, R1.w;
 ADD result.color[1].y, R0.z, R0.w;
-MOV result.color[0].xy, R0.xyyy;
 MOV result.color[1].zw, so_const[0].xxxz;
 END
 # 28 instructions, 3 R-regs (28 ALU, 0 TEX, 0 texture indirections)
