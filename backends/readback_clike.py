@@ -44,7 +44,11 @@ def _same(*names: str) -> dict[str, tuple[tuple[str, tuple[int, ...]], ...]]:
 
 # builtins spelled alike in all three languages, and meaning the DSL op of the same name
 _SHARED = _same("dot", "cross", "normalize", "length", "abs", "sign", "min", "max", "clamp", "step", "smoothstep",
-                "sqrt", "pow", "exp2", "log2", "sin", "cos", "floor", "reflect")
+                "sqrt", "pow", "exp2", "log2", "sin", "cos", "floor", "reflect",
+                # issue 10 point 5
+                "exp", "log", "tan", "asin", "acos", "trunc", "ceil", "transpose", "determinant")
+# spelled alike in HLSL and WGSL (GLSL: atan with two arguments, roundEven, outerProduct, inverse)
+_HLSL_WGSL = {"atan": (("atan", ()),), "atan2": (("atan2", ()),), "round": (("round", ()),)}
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,7 @@ class ReaderDialect:
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
     cast_widens: bool = False  # HLSL: `(float3)x` widens a scalar
+    index_reads_rows: bool = False  # HLSL: m[i] is row i of a matrix (GLSL and WGSL: column i)
 
 
 GLSL = ReaderDialect(
@@ -74,7 +79,9 @@ GLSL = ReaderDialect(
     builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),),
               "mix": (("mix", ()), ("select", (2, 1, 0))), "dFdx": (("dfdx", ()),), "dFdy": (("dfdy", ()),),
               "lessThan": (("lt", ()),), "lessThanEqual": (("le", ()),), "greaterThan": (("gt", ()),),
-              "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),)},
+              "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),),
+              "atan": (("atan", ()), ("atan2", ())), "mod": (("mod", ()),), "fma": (("fma", ()),),
+              "roundEven": (("round", ()),), "inverse": (("inverse", ()),), "outerProduct": (("outer", ()),)},
     texture_calls={("texture", 2): ("sample", 0, 1, None), ("texture", 3): ("sample_bias", 0, 1, 2),
                    ("textureLod", 3): ("sample_lod", 0, 1, 2)},
     aggregate_equality=True,
@@ -87,10 +94,10 @@ HLSL = ReaderDialect(
            "SamplerState": SAMPLER},
     builtins={**_SHARED, "rsqrt": (("rsqrt", ()),), "frac": (("fract", ()),), "lerp": (("mix", ()),),
               "saturate": (("saturate", ()),), "rcp": (("rcp", ()),), "ddx": (("dfdx", ()),),
-              "ddy": (("dfdy", ()),), "mul": (("matmul", ()),)},
+              "ddy": (("dfdy", ()),), "mul": (("matmul", ()),), **_HLSL_WGSL, "mad": (("fma", ()),)},
     texture_calls={("Sample", 2): ("sample", None, 2, None), ("SampleBias", 3): ("sample_bias", None, 2, 3),
                    ("SampleLevel", 3): ("sample_lod", None, 2, 3)},
-    matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True,
+    matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True, index_reads_rows=True,
 )
 
 WGSL = ReaderDialect(
@@ -100,7 +107,7 @@ WGSL = ReaderDialect(
            "texture_2d<f32>": TEXTURE2D, "sampler": SAMPLER},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
-              "dpdy": (("dfdy", ()),)},
+              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),)},
     texture_calls={("textureSample", 3): ("sample", 0, 2, None), ("textureSampleBias", 4): ("sample_bias", 0, 2, 3),
                    ("textureSampleLevel", 4): ("sample_lod", 0, 2, 3)},
 )
@@ -150,6 +157,7 @@ class Function:
     parameter: Declaration | None
     statements: list[Tree]
     line: int
+    extra_parameters: list = field(default_factory=list)  # Declarations of builtin inputs (front facing)
 
 
 @dataclass
@@ -226,8 +234,11 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
         return_type, name, parameter = item.children[:3]
         param = (Declaration(str(parameter.children[1]), str(parameter.children[0]))
                  if parameter is not None else None)
-        module.functions[str(name)] = Function(str(name), str(return_type), param, list(item.children[3:]),
-                                               _line(item))
+        rest = list(item.children[3:])
+        extra = [Declaration(str(p.children[1]), str(p.children[0]), {"semantic": str(p.children[2])})
+                 for p in rest if _kind(p) == "extra_parameter"]
+        module.functions[str(name)] = Function(str(name), str(return_type), param,
+                                               [s for s in rest if _kind(s) != "extra_parameter"], _line(item), extra)
 
 
 def _wgsl_attributes(children) -> dict[str, Any]:
@@ -259,11 +270,16 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
         role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
+        extra = []
+        for p in [c for c in rest if isinstance(c, Tree) and _kind(c) == "extra_parameter"]:
+            pname, ptype = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
+            extra.append(Declaration(str(pname), _type_text(ptype), _wgsl_attributes(p.children)))
+        rest = [c for c in rest if not (isinstance(c, Tree) and _kind(c) == "extra_parameter")]
         name, parameter, return_type = rest[:3]
         param = (Declaration(str(parameter.children[0]), _type_text(parameter.children[1]))
                  if parameter is not None else None)
         module.functions[str(name)] = Function(str(name), _type_text(return_type), param, list(rest[3:]),
-                                               _line(item))
+                                               _line(item), extra)
 
 
 # ----- values ----------------------------------------------------------------------------------------
@@ -349,7 +365,7 @@ class Runner:
         return self.apply(tree, op, [a, b])
 
     def matrix_product(self, tree, a: Value, b: Value) -> Value:
-        if a.type.is_matrix and b.type.is_vector:
+        if a.type.is_matrix and (b.type.is_vector or b.type.is_matrix):
             return self.apply(tree, "matmul", [a, b])
         if a.type.is_vector and b.type.is_matrix:  # a row vector: v * M is transpose(M) * v
             return self.apply(tree, "matmul", [self.transpose(b), a])
@@ -392,6 +408,16 @@ class Runner:
         if indices is None:
             raise self.fail(tree, f"`.{name}` is neither a member nor a swizzle")
         return self.apply(tree, "swizzle", [value], indices)
+
+    def e_index(self, tree, env):
+        base, index = tree.children
+        value = self.expr(base, env)
+        i = int(index)
+        if value.type.is_matrix:
+            if self.d.index_reads_rows:  # HLSL: row i, which is column i of the transpose
+                value = self.apply(tree, "transpose", [value])
+            return self.apply(tree, "column", [value], i)
+        return self.apply(tree, "swizzle", [value], (i,))
 
     def arguments(self, tree, env) -> list[Value]:
         if tree is None or (not tree.children) or tree.children == [None]:
@@ -449,6 +475,10 @@ class Runner:
             if args[0].type.scalar != t.scalar:
                 raise self.fail(tree, f"{t}({args[0].type}) converts between bool and float, which shadeonce never writes")
             return Value(t, args[0].c * t.size)
+        if t.is_matrix and len(args) == t.shape[0] and all(a.type.is_vector for a in args):
+            return self.apply(tree, "rows" if self.d.matrix_constructor_by_rows else "columns", args)
+        if t == MAT3 and len(args) == 1 and args[0].type == MAT4:  # GLSL's mat3(m): the upper-left 3x3
+            return self.apply(tree, "mat3_of", args)
         if t.is_matrix:
             if len(args) != t.size or not all(a.type == FLOAT for a in args):
                 raise self.fail(tree, f"a {t} is built from {t.size} floats here")
@@ -473,6 +503,8 @@ class Runner:
         """A value stored to a declaration of type t (or cast to it)."""
         if value.type == t:
             return value
+        if how == "cast" and (value.type, t) == (MAT4, MAT3):  # HLSL's (float3x3)m: the upper-left 3x3
+            return self.apply(tree, "mat3_of", [value])
         if value.type.is_scalar and (t.is_vector or t.is_scalar) and (how == "cast" and self.d.cast_widens
                                                                       or self.d.implicit_truncation):
             if value.type.scalar != t.scalar:
@@ -534,7 +566,9 @@ class Runner:
 
 def _components(name: str, t: Type, value, n: int, dtype, role: str):
     arr = np.asarray(value)
-    if role in ("varying", "attribute"):
+    if role == "builtin" and t.is_bool:  # front_facing, per sample
+        return (np.broadcast_to(arr.astype(bool).reshape(-1), (n,)).copy(),)
+    if role in ("varying", "attribute", "builtin"):
         if arr.shape not in ((n, t.size),) + (((n,),) if t.size == 1 else ()):
             raise ReadbackError(f"input {name}: a {role} {t.name} takes shape ({n}, {t.size}), got {arr.shape}")
         arr = arr.reshape(n, t.size)
@@ -547,7 +581,8 @@ def _components(name: str, t: Type, value, n: int, dtype, role: str):
 
 
 def _sample_count(bindings: Mapping, inputs: Mapping[str, Any]) -> int:
-    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in bindings.get("inputs", []) if e["name"] in inputs}
+    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in bindings.get("inputs", []) + bindings.get("builtins", [])
+             if e["name"] in inputs}
     if len(sizes) > 1:
         raise ReadbackError(f"per-sample inputs disagree on the number of samples: {sorted(sizes)}")
     return sizes.pop() if sizes else 1
@@ -615,6 +650,9 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
             env[name] = Value(TEXTURE2D, TextureData(entry_name, inputs[entry_name], True))
     if parameter is not None:
         env[parameter[0]] = parameter[1]
+    for entry in bindings.get("builtins", []):  # HLSL's and WGSL's front-facing parameter
+        if any(p.name == entry["final_name"] for p in function.extra_parameters):
+            env[entry["final_name"]] = value(entry, "builtin")
     runner.module_types = {d.name: runner.type_of(None, d.type_name)
                            for d in module.globals.get("out", []) if d.type_name in dialect.types}
     runner.module_types["gl_Position"] = VEC4
@@ -667,6 +705,8 @@ def _bind_glsl(module, function, bindings, value, env, runner, filename):
         if decl is None:
             raise ReadbackError(f"{filename}: no sampler2D named {entry['final_name']}")
         env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+    for entry in bindings.get("builtins", []):  # gl_FragCoord, gl_FrontFacing
+        env[entry["final_name"]] = value(entry, "builtin")
     return None
 
 
@@ -684,6 +724,13 @@ def _bind_struct_parameter(module, function, bindings, value, runner, filename, 
                                 f"{entry[key]} (for {entry['name']})")
         _check_type(runner, decl, entry, filename)
         struct[decl.name] = value(entry, entry["role"])
+    for entry in bindings.get("builtins", []):  # f.frag_coord as so_in.so_position; others are parameters
+        base, _, member = entry["final_name"].partition(".")
+        if base == function.parameter.name and member:
+            struct[member] = value(entry, "builtin")
+        elif not any(p.name == entry["final_name"] for p in function.extra_parameters):
+            raise ReadbackError(f"{filename}: {function.name} has no parameter {entry['final_name']} "
+                                f"(for {entry['name']})")
     return function.parameter.name, struct
 
 
