@@ -6,8 +6,9 @@ on Mesa llvmpipe (GL 3.3 core, rasterization discarded): every output, the clip 
 included, for every sample. GLSL and GLSL ES run as emitted. HLSL and Vulkan GLSL are compiled
 by glslang to SPIR-V and translated back to GLSL 330 by SPIRV-Cross (Debian `spirv-cross`), which
 keeps their arithmetic as written; the outputs are matched by location. WGSL (WebGPU has no
-transform feedback, and a vertex stage may not write storage buffers) and ARB (transform feedback
-records a GLSL program's varyings by name; an ARB vertex program has none) say so in their column.
+transform feedback, and a vertex stage may not write storage buffers) says so in its column. An
+ARB vertex program has no varyings for transform feedback to name: each vertex is drawn as a point
+on a pixel of its own and each result register read back as its colour (run_gl.run_arb_vertex).
 
 The reference is the program as traced and specialized to the scene: before any optimizing
 pass and without guards, evaluated in fp64, so a bug in a pass or a guard that changes a result
@@ -37,7 +38,6 @@ from .check import Column, MAX_REPORTED, tolerance
 DEFAULT_VERTICES = 4096
 UNAVAILABLE = {
     "wgsl": "WebGPU has no transform feedback, and its vertex stage may not write storage buffers",
-    "arb": "transform feedback records a GLSL program's varyings; an ARB vertex program has none to name",
 }
 
 
@@ -110,6 +110,13 @@ def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, 
                   for binding, members in layouts.items()}
         return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks),
                 run_gl.driver_name() + ", glslang SPIR-V through SPIRV-Cross, transform feedback")
+    if target == "arb":
+        from .check import arb_stage_inputs
+
+        attributes, locals_, _ = arb_stage_inputs(code.bindings, inputs, set())
+        got = run_gl.run_arb_vertex(code.text, attributes, locals_, n)
+        return ({o["name"]: got[o["binding"]] for o in code.bindings["outputs"]},
+                run_gl.driver_name().replace("GL 3.3 core", "ARB_vertex_program") + ", outputs drawn as points")
     raise ToolMissing(UNAVAILABLE.get(target, f"no vertex runner for {target}"))
 
 
@@ -139,7 +146,8 @@ def compare_vertex(program: Program, reference: Program, emitted: Mapping[str, E
             continue
         for out in program.vertex.outputs:
             want = np.asarray(ref[out.name], dtype=np.float64).reshape(vertices, -1)
-            have = np.asarray(got[out.name], dtype=np.float64).reshape(want.shape)
+            # an ARB result register has four components whatever the output's size
+            have = np.asarray(got[out.name], dtype=np.float64).reshape(vertices, -1)[:, :want.shape[1]]
             low = np.asarray(fp32[out.name], dtype=np.float64).reshape(want.shape)
             finite = np.isfinite(want).all(axis=1)
             with np.errstate(invalid="ignore"):

@@ -33,7 +33,7 @@ def test_every_vertex_output_agrees_on_the_driver(flagship, scene_name):
             continue
         assert not column.unavailable, (target, column.unavailable)
         assert column.failed == 0 and column.worst_ratio < 0.5, (target, column.failures[:2])
-        assert "transform feedback" in column.name
+        assert "transform feedback" in column.name or target == "arb" and "drawn as points" in column.name
 
 
 def plant(emitted, old: str, new: str):
@@ -47,6 +47,7 @@ def plant(emitted, old: str, new: str):
     ("glsl", "dot(bitangent_ws, to_eye)", "dot(bitangent_ws, to_light)"),  # a wrong operand
     ("hlsl", "mul(view_proj, world)", "mul(world, view_proj)"),  # a transposed matrix product
     ("glsl_vk", "so_varying_uv = uv;", "so_varying_uv = uv.yx;"),  # a swapped swizzle
+    ("arb", "DPH R0.z, position.xyzz, model[1];", "DPH R0.z, position.xyzz, model[2];"),  # a wrong matrix row
 ])
 def test_a_planted_bug_in_the_vertex_text_is_reported(flagship, target, old, new):
     program = build(flagship, flagship.default_scene)
