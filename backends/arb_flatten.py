@@ -41,10 +41,6 @@ from .common import BackendError
 AGGREGATE_LEAVES: "weakref.WeakKeyDictionary[Node, tuple[Node, int]]" = weakref.WeakKeyDictionary()
 
 _COMPARISONS = {"lt": "ge", "ge": "lt", "gt": "le", "le": "gt", "eq": "ne", "ne": "eq"}
-_SAME_OP = frozenset({"add", "sub", "mul", "neg", "abs", "sign", "min", "max", "clamp", "dot", "cross", "normalize",
-                      "length", "saturate", "mix", "step", "smoothstep", "sqrt", "rsqrt", "rcp", "pow", "exp2",
-                      "log2", "sin", "cos", "floor", "fract", "reflect", "matmul", "dfdx", "dfdy", "sample",
-                      "sample_bias", "sample_lod", "lt", "le", "gt", "ge", "div"})
 
 
 def registers(t: Type) -> int:
@@ -200,9 +196,10 @@ class Flattener:
             if node.type.is_bool:
                 return self.as_bool(_make(op, *(self.as01(a, loc) for a in args), loc=loc, attr=node.attr), loc)
             return _make(op, *args, loc=loc, attr=node.attr)
-        if op in _SAME_OP:
-            return Node.make(op, tuple(args), None, node.attr, loc)
-        raise refuse(node, f"{op}")
+        if any(isinstance(a, tuple) for a in args):
+            raise refuse(node, f"{op} of an array or struct")
+        # every other op is float arithmetic already: arb_lower lowers (or refuses) it
+        return Node.make(op, tuple(args), None, node.attr, loc)
 
     def _input(self, node: Node):
         role, name = node.attr

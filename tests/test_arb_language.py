@@ -14,7 +14,7 @@ import pytest
 from backends import run_gl
 from backends.arb import ArbBackend, BACKEND, fill_locals
 from backends.common import BackendError
-from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, mat4, not_, or_,
+from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, log, mat4, mod, not_, or_,
                  select, struct, to_float, to_int, vec2, vec3, vec4, while_loop)
 from dsl.host import prepare_inputs
 from dsl.interp import evaluate
@@ -112,7 +112,8 @@ def _nested_fragment(f, scene):
         return cond(near > 0.5, lambda: (total + near, count + int_(1)), lambda: (total * 0.5, count))
 
     total, count = fori_loop(0, 3, step_, (0.0, int_(0)))
-    f.out("color", vec2(total, to_float(count)))
+    # builtins that arb_lower expands, in a stage that needed flattening (they were refused there)
+    f.out("color", vec2(log(1.0 + total), mod(to_float(count) + uv.x, 2.0)))
 
 
 NESTED = Effect("arb_nested", _vertex, _nested_fragment)

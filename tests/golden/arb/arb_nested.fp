@@ -1,7 +1,7 @@
 !!ARBfp1.0
 # arb_nested, scene default: fragment stage, written by shadeonce
 ATTRIB uv = fragment.texcoord[0];
-PARAM so_const[1] = { {0.5, 0.0, 1.0, 0.25} };
+PARAM so_const[2] = { {0.5, 0.0, 1.0, 0.25}, {0.6931471805599453, -2.0, 0.0, 0.0} };
 TEMP R0, R1, R2;
 SUB R0.xy, uv.xyyy, so_const[0].x;
 MOV R0.z, so_const[0].y;
@@ -34,12 +34,19 @@ MUL R1.z, R1.z, so_const[0].x;
 CMP R1.w, R0.y, R1.w, R1.z;
 ADD R0.w, R1.w, R0.w;
 MUL R1.w, R1.w, so_const[0].x;
-CMP result.color.x, R0.z, R0.w, R1.w;
+CMP R0.w, R0.z, R0.w, R1.w;
+ADD R0.w, R0.w, so_const[0].z;
+LG2 R0.w, R0.w;
+MUL result.color.x, R0.w, so_const[1].x;
 CMP R0.w, R0.x, so_const[0].z, so_const[0].y;
 ADD R0.x, R0.w, so_const[0].z;
 CMP R0.w, R0.y, R0.x, R0.w;
 ADD R0.y, R0.w, so_const[0].z;
-CMP result.color.y, R0.z, R0.y, R0.w;
+CMP R0.w, R0.z, R0.y, R0.w;
+ADD R0.w, R0.w, uv.x;
+MUL R0.z, R0.w, so_const[0].x;
+FLR R0.z, R0.z;
+MAD result.color.y, so_const[1].y, R0.z, R0.w;
 MOV result.color.zw, so_const[0].yyyz;
 END
-# 38 instructions, 3 R-regs (38 ALU, 0 TEX, 0 texture indirections)
+# 45 instructions, 3 R-regs (45 ALU, 0 TEX, 0 texture indirections)
