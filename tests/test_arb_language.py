@@ -381,3 +381,18 @@ def test_the_text_reader_runs_skinning_through_relative_addressing():
     np.testing.assert_allclose(got["position"], want["position"], atol=1e-9)
     planted = code.text.replace("bones[A0.x + 3]", "bones[A0.x + 2]", 1)  # a wrong row must show
     assert not np.allclose(readback_arb.evaluate(planted, code.bindings, inputs, "fp64")["position"], want["position"])
+
+
+# ----- a fixed sweep of the fuzzer's language recipes (benchmarks/arb_language_fuzz.py runs thousands) ----
+
+def test_language_recipes_agree_or_are_refused_in_one_line():
+    from dsl import fuzz
+    from shadeonce.arb_fuzzing import check_arb_language
+
+    rng = np.random.default_rng(20261216)
+    outcomes = [check_arb_language(fuzz.random_recipe(rng, 3, 15, language=True), int(rng.integers(2 ** 31)),
+                                   validate=i % 10 == 0) for i in range(30)]
+    refused = [o for o in outcomes if o != "agrees"]
+    assert len(refused) < len(outcomes) // 2, refused
+    # a construct names the effect's line; a program past a limit names the program and the limit
+    assert all("\n" not in o and re.match(r"refused: (\S+:\d+: |arb fragment program of )", o) for o in refused), refused
