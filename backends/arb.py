@@ -466,8 +466,8 @@ class StageWriter:
             if node.type.is_matrix:
                 entry["layout"] = "rows: program.local[i + r] holds row r, so DP4 with it computes M * v"
             elif node.type.is_aggregate:
-                entry["layout"] = (f"{registers(node.type)} consecutive locals, one per vector or scalar leaf and one per "
-                                   f"matrix row, in declaration order; `locals` names what each holds")
+                entry["layout"] = (f"{registers(node.type)} consecutive locals, one per vector or scalar leaf and "
+                                   f"one per matrix row, in declaration order; `locals` names what each holds")
             uniforms.append(entry)
         builtins = [{"name": n.attr[1], "arb_name": arb_name(n.attr[1]), "type": n.type.name,
                      "binding": self.attribs[n.attr[1]]} for n in self.stage.inputs_of("builtin")]

@@ -182,7 +182,8 @@ def _instruction(stmt: Tree, filename: str) -> Instruction:
         first = operands[0]
         body = [c for c in first.children if isinstance(c, Tree)][0]
         if body.data != "ref" or any(isinstance(c, Token) and c.type == "NEG" for c in first.children):
-            raise ArbReadError(f"{filename}:{opcode_tok.line}: {base} writes a register, not a negated or literal operand")
+            raise ArbReadError(f"{filename}:{opcode_tok.line}: {base} writes a register, not a negated or literal "
+                               f"operand")
         dst_name, mask = _split_ref(body)
         operands = operands[1:]
     srcs: list[Operand] = []

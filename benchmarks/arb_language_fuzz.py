@@ -46,7 +46,8 @@ def main(argv=None) -> int:
         recipe = fuzz.random_recipe(rng, 3, 15, language=True)
         seed = int(rng.integers(2 ** 31))
         try:
-            outcome = check_arb_language(recipe, seed, validate=bool(args.validate_every) and i % args.validate_every == 0)
+            validate = bool(args.validate_every) and i % args.validate_every == 0
+            outcome = check_arb_language(recipe, seed, validate=validate)
         except Exception:  # noqa: BLE001  (a mismatch or a crash: both are reported with the recipe)
             failures.append((recipe, seed, traceback.format_exc(limit=3)))
             tally["FAILED"] += 1

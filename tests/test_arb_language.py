@@ -395,4 +395,5 @@ def test_language_recipes_agree_or_are_refused_in_one_line():
     refused = [o for o in outcomes if o != "agrees"]
     assert len(refused) < len(outcomes) // 2, refused
     # a construct names the effect's line; a program past a limit names the program and the limit
-    assert all("\n" not in o and re.match(r"refused: (\S+:\d+: |arb fragment program of )", o) for o in refused), refused
+    assert all("\n" not in o and re.match(r"refused: (\S+:\d+: |arb fragment program of )", o)
+               for o in refused), refused
