@@ -306,7 +306,6 @@ class StageWriter:
             raise BackendError(f"{stage.inputs_of('texture')[0].loc}: the arb target cannot sample textures in "
                                f"the vertex stage (ARBvp1.0 has no texture instructions)")
         self.locals = Locals(stage)
-        self.relative = False  # an operand reads through A0.x: the program declares ADDRESS A0
         self.pool = ConstantPool()
         self.used_attribs: set[str] = set()
 
@@ -328,7 +327,6 @@ class StageWriter:
         elif first.kind == "r":
             root, _address, offset, _ = first.key
             self.locals.block(root)
-            self.relative = True
             neg = first.neg
             comps = [r.key[3] if r is not None else None for r in refs]
             reg = f"{arb_name(root.attr[1])}[A0.x{f' + {offset}' if offset else ''}]"
