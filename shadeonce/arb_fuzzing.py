@@ -2,9 +2,11 @@
 tests/test_arb_language.py): a language recipe of dsl/fuzz.py emitted as ARB assembly, read back
 by the text evaluator and compared with the interpreter in fp64.
 
-A sample is compared where the interpreter's fp32 and fp64 agree and no float-to-int conversion
-meets a value that is not finite (undefined in every target: the interpreter makes it 0, ARB's
-FLR keeps the NaN).
+A sample is compared where the interpreter's fp32 and fp64 agree, shadeonce/fuzzing.py calls it
+well conditioned (no operand near a jump, such as a float-to-int conversion near an integer or a
+comparison of nearly equal values, where ARB's RCP-based division may fall on the other side), and
+no float-to-int conversion meets a value that is not finite (undefined in every target: the
+interpreter makes it 0, ARB's FLR keeps the NaN).
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from dsl.host import prepare_inputs, user_input_names
 from dsl.interp import evaluate, evaluate_node_values
 from dsl.pipeline import build
 
-from .fuzzing import ARB_RTOL, N, SCENE
+from .fuzzing import ARB_RTOL, N, SCENE, well_conditioned
 
 
 def defined(stage, inputs) -> np.ndarray:
@@ -48,7 +50,7 @@ def check_arb_language(recipe, seed: int, validate: bool = False) -> str:
     got = evaluate_stage_text("arb", emitted, "fragment", inputs, n=N)
     want64 = evaluate(program.fragment, inputs, "fp64", n=N)
     want32 = evaluate(program.fragment, inputs, "fp32", n=N)
-    mask = defined(program.fragment, inputs)
+    mask = defined(program.fragment, inputs) & well_conditioned(program.fragment, inputs)
     for name, w in want64.items():
         w = w.astype(np.float64)
         g, w32 = got[name].astype(np.float64), want32[name].astype(np.float64)

@@ -38,6 +38,8 @@ def well_conditioned(stage, inputs) -> np.ndarray:
         return np.abs(x - at) <= ARB_RTOL * 8 * (scale + np.abs(x))
 
     for node in stage.nodes():
+        if node.type.is_aggregate:  # its members are checked where they are made and read
+            continue
         comps = values.get(id(node))
         if isinstance(comps, tuple):
             for c in comps:
@@ -50,7 +52,7 @@ def well_conditioned(stage, inputs) -> np.ndarray:
         if any(not isinstance(a, tuple) for a in args):
             continue
         arrays = [[np.asarray(c, dtype=np.float64) for c in a] for a in args]
-        if node.op in ("floor", "fract"):
+        if node.op in ("floor", "fract") or node.op in ("to_int", "to_uint") and node.args[0].type.is_float:
             for c in arrays[0]:
                 ok &= np.broadcast_to(~near(c, np.round(c)), (N,))
         elif node.op == "sign":
