@@ -38,8 +38,8 @@ def well_conditioned(stage, inputs) -> np.ndarray:
         return np.abs(x - at) <= ARB_RTOL * 8 * (scale + np.abs(x))
 
     for node in stage.nodes():
-        if node.type.is_aggregate:  # its members are checked where they are made and read
-            continue
+        if node.type.is_aggregate or any(a.type.is_aggregate for a in node.args):
+            continue  # an aggregate's members are checked where they are made
         comps = values.get(id(node))
         if isinstance(comps, tuple):
             for c in comps:
