@@ -192,6 +192,11 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     t = domain.type
     if t.is_texture:
         return rng.uniform(domain.low, domain.high, size=(8, 8, 4))
+    if domain.role == "builtin":  # f.front_facing: either; f.frag_coord: a pixel centre of a 2048-wide window
+        if t.is_bool:
+            return rng.random(n) < 0.5
+        centres = np.floor(rng.uniform(0.0, 2048.0, size=(n, 2))) + 0.5
+        return np.concatenate([centres, rng.uniform(0.0, 1.0, size=(n, 1)), np.ones((n, 1))], axis=1)
     lo, hi = domain.typical
     lo, hi = max(lo, domain.low), min(hi, domain.high)
     per_sample = domain.role in ("varying", "attribute")

@@ -474,7 +474,7 @@ class _Space:
                 self.sample_params.append((node.attr[1], "vector", d.type.size + 1))
                 if math.isfinite(d.high):
                     self.length_cap[node.attr[1]] = d.high
-            elif role == "varying":
+            elif role in ("varying", "builtin"):  # f.frag_coord and f.front_facing vary per sample too
                 self.sample_params.append((node.attr[1], "plain", d.type.size))
             elif not node.type.is_matrix:
                 self.uniform_params.append((node.attr[1], d, node.type.size))
