@@ -4,20 +4,29 @@ With --scene (or --uber) the scene's counts stand beside those of the uber-shade
 on, every constant a uniform: the effect's uber scene, Effect.uber_scene; for the flagship the
 settings of examples/scenes/everything.toml) and the difference, uber minus scene. The JSON keeps DESIGN.md's
 shape under "targets" and adds "uber" ({"scene", "targets"}) and "saved" ({TARGET: {STAGE: ...}})
-beside it.
+beside it. A target that refuses the program keeps its row, with its reason ("refused"). A stage
+with loops adds, per loop, its IR operations per iteration and its trip count where it is known
+("loops", dsl/loops.py), whichever targets can write it.
 """
 from __future__ import annotations
+
+from dsl.loops import loop_counts
 
 from . import compile as compiler
 from . import savings
 
-BASE_COLUMNS = ("total", "alu", "tex", "temporaries")
+# total/alu/tex: the primary count (the SPIR-V's executable ops after spirv-opt -O where it was
+# measured; ARB's instructions; else IR operations), named by basis; ir_*: the IR operations
+# (docs/counts.md). The SPIR-V columns are the primary ones again and are left out of the table.
+BASE_COLUMNS = ("total", "alu", "tex", "temporaries", "basis", "ir_total", "ir_alu", "ir_tex")
+HIDDEN_COLUMNS = ("spirv_alu", "spirv_tex")
 UBER_COLUMNS = ("total", "alu", "tex")
 
 
 def add_arguments(parser) -> None:
     compiler.add_effect_arguments(parser)
     compiler.add_target_argument(parser)
+    compiler.add_arb_limits_argument(parser)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--uber", action="store_true",
                         help="compare with the uber-shader even without --scene (--scene always does)")
@@ -31,13 +40,18 @@ def counts_report(args) -> dict:
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
     refusable = compiler.refusable_targets(args.target)
-    emitted, refused = compiler.emit_available(program, targets, False, refusable)
+    limits = getattr(args, "arb_limits", "spec")
+    emitted, refused = compiler.emit_available(program, targets, False, refusable, arb_limits=limits)
     report = {"effect": program.name, "scene": program.scene, "targets": compiler.counts_table(emitted)}
     if refused:
         report["refused"] = refused
+    loops = {stage.kind: found for stage in program.stages if (found := loop_counts(stage))}
+    if loops:
+        report["loops"] = loops
     if args.scene is not None or getattr(args, "uber", False):
         uber = compiler.build_program(effect, effect.uber_scene(), args.effect)
-        uber_counts = compiler.counts_table(compiler.emit_available(uber, targets, False, refusable)[0])
+        uber_counts = compiler.counts_table(compiler.emit_available(uber, targets, False, refusable,
+                                                                    arb_limits=limits)[0])
         report["uber"] = {"scene": uber.scene, "targets": uber_counts}
         report["saved"] = savings.saved_table(report["targets"], uber_counts)
     return report
@@ -49,7 +63,7 @@ def table_text(report: dict) -> str:
     extra: list[str] = []
     for stages in report["targets"].values():
         for row in stages.values():
-            extra.extend(k for k in row if k not in BASE_COLUMNS and k not in extra)
+            extra.extend(k for k in row if k not in BASE_COLUMNS and k not in HIDDEN_COLUMNS and k not in extra)
     compared = "uber" in report
     uber_header = tuple(f"{kind}_{k}" for kind in ("uber", "saved") for k in UBER_COLUMNS) if compared else ()
     header = ("target", "stage", *BASE_COLUMNS, *extra, *uber_header)
@@ -74,6 +88,14 @@ def table_text(report: dict) -> str:
         lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip())
         if r[1] == "refused":
             lines[-1] = f"{r[0].ljust(widths[0])}  refused: {report['refused'][r[0]]}"
+    for stage, found in report.get("loops", {}).items():
+        for loop in found:
+            per = f"{loop['alu_per_iteration']} alu + {loop['tex_per_iteration']} tex IR ops per iteration"
+            if loop["trip_count"] is None:
+                trips = f"trip count unknown ({loop['trip']})"
+            else:
+                trips = f"{loop['trip_count']} iterations ({loop['trip']})"
+            lines.append(f"loop: {stage} {loop['loop']} at {loop['line'] or '?'}: {per}, {trips}")
     return "\n".join(lines) + "\n"
 
 

@@ -20,7 +20,7 @@ from dsl import (Effect, FragmentStage, Scene, abs_, clamp, cos, cross, dot, exp
 import dsl
 from dsl import mat3, mat4
 from dsl.interp import evaluate, mipmapped_textures
-from dsl.ops import DERIVATIVE_OPS, LOOSE_PRECISION_ULPS, OPS
+from dsl.ops import DERIVATIVE_OPS, LANGUAGE_OPS, LOOSE_PRECISION_ULPS, OPS
 from dsl.types import MAT3, MAT4
 
 N = 256
@@ -89,7 +89,7 @@ def test_every_float_op_is_written_alone():
     names = set(_ops(FragmentStage()))
     # derivatives and implicit levels need 2x2 quads, which one point per sample does not have;
     # tests/test_drivers.py runs them in whole frames
-    wanted = set(OPS) - {"const", "input", "sample_bias"} - DERIVATIVE_OPS
+    wanted = set(OPS) - {"const", "input", "sample_bias"} - DERIVATIVE_OPS - LANGUAGE_OPS
     assert wanted <= names, sorted(wanted - names)
 
 
