@@ -27,6 +27,7 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from dsl.passes.expand import expand_for
 from dsl.passes.rewrite import rewrite_program
 from dsl.trace import Value, names_of_program, not_equal, select
 from dsl.domain import input_domain
@@ -349,6 +350,7 @@ class GLSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
+        program = expand_for(program, DIALECT.name)  # what GLSL lacks: abs and sign of a uint
         program = rewrite_program(program, {"select": [_bool_select_through_floats]})
         profile = self.profile
         stages: dict[str, StageCode] = {}

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dsl import (Effect, acos, asin, atan, atan2, ceil, determinant, dot, exp, floor as floor_, fma, inverse, log, mat3,
                  mat4, mod, select,
                  outer, round_, tan, transpose, trunc, vec2, vec3, vec4)
+from dsl import abs_, clamp, max_, min_, sign, to_float, to_int
 
 
 def _vertex(v, scene):
@@ -132,3 +133,13 @@ def _facing_fragment(f, scene):
 
 WINDOW = Effect("builtin_frag_coord", _vertex, _window_fragment)
 FACING = Effect("builtin_front_facing", _vertex, _facing_fragment)
+
+
+def _integer_fragment(f, scene):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    a, b = to_int(wave * 40.0), to_int(wave.zxy * 30.0)
+    mixed = min_(a, b) + max_(a, b) * 2 + abs_(a) * 3 + clamp(a, -7, 9) * 5 + sign(b)
+    f.out("color", vec4(to_float(mixed) * 0.01, 1.0))
+
+
+INTEGERS = Effect("builtin_integers", _vertex, _integer_fragment)

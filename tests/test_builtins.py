@@ -21,7 +21,7 @@ from backends.common import BackendError
 from shadeonce.check import Reference, compare
 
 from builtin_effects import (ANGLES, ASIN_LINE, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FACING, FLOATS,
-                             MATRICES, WINDOW)
+                             INTEGERS, MATRICES, WINDOW)
 from test_drivers import corrupt
 
 NO_PRESHADE = Scene(name="no_preshade", constants=(), preshade=False)
@@ -78,6 +78,59 @@ def test_round_takes_halves_to_even_and_trunc_ceil_mod_their_signs():
     assert out["out1"][:, 0].tolist() == [0.0, 1.0, 2.0, -0.0, -1.0, -2.0, 2.0, -2.0, 3.0, -3.0]
     assert out["out2"][:, 0].tolist() == [1.0, 2.0, 3.0, -0.0, -1.0, -2.0, 3.0, -2.0, 4.0, -3.0]
     assert np.all(out["out3"][:, 0] <= 0) and np.all(out["out4"][:, 0] >= 0)  # the divisor's sign
+
+
+INT_MIN, INT_MAX, UINT_MAX = -2 ** 31, 2 ** 31 - 1, 2 ** 32 - 1
+
+
+def _c_abs(x: int) -> int:
+    """C's abs on a 32-bit int: the most negative one has no positive and stays itself."""
+    return x if x == INT_MIN else abs(x)
+
+
+@pytest.mark.parametrize("kind", ["int", "uint"])
+def test_integer_min_max_abs_clamp_sign_follow_c(kind):
+    ivec = dsl.ivec3 if kind == "int" else dsl.uvec3
+    lo, hi = (INT_MIN, INT_MAX) if kind == "int" else (0, UINT_MAX)
+    edges = [lo, hi, 0, 1, lo + 1, hi - 1]
+    a = np.array(edges + list(RNG.integers(lo, hi, 3 * 20, endpoint=True)), dtype=np.int64)
+    a = a[: len(a) // 3 * 3].reshape(-1, 3)
+    b = RNG.integers(lo, hi, a.shape, endpoint=True)
+    dtype = np.int32 if kind == "int" else np.uint32
+    stage = _stage(lambda x, y: [dsl.min_(x, y), dsl.max_(x, y), dsl.abs_(x), dsl.clamp(x, y, y + 5 if kind == "uint"
+                                                                                        else y), dsl.sign(x)],
+                   [("x", ivec), ("y", ivec)])
+    from dsl.interp import evaluate_node_values
+    values = evaluate_node_values(stage, {"x": a.astype(dtype), "y": b.astype(dtype)}, "fp32")
+    got = {o.name: np.stack([np.asarray(c, dtype=np.int64) for c in values[id(o.node)]], axis=1)
+           for o in stage.outputs}
+    pairs = list(zip(a.reshape(-1).tolist(), b.reshape(-1).tolist()))
+    wrap = (lambda v: (v - INT_MIN) % 2 ** 32 + INT_MIN) if kind == "int" else (lambda v: v % 2 ** 32)
+    want_clamp_hi = [wrap(y + 5) if kind == "uint" else y for _, y in pairs]
+    assert got["out0"].reshape(-1).tolist() == [min(x, y) for x, y in pairs]
+    assert got["out1"].reshape(-1).tolist() == [max(x, y) for x, y in pairs]
+    assert got["out2"].reshape(-1).tolist() == [_c_abs(x) if kind == "int" else x for x, _ in pairs]
+    assert got["out3"].reshape(-1).tolist() == [min(max(x, y), h) for (x, y), h in zip(pairs, want_clamp_hi)]
+    assert got["out4"].reshape(-1).tolist() == [(x > 0) - (x < 0) for x, _ in pairs]
+
+
+def test_abs_and_sign_of_a_uint_expand_to_what_glsl_has():
+    """GLSL's abs and sign take no uint: the writers get u and min(u, 1u), the same values."""
+    from dsl.passes.expand import expand_for
+
+    def fragment(f, scene):
+        u = f.uniform("count", dsl.uint)
+        wave = f.varying("wave", vec3)
+        f.out("color", vec4(wave * dsl.to_float(dsl.abs_(u) + dsl.sign(u) * 2), 1.0))
+
+    program = build(dsl.Effect("unsigned", BUILTINS.vertex, fragment), NO_PRESHADE)
+    expanded = expand_for(program, "glsl")
+    ops = {n.op for n in expanded.fragment.nodes()}
+    assert "abs" not in ops and "sign" not in ops and "min" in ops
+    for count in (0, 1, 7, UINT_MAX):
+        given = {"count": np.uint32(count), "wave": np.ones((1, 3))}
+        before, after = (evaluate(p.fragment, given, "fp64")["color"] for p in (program, expanded))
+        assert before.tolist() == after.tolist()
 
 
 def _matrices(n, count, conditioned=True):
@@ -166,6 +219,9 @@ CASES = [(effect, scene, target) for effect in (FLOATS, ANGLES, MATRICES) for ta
 CASES += [(BUILTINS_ARB, DEFAULT_SCENE, "arb"), (BUILTINS_ARB_MATRIX, DEFAULT_SCENE, "arb"),
           (BUILTINS_ARB_MATRIX, NO_PRESHADE, "arb")]
 CASES += [(WINDOW, DEFAULT_SCENE, t) for t in CLIKE + ("arb",)] + [(FACING, DEFAULT_SCENE, t) for t in CLIKE]
+# integer min/max/abs/clamp/sign: ARB computes ints as floats; the C-like targets spell ints once the
+# integer types reach their writers (then INTEGERS belongs here for them too)
+CASES += [(INTEGERS, DEFAULT_SCENE, "arb")]
 
 
 @pytest.mark.parametrize("effect,scene,target", CASES,

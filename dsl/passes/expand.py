@@ -13,7 +13,7 @@ from typing import Callable
 
 from ..ir import Node, Program, const
 from ..ops import OPS, determinant_of, inverse_rows
-from ..types import FLOAT
+from ..types import FLOAT, UINT
 from .rewrite import rewrite_program
 
 Rule = Callable[[Node], "Node | None"]
@@ -98,6 +98,15 @@ def expand_mat3_of(node: Node) -> Node:
     return _make("columns", *(_make("swizzle", col, attr=(0, 1, 2)) for col in columns_of(m)[:3]), loc=node.loc)
 
 
+def unsigned_abs_sign(node: Node) -> Node | None:
+    """abs and sign of a uint: GLSL has neither (its abs and sign take floats and ints), and both
+    are exact without one: abs(u) = u, sign(u) = min(u, 1)."""
+    (x,) = node.args
+    if x.type.scalar != "uint":
+        return None
+    return x if node.op == "abs" else _make("min", x, const(1, UINT), loc=node.loc)
+
+
 def column_of_built(node: Node) -> Node | None:
     """column j of a matrix built from columns is that column; of one built from rows, the j-th
     component of each row."""
@@ -141,6 +150,11 @@ def lacking(dialect: str) -> list[str]:
 
 def expand_for(program: Program, dialect: str) -> Program:
     """The program with every builtin `dialect` lacks expanded (unchanged when it uses none)."""
-    used = {n.op for stage in program.stages for n in stage.nodes()}
-    missing = [op for op in lacking(dialect) if op in used]
-    return rewrite_program(program, rules(missing)) if missing else program
+    nodes = [n for stage in program.stages for n in stage.nodes()]
+    missing = [op for op in lacking(dialect) if op in {n.op for n in nodes}]
+    unsigned = any(n.op in ("abs", "sign") and n.args[0].type.scalar == "uint" for n in nodes)
+    if not missing and not unsigned:
+        return program
+    table = rules(missing)
+    table["abs"] = table["sign"] = [unsigned_abs_sign]
+    return rewrite_program(program, table)
