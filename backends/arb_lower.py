@@ -254,7 +254,57 @@ def refuse_leftover_matrices(stage: Stage) -> None:
                            f"(scene preshade = true)")
 
 
-refuse_angle = unsupported("ARBfp1.0 and ARBvp1.0", "ARB assembly has no inverse trigonometric instruction")
+# atan(t) ~ t * P(t * t) on [0, 1]: P of degree 6, fitted by iteratively reweighted least squares
+# toward the smallest largest error (benchmarks/arb_atan.py measures it: 2.5e-7 radians, about 4 ULP
+# of fp32 at pi / 4); ARB assembly has no inverse trigonometric instruction
+ATAN_COEFFICIENTS = (0.9999961141380128, -0.33317376622441913, 0.19807894318608124, -0.13233646087410056,
+                     0.07962929033646048, -0.03360914573977346, 0.006813438488919882)
+HALF_PI = 1.5707963267948966
+PI = 3.141592653589793
+
+
+def atan_of_unit(t: Node, loc=None) -> Node:
+    """atan(t) for t in [0, 1] by the polynomial: t * P(t^2), P by Horner's rule (MADs)."""
+    u = _make("mul", t, t, loc=loc)
+    p = _f(ATAN_COEFFICIENTS[-1])
+    for c in reversed(ATAN_COEFFICIENTS[:-1]):
+        p = _make("add", _make("mul", p, u, loc=loc), _f(c), loc=loc)
+    return _make("mul", t, p, loc=loc)
+
+
+def _reflect_angle(cond: Node, around: float, r: Node, loc) -> Node:
+    """around - r where cond holds, else r (a CMP)."""
+    return _make("select", cond, _make("sub", _f(around), r, loc=loc), r, loc=loc)
+
+
+def lower_atan(node: Node) -> Node | None:
+    """atan(|x|) from the polynomial on min(|x|, 1/|x|) (atan(1/a) = pi/2 - atan(a)), x's sign after."""
+    (x,) = node.args
+    loc = node.loc
+    ax = _make("abs", x, loc=loc)
+    r = atan_of_unit(_make("min", ax, _make("rcp", ax, loc=loc), loc=loc), loc)
+    r = _reflect_angle(_make("gt", ax, _f(1.0), loc=loc), HALF_PI, r, loc)
+    return _make("select", _make("lt", x, _zero(), loc=loc), _make("neg", r, loc=loc), r, loc=loc)
+
+
+def lower_atan2(node: Node) -> Node | None:
+    """The angle of (x, y): the polynomial on min(|x|, |y|) / max(|x|, |y|), then the octant."""
+    y, x = node.args
+    loc = node.loc
+    ax, ay = _make("abs", x, loc=loc), _make("abs", y, loc=loc)
+    t = _make("mul", _make("min", ax, ay, loc=loc), _make("rcp", _make("max", ax, ay, loc=loc), loc=loc), loc=loc)
+    r = _reflect_angle(_make("gt", ay, ax, loc=loc), HALF_PI, atan_of_unit(t, loc), loc)
+    r = _reflect_angle(_make("lt", x, _zero(), loc=loc), PI, r, loc)
+    return _make("select", _make("lt", y, _zero(), loc=loc), _make("neg", r, loc=loc), r, loc=loc)
+
+
+def lower_asin_acos(node: Node) -> Node | None:
+    """asin(x) = atan2(x, sqrt(1 - x^2)), acos(x) = atan2(sqrt(1 - x^2), x), as Vulkan's precision
+    table defines their error too."""
+    (x,) = node.args
+    loc = node.loc
+    side = _make("sqrt", _make("sub", _f(1.0), _make("mul", x, x, loc=loc), loc=loc), loc=loc)
+    return _make("atan2", *((x, side) if node.op == "asin" else (side, x)), loc=loc)
 
 
 def refuse_front_facing(node: Node) -> Node | None:
@@ -268,8 +318,8 @@ BUILTIN_MATH = {
     "input": [refuse_front_facing],
     **expansion_rules(["inverse", "determinant", "outer", "mod", "fma", "mat3_of"]),
     "exp": [lower_exp], "log": [lower_log], "tan": [lower_tan], "ceil": [lower_ceil], "trunc": [lower_trunc],
-    "round": [lower_round], "asin": [refuse_angle], "acos": [refuse_angle], "atan": [refuse_angle],
-    "atan2": [refuse_angle],
+    "round": [lower_round], "asin": [lower_asin_acos], "acos": [lower_asin_acos], "atan": [lower_atan],
+    "atan2": [lower_atan2],
 }
 BUILTIN_MATH["matmul"] = [product_to_vector]
 del BUILTIN_MATH["*"]  # the shared rules fold already

@@ -1,8 +1,8 @@
 """Small effects that use the builtins of issue 10 point 5, for the backend, driver and golden tests.
 
 BUILTINS uses every one of them (exp ... ceil, matrix products, transpose, inverse, determinant,
-outer products, matrix constructors from columns and mat3(mat4)); ARB refuses its asin, acos and
-atan. BUILTINS_ARB and BUILTINS_ARB_MATRIX are the parts ARB assembly can express (in two, for
+outer products, matrix constructors from columns and mat3(mat4)); ARB refuses its inverse of a
+matrix of uniforms and varyings. BUILTINS_ARB and BUILTINS_ARB_MATRIX are the parts ARB assembly can express (in two, for
 ARBfp1.0's 48 instructions): exp, log, tan, mod, fma, trunc, round, ceil; a matrix product and a
 transposed uniform matrix applied to a vector, and a mat3 built from varyings inverted, its
 determinant and an outer product. The matrices that
@@ -98,8 +98,6 @@ ANGLES = Effect("builtin_angles", _vertex, _angles_fragment)
 MATRICES = Effect("builtin_matrices", _vertex, _matrices_fragment)
 BUILTINS_ARB = Effect("builtins_arb", _vertex, _fragment_arb)
 BUILTINS_ARB_MATRIX = Effect("builtins_arb_matrix", _vertex, _fragment_arb_matrix)
-# the line where BUILTINS makes its asin: ARB's refusal must name it
-ASIN_LINE = _angles.__code__.co_firstlineno + 1
 
 
 def _host_builtins_fragment(f, scene):

@@ -20,7 +20,7 @@ from dsl.types import FLOAT
 from backends.common import BackendError
 from shadeonce.check import Reference, compare
 
-from builtin_effects import (ANGLES, ASIN_LINE, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FACING, FLOATS,
+from builtin_effects import (ANGLES, BUILTINS, BUILTINS_ARB, BUILTINS_ARB_MATRIX, FACING, FLOATS,
                              INTEGERS, MATRICES, WINDOW)
 from test_drivers import corrupt
 
@@ -209,6 +209,9 @@ def test_matrix_constructor_mistakes_name_the_line():
 # ----- every target against the interpreter ---------------------------------------------------------
 
 def emit(program, target):
+    if target == "arb" and program.name == ANGLES.name:  # four polynomials: past ARBfp1.0's 72 instructions
+        from backends.arb import ArbBackend
+        return ArbBackend(limits="native").emit(program)
     backend = backends.get_backend(target)
     return backend.emit(program) if target == "arb" else backend.emit(program, spirv_counts=False)
 
@@ -221,7 +224,7 @@ CASES += [(BUILTINS_ARB, DEFAULT_SCENE, "arb"), (BUILTINS_ARB_MATRIX, DEFAULT_SC
 CASES += [(WINDOW, DEFAULT_SCENE, t) for t in CLIKE + ("arb",)] + [(FACING, DEFAULT_SCENE, t) for t in CLIKE]
 # integer min/max/abs/clamp/sign: ARB computes ints as floats; the C-like targets spell ints once the
 # integer types reach their writers (then INTEGERS belongs here for them too)
-CASES += [(INTEGERS, DEFAULT_SCENE, "arb")]
+CASES += [(INTEGERS, DEFAULT_SCENE, "arb"), (ANGLES, DEFAULT_SCENE, "arb")]  # the angles under Mesa's own limits
 
 
 @pytest.mark.parametrize("effect,scene,target", CASES,
@@ -259,12 +262,23 @@ def test_a_planted_bug_in_a_builtin_is_caught(target, old, new):
 
 # ----- refusals --------------------------------------------------------------------------------------
 
-def test_arb_refuses_an_inverse_trigonometric_function_at_its_line():
-    with pytest.raises(BackendError) as err:
-        emit(build(BUILTINS, DEFAULT_SCENE), "arb")
-    message = str(err.value)
-    assert message.startswith(f"tests/builtin_effects.py:{ASIN_LINE}: asin has no lowering for the arb target")
-    assert "\n" not in message
+def test_arb_inverse_trigonometry_is_within_its_polynomial_error():
+    """ARB has no atan: backends/arb_lower.py builds atan, atan2, asin and acos from one polynomial
+    on [0, 1] (2.5e-7 rad at most, benchmarks/arb_atan.py); the lowered IR, run in fp64 on every
+    octant, against NumPy's own functions."""
+    from backends.arb_lower import FRAGMENT_MATH
+    from dsl.passes.rewrite import Rewriter
+
+    stage = _stage(lambda x, y: [dsl.atan(x), dsl.atan2(y, x), dsl.asin(dsl.sin(x)), dsl.acos(dsl.cos(x))],
+                   [("x", float), ("y", float)])
+    lowered = Rewriter(FRAGMENT_MATH).stage(stage)
+    assert not {"atan", "atan2", "asin", "acos"} & {n.op for n in lowered.nodes()}
+    x = np.concatenate([RNG.uniform(-50, 50, 20000), np.linspace(-3, 3, 20001), [0.0, 1.0, -1.0]])
+    y = RNG.uniform(-50, 50, x.size)
+    got = evaluate(lowered, {"x": x, "y": y}, "fp64")
+    wants = [np.arctan(x), np.arctan2(y, x), np.arcsin(np.sin(x)), np.arccos(np.cos(x))]
+    for i, want in enumerate(wants):
+        assert np.abs(got[f"out{i}"][:, 0] - want).max() <= 3e-7, i
 
 
 def test_arb_refuses_a_matrix_it_cannot_multiply_and_the_other_targets_go_on():
