@@ -187,7 +187,8 @@ def refusable_targets(spec: str) -> tuple[str, ...]:
     return tuple(t for t in available_targets() if t not in named) if "all" in names else ()
 
 
-SPIRV_LEFT_OUT = "left out: --no-validate runs no external tool, and the SPIR-V counts need glslangValidator and spirv-opt"
+SPIRV_LEFT_OUT = ("left out: --no-validate runs no external tool, and the SPIR-V counts need glslangValidator, "
+                  "spirv-opt and, for WGSL, GFXReconstruct's capture of naga's SPIR-V; the counts' basis is ir")
 
 
 ARB_LIMITS = ("spec", "native")
