@@ -722,7 +722,10 @@ def function(fn=None, *, name: str | None = None):
 
 def _check_isolated(fname: str, result: ir.Node, params: list[ir.Node]) -> None:
     own = set(params)
-    for node in ir.topological([result]):
+    nodes = ir.topological([result])
+    for node in nodes:  # a loop, branch or call inside the body binds its own parameters
+        own.update(p for region in ir.regions(node) for p in region.params)
+    for node in nodes:
         if node.op == "param" and node not in own:
             raise fail(f"function {fname} reads a value of the loop or function that calls it; pass it as a "
                        f"parameter")
