@@ -397,10 +397,11 @@ def _param_dependence(nodes: list[Node]) -> dict[int, frozenset]:
     return deps
 
 
-def scope_key(holder: Node) -> int:
+def scope_key(holder: Node):
     """What a region node's bodies are filed under: the node, or for a call its function, whose
-    one body every call shares."""
-    return id(holder.attr) if holder.op == "call" else id(holder)
+    one body every call shares. A function by value: passes that rewrite each call's regions
+    make equal Function objects of one body, which must share it too."""
+    return holder.attr if holder.op == "call" else id(holder)
 
 
 def _run_region(ctx, attr, *args):
