@@ -1,5 +1,5 @@
-"""HDR tone mapping: a port of LearnOpenGL's lesson (src/5.advanced_lighting/6.hdr/6.hdr.fs and
-its full-screen vertex stage 6.hdr.vs), with Krzysztof Narkowicz's fit of the ACES filmic curve.
+"""HDR tone mapping: a port of LearnOpenGL's lesson (src/5.advanced_lighting/6.hdr/6.hdr.fs), with
+Krzysztof Narkowicz's fit of the ACES filmic curve, and a full-screen vertex stage of our own.
 
 With `hdr` on, the colour of the HDR buffer is mapped to [0, 1] and gamma corrected (2.2); off,
 it is only gamma corrected (and clips). The operator is a scene setting:

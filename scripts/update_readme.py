@@ -1,6 +1,7 @@
 """Rewrite README.md's generated sections from the code, so the README cannot drift from it:
 the flagship's DSL (its `note_perturbation` and `fragment` functions, verbatim), the GLSL
-fragment shader that `shadeonce emit` writes for the default scene, and the trade-off table and
+fragment shader that `shadeonce emit` writes for the default scene, the tone map port's DSL
+("Porting a shader": its `aces` and `fragment` functions, verbatim), and the trade-off table and
 its timing table from docs/tradeoff/tradeoff.json (which `shadeonce tradeoff ... --json` writes).
 
     .venv/bin/python scripts/update_readme.py           # rewrite README.md
@@ -31,6 +32,22 @@ def flagship_dsl() -> str:
     if missing:
         raise SystemExit(f"{FLAGSHIP}: no top-level function {', '.join(missing)} to show in the README")
     return "```python\n" + "\n\n\n".join(blocks[name] for name in SHOWN_FUNCTIONS) + "\n```"
+
+
+PORT = ROOT / "examples" / "tonemap.py"
+PORT_FUNCTIONS = ("aces", "fragment")
+
+
+def port_dsl() -> str:
+    """The tone map port's ACES fit and fragment stage, verbatim ("Porting a shader")."""
+    source = PORT.read_text()
+    lines = source.splitlines()
+    blocks = {node.name: "\n".join(lines[node.lineno - 1:node.end_lineno])
+              for node in ast.parse(source).body if isinstance(node, ast.FunctionDef)}
+    missing = [name for name in PORT_FUNCTIONS if name not in blocks]
+    if missing:
+        raise SystemExit(f"{PORT}: no top-level function {', '.join(missing)} to show in the README")
+    return "```python\n" + "\n\n\n".join(blocks[name] for name in PORT_FUNCTIONS) + "\n```"
 
 
 def flagship_glsl() -> str:
@@ -135,7 +152,7 @@ def tradeoff_timing() -> str:
 
 
 def rewrite(text: str) -> str:
-    for section, body in (("flagship-dsl", flagship_dsl()), ("flagship-glsl", flagship_glsl()),
+    for section, body in (("flagship-dsl", flagship_dsl()), ("flagship-glsl", flagship_glsl()), ("port-dsl", port_dsl()),
                           ("tradeoff-table", tradeoff_table()), ("tradeoff-timing", tradeoff_timing())):
         pattern = re.compile(rf"(<!-- {section}:begin[^>]*-->\n)(.*?)(<!-- {section}:end -->)", re.S)
         if not pattern.search(text):

@@ -126,9 +126,10 @@ def test_the_property_reports_a_guard_that_clamps_too_high(monkeypatch):
         test_guards_invisible_on_a_fixed_sweep_with_short_vectors()
 
 
-# the scenes of examples/scenes/ are the flagship's, but for the GGX spheres' own
+# the scenes of examples/scenes/ are the flagship's, but for each other example's own (named after it)
+FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
 PAIRS = [(effect, scene) for effect in EXAMPLES for scene in SCENES
-         if effect != GGX or scene.stem == GGX.stem]
+         if effect == FLAGSHIP or scene.stem == effect.stem]
 
 
 def test_every_example_has_a_scene():
