@@ -32,8 +32,10 @@ ORIGINALS = {
                            (38 + 89, 31 + 57)),
     "shadow_mapping": ("src/5.advanced_lighting/3.1.3.shadow_mapping/3.1.3.shadow_mapping.vs + .fs",
                        (27 + 76, 23 + 55)),
-    "skinning": ("src/8.guest/2020/skeletal_animation/anim_model.vs (the vertex stage; the port adds a lit fragment stage)", (41, 35)),
-    "tonemap": ("src/5.advanced_lighting/6.hdr/6.hdr.fs (the fragment stage; the port adds a full-screen vertex stage and the ACES fit)", (29, 22)),
+    "skinning": ("src/8.guest/2020/skeletal_animation/anim_model.vs (the vertex stage; the port adds a lit "
+                 "fragment stage)", (41, 35)),
+    "tonemap": ("src/5.advanced_lighting/6.hdr/6.hdr.fs (the fragment stage; the port adds a full-screen vertex "
+                "stage and the ACES fit)", (29, 22)),
 }
 
 
