@@ -152,7 +152,8 @@ def tradeoff_timing() -> str:
 
 
 def rewrite(text: str) -> str:
-    for section, body in (("flagship-dsl", flagship_dsl()), ("flagship-glsl", flagship_glsl()), ("port-dsl", port_dsl()),
+    for section, body in (("flagship-dsl", flagship_dsl()), ("flagship-glsl", flagship_glsl()),
+                          ("port-dsl", port_dsl()),
                           ("tradeoff-table", tradeoff_table()), ("tradeoff-timing", tradeoff_timing())):
         pattern = re.compile(rf"(<!-- {section}:begin[^>]*-->\n)(.*?)(<!-- {section}:end -->)", re.S)
         if not pattern.search(text):
