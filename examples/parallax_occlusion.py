@@ -10,8 +10,8 @@ diffuseMap, normalMap, depthMap; output FragColor. The original's interface bloc
 its members as varyings (FragPos, TexCoords, TangentLightPos, TangentViewPos, TangentFragPos),
 which a host never binds. The original's reflectDir is never used, and is left out.
 """
-from dsl import (Effect, abs_, dot, function, mat4, max_, mix, normalize, pow_, texture, vec2, vec3, vec4,
-                 while_loop)
+from dsl import (Effect, abs_, dot, function, mat3, mat4, max_, mix, normalize, pow_, texture, transpose, vec2, vec3,
+                 vec4, while_loop)
 
 MIN_LAYERS = 8.0
 MAX_LAYERS = 32.0
@@ -29,23 +29,18 @@ def vertex(v, scene):
     light_pos = v.uniform("lightPos", vec3, kind="position")
     view_pos = v.uniform("viewPos", vec3, kind="position")
 
-    world = model * vec4(a_pos, 1.0)
-    frag_pos = world.xyz
-
-    def direction(x):  # mat3(model) * x
-        return normalize((model * vec4(x, 0.0)).xyz)
-
-    T, B, N = direction(a_tangent), direction(a_bitangent), direction(a_normal)
-
-    def to_tangent(x):  # transpose(mat3(T, B, N)) * x: the rows of the transpose are T, B and N
-        return vec3(dot(T, x), dot(B, x), dot(N, x))
+    frag_pos = (model * vec4(a_pos, 1.0)).xyz
+    T = normalize(mat3(model) * a_tangent)
+    B = normalize(mat3(model) * a_bitangent)
+    N = normalize(mat3(model) * a_normal)
+    TBN = transpose(mat3(T, B, N))  # world to tangent space
 
     v.out("FragPos", frag_pos)
     v.out("TexCoords", a_tex_coords)
-    v.out("TangentLightPos", to_tangent(light_pos))
-    v.out("TangentViewPos", to_tangent(view_pos))
-    v.out("TangentFragPos", to_tangent(frag_pos))
-    v.position(projection * (view * world))
+    v.out("TangentLightPos", TBN * light_pos)
+    v.out("TangentViewPos", TBN * view_pos)
+    v.out("TangentFragPos", TBN * frag_pos)
+    v.position(projection * view * model * vec4(a_pos, 1.0))
 
 
 def fragment(f, scene):

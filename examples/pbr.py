@@ -14,8 +14,8 @@ sum is a counted loop and the BRDF's terms are functions, as in the original:
 """
 import math
 
-from dsl import (Effect, array, clamp, dot, fori_loop, function, length, mat4, max_, mix, normalize, pow_, vec2, vec3,
-                 vec4)
+from dsl import (Effect, array, clamp, dot, fori_loop, function, length, mat3, mat4, max_, mix, normalize, pow_, vec2,
+                 vec3, vec4)
 
 LIGHTS = 4
 
@@ -31,9 +31,8 @@ def vertex(v, scene):
     world_pos = (model * vec4(a_pos, 1.0)).xyz
     v.out("TexCoords", a_tex_coords)
     v.out("WorldPos", world_pos)
-    # mat3(model) * aNormal: the upper 3x3 of model, as a direction (w = 0) times model
-    v.out("Normal", (model * vec4(a_normal, 0.0)).xyz)
-    v.position(projection * (view * vec4(world_pos, 1.0)))
+    v.out("Normal", mat3(model) * a_normal)
+    v.position(projection * view * vec4(world_pos, 1.0))
 
 
 @function(name="DistributionGGX")

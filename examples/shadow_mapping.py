@@ -15,16 +15,8 @@ uniform `texelSize` (1 / the shadow map's size; the original computes it with te
 the shadow map uses the default sampler state. When they land, `texelSize` goes (the interface
 becomes exactly the original's) and shadowMap is declared nearest with a white border.
 """
-from dsl import (Effect, cross, dot, fori_loop, function, mat4, max_, normalize, pow_, select, texture, to_float,
-                 vec2, vec3, vec4)
-
-
-def inverse_transpose_times(model, n):
-    """transpose(inverse(mat3(model))) * n. The inverse transpose of a 3x3 matrix with columns
-    a, b, c has the columns (b x c, c x a, a x b) / det, det = a . (b x c)."""
-    a, b, c = ((model * vec4(*e, 0.0)).xyz for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))
-    bc, ca, ab = cross(b, c), cross(c, a), cross(a, b)
-    return (bc * n.x + ca * n.y + ab * n.z) / dot(a, bc)
+from dsl import (Effect, dot, fori_loop, function, inverse, mat3, mat4, max_, normalize, pow_, select, texture,
+                 to_float, transpose, vec2, vec3, vec4)
 
 
 def vertex(v, scene):
@@ -36,13 +28,12 @@ def vertex(v, scene):
     model = v.uniform("model", mat4, kind="transform")
     light_space_matrix = v.uniform("lightSpaceMatrix", mat4, kind="invertible")
 
-    world = model * vec4(a_pos, 1.0)
-    frag_pos = world.xyz
+    frag_pos = (model * vec4(a_pos, 1.0)).xyz
     v.out("FragPos", frag_pos)
-    v.out("Normal", inverse_transpose_times(model, a_normal))
+    v.out("Normal", transpose(inverse(mat3(model))) * a_normal)
     v.out("TexCoords", a_tex_coords)
     v.out("FragPosLightSpace", light_space_matrix * vec4(frag_pos, 1.0))
-    v.position(projection * (view * world))
+    v.position(projection * view * model * vec4(a_pos, 1.0))
 
 
 def fragment(f, scene):

@@ -13,8 +13,8 @@ The fragment stage is not the original's (which only samples a texture): it ligh
 texture_diffuse1 with one directional light `lightDir`, so the vertex stage also writes the
 skinned normal `Normal` (the original computes each bone's mat3 * norm and drops it).
 """
-from dsl import (Effect, array, cond, dot, equal, fori_loop, int_, ivec4, mat4, max_, normalize, texture, vec2, vec3,
-                 vec4)
+from dsl import (Effect, array, cond, dot, equal, fori_loop, int_, ivec4, mat3, mat4, max_, normalize, texture, vec2,
+                 vec3, vec4)
 
 MAX_BONES = 100
 MAX_BONE_INFLUENCE = 4
@@ -45,7 +45,7 @@ def vertex(v, scene):
         def add_bone():
             matrix = bones[bone]
             return (total_position + matrix * position * shares[i],
-                    total_normal + (matrix * vec4(norm, 0.0)).xyz * shares[i], False)
+                    total_normal + mat3(matrix) * norm * shares[i], False)
 
         def used_slot():
             return cond(bone >= MAX_BONES, unskinned, add_bone)
@@ -57,9 +57,10 @@ def vertex(v, scene):
 
     total_position, total_normal, _ = fori_loop(0, MAX_BONE_INFLUENCE, influence,
                                                 (vec4(0.0), vec3(0.0), False))
-    v.position(projection * (view * (model * total_position)))
+    view_model = view * model
+    v.position(projection * view_model * total_position)
     v.out("TexCoords", tex)
-    v.out("Normal", (model * vec4(total_normal, 0.0)).xyz)
+    v.out("Normal", mat3(model) * total_normal)
 
 
 def fragment(f, scene):

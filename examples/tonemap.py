@@ -14,15 +14,9 @@ texture hdrBuffer; output FragColor. A scene chooses the operator:
     [settings]
     operator = "aces"
 """
-from dsl import Effect, Setting, cond, exp2, pow_, saturate, texture, vec2, vec3, vec4
+from dsl import Effect, Setting, cond, exp, pow_, saturate, texture, vec2, vec3, vec4
 
 GAMMA = 2.2
-LOG2_E = 1.4426950408889634
-
-
-def exp(x):
-    # TODO(builtins): exp() itself once it is on main; exp(x) = 2^(x log2 e)
-    return exp2(x * LOG2_E)
 
 
 def vertex(v, scene):
