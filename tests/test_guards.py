@@ -81,8 +81,13 @@ def assert_guards_invisible(guarded, unguarded, given, n, label):
         want = _colours(unguarded, plain, precision, n)
         got = _colours(guarded, safe, precision, n)
         dtype = PRECISIONS[precision].dtype
+        # a discard decision made from a NaN colour's values is no finite result: compared where the colours are finite
+        coloured = np.ones(n, dtype=bool)
         for name, w in want.items():
-            rows = ok & np.isfinite(w).all(axis=1)
+            if name != "discard":
+                coloured &= np.isfinite(w).all(axis=1)
+        for name, w in want.items():
+            rows = ok & np.isfinite(w).all(axis=1) & (coloured if name == "discard" else True)
             ulp = np.spacing(np.abs(w[rows]).astype(dtype)).astype(np.float64)
             err = np.abs(got[name][rows] - w[rows])
             assert (err <= 2 * ulp).all(), (f"{label} {precision} {name}: guarded {got[name][rows][err > 2 * ulp][:3]} "

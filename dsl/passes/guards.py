@@ -324,6 +324,8 @@ def clamped_samples(stage: Stage, values, n: int, smallest_normal: float) -> np.
         sides.setdefault(id(operand), set()).add(node.op)
     hit = np.zeros(n, dtype=bool)
     for key, ops in sides.items():
+        if key not in values:  # inside a loop or branch body: no one value per sample, so not excused
+            continue
         for c in values[key]:
             c = np.asarray(c)
             if ops == {"max", "min"}:  # two-sided: the select picks the side of the operand's sign
