@@ -44,7 +44,10 @@ _COMPARISONS = {"lt": "ge", "ge": "lt", "gt": "le", "le": "gt", "eq": "ne", "ne"
 _SAME_OP = frozenset({"add", "sub", "mul", "neg", "abs", "sign", "min", "max", "clamp", "dot", "cross", "normalize",
                       "length", "saturate", "mix", "step", "smoothstep", "sqrt", "rsqrt", "rcp", "pow", "exp2",
                       "log2", "sin", "cos", "floor", "fract", "reflect", "matmul", "dfdx", "dfdy", "sample",
-                      "sample_bias", "sample_lod", "lt", "le", "gt", "ge", "div"})
+                      "sample_bias", "sample_lod", "lt", "le", "gt", "ge", "div",
+                      # the builtins of issue 10 point 5: arb_lower expands them or refuses them in one line
+                      "exp", "log", "tan", "asin", "acos", "atan", "atan2", "mod", "fma", "trunc", "round", "ceil",
+                      "transpose", "inverse", "determinant", "outer", "columns", "rows", "column", "mat3_of"})
 
 
 def registers(t: Type) -> int:

@@ -45,7 +45,9 @@ def vertex(v, scene):
         def add_bone():
             matrix = bones[bone]
             return (total_position + matrix * position * shares[i],
-                    total_normal + mat3(matrix) * norm * shares[i], False)
+                    # mat3(matrix) * norm, written as a direction (w = 0) times the bone: ARB's relative
+                    # addressing multiplies by the uniform's rows, not by a 3x3 taken out of it
+                    total_normal + (matrix * vec4(norm, 0.0)).xyz * shares[i], False)
 
         def used_slot():
             return cond(bone >= MAX_BONES, unskinned, add_bone)
