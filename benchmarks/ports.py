@@ -75,7 +75,9 @@ def measure(name: str, out_dir: Path) -> dict:
             "refused": [line for line in err.splitlines() if " left out: " in line]}
     code, out, err = shadeonce("count", effect, "--target", "all", "--json")
     counts = json.loads(out) if code == 0 else {"error": last_line(err)}
-    return {"emit": emit, "count": counts}
+    code, out, err = shadeonce("count", effect, "--target", "arb", "--arb-limits", "native", "--json")
+    native = json.loads(out) if code == 0 else {"error": last_line(err)}
+    return {"emit": emit, "count": counts, "arb_native": native}
 
 
 def cell(row: dict | None, key: str) -> str:
@@ -100,14 +102,33 @@ def table(name: str, measured: dict) -> str:
         lines += [f"`shadeonce count --target all` fails: {counts['error']}", ""]
         return "\n".join(lines)
     refused.update(counts.get("refused", {}))
-    lines += ["| target | vertex total | vertex alu | vertex tex | fragment total | fragment alu | fragment tex |",
-              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for target, stages in counts["targets"].items():
+    rows = list(counts["targets"].items())
+    native = measured["arb_native"]
+    if "error" in native:
+        refused["arb, --arb-limits native"] = native["error"]
+    else:
+        refused.update({f"{t}, --arb-limits native": r for t, r in native.get("refused", {}).items()})
+        rows += [(f"{t}, --arb-limits native", stages) for t, stages in native["targets"].items()]
+    lines += ["| target | basis | vertex total | alu | tex | IR ops | fragment total | alu | tex | IR ops |",
+              "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for target, stages in rows:
         v, f = stages.get("vertex"), stages.get("fragment")
-        lines.append(f"| {target} | {cell(v, 'total')} | {cell(v, 'alu')} | {cell(v, 'tex')} | "
-                     f"{cell(f, 'total')} | {cell(f, 'alu')} | {cell(f, 'tex')} |")
+        basis = (f or v or {}).get("basis", "-")
+        lines.append(f"| {target} | {basis} | {cell(v, 'total')} | {cell(v, 'alu')} | {cell(v, 'tex')} | "
+                     f"{cell(v, 'ir_total')} | {cell(f, 'total')} | {cell(f, 'alu')} | {cell(f, 'tex')} | "
+                     f"{cell(f, 'ir_total')} |")
     for target, reason in refused.items():
-        lines.append(f"| {target} | refused: {reason} | | | | | |")
+        lines.append(f"| {target} | refused: {reason} | | | | | | | | |")
+    loops = counts.get("loops", {})
+    loops = [(stage, row) for stage, rows in loops.items() for row in rows] if isinstance(loops, dict) else \
+        [(row.get("stage", ""), row) for row in loops]
+    if loops:
+        lines += ["", "| loop | stage | line | IR alu per iteration | IR tex per iteration | trip count |",
+                  "| --- | --- | --- | ---: | ---: | --- |"]
+        for stage, row in loops:
+            trip = row["trip"] if row.get("trip_count") is None else f"{row['trip_count']} ({row['trip']})"
+            lines.append(f"| {row['loop']} | {stage} | {row['line']} | {row['alu_per_iteration']} | "
+                         f"{row['tex_per_iteration']} | {trip} |")
     return "\n".join(lines) + "\n"
 
 
