@@ -8,6 +8,7 @@ agree to 1e-5. Every port also keeps the original's interface names and types.
 """
 from __future__ import annotations
 
+import json
 import runpy
 from pathlib import Path
 
@@ -400,6 +401,18 @@ def test_vertex_stages_equal_the_originals(name):
         close(got[output], value)
 
 
+@pytest.mark.parametrize("operator", ["aces", "reinhard"])
+def test_the_tone_maps_scene_files_choose_its_operator(operator):
+    from dsl import load_scene
+
+    effect = port("tonemap")
+    program = effect.trace(load_scene(str(EXAMPLES / "scenes" / "tonemap" / f"{operator}.toml")))
+    inputs = inputs_of(program, "fragment", 9)
+    inputs["hdrBuffer"] = np.random.default_rng(90).uniform(0.0, 8.0, (8, 8, 4))
+    inputs["hdr"] = True
+    close(run(program, "fragment", inputs)["FragColor"], tonemap_fragment(inputs, operator))
+
+
 def test_the_default_tone_map_is_the_lessons_exposure_line():
     effect = port("tonemap")
     assert effect.settings["operator"].default == "exposure"
@@ -414,3 +427,4 @@ def test_a_planted_bug_in_a_port_is_reported():
     inputs = inputs_of(program, "fragment", 1)
     with pytest.raises(AssertionError, match="Not equal to tolerance"):
         close(run(program, "fragment", inputs)["FragColor"], pbr_fragment(inputs))
+
