@@ -8,7 +8,6 @@ agree to 1e-5. Every port also keeps the original's interface names and types.
 """
 from __future__ import annotations
 
-import json
 import runpy
 from pathlib import Path
 
