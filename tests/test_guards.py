@@ -81,8 +81,13 @@ def assert_guards_invisible(guarded, unguarded, given, n, label):
         want = _colours(unguarded, plain, precision, n)
         got = _colours(guarded, safe, precision, n)
         dtype = PRECISIONS[precision].dtype
+        # a discard decision made from a NaN colour's values is no finite result: compared where the colours are finite
+        coloured = np.ones(n, dtype=bool)
         for name, w in want.items():
-            rows = ok & np.isfinite(w).all(axis=1)
+            if name != "discard":
+                coloured &= np.isfinite(w).all(axis=1)
+        for name, w in want.items():
+            rows = ok & np.isfinite(w).all(axis=1) & (coloured if name == "discard" else True)
             ulp = np.spacing(np.abs(w[rows]).astype(dtype)).astype(np.float64)
             err = np.abs(got[name][rows] - w[rows])
             assert (err <= 2 * ulp).all(), (f"{label} {precision} {name}: guarded {got[name][rows][err > 2 * ulp][:3]} "
@@ -126,9 +131,10 @@ def test_the_property_reports_a_guard_that_clamps_too_high(monkeypatch):
         test_guards_invisible_on_a_fixed_sweep_with_short_vectors()
 
 
-# the scenes of examples/scenes/ are the flagship's, but for the GGX spheres' own
+# the scenes of examples/scenes/ are the flagship's, but for each other example's own (named after it)
+FLAGSHIP = ROOT / "examples" / "view_dependent_bump.py"
 PAIRS = [(effect, scene) for effect in EXAMPLES for scene in SCENES
-         if effect != GGX or scene.stem == GGX.stem]
+         if effect == FLAGSHIP or scene.stem == effect.stem]
 
 
 def test_every_example_has_a_scene():
