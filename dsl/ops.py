@@ -17,7 +17,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .types import (BOOL, FLOAT, INT, MAT3, MAT4, TEXTURE2D, UINT, VEC2, VEC3, VEC4, Type, bool_type, float_type,
+from .types import (BOOL, FLOAT, INT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type, bool_type, float_type,
                     like, numeric_type, tuple_type)
 
 
