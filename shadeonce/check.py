@@ -652,9 +652,22 @@ def run(args) -> int:
     scene = compiler.load_scene_arg(args.scene, effect)
     program = compiler.build_program(effect, scene, args.effect)
     targets = compiler.resolve_targets(args.target)
-    # no SPIR-V counts: check shows none, and they cost a glslang run per stage and a capture for WGSL
-    emitted, refused = compiler.emit_available(program, targets, False, compiler.refusable_targets(args.target),
-                                               spirv_counts=False, arb_limits=args.arb_limits)
+    refusable = compiler.refusable_targets(args.target)
+    emitted, refused, broken = {}, {}, {}
+    for target in targets:  # one at a time: a writer that fails on this effect leaves the others checked
+        try:
+            # no SPIR-V counts: check shows none, and they cost a glslang run per stage and a capture for WGSL
+            done, no = compiler.emit_available(program, [target], False, refusable, spirv_counts=False,
+                                               arb_limits=args.arb_limits)
+        except (compiler.UserError, ToolMissing):
+            raise
+        except Exception as err:  # a bug in a writer, not the user's mistake: its column says so, exit 1
+            if target not in refusable:
+                raise
+            broken[target] = f"error: the {target} writer failed on this effect: {type(err).__name__}: {err}"
+            continue
+        emitted.update(done)
+        refused.update(no)
     try:
         reference = Reference.of(effect, scene)  # traced once, for both stages' columns
         report = compare(program, emitted, args.samples, args.seed, reference=reference)
@@ -666,6 +679,8 @@ def run(args) -> int:
         raise compiler.UserError(str(err)) from None
     for target, reason in refused.items():  # its own column says so; the other targets were checked
         report.targets[target] = {"text": Column(unavailable=f"refused: {reason}")}
+    for target, reason in broken.items():
+        report.targets[target] = {"text": Column(unavailable=reason)}
     for line in report.failures():
         sys.stderr.write(line + "\n")
     if args.json:

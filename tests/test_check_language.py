@@ -193,3 +193,19 @@ def test_a_pass_that_drops_the_discard_is_seen_through_the_traced_reference():
     report = compare(dropped, {"arb": emitted}, 300, columns=("text",), reference=Reference.of(effect, DEFAULT_SCENE))
     column = report.targets["arb"]["text"]
     assert not report.ok and column.discard_failed > 50
+
+
+def test_a_writer_that_fails_on_an_effect_is_reported_in_its_column_and_the_others_go_on(tmp_path, capsys,
+                                                                                          monkeypatch):
+    wgsl = get_backend("wgsl")
+
+    def broken(program, *args, **kwargs):
+        raise KeyError("int")  # as a writer that has no spelling for a type yet
+
+    monkeypatch.setattr(type(wgsl), "emit", broken)
+    status = main(["check", str(effect_file(tmp_path, "two_outputs")), "--samples", "200", "--target", "all", "--json"])
+    out = capsys.readouterr()
+    report = json.loads(out.out)
+    assert status == 1 and "Traceback" not in out.err
+    assert report["targets"]["wgsl"]["text"]["unavailable"].startswith("error: the wgsl writer failed on this effect")
+    assert "unavailable" not in report["targets"]["glsl"]["driver"]
