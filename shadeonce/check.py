@@ -637,7 +637,9 @@ def table(report: Report) -> str:
             if c.near_threshold:
                 lines.append(f"{'':17}near a threshold: {c.near_threshold} samples beyond tolerance where a "
                              f"comparison lies within fp32 rounding of its threshold; set apart, not failed")
-    lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance")
+    differs = any(c.failed for cols in report.targets.values() for c in cols.values())
+    lines.append("ok: all within tolerance" if report.ok else "FAILED: differences above tolerance" if differs
+                 else "FAILED: a column above is an error")
     return "\n".join(lines) + "\n"
 
 
