@@ -1,13 +1,14 @@
 """Small effects that each use one construct of the grown language, for the product's commands
 (check, eval, stability): a branch, a counted loop, a data-dependent loop, discard, int
-uniforms, a uniform array of structs read by a function, two outputs of other names and sizes.
-Each declares its inputs' domains, so the samples are what a host would give."""
+uniforms, a uniform array of structs read by a function, two outputs of other names and sizes,
+the window's builtins (frag_coord, front_facing), and a vertex stage that picks a bone matrix by
+an int attribute. Each declares its inputs' domains, so the samples are what a host would give."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from dsl import (Effect, array, cond, dot, fori_loop, function, ivec2, length, max_, select, struct, to_float, to_int,
-                 vec2, vec3, vec4, while_loop)
+from dsl import (Effect, array, cond, dot, fori_loop, function, ivec2, ivec4, length, mat4, max_, select, struct,
+                 to_float, to_int, vec2, vec3, vec4, while_loop)
 
 
 def quad_vertex(v, scene):
@@ -88,6 +89,14 @@ def effect_file(folder: Path, name: str) -> Path:
     return path
 
 
+def _bones_vertex(v, scene):
+    position = v.attribute("position", vec3, kind="position")
+    ids = v.attribute("boneIds", ivec4, range=(-1, 3))
+    bones = v.uniform("bones", array(mat4, 3))
+    v.position(bones[ids.x] * vec4(position, 1.0))
+    v.out("uv", position.xy)
+
+
 EFFECTS = {
     "branch": Effect("branch", quad_vertex, _branch),
     "counted_loop": Effect("counted_loop", quad_vertex, _counted_loop),
@@ -97,4 +106,5 @@ EFFECTS = {
     "lights": Effect("lights", quad_vertex, _lights),
     "two_outputs": Effect("two_outputs", quad_vertex, _two_outputs),
     "window": Effect("window", quad_vertex, _window),
+    "bones": Effect("bones", _bones_vertex, _two_outputs),
 }

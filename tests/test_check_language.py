@@ -142,19 +142,24 @@ def test_glsl_with_its_render_targets_swapped_fails_on_the_driver():
     assert not dirty.ok and dirty.targets["glsl"]["driver"].outputs["FragColor"].failed > 0
 
 
-# the targets on main that express each effect today (the others refuse it in their column); the
-# C-like targets join as their writers learn control flow, ints and aggregates
-EXPRESSED = {"two_outputs": {"glsl", "hlsl", "wgsl", "arb"}, "branch": {"arb"}, "counted_loop": {"arb"}}
+# the targets on main that express each effect today (--target all: the others refuse it in their
+# column; a name list: the C-like writers do not yet write ints and arrays); the C-like targets join
+# as their writers learn control flow, ints and aggregates
+EXPRESSED = {"two_outputs": ("all", {"glsl", "hlsl", "wgsl", "arb"}), "branch": ("all", {"arb"}),
+             "counted_loop": ("all", {"arb"}), "int_uniforms": ("arb", {"arb"}), "bones": ("arb", {"arb"})}
 
 
 @pytest.mark.parametrize("name", sorted(EXPRESSED))
 def test_the_check_command_passes_on_the_targets_that_express_the_effect(name, tmp_path, capsys):
-    status = main(["check", str(effect_file(tmp_path, name)), "--samples", "300", "--target", "all", "--json"])
+    targets, expressed = EXPRESSED[name]
+    status = main(["check", str(effect_file(tmp_path, name)), "--samples", "300", "--target", targets, "--json"])
     out = capsys.readouterr()
     assert status == 0, out.err
     report = json.loads(out.out)
     compared = {t for t, cols in report["targets"].items() if "driver" in cols and "unavailable" not in cols["driver"]}
-    assert EXPRESSED[name] <= compared, report["targets"]
+    assert expressed <= compared, report["targets"]
+    if name == "bones":  # the vertex stage indexes its bone matrices by an int attribute
+        assert "unavailable" not in report["targets"]["arb"]["vertex"]
     for target, cols in report["targets"].items():
         for kind, col in cols.items():
             assert "unavailable" not in col or not col["unavailable"].startswith("error"), (target, kind, col)

@@ -90,3 +90,15 @@ def test_a_wrong_npz_lists_the_stage_s_inputs(capsys, tmp_path, stage):
                        "--inputs", tmp_path / "in.npz", "--out", tmp_path / "out.npz")
     assert_one_line_error(code, err, "in.npz", "nothing", f"the {stage} stage expects exactly",
                           "lights" if stage == "fragment" else "corner")
+
+
+def test_a_vertex_stage_with_int_attributes_and_a_uniform_array_of_matrices(capsys, tmp_path):
+    rng = np.random.default_rng(6)
+    position = rng.normal(size=(N, 3))
+    ids = rng.integers(-2, 6, size=(N, 4)).astype(np.int32)  # out of range too: the index is clamped
+    bones = rng.normal(size=(3, 4, 4))
+    got = _run(capsys, tmp_path, _effect_file(tmp_path, "bones"), {"position": position, "boneIds": ids,
+                                                                    "bones": bones}, "--stage", "vertex",
+               "--precision", "fp64")
+    want = np.stack([bones[min(max(ids[s, 0], 0), 2)] @ np.r_[position[s], 1.0] for s in range(N)])
+    np.testing.assert_allclose(got["position"], want, rtol=1e-13)
