@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dsl import (DSLError, Effect, array, cond, dot, fori_loop, function, int_, ivec2, ivec4, struct, to_float,
+from dsl import (DSLError, Effect, array, cond, dot, fori_loop, function, int_, ivec2, ivec4, struct, to_float, to_uint,
                  to_int, uint, vec2, vec3, vec4, while_loop, select, mat4)
 from dsl import ir
 from dsl.interp import InterpError, evaluate
@@ -328,3 +328,17 @@ def test_interpreter_agrees_with_itself_after_the_passes_on_random_language_prog
         for name in want:
             close = np.isclose(got[name], want[name], rtol=1e-6, atol=1e-9, equal_nan=True) | ~np.isfinite(want[name])
             assert close.all(), (k, name)
+
+
+def test_preshading_leaves_an_integer_division_by_a_uniform_alone():
+    """x / u with u uniform becomes x * (1 / u) with the reciprocal on the host, for floats only:
+    an int or uint division stays a division (it crashed the pass: rcp has no int form)."""
+    def fragment(f, scene):
+        uv = f.varying("uv", vec2)
+        n = f.uniform("n", uint)
+        f.out("o", vec2(to_float(to_uint(uv * 100.0).x / (n + uint(1))), 0.0))
+
+    program = optimize(_fragment_effect(fragment).trace())
+    assert any(node.op == "div" and node.type.is_int for node in program.fragment.nodes())
+    got = evaluate(program.fragment, {"uv": np.array([[0.5, 0.0]] * 4), "n": 6}, "fp64")
+    assert got["o"][0, 0] == 50 // 7
