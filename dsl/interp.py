@@ -17,7 +17,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .ir import Node, Stage, regions
+from .ir import Node, Stage, param_dependence, regions
 from .ops import AGGREGATE_OPS, OPS, REGION_OPS, where
 from .types import Type
 
@@ -376,29 +376,6 @@ def check_inputs(stage: Stage, inputs: Mapping[str, object]) -> None:
         raise InterpError(f"{'; '.join(parts)}; the {stage.kind} stage expects exactly: {', '.join(expected) or 'nothing'}")
 
 
-def _param_dependence(nodes: list[Node]) -> dict[int, frozenset]:
-    """For each node (by id), the region parameters it depends on. A region node depends on what
-    its operands and bodies depend on, less its own parameters: what it captures from the
-    regions around it."""
-    deps: dict[int, frozenset] = {}
-    empty = frozenset()
-    for node in nodes:
-        if node.op == "param":
-            deps[id(node)] = frozenset((id(node),))
-            continue
-        d = empty
-        for a in node.args:
-            da = deps[id(a)]
-            if da:
-                d = d | da
-        if node.op in REGION_OPS:
-            own = {id(p) for r in regions(node) for p in r.params}
-            inner = frozenset(x for r in regions(node) for res in r.results for x in deps[id(res)])
-            d = d | (inner - own)
-        deps[id(node)] = d
-    return deps
-
-
 def scope_key(holder: Node):
     """What a region node's bodies are filed under: the node, or for a call its function, whose
     one body every call shares. A function by value: passes that rewrite each call's regions
@@ -423,7 +400,7 @@ class _Scopes:
     a function body, where it would be computed again on every iteration or call."""
 
     def __init__(self, nodes: list[Node]):
-        self.deps = _param_dependence(nodes)
+        self.deps = param_dependence(nodes)
         holders = [n for n in nodes if n.op in REGION_OPS]
         own_scope: dict[int, tuple] = {}  # param id -> (scope key, region index)
         by_id: dict[int, Node] = {}  # scope key -> a holder (every call of a function shares its body)

@@ -299,6 +299,29 @@ def topological(roots: Iterable[Node]) -> list[Node]:
 _REGION_OPS = ops_.REGION_OPS
 
 
+def param_dependence(nodes: list[Node]) -> dict[int, frozenset]:
+    """For each node (by id), the region parameters it depends on. A region node depends on what
+    its operands and bodies depend on, less its own parameters: what it captures from the
+    regions around it."""
+    deps: dict[int, frozenset] = {}
+    empty = frozenset()
+    for node in nodes:
+        if node.op == "param":
+            deps[id(node)] = frozenset((id(node),))
+            continue
+        d = empty
+        for a in node.args:
+            da = deps[id(a)]
+            if da:
+                d = d | da
+        if node.op in _REGION_OPS:
+            own = {id(p) for r in regions(node) for p in r.params}
+            inner = frozenset(x for r in regions(node) for res in r.results for x in deps[id(res)])
+            d = d | (inner - own)
+        deps[id(node)] = d
+    return deps
+
+
 def use_counts(stage: Stage) -> dict[int, int]:
     """How many times each node (by id) is an operand or an output: the one basis for naming temporaries."""
     counts = stage.__dict__.get("_use_counts")  # a stage is immutable: counted once

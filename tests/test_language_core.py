@@ -342,3 +342,18 @@ def test_preshading_leaves_an_integer_division_by_a_uniform_alone():
     assert any(node.op == "div" and node.type.is_int for node in program.fragment.nodes())
     got = evaluate(program.fragment, {"uv": np.array([[0.5, 0.0]] * 4), "n": 6}, "fp64")
     assert got["o"][0, 0] == 50 // 7
+
+
+def test_guarded_normalizes_feeding_each_other_through_a_branch_are_not_packed_together():
+    """The guard pass packs normalizes of one depth into one length computation; a normalize that
+    feeds another through a cond's result is a level below it (they were packed together, and
+    each then needed the other: endless recursion; found by the ARB sweep of language recipes)."""
+    from dsl import fuzz
+    from dsl.pipeline import build
+    from dsl.scene import Scene
+
+    recipe = [('reflect', 1024, 40446, 14863, 36869), ('branch', 30703, 34025, 50289, 40358),
+              ('reflect', 20423, 8609, 53064, 41062)]
+    program = build(fuzz.recipe_effect(recipe), Scene(name="random", constants=()))
+    ir.validate(program)
+    assert [n for n in program.fragment.nodes() if n.op == "cond"]

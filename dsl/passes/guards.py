@@ -31,7 +31,7 @@ from typing import Iterable
 import numpy as np
 
 from ..domain import input_domain
-from ..ir import Node, Program, Region, Stage, const, regions, topological, with_regions
+from ..ir import Node, Program, Region, Stage, const, param_dependence, regions, topological, with_regions
 from ..ops import REGION_OPS
 from ..trace import give_name, in_program_scope, name_of
 from ..types import FLOAT
@@ -176,15 +176,24 @@ def _pack(kind: str, normalizes: list[tuple[Node, str]], pack: bool) -> list[Gua
     if not pack:
         return [Guard(kind, "normalize", (n,), why) for n, why in normalizes]
     # depth: how many guarded normalizes feed a normalize; those of one depth cannot feed each other
+    # (through a region too: what a branch or a loop returns feeds what reads its result)
     ids = {id(n) for n, _ in normalizes}
+    order = topological([n for n, _ in normalizes])
     depth: dict[int, int] = {}
-    for n in topological([n for n, _ in normalizes]):
-        below = max((depth[id(a)] for a in n.args), default=0)
+    for n in order:
+        feeding = list(n.args) + [r for region in regions(n) for r in region.results]
+        below = max((depth[id(a)] for a in feeding), default=0)
         depth[id(n)] = below + (1 if id(n) in ids else 0)
+    # a normalize inside a loop, branch or function body is guarded on its own: a packed length
+    # is computed in one place, which must be where every member can be
+    inside = param_dependence(order)
     groups: dict[int, list[tuple[Node, str]]] = {}
-    for n, why in normalizes:
-        groups.setdefault(depth[id(n)], []).append((n, why))
     guards = []
+    for n, why in normalizes:
+        if inside[id(n)]:
+            guards.append(Guard(kind, "normalize", (n,), why))
+        else:
+            groups.setdefault(depth[id(n)], []).append((n, why))
     for level in sorted(groups):
         members = groups[level]
         for start in range(0, len(members), MAX_PACK):
@@ -221,13 +230,13 @@ class _Rebuild:
     def __init__(self, stage: Stage, guards: list[Guard], analysis: _Analysis):
         self.by_node = {id(n): g for g in guards if g.stage == stage.kind for n in g.nodes}
         self.analysis = analysis
-        self.memo: dict[int, Node] = {}
+        self.memo: dict[int, tuple[Node, Node]] = {}
         self.packed: dict[int, Node] = {}
 
     def __call__(self, node: Node) -> Node:
         hit = self.memo.get(id(node))
-        if hit is not None:
-            return hit
+        if hit is not None and hit[0] is node:  # an id of a node gone may be taken by another
+            return hit[1]
         args = tuple(self(a) for a in node.args)
         guard = self.by_node.get(id(node))
         out = node.with_args(args) if guard is None else self.guarded(node, args, guard)
@@ -236,7 +245,7 @@ class _Rebuild:
         name = name_of(node)
         if name is not None:
             give_name(out, name)
-        self.memo[id(node)] = out
+        self.memo[id(node)] = (node, out)
         return out
 
     def guarded(self, node: Node, args: tuple[Node, ...], guard: Guard) -> Node:
