@@ -32,7 +32,7 @@ from dsl.ir import Program, Stage, format_number
 from .arb_alloc import allocate
 from .arb_lower import lower_program
 from .arb_select import SCALAR, VECTOR, Instr, Ref, Selector, schedule, schedule_by_texture_level
-from .common import BackendError, Counts, Emitted, StageCode, ValidationError
+from .common import BackendError, Counts, Emitted, StageCode, ValidationError, program_mipmapped, sampler_state
 
 XYZW = "xyzw"
 
@@ -240,6 +240,8 @@ class StageWriter:
         self.instruction_limit = instruction_limit
         self.kind = stage.kind
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
+        self.texture_types = {n.attr[1]: n.type for n in stage.inputs_of("texture")}
+        self.mipmapped = program_mipmapped(program)
         self.varying_order = varying_order
         outputs = {}
         colors = [o for o in stage.outputs if o.role == "color"]
@@ -323,7 +325,7 @@ class StageWriter:
                 operands.append(self.operand(s, where))
         if ins.is_texture:
             operands.append(f"texture[{ins.unit}]")
-            operands.append("2D")
+            operands.append(ins.target)
         # no domain-name comments: names live beside hash-consed nodes, so an equal node traced by
         # another effect in the same process would lend its name and the text would depend on history
         return f"{opcode} {dest}, {', '.join(operands)};"
@@ -352,6 +354,8 @@ class StageWriter:
         alu = len(instrs) - tex
         header = "!!ARBfp1.0" if self.kind == "fragment" else "!!ARBvp1.0"
         lines = [header, f"# {self.program.name}, scene {self.program.scene}: {self.kind} stage, written by shadeonce"]
+        if any(i.target == "SHADOW2D" for i in instrs if i.is_texture):  # Mesa has it; not core ARBfp1.0
+            lines.append("OPTION ARB_fragment_program_shadow;")
         for node in (self.stage.inputs_of("varying") if self.kind == "fragment" else self.stage.inputs_of("attribute")):
             name = node.attr[1]
             if name in self.used_attribs:
@@ -408,7 +412,9 @@ class StageWriter:
             "uniforms": uniforms,
             "locals": {f"program.local[{i}]": [t or "unused" for t in local.terms]
                        for i, local in enumerate(self.locals.locals)},
-            "textures": [{"name": n, "binding": f"texture[{i}]"} for n, i in self.textures.items()],
+            "textures": [{"name": n, "binding": f"texture[{i}]",
+                          "sampler_state": sampler_state(self.texture_types[n], n in self.mipmapped)}
+                         for n, i in self.textures.items()],
             "outputs": [{"name": name, "binding": b} for name, b in self.output_bindings.items()],
         }
 

@@ -171,6 +171,23 @@ def refuse_lod(node: Node) -> Node | None:
                        f"ARBfp1.0 has TEX, TXB (bias) and TXP but no explicit level of detail")
 
 
+def refuse_texture_forms(node: Node) -> Node | None:
+    """What ARBfp1.0's TEX and TXB cannot take: a texel offset, a 2D array (no ARRAY2D target)."""
+    where = node.loc or "<effect>"
+    if node.attr is not None:
+        raise BackendError(f"{where}: a texel offset cannot be written for the arb target: ARBfp1.0's TEX and TXB "
+                           f"take none")
+    if node.args[0].type.name == "texture2darray":
+        raise BackendError(f"{where}: a 2D array texture cannot be sampled on the arb target: ARBfp1.0 has 1D, 2D, "
+                           f"3D, CUBE and RECT targets only")
+    return None
+
+
+def refuse_grad(node: Node) -> Node | None:
+    raise BackendError(f"{node.loc or '<effect>'}: sample_grad (texture_grad) cannot be written for the arb target: "
+                       f"ARBfp1.0 has no explicit gradients")
+
+
 _SHARED_MATH = {
     "*": [fold_node],
     "swizzle": [swizzle_rules],
@@ -188,14 +205,16 @@ _SHARED_MATH = {
 
 # a condition the lowering itself folds to a constant is a plain choice (simplify.select_rules)
 FRAGMENT_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select],
-                 "dfdx": [refuse_derivative], "dfdy": [refuse_derivative], "sample_lod": [refuse_lod]}
+                 "dfdx": [refuse_derivative], "dfdy": [refuse_derivative], "sample_lod": [refuse_lod],
+                 "sample_grad": [refuse_grad], "sample": [refuse_texture_forms], "sample_bias": [refuse_texture_forms]}
 
 VERTEX_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select, vertex_select], "mix": [vertex_mix],
                "sin": [unsupported("ARBvp1.0", "vertex programs have no SIN")],
                "cos": [unsupported("ARBvp1.0", "vertex programs have no COS")],
                "sample": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],
                "sample_bias": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],
-               "sample_lod": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")]}
+               "sample_lod": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")],
+               "sample_grad": [unsupported("ARBvp1.0", "vertex programs cannot sample textures")]}
 
 
 # ----- cost rules ------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from typing import Any
 
 from dsl.ir import Node, Stage, use_counts
 from dsl.trace import name_of
+from dsl.types import texture_kind
 
 from .common import BackendError
 
@@ -67,12 +68,18 @@ class Instr:
     srcs: list  # list of operands, each a list of Ref | None (None: not read)
     sat: bool = False
     unit: int | None = None  # texture unit of TEX/TXB
+    target: str = "2D"  # the texture target of TEX/TXB: 2D, CUBE, 3D, SHADOW2D
     out: tuple[str, tuple[int, ...]] | None = None  # written to a result register: (binding, components)
     name: str | None = None  # the domain name of the value, for the comment
 
     @property
     def is_texture(self) -> bool:
         return self.opcode in TEXTURE_OPCODES
+
+
+# ARBfp1.0's texture targets by texture kind (SHADOW2D: OPTION ARB_fragment_program_shadow); a 2D
+# array has none (only NV_gpu_program4's ARRAY2D), which arb_lower refuses
+ARB_TARGETS = {"2d": "2D", "cube": "CUBE", "3d": "3D", "2d_shadow": "SHADOW2D"}
 
 
 def _const_ref(v: float) -> Ref:
@@ -207,8 +214,8 @@ class Selector:
             if op == "sample_bias":
                 coords = coords + [None, self.value(args[2])[0]]
             refs = self._emit(node, "TEX" if op == "sample" else "TXB", FIXED, [coords], width=4,
-                              unit=self.units[tex.attr[1]])
-            return refs
+                              unit=self.units[tex.attr[1]], target=ARB_TARGETS[texture_kind(tex.type)])
+            return refs[:node.type.size]  # a depth comparison's float is the x of (d, d, d, 1)
         raise BackendError(f"{where}: {op} has no arb instruction here (a {node.type.name} value); "
                            f"it must be lowered before the writer")
 

@@ -1,7 +1,7 @@
 """The one writer of the C-like targets (GLSL, HLSL, WGSL): expressions, statements, temporaries, names.
 
 What differs between the three is data in a `Dialect` (type names, constructor and splat
-spelling, literals, reserved words, how a texture is sampled, which operators need operands of
+spelling, literals, reserved words, how a texture is sampled (its texture_call), which operators need operands of
 one shape); the writer itself is shared. Ops are spelled from their row in dsl.ops.OPS: the
 dialect's own key in `spell`, else the row's `infix` operator, else the shared "c" spelling. An op
 with none of these is one the dialect lacks, and the writer refuses it with a BackendError that
@@ -16,14 +16,14 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Callable, Mapping
 
 import jinja2
 
 from dsl.ir import Node, Output, Stage, format_number, use_counts
 from dsl.ops import OPS, TEXTURE_OPS
 from dsl.trace import name_of
-from dsl.types import Type, like
+from dsl.types import Type, like, texture_kind
 
 from .common import BackendError, Counts
 
@@ -42,8 +42,6 @@ class Dialect:
     name: str  # the key of this target in an op row's `spell`
     types: Mapping[str, str]  # DSL type name -> the target's spelling
     reserved: frozenset[str]  # keywords, built-in functions and types: never used as a user's name
-    texture_spell: Mapping[str, str]  # sample op -> template over {tex}, {sampler}, {1} (uv), {2} (bias/lod)
-    vertex_texture_spell: Mapping[str, str]  # the same in a vertex stage, which has no implicit level of detail
     declare: str  # a temporary: "{type} {name} = {value};" or "let {name} = {value};"
     splat: str  # one scalar widened to a vector type: "{type}({0})" or "(({type}){0})"
     construct: str = "{type}({args})"
@@ -53,6 +51,8 @@ class Dialect:
     reserved_infixes: tuple[str, ...] = ()  # e.g. "__", reserved anywhere in a name
     matrix_constructor_by_rows: bool = False  # HLSL fills a matrix constructor row by row
     comment: str = "//"
+    # (TextureCall) -> the sampling expression, for every kind, offset and gradient (or a refusal)
+    texture_call: Callable | None = None
 
     def type_name(self, t: Type) -> str:
         return self.types[t.name]
@@ -183,6 +183,42 @@ def float_literal(x: float, where: str) -> str:
 
 
 @dataclass
+class TextureCall:
+    """One sampling op as a dialect's texture_call sees it: the texture's kind, the stage, the
+    texture and sampler expressions, the operands' texts (coordinate, then bias, level or
+    gradients), the coordinate's (text, precedence) and `refuse(what)`, the error to raise."""
+
+    node: Node
+    kind: str
+    stage: str
+    tex: str
+    sampler: str
+    args: list[str]
+    coord: tuple[str, int]
+    refuse: Callable[[str], Exception]
+
+    @property
+    def offset(self) -> tuple[int, ...] | None:
+        return self.node.attr
+
+    def coord_part(self, letters: str) -> str:
+        """A swizzle of the coordinate (its first two components, its third), parenthesized as needed."""
+        text, prec = self.coord
+        if prec < PRIMARY or text.startswith("-"):
+            text = f"({text})"
+        return f"{text}.{letters}"
+
+
+def array_layer_rounded(call: TextureCall, vec3: str) -> str:
+    """The coordinate, with a 2D array's layer rounded in the shader as GL rounds it (floor(z + 0.5)):
+    Vulkan and D3D round half to even, and naga's SPIR-V reader truncates, so every target rounds
+    the same way only when the shader does it."""
+    if call.kind != "2d_array":
+        return call.args[0]
+    return f"{vec3}({call.coord_part('xy')}, floor({call.coord_part('z')} + 0.5))"
+
+
+@dataclass
 class StageInterface:
     """How the body of one entry point refers to its stage's inputs and where outputs go."""
 
@@ -224,10 +260,9 @@ class ExpressionWriter:
         """(template, infix operator or None) for a node's op in this dialect."""
         row = OPS[node.op]
         if node.op in TEXTURE_OPS:
-            table = self.dialect.vertex_texture_spell if self.stage.kind == "vertex" else self.dialect.texture_spell
-            if node.op not in table:
+            if self.dialect.texture_call is None:
                 raise self.refuse(node, "texture sampling")
-            return table[node.op], None
+            return "", None
         if self.dialect.vector_compare_key and not node.type.is_scalar and self.dialect.vector_compare_key in row.spell:
             return row.spell[self.dialect.vector_compare_key], None
         if self.dialect.name in row.spell:
@@ -305,7 +340,9 @@ class ExpressionWriter:
         if node.op in TEXTURE_OPS:
             tex, sampler = self.interface.textures[node.args[0].attr[1]]
             rest = [strip_parentheses(self.expr(a)[0]) for a in node.args[1:]]
-            return template.format(None, *rest, tex=tex, sampler=sampler), PRIMARY
+            call = TextureCall(node, texture_kind(node.args[0].type), self.stage.kind, tex, sampler, rest,
+                               self.expr(node.args[1]), lambda what: self.refuse(node, what))
+            return self.dialect.texture_call(call), PRIMARY
         if template.startswith("-"):  # prefix negation
             text, prec = self.expr(node.args[0])
             if prec < UNARY or text.startswith("-"):

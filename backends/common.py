@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+from dsl.interp import TextureData, mipmapped_textures
 from dsl.ir import Program
+from dsl.types import DEFAULT_SAMPLER, SamplerState, Type, sampler_of, texture_kind
 
 
 
@@ -313,3 +315,44 @@ def choose_device(devices, override: str | None = None) -> int:
             return i
     shown = "; ".join(f"{d['name']} ({d['kind']}, {d.get('api', '?')})" for d in devices)
     raise ValueError(f"device {override!r} matches none of: {shown}")
+
+
+# ----- sampler state, as the reflection file gives it and the driver harnesses set it ------------
+
+_ADDRESS = {"repeat": "repeat", "clamp": "clamp_to_edge", "mirror": "mirror_repeat", "border": "clamp_to_border"}
+
+
+def program_mipmapped(program: Program) -> set[str]:
+    """Textures with mip levels in either stage (dsl.interp.mipmapped_textures)."""
+    return set().union(*(mipmapped_textures(s) for s in program.stages))
+
+
+def sampler_state(t: Type, mipmapped: bool) -> dict:
+    """A texture's `sampler_state` in the reflection file: what the interpreter samples with, and
+    so what an engine (and every driver harness here) sets. `filter` is the declared one
+    (`default`: bilinear, mipmaps where sampled with a bias, a level or gradients)."""
+    state = sampler_of(t)
+    mip = state.mipmap
+    if mip == "auto":
+        mip = "linear" if mipmapped else None
+    address = _ADDRESS[state.wrap]
+    kind = texture_kind(t)
+    return {"kind": kind, "filter": state.filter or "default", "min_filter": state.texel_filter,
+            "mag_filter": state.texel_filter, "mipmap_filter": mip or "none", "address_u": address,
+            "address_v": address, "address_w": address, "border_color": [float(c) for c in state.border],
+            "compare": "less_equal" if kind == "2d_shadow" else "none", "mipmaps": mipmapped}
+
+
+def texture_for(binding: dict, texels, mipmapped: bool) -> TextureData:
+    """The TextureData a driver harness uploads for one reflected texture: its levels, kind and
+    sampler state (a binding without a sampler_state is a default 2D texture)."""
+    if isinstance(texels, TextureData):
+        return texels
+    state = binding.get("sampler_state")
+    if state is None:
+        return TextureData(binding["name"], texels, mipmapped)
+    declared = None if state["filter"] == "default" else state["filter"]
+    wrap = {v: k for k, v in _ADDRESS.items()}[state["address_u"]]
+    sampler = SamplerState(declared, wrap, tuple(state["border_color"]))
+    return TextureData(binding["name"], texels, mipmapped, state["kind"],
+                       None if sampler == DEFAULT_SAMPLER else sampler)

@@ -35,7 +35,8 @@ from dsl.types import FLOAT, like
 from dsl.passes.ranges import domain_range
 
 from . import clike
-from .common import (Emitted, StageCode, ValidationError, compile_spirv, glslang_errors,
+from .common import (Emitted, StageCode, ValidationError, compile_spirv, glslang_errors, program_mipmapped,
+                     sampler_state,
                      optimized_spirv_counts, run_tool, spirv_tool,
                      std140_layout)
 
@@ -76,18 +77,41 @@ main
 DIALECT = clike.Dialect(
     name="glsl",
     types={"float": "float", "vec2": "vec2", "vec3": "vec3", "vec4": "vec4", "bool": "bool", "bvec2": "bvec2",
-           "bvec3": "bvec3", "bvec4": "bvec4", "mat3": "mat3", "mat4": "mat4", "texture2d": "sampler2D"},
+           "bvec3": "bvec3", "bvec4": "bvec4", "mat3": "mat3", "mat4": "mat4", "texture2d": "sampler2D",
+           "texturecube": "samplerCube", "texture3d": "sampler3D", "texture2darray": "sampler2DArray",
+           "texture2dshadow": "sampler2DShadow"},
     reserved=frozenset((KEYWORDS + BUILTINS).split()),
-    texture_spell={"sample": "texture({tex}, {1})", "sample_bias": "texture({tex}, {1}, {2})",
-                   "sample_lod": "textureLod({tex}, {1}, {2})"},
-    # bias is a fragment-stage form of texture(); a vertex stage has no implicit level to bias
-    vertex_texture_spell={"sample": "texture({tex}, {1})", "sample_lod": "textureLod({tex}, {1}, {2})"},
     declare="{type} {name} = {value};",
     splat="{type}({0})",
     vector_compare_key="glsl_vector",
     reserved_prefixes=("gl_",),
     reserved_infixes=("__",),
+    texture_call=lambda call: texture_call(call),
 )
+
+# the separate image type of each combined sampler type (glsl_vk_separate), and its sampler's type
+SEPARATE_IMAGE = {"sampler2D": ("texture2D", "sampler"), "samplerCube": ("textureCube", "sampler"),
+                  "sampler3D": ("texture3D", "sampler"), "sampler2DArray": ("texture2DArray", "sampler"),
+                  "sampler2DShadow": ("texture2D", "samplerShadow")}
+
+
+def texture_call(call) -> str:
+    """GLSL's texture functions: texture, textureLod, textureGrad, each with Offset, for every kind
+    (a shadow sampler's coordinate carries its reference as the third component)."""
+    op = call.node.op
+    if op == "sample_bias" and call.stage == "vertex":
+        raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
+    extra = {"sample": [], "sample_bias": call.args[1:], "sample_lod": call.args[1:],
+             "sample_grad": call.args[1:]}[op]
+    name = {"sample": "texture", "sample_bias": "texture", "sample_lod": "textureLod",
+            "sample_grad": "textureGrad"}[op]
+    args = [call.tex, clike.array_layer_rounded(call, "vec3")]
+    if call.offset is None:
+        return f"{name}({', '.join(args + extra)})"
+    offset = f"ivec{len(call.offset)}({', '.join(map(str, call.offset))})"
+    # textureOffset(s, P, offset, bias): the bias comes last; the others take the offset last
+    tail = [offset] + extra if op == "sample_bias" else extra + [offset]
+    return f"{name}Offset({', '.join(args + tail)})"
 
 # fp16's unit roundoff is 2^-11: a value within this bound stored in mediump is off by at most
 # 2^-10, below what an 8-bit colour shows; ops that divide by a value, take its root or compare
@@ -95,7 +119,7 @@ DIALECT = clike.Dialect(
 MEDIUMP_BOUND = 2.0
 MAGNIFYING_OPS = frozenset({"normalize", "rsqrt", "rcp", "div", "sqrt", "length", "log2", "pow", "exp2",
                             "floor", "fract", "step", "smoothstep", "lt", "le", "gt", "ge", "eq", "ne",
-                            "dfdx", "dfdy", "sample", "sample_bias", "sample_lod"})
+                            "dfdx", "dfdy", "sample", "sample_bias", "sample_lod", "sample_grad"})
 
 
 @dataclass(frozen=True)
@@ -180,6 +204,7 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
         varyings[out.name] = program_names.user(out.name, "varying")
     varying_locations = {name: i for i, name in enumerate(varyings)}
     units: dict[str, int] = {}
+    mipmapped = program_mipmapped(program)
     for stage in program.stages:
         for node in stage.inputs_of("texture"):
             units.setdefault(node.attr[1], len(units))
@@ -215,7 +240,7 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
                 unit = units[name]
-                decls.textures.append(_texture(profile, names, name, final, t, unit))
+                decls.textures.append(_texture(profile, names, name, final, t, unit, sampler_state(t, name in mipmapped)))
                 texture_refs[name] = (decls.textures[-1].details.get("expression", final), "")
             refs[name] = final
         if profile.vulkan:
@@ -247,20 +272,25 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
     return per_stage
 
 
-def _texture(profile: Profile, names: clike.Names, name: str, final: str, t, unit: int) -> clike.Declaration:
+def _texture(profile: Profile, names: clike.Names, name: str, final: str, t, unit: int,
+             state: dict) -> clike.Declaration:
     """A texture's declaration: a texture unit (GL), or set 0 bindings from FIRST_TEXTURE_BINDING (Vulkan)."""
+    combined = DIALECT.type_name(t)
     if not profile.vulkan:
-        return clike.Declaration("texture", name, final, "sampler2D", t.name, f"texture unit {unit}", {"unit": unit})
+        return clike.Declaration("texture", name, final, combined, t.name, f"texture unit {unit}",
+                                 {"unit": unit, "sampler_state": state})
     if not profile.separate_samplers:
         binding = FIRST_TEXTURE_BINDING + unit
-        return clike.Declaration("texture", name, final, "sampler2D", t.name, f"set 0 binding {binding}",
-                                 {"set": 0, "binding": binding})
+        return clike.Declaration("texture", name, final, combined, t.name, f"set 0 binding {binding}",
+                                 {"set": 0, "binding": binding, "sampler_state": state})
     binding = FIRST_TEXTURE_BINDING + 2 * unit
     sampler = names.fresh(f"so_sampler_{final}")
-    return clike.Declaration("texture", name, final, "texture2D", t.name,
+    image, sampler_type = SEPARATE_IMAGE[combined]
+    return clike.Declaration("texture", name, final, image, t.name,
                              f"set 0 binding {binding}, sampler {sampler} set 0 binding {binding + 1}",
                              {"set": 0, "binding": binding, "sampler": sampler, "sampler_binding": binding + 1,
-                              "expression": f"sampler2D({final}, {sampler})"})
+                              "sampler_type": sampler_type, "expression": f"{combined}({final}, {sampler})",
+                              "sampler_state": state})
 
 
 def _uniform_block(kind: str, decls: _StageDeclarations) -> None:
@@ -281,6 +311,9 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
     lines = []
     if profile.precision:
         lines += ["precision highp float;", "precision highp int;", "precision highp sampler2D;"]
+        # ES 3.00 gives these sampler types no default precision
+        lines += [f"precision highp {kind};" for kind in ("samplerCube", "sampler3D", "sampler2DArray", "sampler2DShadow")
+                  if any(d.type == kind for d in decls.textures)]
         if mediump_count:
             lines.append(f"// {mediump_count} temporaries are mediump: bounded values from which no division, "
                          f"root or comparison follows")
@@ -298,13 +331,13 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
         lines += [f"uniform {d.type} {d.final};" for d in decls.uniforms]
     for d in decls.textures:
         if not profile.vulkan:
-            lines.append(f"uniform sampler2D {d.final};  // texture unit {d.details['unit']}")
+            lines.append(f"uniform {d.type} {d.final};  // texture unit {d.details['unit']}")
         elif "sampler" in d.details:
-            lines.append(f"layout(set = 0, binding = {d.details['binding']}) uniform texture2D {d.final};")
-            lines.append(f"layout(set = 0, binding = {d.details['sampler_binding']}) uniform sampler "
-                         f"{d.details['sampler']};")
+            lines.append(f"layout(set = 0, binding = {d.details['binding']}) uniform {d.type} {d.final};")
+            lines.append(f"layout(set = 0, binding = {d.details['sampler_binding']}) uniform "
+                         f"{d.details['sampler_type']} {d.details['sampler']};")
         else:
-            lines.append(f"layout(set = 0, binding = {d.details['binding']}) uniform sampler2D {d.final};")
+            lines.append(f"layout(set = 0, binding = {d.details['binding']}) uniform {d.type} {d.final};")
     for d in decls.outputs:
         if d.role == "position":
             continue

@@ -21,7 +21,8 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool, std140_layout)
+from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, program_mipmapped, sampler_state,
+                     spirv_tool, std140_layout)
 
 KEYWORDS = """
 AppendStructuredBuffer asm asm_fragment BlendState bool break Buffer ByteAddressBuffer case cbuffer centroid
@@ -56,19 +57,38 @@ texCUBE transpose trunc main vs_main ps_main
 DIALECT = clike.Dialect(
     name="hlsl",
     types={"float": "float", "vec2": "float2", "vec3": "float3", "vec4": "float4", "bool": "bool", "bvec2": "bool2",
-           "bvec3": "bool3", "bvec4": "bool4", "mat3": "float3x3", "mat4": "float4x4", "texture2d": "Texture2D"},
+           "bvec3": "bool3", "bvec4": "bool4", "mat3": "float3x3", "mat4": "float4x4", "texture2d": "Texture2D",
+           "texturecube": "TextureCube", "texture3d": "Texture3D", "texture2darray": "Texture2DArray",
+           "texture2dshadow": "Texture2D<float>"},
     reserved=frozenset((KEYWORDS + INTRINSICS).split()),
-    texture_spell={"sample": "{tex}.Sample({sampler}, {1})", "sample_bias": "{tex}.SampleBias({sampler}, {1}, {2})",
-                   "sample_lod": "{tex}.SampleLevel({sampler}, {1}, {2})"},
-    # a vertex shader has no derivatives, so no implicit level of detail: read level 0
-    vertex_texture_spell={"sample": "{tex}.SampleLevel({sampler}, {1}, 0.0)",
-                          "sample_lod": "{tex}.SampleLevel({sampler}, {1}, {2})"},
     declare="{type} {name} = {value};",
     splat="(({type}){0})",  # HLSL constructors take every component; a cast widens a scalar
     matrix_constructor_by_rows=True,
     reserved_prefixes=("SV_",),
     reserved_infixes=("__",),
+    texture_call=lambda call: texture_call(call),
 )
+
+
+def texture_call(call) -> str:
+    """HLSL's texture methods; a depth comparison is SampleCmp (SampleCmpLevelZero in a vertex
+    shader) with the reference apart from the coordinate, and has no other form."""
+    op = call.node.op
+    offset = [f"int{len(call.offset)}({', '.join(map(str, call.offset))})"] if call.offset else []
+    if call.kind == "2d_shadow":
+        if op != "sample":
+            raise call.refuse("a depth comparison with a bias, a level or gradients (HLSL compares at level 0 "
+                              "or the implicit level only)")
+        method = "SampleCmpLevelZero" if call.stage == "vertex" else "SampleCmp"
+        args = [call.sampler, call.coord_part("xy"), call.coord_part("z")] + offset
+        return f"{call.tex}.{method}({', '.join(args)})"
+    if op == "sample_bias" and call.stage == "vertex":
+        raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
+    method, extra = {"sample": ("Sample", []), "sample_bias": ("SampleBias", call.args[1:]),
+                     "sample_lod": ("SampleLevel", call.args[1:]), "sample_grad": ("SampleGrad", call.args[1:])}[op]
+    if op == "sample" and call.stage == "vertex":  # no derivatives, so no implicit level: read level 0
+        method, extra = "SampleLevel", ["0.0"]
+    return f"{call.tex}.{method}({', '.join([call.sampler, clike.array_layer_rounded(call, 'float3')] + extra + offset)})"
 
 SUFFIX = ".hlsl"
 ENTRY = {"vertex": ("vs_main", "vert"), "fragment": ("ps_main", "frag")}
@@ -112,6 +132,7 @@ def _layout(program: Program, packing: str) -> dict:
     globals_ = clike.Names(DIALECT, {"so_VertexInput", "so_Varyings", "so_FragmentOutput", "so_in", "so_out",
                                      *(c for c, _ in CBUFFER.values())})
     textures: dict[str, dict] = {}  # by user name: one Texture2D and SamplerState for both stages
+    mipmapped = program_mipmapped(program)
     for stage in program.stages:
         for node in stage.inputs_of("texture"):
             name = node.attr[1]
@@ -119,7 +140,9 @@ def _layout(program: Program, packing: str) -> dict:
                 final = globals_.user(name, "texture")
                 index = len(textures)
                 textures[name] = {"final": final, "sampler": globals_.fresh(f"so_sampler_{final}"),
-                                  "t": f"t{index}", "s": f"s{index}"}
+                                  "t": f"t{index}", "s": f"s{index}", "type": DIALECT.type_name(node.type),
+                                  "sampler_type": "SamplerComparisonState" if node.type.name == "texture2dshadow"
+                                  else "SamplerState", "state": sampler_state(node.type, name in mipmapped)}
     varyings = []
     for i, out in enumerate(clike.outputs_of(program.vertex, "varying")):
         varyings.append(clike.Declaration("varying", out.name, DIALECT.mangle(out.name),
@@ -147,9 +170,10 @@ def _layout(program: Program, packing: str) -> dict:
             if role == "texture":
                 tex = textures[name]
                 texture_decls.append(clike.Declaration(
-                    role, name, tex["final"], "Texture2D", node.type.name,
+                    role, name, tex["final"], tex["type"], node.type.name,
                     f"register({tex['t']}), sampler {tex['sampler']} register({tex['s']})",
-                    {"register": tex["t"], "sampler": tex["sampler"], "sampler_register": tex["s"]}))
+                    {"register": tex["t"], "sampler": tex["sampler"], "sampler_register": tex["s"],
+                     "sampler_state": tex["state"]}))
                 texture_refs[name] = (tex["final"], tex["sampler"])
             elif role == "attribute":
                 semantic = ATTRIBUTE_SEMANTICS.get(name)

@@ -34,10 +34,13 @@ from dsl.ops import OPS
 from dsl.types import BY_NAME
 
 from .arb import local_values as arb_local_values
+from .common import texture_for
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 _SWIZZLE = re.compile(r"^([xyzw]{1,4}|[rgba]{1,4})$")
 TEXTURE_OPS = {"TEX", "TXB", "TXP", "KIL"}
+# a texture instruction's target -> the kind of texture it samples (GL: a texture of another kind is an error)
+TARGET_KINDS = {"2D": "2d", "CUBE": "cube", "3D": "3d", "SHADOW2D": "2d_shadow"}
 # ARB instructions that are exactly one DSL op applied per component (vector) or to .x, replicated (scalar)
 ARB_OPS = {"ADD": "add", "SUB": "sub", "MUL": "mul", "MIN": "min", "MAX": "max", "ABS": "abs", "FLR": "floor",
            "FRC": "fract", "RCP": "rcp", "EX2": "exp2", "POW": "pow", "SIN": "sin", "COS": "cos", "XPD": "cross"}
@@ -70,6 +73,7 @@ class Instruction:
     srcs: list[Operand]
     texture: int | None
     line: int
+    target: str = "2D"  # TEX/TXB/TXP: 2D, CUBE, 3D or SHADOW2D (ARB_fragment_program_shadow)
 
 
 @dataclass
@@ -189,11 +193,12 @@ def _instruction(stmt: Tree, filename: str) -> Instruction:
     if base in ("TEX", "TXB", "TXP"):
         tex_ref = srcs.pop()
         m = re.fullmatch(r"texture\[(\d+)\]", tex_ref.name)
-        if not m or target != "2D":
-            raise ArbReadError(f"{filename}:{opcode_tok.line}: {base} needs texture[i], 2D")
+        if not m or target not in TARGET_KINDS:
+            raise ArbReadError(f"{filename}:{opcode_tok.line}: {base} needs texture[i] and a target of "
+                               f"{', '.join(TARGET_KINDS)}")
         texture = int(m.group(1))
     mask_idx = tuple("xyzw".index(c) if c in "xyzw" else "rgba".index(c) for c in mask) if mask else (0, 1, 2, 3)
-    return Instruction(base, saturate, dst_name, mask_idx, srcs, texture, opcode_tok.line)
+    return Instruction(base, saturate, dst_name, mask_idx, srcs, texture, opcode_tok.line, target or "2D")
 
 
 # ----- running -----------------------------------------------------------------------------
@@ -335,14 +340,18 @@ def _execute(ins: Instruction, s: list[np.ndarray], texture, ctx: Context, dtype
         return out
     if op in ("TEX", "TXB", "TXP"):
         tex = texture(ins.texture)
+        if tex.kind != TARGET_KINDS[ins.target]:
+            raise ArbReadError(f"{where}: {op} with target {ins.target} samples texture[{ins.texture}], a {tex.kind} "
+                               f"texture")
         coord = s[0]
-        u, v = coord[:, 0], coord[:, 1]
-        if op == "TXP":
-            u, v = u / coord[:, 3], v / coord[:, 3]
+        size = 2 if ins.target == "2D" else 3
+        parts = tuple(coord[:, i] / coord[:, 3] if op == "TXP" else coord[:, i] for i in range(size))
         if op == "TXB":
-            rgba = OPS["sample_bias"].numpy(ctx, None, tex, (u, v), (coord[:, 3],))
+            rgba = OPS["sample_bias"].numpy(ctx, None, tex, parts, (coord[:, 3],))
         else:
-            rgba = OPS["sample"].numpy(ctx, None, tex, (u, v))
+            rgba = OPS["sample"].numpy(ctx, None, tex, parts)
+        if len(rgba) == 1:  # a depth comparison reads (d, d, d, 1), GL_DEPTH_TEXTURE_MODE's LUMINANCE
+            rgba = (rgba[0], rgba[0], rgba[0], np.ones_like(rgba[0]))
         return np.stack(rgba, axis=1).astype(dtype)
     raise ArbReadError(f"{where}: the reader does not run {op}")
 
@@ -390,7 +399,9 @@ def evaluate(text: str, reflection: Mapping, inputs: Mapping[str, Any], precisio
     units = mipmapped_units(program)
     for entry in reflection.get("textures", []):
         unit = int(re.fullmatch(r"texture\[(\d+)\]", entry["binding"]).group(1))
-        bound[entry["binding"]] = TextureData(entry["name"], inputs[entry["name"]], unit in units)
+        state = entry.get("sampler_state", {})
+        mipmapped = unit in units or bool(state.get("mipmaps")) and state.get("filter") != "default"
+        bound[entry["binding"]] = texture_for(entry, inputs[entry["name"]], mipmapped)
     results = run(program, bound, n, dtype, filename)
     outputs = {}
     for entry in reflection.get("outputs", []):

@@ -26,7 +26,10 @@ from lark.exceptions import LarkError
 
 from dsl.interp import DTYPES, Context, TextureData
 from dsl.ops import OPS, OpTypeError, infer
-from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type)
+from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, TEXTURE2D_ARRAY, TEXTURE2D_SHADOW,
+                       TEXTURE3D, TEXTURE_CUBE, VEC2, VEC3, VEC4, Type, like, texture_type)
+
+from .common import texture_for
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
@@ -58,9 +61,10 @@ class ReaderDialect:
     types: Mapping[str, Type]
     builtins: Mapping[str, tuple[tuple[str, tuple[int, ...]], ...]]
     # (call or method name, argument count) -> (op, index of the texture argument or None for a
-    # method of the texture, index of the coordinate, index of the bias or level or None); a
-    # method's indices count its receiver as argument 0
-    texture_calls: Mapping[tuple[str, int], tuple[str, int | None, int, int | None]]
+    # method of the texture, index of the coordinate, indices of the bias, level or gradients, index
+    # of a depth comparison's reference where it is an argument apart from the coordinate, or None);
+    # a method's indices count its receiver as argument 0
+    texture_calls: Mapping[tuple[str, int], tuple[str, int | None, int, tuple[int, ...], int | None]]
     matrix_constructor_by_rows: bool = False  # HLSL fills float3x3(...) row by row
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
@@ -70,13 +74,15 @@ class ReaderDialect:
 GLSL = ReaderDialect(
     name="glsl", grammar="glsl.lark",
     types={"float": FLOAT, "vec2": VEC2, "vec3": VEC3, "vec4": VEC4, "bool": BOOL, "bvec2": BVEC2, "bvec3": BVEC3,
-           "bvec4": BVEC4, "mat3": MAT3, "mat4": MAT4, "sampler2D": TEXTURE2D},
+           "bvec4": BVEC4, "mat3": MAT3, "mat4": MAT4, "sampler2D": TEXTURE2D, "samplerCube": TEXTURE_CUBE,
+           "sampler3D": TEXTURE3D, "sampler2DArray": TEXTURE2D_ARRAY, "sampler2DShadow": TEXTURE2D_SHADOW},
     builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),),
               "mix": (("mix", ()), ("select", (2, 1, 0))), "dFdx": (("dfdx", ()),), "dFdy": (("dfdy", ()),),
               "lessThan": (("lt", ()),), "lessThanEqual": (("le", ()),), "greaterThan": (("gt", ()),),
               "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),)},
-    texture_calls={("texture", 2): ("sample", 0, 1, None), ("texture", 3): ("sample_bias", 0, 1, 2),
-                   ("textureLod", 3): ("sample_lod", 0, 1, 2)},
+    texture_calls={("texture", 2): ("sample", 0, 1, (), None), ("texture", 3): ("sample_bias", 0, 1, (2,), None),
+                   ("textureLod", 3): ("sample_lod", 0, 1, (2,), None),
+                   ("textureGrad", 4): ("sample_grad", 0, 1, (2, 3), None)},
     aggregate_equality=True,
 )
 
@@ -84,12 +90,15 @@ HLSL = ReaderDialect(
     name="hlsl", grammar="hlsl.lark",
     types={"float": FLOAT, "float2": VEC2, "float3": VEC3, "float4": VEC4, "bool": BOOL, "bool2": BVEC2,
            "bool3": BVEC3, "bool4": BVEC4, "float3x3": MAT3, "float4x4": MAT4, "Texture2D": TEXTURE2D,
-           "SamplerState": SAMPLER},
+           "TextureCube": TEXTURE_CUBE, "Texture3D": TEXTURE3D, "Texture2DArray": TEXTURE2D_ARRAY,
+           "Texture2D<float>": TEXTURE2D_SHADOW, "SamplerState": SAMPLER, "SamplerComparisonState": SAMPLER},
     builtins={**_SHARED, "rsqrt": (("rsqrt", ()),), "frac": (("fract", ()),), "lerp": (("mix", ()),),
               "saturate": (("saturate", ()),), "rcp": (("rcp", ()),), "ddx": (("dfdx", ()),),
               "ddy": (("dfdy", ()),), "mul": (("matmul", ()),)},
-    texture_calls={("Sample", 2): ("sample", None, 2, None), ("SampleBias", 3): ("sample_bias", None, 2, 3),
-                   ("SampleLevel", 3): ("sample_lod", None, 2, 3)},
+    texture_calls={("Sample", 2): ("sample", None, 2, (), None), ("SampleBias", 3): ("sample_bias", None, 2, (3,), None),
+                   ("SampleLevel", 3): ("sample_lod", None, 2, (3,), None),
+                   ("SampleGrad", 4): ("sample_grad", None, 2, (3, 4), None),
+                   ("SampleCmp", 3): ("sample", None, 2, (), 3), ("SampleCmpLevelZero", 3): ("sample", None, 2, (), 3)},
     matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True,
 )
 
@@ -97,12 +106,18 @@ WGSL = ReaderDialect(
     name="wgsl", grammar="wgsl.lark",
     types={"f32": FLOAT, "vec2<f32>": VEC2, "vec3<f32>": VEC3, "vec4<f32>": VEC4, "bool": BOOL,
            "vec2<bool>": BVEC2, "vec3<bool>": BVEC3, "vec4<bool>": BVEC4, "mat3x3<f32>": MAT3, "mat4x4<f32>": MAT4,
-           "texture_2d<f32>": TEXTURE2D, "sampler": SAMPLER},
+           "texture_2d<f32>": TEXTURE2D, "texture_cube<f32>": TEXTURE_CUBE, "texture_3d<f32>": TEXTURE3D,
+           "texture_2d_array<f32>": TEXTURE2D_ARRAY, "texture_depth_2d": TEXTURE2D_SHADOW, "sampler": SAMPLER,
+           "sampler_comparison": SAMPLER},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
               "dpdy": (("dfdy", ()),)},
-    texture_calls={("textureSample", 3): ("sample", 0, 2, None), ("textureSampleBias", 4): ("sample_bias", 0, 2, 3),
-                   ("textureSampleLevel", 4): ("sample_lod", 0, 2, 3)},
+    texture_calls={("textureSample", 3): ("sample", 0, 2, (), None),
+                   ("textureSampleBias", 4): ("sample_bias", 0, 2, (3,), None),
+                   ("textureSampleLevel", 4): ("sample_lod", 0, 2, (3,), None),
+                   ("textureSampleGrad", 5): ("sample_grad", 0, 2, (3, 4), None),
+                   ("textureSampleCompare", 4): ("sample", 0, 2, (), 3),
+                   ("textureSampleCompareLevel", 4): ("sample", 0, 2, (), 3)},
 )
 
 DIALECTS = {d.name: d for d in (GLSL, HLSL, WGSL)}
@@ -201,7 +216,7 @@ def _glsl_global(module: Module, item: Tree, kind: str) -> None:
     location, type_name, name = item.children if kind != "uniform" else (None, *item.children)
     keys = {"location": int(location.children[0])} if location is not None else {}
     role = {"input": "in", "output": "out", "uniform": "uniform"}[kind]
-    if role == "uniform" and str(type_name) == "sampler2D":
+    if role == "uniform" and GLSL.types.get(str(type_name), FLOAT).is_texture:
         role = "texture"
     module.add(role, Declaration(str(name), str(type_name), keys))
 
@@ -215,9 +230,8 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
                 "cbuffer": str(name), "register": str(register.children[0]), "packoffset": str(pack),
                 "layout": str(layout) if layout is not None else "column_major"}))
     elif kind in ("texture", "sampler"):
-        name, register = item.children
-        module.add(kind, Declaration(str(name), "Texture2D" if kind == "texture" else "SamplerState",
-                                     {"register": str(register.children[0])}))
+        type_name, name, register = item.children
+        module.add(kind, Declaration(str(name), str(type_name), {"register": str(register.children[0])}))
     elif kind == "struct":
         name = str(item.children[0])
         module.structs[name] = [Declaration(str(f.children[1]), str(f.children[0]), {"semantic": str(f.children[2])})
@@ -256,7 +270,7 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
     elif kind in ("uniform", "resource"):
         name, type_ = rest
         type_name = _type_text(type_)
-        role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
+        role = "uniform" if kind == "uniform" else ("sampler" if type_name.startswith("sampler") else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
         name, parameter, return_type = rest[:3]
@@ -432,10 +446,13 @@ class Runner:
         return self.sample(tree, spec, [texture, *args], texture)
 
     def sample(self, tree, spec, args: list[Value], texture: Value) -> Value:
-        op, _tex, coordinate, extra = spec
-        if texture.type != TEXTURE2D:
+        op, _tex, coordinate, extras, reference = spec
+        if not texture.type.is_texture:
             raise self.fail(tree, f"{op}: the first argument is a {texture.type}, not a texture")
-        operands = [texture, args[coordinate]] + ([args[extra]] if extra is not None else [])
+        coord = args[coordinate]
+        if reference is not None:  # HLSL's and WGSL's comparisons take the reference apart: the DSL's third component
+            coord = Value(like(FLOAT, coord.type.size + 1), coord.c + args[reference].c)
+        operands = [texture, coord] + [args[i] for i in extras]
         return self.apply(tree, op, operands)
 
     # ---- constructors and conversions
@@ -602,7 +619,9 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     def value(entry, role):
         name = entry["name"]
         if role == "texture":
-            return TextureData(name, inputs[name], False)
+            state = entry.get("sampler_state", {})
+            texture = texture_for(entry, inputs[name], bool(state.get("mipmaps")) and state.get("filter") != "default")
+            return Value(texture_type(texture.kind), texture)
         t = _dsl_type(entry["type"])
         return Value(t, _components(name, t, inputs[name], n, dtype, role))
 
@@ -611,8 +630,8 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     parameter = binder(module, function, bindings, value, env, runner, filename)
     for name, decl_value in list(env.items()):
         if isinstance(decl_value, Value) and isinstance(decl_value.c, TextureData) and name in mipmapped:
-            entry_name = decl_value.c.name
-            env[name] = Value(TEXTURE2D, TextureData(entry_name, inputs[entry_name], True))
+            entry = next(e for e in bindings["textures"] if e["name"] == decl_value.c.name)
+            env[name] = Value(decl_value.type, texture_for(entry, inputs[entry["name"]], True))
     if parameter is not None:
         env[parameter[0]] = parameter[1]
     runner.module_types = {d.name: runner.type_of(None, d.type_name)
@@ -666,7 +685,7 @@ def _bind_glsl(module, function, bindings, value, env, runner, filename):
         decl = next((d for d in module.globals.get("texture", []) if d.name == entry["final_name"]), None)
         if decl is None:
             raise ReadbackError(f"{filename}: no sampler2D named {entry['final_name']}")
-        env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+        env[decl.name] = value(entry, "texture")
     return None
 
 
@@ -697,7 +716,7 @@ def _bind_hlsl(module, function, bindings, value, env, runner, filename):
         env[decl.name] = v
     for entry in bindings.get("textures", []):
         decl = module.find("texture", filename, register=entry["register"])
-        env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+        env[decl.name] = value(entry, "texture")
         sampler = module.find("sampler", filename, register=entry["sampler_register"])
         env[sampler.name] = Value(SAMPLER, None)
     return _bind_struct_parameter(module, function, bindings, value, runner, filename, "semantic")
@@ -715,7 +734,7 @@ def _bind_wgsl(module, function, bindings, value, env, runner, filename):
         struct[member.name] = value(entry, "uniform")
     for entry in bindings.get("textures", []):
         decl = module.find("texture", filename, group=entry["group"], binding=entry["binding"])
-        env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+        env[decl.name] = value(entry, "texture")
         sampler = module.find("sampler", filename, group=entry["group"], binding=entry["sampler_binding"])
         env[sampler.name] = Value(SAMPLER, None)
     return _bind_struct_parameter(module, function, bindings, value, runner, filename, "location")

@@ -29,7 +29,7 @@ import numpy as np
 from dsl.interp import TextureData
 
 from . import mesa
-from .common import ToolMissing, ValidationError, compile_spirv, spirv_tool
+from .common import ToolMissing, ValidationError, compile_spirv, spirv_tool, texture_for
 
 POINTS_WIDTH = 512  # samples per row of the target; a draw holds POINTS_WIDTH * POINTS_HEIGHT samples
 POINTS_HEIGHT = 256
@@ -180,24 +180,63 @@ class _SampleAttributes:
         self._delete()
 
 
+_GL_WRAP = {"repeat": "GL_REPEAT", "clamp": "GL_CLAMP_TO_EDGE", "mirror": "GL_MIRRORED_REPEAT",
+            "border": "GL_CLAMP_TO_BORDER"}
+_GL_TARGET = {"2d": "GL_TEXTURE_2D", "2d_shadow": "GL_TEXTURE_2D", "cube": "GL_TEXTURE_CUBE_MAP",
+              "3d": "GL_TEXTURE_3D", "2d_array": "GL_TEXTURE_2D_ARRAY"}
+
+
+def gl_filters(texture: TextureData) -> tuple[str, str]:
+    """(min filter, mag filter) GL enum names for the texture's sampler state and levels."""
+    state = texture.sampler
+    texel = state.texel_filter.upper()
+    mip = state.mipmap
+    if mip == "auto":
+        mip = "linear" if len(texture.levels) > 1 else None
+    minify = f"GL_{texel}" if mip is None else f"GL_{texel}_MIPMAP_{mip.upper()}"
+    return minify, f"GL_{texel}"
+
+
 def upload_texture(GL, unit: int, texture: TextureData) -> int:
-    """GL_RGBA32F texture on `unit` with the interpreter's sampling rules; returns its name."""
+    """A texture on `unit` with the interpreter's sampling rules, its kind's target and its sampler
+    state set as texture-object state (filters, wraps, border colour; a shadow texture is
+    GL_DEPTH_COMPONENT32F from the red channel, compared LEQUAL); returns its name."""
     name = GL.glGenTextures(1)
+    kind = texture.kind
+    target = getattr(GL, _GL_TARGET[kind])
     GL.glActiveTexture(GL.GL_TEXTURE0 + unit)
-    GL.glBindTexture(GL.GL_TEXTURE_2D, name)
-    mipmapped = len(texture.levels) > 1
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MIN_FILTER,
-                       GL.GL_LINEAR_MIPMAP_LINEAR if mipmapped else GL.GL_LINEAR)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_WRAP_S, GL.GL_REPEAT)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_WRAP_T, GL.GL_REPEAT)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_BASE_LEVEL, 0)
-    GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, len(texture.levels) - 1)
+    GL.glBindTexture(target, name)
+    minify, magnify = gl_filters(texture)
+    wrap = getattr(GL, _GL_WRAP[texture.sampler.wrap])
+    GL.glTexParameteri(target, GL.GL_TEXTURE_MIN_FILTER, getattr(GL, minify))
+    GL.glTexParameteri(target, GL.GL_TEXTURE_MAG_FILTER, getattr(GL, magnify))
+    for axis in (GL.GL_TEXTURE_WRAP_S, GL.GL_TEXTURE_WRAP_T, GL.GL_TEXTURE_WRAP_R):
+        GL.glTexParameteri(target, axis, wrap)
+    GL.glTexParameterfv(target, GL.GL_TEXTURE_BORDER_COLOR, np.asarray(texture.sampler.border, dtype=np.float32))
+    GL.glTexParameteri(target, GL.GL_TEXTURE_BASE_LEVEL, 0)
+    GL.glTexParameteri(target, GL.GL_TEXTURE_MAX_LEVEL, len(texture.levels) - 1)
+    if kind == "cube":  # the interpreter filters across face edges, as Vulkan always does
+        GL.glEnable(GL.GL_TEXTURE_CUBE_MAP_SEAMLESS)
+    if kind == "2d_shadow":
+        GL.glTexParameteri(target, GL.GL_TEXTURE_COMPARE_MODE, GL.GL_COMPARE_REF_TO_TEXTURE)
+        GL.glTexParameteri(target, GL.GL_TEXTURE_COMPARE_FUNC, GL.GL_LEQUAL)
     GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
     for level, texels in enumerate(texture.levels):
         data = np.ascontiguousarray(texels, dtype=np.float32)
-        GL.glTexImage2D(GL.GL_TEXTURE_2D, level, GL.GL_RGBA32F, data.shape[1], data.shape[0], 0, GL.GL_RGBA,
-                        GL.GL_FLOAT, data)
+        if kind == "2d_shadow":
+            depth = np.ascontiguousarray(data[:, :, 0])
+            GL.glTexImage2D(target, level, GL.GL_DEPTH_COMPONENT32F, data.shape[1], data.shape[0], 0,
+                            GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth)
+        elif kind == "cube":
+            for face in range(6):
+                GL.glTexImage2D(GL.GL_TEXTURE_CUBE_MAP_POSITIVE_X + face, level, GL.GL_RGBA32F, data.shape[2],
+                                data.shape[1], 0, GL.GL_RGBA, GL.GL_FLOAT, np.ascontiguousarray(data[face]))
+        elif kind in ("3d", "2d_array"):
+            GL.glTexImage3D(target, level, GL.GL_RGBA32F, data.shape[2], data.shape[1], data.shape[0], 0,
+                            GL.GL_RGBA, GL.GL_FLOAT, data)
+        else:
+            GL.glTexImage2D(target, level, GL.GL_RGBA32F, data.shape[1], data.shape[0], 0, GL.GL_RGBA,
+                            GL.GL_FLOAT, data)
     return name
 
 
@@ -291,9 +330,7 @@ def _textures(GL, program: int, declarations: Sequence[dict], values: Mapping[st
               mipmapped: set[str]) -> list[int]:
     names = []
     for d in declarations:
-        texture = values[d["name"]]
-        if not isinstance(texture, TextureData):
-            texture = TextureData(d["name"], texture, d["name"] in mipmapped)
+        texture = texture_for(d, values[d["name"]], d["name"] in mipmapped)
         names.append(upload_texture(GL, d["unit"], texture))
         location = GL.glGetUniformLocation(program, d["final_name"])
         if location >= 0:

@@ -26,7 +26,7 @@ import numpy as np
 
 from dsl.interp import TextureData
 
-from .common import ValidationError, uniform_block_bytes, wgpu_device
+from .common import ValidationError, texture_for, uniform_block_bytes, wgpu_device
 
 POINTS_WIDTH = 512
 POINTS_HEIGHT = 256
@@ -79,22 +79,104 @@ def passthrough_vertex_wgsl(varyings: Sequence[dict]) -> str:
         *copies, "    return so_out;", "}", ""])
 
 
-def _texture(dev, texture: TextureData):
+_WGPU_ADDRESS = {"repeat": "repeat", "clamp": "clamp-to-edge", "mirror": "mirror-repeat",
+                 "border": "clamp-to-edge"}  # WebGPU has no border: the WGSL backend emulates it in the shader
+
+
+def _layers(texture: TextureData, texels: np.ndarray) -> tuple[int, int, int]:
+    """(width, height, depth or layers) of one level of a texture of its kind."""
+    if texture.kind in ("2d", "2d_shadow"):
+        return texels.shape[1], texels.shape[0], 1
+    return texels.shape[2], texels.shape[1], texels.shape[0]
+
+
+def _write_levels(dev, tex, texture: TextureData, channels: int) -> None:
+    for level, texels in enumerate(texture.levels):
+        data = np.ascontiguousarray(texels[..., :channels], dtype=np.float32)
+        w, h, d = _layers(texture, data)
+        dev.queue.write_texture({"texture": tex, "mip_level": level, "origin": (0, 0, 0)}, data.tobytes(),
+                                {"offset": 0, "bytes_per_row": w * 4 * channels, "rows_per_image": h}, (w, h, d))
+
+
+_DEPTH_COPY = """
+@group(0) @binding(0) var so_source: texture_2d<f32>;
+@vertex fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let corner = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(corner * 2.0 - 1.0, 0.0, 1.0);
+}
+@fragment fn fs_main(@builtin(position) p: vec4<f32>) -> @builtin(frag_depth) f32 {
+    return textureLoad(so_source, vec2<i32>(p.xy), 0).r;
+}
+"""
+
+
+def _depth_texture(dev, texture: TextureData):
+    """A depth32float texture holding the red channel of each level. WebGPU cannot copy into a
+    depth32float texture, so each level is drawn: a full-screen triangle writes frag_depth from an
+    r32float copy of the level (textureLoad, exact), with depth compare always."""
     import wgpu
 
-    base = texture.levels[0]
-    tex = dev.create_texture(size=(base.shape[1], base.shape[0], 1), format="rgba32float",
-                             usage=wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST,
-                             mip_level_count=len(texture.levels))
+    w, h, _ = _layers(texture, texture.levels[0])
+    depth = dev.create_texture(size=(w, h, 1), format="depth32float", mip_level_count=len(texture.levels),
+                               usage=wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT)
+    module = dev.create_shader_module(code=_DEPTH_COPY)
+    pipeline = dev.create_render_pipeline(
+        layout="auto", vertex={"module": module, "entry_point": "vs_main"},
+        primitive={"topology": "triangle-list"},
+        depth_stencil={"format": "depth32float", "depth_write_enabled": True, "depth_compare": "always"},
+        fragment={"module": module, "entry_point": "fs_main", "targets": []})
+    encoder = dev.create_command_encoder()
+    keep = []
     for level, texels in enumerate(texture.levels):
-        data = np.ascontiguousarray(texels, dtype=np.float32)
-        dev.queue.write_texture({"texture": tex, "mip_level": level, "origin": (0, 0, 0)}, data.tobytes(),
-                                {"offset": 0, "bytes_per_row": data.shape[1] * 16, "rows_per_image": data.shape[0]},
-                                (data.shape[1], data.shape[0], 1))
-    mip = "linear" if len(texture.levels) > 1 else "nearest"
-    sampler = dev.create_sampler(address_mode_u="repeat", address_mode_v="repeat", mag_filter="linear",
-                                 min_filter="linear", mipmap_filter=mip, lod_max_clamp=32.0)
-    return tex, sampler
+        lw, lh, _ = _layers(texture, texels)
+        source = dev.create_texture(size=(lw, lh, 1), format="r32float",
+                                    usage=wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST)
+        data = np.ascontiguousarray(texels[..., 0], dtype=np.float32)
+        dev.queue.write_texture({"texture": source, "mip_level": 0, "origin": (0, 0, 0)}, data.tobytes(),
+                                {"offset": 0, "bytes_per_row": lw * 4, "rows_per_image": lh}, (lw, lh, 1))
+        group = dev.create_bind_group(layout=pipeline.get_bind_group_layout(0),
+                                      entries=[{"binding": 0, "resource": source.create_view()}])
+        view = depth.create_view(base_mip_level=level, mip_level_count=1)
+        rpass = encoder.begin_render_pass(color_attachments=[], depth_stencil_attachment={
+            "view": view, "depth_clear_value": 0.0, "depth_load_op": "clear", "depth_store_op": "store"})
+        rpass.set_pipeline(pipeline)
+        rpass.set_bind_group(0, group)
+        rpass.draw(3)
+        rpass.end()
+        keep += [source, group, view]
+    dev.queue.submit([encoder.finish()])
+    return depth
+
+
+_VIEW = {"2d": "2d", "2d_shadow": "2d", "cube": "cube", "3d": "3d", "2d_array": "2d-array"}
+
+
+def _texture(dev, texture: TextureData):
+    """The texture of its kind with all its levels, and a sampler with its state."""
+    import wgpu
+
+    kind = texture.kind
+    if texture.sampler.wrap == "border" and kind != "cube":  # a cube filters across faces: wrap is unused
+        raise DriverUnavailable(f"texture {texture.name}: WebGPU has no border colour, so wgpu cannot sample "
+                                f"with clamp to border (the WGSL backend emulates it; SPIR-V cannot run here)")
+    if kind == "2d_shadow":
+        tex = _depth_texture(dev, texture)
+    else:
+        tex = dev.create_texture(size=_layers(texture, texture.levels[0]), format="rgba32float",
+                                 dimension="3d" if kind == "3d" else "2d",
+                                 usage=wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST,
+                                 mip_level_count=len(texture.levels))
+        _write_levels(dev, tex, texture, 4)
+    state = texture.sampler
+    mip = state.mipmap
+    if mip == "auto":
+        mip = "linear" if len(texture.levels) > 1 else None
+    address = _WGPU_ADDRESS[state.wrap]
+    extra = {"compare": "less-equal"} if kind == "2d_shadow" else {}
+    sampler = dev.create_sampler(address_mode_u=address, address_mode_v=address, address_mode_w=address,
+                                 mag_filter=state.texel_filter, min_filter=state.texel_filter,
+                                 mipmap_filter=mip or "nearest", lod_max_clamp=32.0 if mip else 0.0, **extra)
+    return tex, sampler, _VIEW[kind]
 
 
 class Resources:
@@ -113,9 +195,9 @@ class Resources:
             keep.append(buffer)
             entries.append({"binding": binding, "resource": {"buffer": buffer, "offset": 0, "size": len(data)}})
         for binding, sampler_binding, texture in self.textures:
-            tex, sampler = _texture(dev, texture)
+            tex, sampler, dimension = _texture(dev, texture)
             keep += [tex, sampler]
-            entries.append({"binding": binding, "resource": tex.create_view()})
+            entries.append({"binding": binding, "resource": tex.create_view(dimension=dimension)})
             entries.append({"binding": sampler_binding, "resource": sampler})
         return sorted(entries, key=lambda e: e["binding"]), keep
 
@@ -199,9 +281,8 @@ def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mi
             resources.uniforms.append((b["uniforms"][0]["binding"], uniform_block_bytes(members)))
         for t in b["textures"]:
             data = inputs[t["name"]]
-            if not isinstance(data, TextureData):
-                data = TextureData(t["name"], data, t["name"] in mipmapped)
-            resources.textures.append((t["binding"], t["sampler_binding"], data))
+            resources.textures.append((t["binding"], t["sampler_binding"],
+                                       texture_for(t, data, t["name"] in mipmapped)))
     return resources
 
 
@@ -241,11 +322,27 @@ def render_wgsl(text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,
 # backends/glsl.py, so the reflection's uniform blocks keep their bindings.
 
 def split_combined_samplers(spirv: bytes, filename: str) -> bytes:
-    """The same module with separate images and samplers, for naga."""
+    """The same module with separate images and samplers, for naga (refusing what naga misreads)."""
     from .common import spirv_tool
 
+    refuse_depth_levels(spirv, filename)
     return spirv_tool("spirv-opt", spirv, ["--split-combined-image-sampler", "--resolve-binding-conflicts",
                                            "-o", "opt.spv"], filename).stdout
+
+
+def refuse_depth_levels(spirv: bytes, filename: str) -> None:
+    """naga's SPIR-V reader turns every depth comparison into WGSL's, which compares at the
+    implicit level or level 0: one with a bias, an explicit level or gradients would run as
+    something else, so it cannot run here (DriverUnavailable, not a mismatch)."""
+    from .common import spirv_tool
+
+    text = spirv_tool("spirv-dis", spirv, ["--raw-id"], filename).stdout.decode()
+    for line in text.splitlines():
+        words = line.split()
+        if any(w.startswith("OpImageSampleDref") for w in words) and any(
+                w.startswith(("Bias", "Lod", "Grad")) for w in words):
+            raise DriverUnavailable(f"{filename}: a depth comparison with a bias, a level or gradients: naga "
+                                    f"(wgpu) compares at level 0 only, so this driver cannot run it")
 
 
 def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mipmapped: set[str]) -> Resources:
@@ -260,8 +357,7 @@ def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], 
             resources.uniforms.append((buffer["binding"], uniform_block_bytes(members)))
         for t in b["textures"]:
             data = inputs[t["name"]]
-            if not isinstance(data, TextureData):
-                data = TextureData(t["name"], data, t["name"] in mipmapped)
+            data = texture_for(t, data, t["name"] in mipmapped)
             textures.setdefault(t["name"], (t["binding"], t.get("sampler_binding", t["binding"]), data))
     first = min((binding for binding, _, _ in textures.values()), default=0)
     for k, (binding, sampler_binding, data) in enumerate(sorted(textures.values(), key=lambda e: e[0])):

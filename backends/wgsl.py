@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import re
 
-from dsl.trace import names_of_program
 from dsl.ir import Program
+from dsl.ops import TEXTURE_OPS
+from dsl.passes.rewrite import rewrite_program
+from dsl.trace import Value, names_of_program, select, vec4
+from dsl.types import sampler_of, texture_kind
 
 from . import clike
-from .common import Emitted, StageCode, ValidationError, wgpu_device
+from .common import BackendError, Emitted, StageCode, ValidationError, program_mipmapped, sampler_state, wgpu_device
 
 KEYWORDS = """
 alias break case const const_assert continue continuing default diagnostic discard else enable false fn for
@@ -55,20 +58,88 @@ DIALECT = clike.Dialect(
     name="wgsl",
     types={"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4": "vec4<f32>", "bool": "bool",
            "bvec2": "vec2<bool>", "bvec3": "vec3<bool>", "bvec4": "vec4<bool>", "mat3": "mat3x3<f32>",
-           "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>"},
+           "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>", "texturecube": "texture_cube<f32>",
+           "texture3d": "texture_3d<f32>", "texture2darray": "texture_2d_array<f32>",
+           "texture2dshadow": "texture_depth_2d"},
     reserved=frozenset((KEYWORDS + PREDECLARED).split()),
-    texture_spell={"sample": "textureSample({tex}, {sampler}, {1})",
-                   "sample_bias": "textureSampleBias({tex}, {sampler}, {1}, {2})",
-                   "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
-    # textureSample needs derivatives, which only fragment shaders have
-    vertex_texture_spell={"sample": "textureSampleLevel({tex}, {sampler}, {1}, 0.0)",
-                          "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
     declare="let {name} = {value};",
     splat="{type}({0})",
     # arithmetic mixes a scalar with a vector (WGSL's vector-scalar forms); comparisons do not
     splat_infix=frozenset({"<", "<=", ">", ">=", "==", "!="}),
     reserved_prefixes=("__",),
+    texture_call=lambda call: texture_call(call),
 )
+
+
+def texture_call(call) -> str:
+    """WGSL's texture builtins: a 2D array's layer is an i32 argument of its own (rounded as GL
+    rounds it; WGSL clamps it to the layers), a depth comparison is textureSampleCompare
+    (textureSampleCompareLevel, level 0, in a vertex stage) and has no other form."""
+    op = call.node.op
+    offset = [f"vec{len(call.offset)}<i32>({', '.join(map(str, call.offset))})"] if call.offset else []
+    if call.kind == "2d_shadow":
+        if op != "sample":
+            raise call.refuse("a depth comparison with a bias, a level or gradients (WGSL compares at level 0 "
+                              "or the implicit level only)")
+        name = "textureSampleCompareLevel" if call.stage == "vertex" else "textureSampleCompare"
+        return f"{name}({', '.join([call.tex, call.sampler, call.coord_part('xy'), call.coord_part('z')] + offset)})"
+    if op == "sample_bias" and call.stage == "vertex":
+        raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
+    name, extra = {"sample": ("textureSample", []), "sample_bias": ("textureSampleBias", call.args[1:]),
+                   "sample_lod": ("textureSampleLevel", call.args[1:]),
+                   "sample_grad": ("textureSampleGrad", call.args[1:])}[op]
+    if op == "sample" and call.stage == "vertex":  # textureSample needs derivatives, which only fragments have
+        name, extra = "textureSampleLevel", ["0.0"]
+    coord = [call.args[0]]
+    if call.kind == "2d_array":
+        coord = [call.coord_part("xy"), f"i32(floor({call.coord_part('z')} + 0.5))"]
+    return f"{name}({', '.join([call.tex, call.sampler] + coord + extra + offset)})"
+
+def wgsl_sampler_state(t, mipmapped: bool) -> dict:
+    """The reflection's sampler state, but WebGPU has no border colour: a border-wrapped texture is
+    bound with clamp_to_edge and the shader reads the border itself (emulate_border)."""
+    state = sampler_state(t, mipmapped)
+    if state["address_u"] == "clamp_to_border":
+        state.update(address_u="clamp_to_edge", address_v="clamp_to_edge", address_w="clamp_to_edge",
+                     border_in_shader=True)
+    return state
+
+
+def emulate_border(program: Program) -> Program:
+    """Clamp to border in the shader, for WebGPU, which has no border colour: under nearest filtering
+    a sample reads the border exactly where a coordinate lies outside [0, 1), whatever the level,
+    so the sample (of a clamped texture) is replaced by the border colour there (for a depth
+    comparison, by the comparison with the border's red). Linear filtering blends border and edge
+    texels, and an offset moves the edge per level: both are refused."""
+    emulated: set = set()
+
+    def rule(node):
+        tex = node.args[0]
+        state = sampler_of(tex.type)
+        if state.wrap != "border" or node in emulated or texture_kind(tex.type) == "cube":  # cubes: seamless
+            return None
+        if state.texel_filter != "nearest" or node.attr is not None:
+            where = node.loc or "<no effect line>"
+            raise BackendError(f"{where}: texture {tex.attr[1]}: WGSL has no border colour; shadeonce emulates "
+                               f"clamp to border with nearest filtering and no offset only, got filter "
+                               f"{state.filter or 'default'}{' with an offset' if node.attr else ''} (target wgsl)")
+        emulated.add(node)
+        coord = Value(node.args[1])
+        kind = texture_kind(tex.type)
+        axes = 3 if kind == "3d" else 2
+        if kind == "2d_shadow":
+            border = select(coord.z <= state.border[0], 1.0, 0.0)
+        else:
+            border = vec4(*state.border)
+        value = Value(node)
+        for axis in range(axes):
+            c = coord[axis]
+            value = select(c < 0.0, border, select(c >= 1.0, border, value))
+        return value.node
+
+    rules = {op: [rule] for op in TEXTURE_OPS}
+    return rewrite_program(program, rules)
+
 
 SUFFIX = ".wgsl"
 ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
@@ -94,6 +165,7 @@ def _layout(program: Program) -> dict:
     globals_ = clike.Names(DIALECT, {"so_VertexInput", "so_Varyings", "so_FragmentOutput", "so_in", "so_out",
                                      *(n for u in UNIFORMS.values() for n in u[:2])})
     textures: dict[str, dict] = {}
+    mipmapped = program_mipmapped(program)
     for stage in program.stages:
         for node in stage.inputs_of("texture"):
             name = node.attr[1]
@@ -101,7 +173,10 @@ def _layout(program: Program) -> dict:
                 final = globals_.user(name, "texture")
                 binding = FIRST_TEXTURE_BINDING + 2 * len(textures)
                 textures[name] = {"final": final, "sampler": globals_.fresh(f"so_sampler_{final}"),
-                                  "binding": binding, "sampler_binding": binding + 1}
+                                  "binding": binding, "sampler_binding": binding + 1,
+                                  "type": DIALECT.type_name(node.type),
+                                  "sampler_type": "sampler_comparison" if node.type.name == "texture2dshadow"
+                                  else "sampler", "state": wgsl_sampler_state(node.type, name in mipmapped)}
     varyings = [clike.Declaration("varying", out.name, DIALECT.mangle(out.name), DIALECT.type_name(out.node.type),
                                   out.node.type.name, f"@location({i})", {"location": i})
                 for i, out in enumerate(clike.outputs_of(program.vertex, "varying"))]
@@ -123,11 +198,11 @@ def _layout(program: Program) -> dict:
             if role == "texture":
                 tex = textures[name]
                 texture_decls.append(clike.Declaration(
-                    role, name, tex["final"], "texture_2d<f32>", node.type.name,
+                    role, name, tex["final"], tex["type"], node.type.name,
                     f"@group(0) @binding({tex['binding']}), sampler {tex['sampler']} "
                     f"@group(0) @binding({tex['sampler_binding']})",
                     {"group": 0, "binding": tex["binding"], "sampler": tex["sampler"],
-                     "sampler_binding": tex["sampler_binding"]}))
+                     "sampler_binding": tex["sampler_binding"], "sampler_state": tex["state"]}))
                 texture_refs[name] = (tex["final"], tex["sampler"])
             elif role == "attribute":
                 location = len(inputs)
@@ -165,6 +240,8 @@ class WGSLBackend:
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
+        if any(sampler_of(n.type).wrap == "border" for st in program.stages for n in st.inputs_of("texture")):
+            program = emulate_border(program)
         layout = _layout(program)
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
                                            layout["names"].child(), self.name)

@@ -10,7 +10,8 @@ from .ir import Node, Program, Stage, program_text, stage_text, validate
 from .scene import DEFAULT as DEFAULT_SCENE, Scene, SceneError, Setting, load_scene
 from .trace import (DSLError, Value, abs_, clamp, cos, cross, dFdx, dFdy, dot, equal, exp2, floor, fract, length,
                     log2, mat3, mat4, max_, min_, mix, named, normalize, not_equal, pow_, reflect, rsqrt, saturate, select,
-                    sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_lod, vec2, vec3, vec4)
+                    sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_grad, texture_lod,
+                    vec2, vec3, vec4)
 
 __all__ = [
     "Effect", "VertexStage", "FragmentStage", "Program", "Stage", "Node", "Scene", "SceneError", "Setting", "DSLError",
@@ -18,5 +19,5 @@ __all__ = [
     "vec2", "vec3", "vec4", "mat3", "mat4",
     "abs_", "clamp", "cos", "cross", "dFdx", "dFdy", "dot", "equal", "exp2", "floor", "fract", "length", "log2",
     "max_", "min_", "mix", "named", "normalize", "not_equal", "pow_", "reflect", "rsqrt", "saturate", "select", "sign",
-    "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_lod",
+    "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_grad", "texture_lod",
 ]

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .ir import Node, scoped
-from .types import Type
+from .sampling import texel_shape
+from .types import Type, texture_kind
 
 INF = math.inf
 
@@ -191,7 +192,7 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     8x8 texture of random texels for a texture."""
     t = domain.type
     if t.is_texture:
-        return rng.uniform(domain.low, domain.high, size=(8, 8, 4))
+        return rng.uniform(domain.low, domain.high, size=texel_shape(texture_kind(t)))
     lo, hi = domain.typical
     lo, hi = max(lo, domain.low), min(hi, domain.high)
     per_sample = domain.role in ("varying", "attribute")

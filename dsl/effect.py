@@ -22,7 +22,7 @@ from . import ir
 from .domain import DomainError, declare, declared_facts, declared_in, input_domain, narrowed
 from .scene import DEFAULT, Scene, SceneError, SceneSettings, Setting, resolve_settings, scene_from_dict
 from .trace import DSLError, Texture, Value, as_type, fail, lift, naming, user_location
-from .types import TEXTURE2D, Type
+from .types import TEXTURE_TYPES, Type, sampler_state, texture_type
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 RESERVED_PREFIX = "so_"  # backends mangle with this prefix; user names may not start with it
@@ -66,8 +66,18 @@ class _StageBuilder:
             raise fail(f"uniform {name}: bool uniforms are not supported; use a scene setting or a float")
         return Value(self._declare("uniform", name, t, _domain(kind, range, typical)))
 
-    def texture(self, name: str) -> Texture:
-        return Texture(self._declare("texture", name, TEXTURE2D))
+    def texture(self, name: str, kind: str = "2d", filter: str | None = None, wrap: str = "repeat",
+                border=(0.0, 0.0, 0.0, 0.0)) -> Texture:
+        """A texture of `kind` (2d, cube, 3d, 2d_array, 2d_shadow) with its sampler state: filter
+        (None: bilinear, with mipmaps only where sampled with a bias, level or gradients; or one of
+        dsl.types.FILTERS), wrap (repeat, clamp, mirror, border) and the border colour."""
+        if kind not in TEXTURE_TYPES:
+            raise fail(f"texture {name}: kind {kind!r}: accepted are {', '.join(TEXTURE_TYPES)}")
+        try:
+            state = sampler_state(filter, wrap, border)
+        except ValueError as err:
+            raise fail(f"texture {name}: {err}") from None
+        return Texture(self._declare("texture", name, texture_type(kind, state)))
 
     def _write(self, name: str, role: str, value: Any) -> None:
         if any(o.name == name for o in self._outputs):

@@ -15,7 +15,7 @@ from . import trace
 from .effect import Effect, FragmentStage
 from .trace import (abs_, clamp, cos, cross, dFdx, dFdy, dot, exp2, floor, fract, length, log2, max_, min_, mix,
                     normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
-                    texture_bias, texture_lod, vec2, vec3, vec4, mat3, mat4)
+                    texture_bias, texture_grad, texture_lod, vec2, vec3, vec4, mat3, mat4)
 
 CTOR = {1: lambda *p: p[0], 2: vec2, 3: vec3, 4: vec4}
 CONSTANTS = [0.0, 1.0, -1.0, 2.0, 0.5, 0.25, 3.0, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 1.0),
@@ -33,7 +33,7 @@ KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot"
 # ops the recipes reach (besides input and const); tests check this covers the table
 REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
            {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
-            "sample", "sample_lod", "sample_bias", "dfdx", "dfdy"})
+            "sample", "sample_lod", "sample_bias", "sample_grad", "dfdx", "dfdy"})
 
 Step = st.tuples(st.sampled_from(KINDS), st.integers(0, 2 ** 16), st.integers(0, 2 ** 16),
                  st.integers(0, 2 ** 16), st.integers(0, 2 ** 16))
@@ -125,8 +125,9 @@ class Builder:
         elif kind == "texture":
             uv = self.of_size(2, p1)
             level = self.of_size(1, p2)
-            forms = (texture(self.tex, uv), texture_lod(self.tex, uv, level), texture_bias(self.tex, uv, level))
-            value = forms[p3 % 3] if self.levels else forms[0]
+            forms = (texture(self.tex, uv), texture_lod(self.tex, uv, level), texture_bias(self.tex, uv, level),
+                     texture_grad(self.tex, uv, self.of_size(2, p2 + 1), self.of_size(2, p2 + 2)))
+            value = forms[p3 % 4] if self.levels else forms[0]
             if p0 % 2:
                 value = value.xyz
         elif kind == "derivative" and self.derivatives:

@@ -19,6 +19,8 @@ import numpy as np
 
 from .ir import Node, Stage
 from .ops import OPS
+from .sampling import Sampler, downsample_level, level_shape_ok
+from .types import DEFAULT_SAMPLER, TEXTURE_DIMS, SamplerState, sampler_of, texture_kind
 
 DTYPES = {"fp16": np.float16, "fp32": np.float32, "fp64": np.float64}
 
@@ -28,22 +30,33 @@ class InterpError(ValueError):
 
 
 class TextureData:
-    """A texture as levels of (H, W, 4) float64 arrays; level 0 is what the user gave."""
+    """A texture as levels of float64 arrays; level 0 is what the user gave. `kind` and `sampler`
+    are the texture type's (dsl.types): a 2D texture's levels are (H, W, 4), the other kinds'
+    shapes are in dsl/sampling.py."""
 
-    def __init__(self, name: str, texels: np.ndarray, mipmapped: bool):
+    def __init__(self, name: str, texels: np.ndarray, mipmapped: bool, kind: str = "2d",
+                 sampler: SamplerState | None = None):
         texels = np.asarray(texels, dtype=np.float64)
-        if texels.ndim != 3 or texels.shape[2] != 4 or texels.shape[0] < 1 or texels.shape[1] < 1:
-            raise InterpError(f"texture {name}: expected an array of shape (H, W, 4), got {texels.shape}")
+        want = level_shape_ok(texels, kind)
+        if want is not None:
+            raise InterpError(f"texture {name}: a {kind} texture is an array of shape {want}, got {texels.shape}")
         self.name = name
+        self.kind = kind
+        self.sampler = sampler or DEFAULT_SAMPLER
         self.levels = [texels]
         self._planes: dict[tuple[int, type], tuple[np.ndarray, ...]] = {}
         if mipmapped:
-            h, w, _ = texels.shape
-            if h & (h - 1) or w & (w - 1):
-                raise InterpError(f"texture {name}: a mipmapped texture needs power-of-two sizes, got {h}x{w}")
-            while h > 1 or w > 1:
-                self.levels.append(downsample(self.levels[-1]))
-                h, w, _ = self.levels[-1].shape
+            dims = texels.shape[:3] if kind == "3d" else texels.shape[-3:-1]
+            if any(d & (d - 1) for d in dims):
+                raise InterpError(f"texture {name}: a mipmapped texture needs power-of-two sizes, got "
+                                  f"{'x'.join(map(str, dims))}")
+            while max(self.levels[-1].shape[:3] if kind == "3d" else self.levels[-1].shape[-3:-1]) > 1:
+                self.levels.append(downsample_level(self.levels[-1], kind))
+
+    @property
+    def plain(self) -> bool:
+        """The flagship's case, which the fast path below serves: 2D, default state."""
+        return self.kind == "2d" and self.sampler == DEFAULT_SAMPLER
 
     def planes(self, level: int, dtype) -> tuple[np.ndarray, ...]:
         """The level as four flat channel planes with a one-texel border copied from the opposite
@@ -130,18 +143,19 @@ def _bits(texels: np.ndarray) -> np.ndarray:
     return texels.reshape(-1).view(f"u{texels.itemsize}")
 
 
-def texture_data(name: str, texels, mipmapped: bool) -> TextureData:
-    """TextureData(name, texels, mipmapped), the same object as last time for unchanged texels."""
+def texture_data(name: str, texels, mipmapped: bool, kind: str = "2d",
+                 sampler: SamplerState | None = None) -> TextureData:
+    """TextureData(name, texels, mipmapped, kind, sampler), the same object as last time for unchanged texels."""
     if not isinstance(texels, np.ndarray) or texels.dtype.kind != "f" or texels.itemsize not in (2, 4, 8) \
             or not texels.flags.c_contiguous:
-        return TextureData(name, texels, mipmapped)
-    key = (id(texels), name, mipmapped)
+        return TextureData(name, texels, mipmapped, kind, sampler)
+    key = (id(texels), name, mipmapped, kind, sampler)
     hit = _TEXTURES.get(key)
     if hit is not None and hit[0] is texels and hit[1].shape == texels.shape and hit[1].dtype == texels.dtype \
             and np.array_equal(_bits(hit[1]), _bits(texels)):
         _TEXTURES.move_to_end(key)
         return hit[2]
-    data = TextureData(name, texels, mipmapped)
+    data = TextureData(name, texels, mipmapped, kind, sampler)
     _TEXTURES[key] = (texels, texels.copy(), data)
     while len(_TEXTURES) > _TEXTURES_KEPT:
         _TEXTURES.popitem(last=False)
@@ -234,7 +248,9 @@ class Context:
         self._footprints.append((uv[0], uv[1], shape, hit))
         return hit
 
-    def sample(self, tex: TextureData, uv, mode: str, level):
+    def sample(self, tex: TextureData, uv, mode: str, level, offset=None):
+        if not tex.plain or offset is not None or mode == "grad":
+            return self._sample_general(tex, uv, mode, level, offset)
         u = np.broadcast_to(np.asarray(uv[0]), (self.n,))
         v = np.broadcast_to(np.asarray(uv[1]), (self.n,))
         sampling = _sampling_dtype(self.dtype)
@@ -249,6 +265,34 @@ class Context:
                     lod = lod + np.asarray(level, dtype=np.float64)
             rgba = trilinear_channels(tex, u, v, lod, sampling)
         return tuple(None if c is None else c.astype(self.dtype, copy=False) for c in rgba)
+
+    def _sample_general(self, tex: TextureData, coord, mode: str, level, offset):
+        """Any kind and sampler state (dsl/sampling.py); a shadow texture gives one component."""
+        coord = [np.broadcast_to(np.asarray(c, dtype=np.float64), (self.n,)) for c in coord]
+        sampler = Sampler(tex)
+        face = sampler.cube_st(coord) if tex.kind == "cube" else None
+        dims = 3 if tex.kind == "cube" else TEXTURE_DIMS[tex.kind]
+        lam = None
+        if len(tex.levels) > 1:
+            if mode == "lod":
+                lam = np.asarray(level, dtype=np.float64)
+            else:
+                if mode == "grad":
+                    derivatives = [[np.broadcast_to(np.asarray(c, dtype=np.float64), (self.n,)) for c in g]
+                                   for g in level]
+                else:
+                    derivatives = [[self.derivative(c, axis).astype(np.float64) for c in coord[:dims]]
+                                   for axis in ("x", "y")]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    lam = np.log2(sampler.rho(derivatives, coord, face))
+                if mode == "bias":
+                    lam = lam + np.asarray(level, dtype=np.float64)
+        rgba = sampler.sample(coord, lam, offset)
+        # texels are filtered in fp32 by the drivers: round as they do, then to the shading precision
+        rgba = rgba.astype(_sampling_dtype(self.dtype)).astype(self.dtype)
+        if tex.kind == "2d_shadow":
+            return (rgba[:, 0],)
+        return tuple(rgba[:, c] for c in range(4))
 
 
 def trilinear_channels(tex: TextureData, u, v, lod, dtype=np.float64) -> tuple[np.ndarray, ...]:
@@ -272,8 +316,12 @@ def trilinear_channels(tex: TextureData, u, v, lod, dtype=np.float64) -> tuple[n
 
 
 def mipmapped_textures(stage: Stage) -> set[str]:
-    """Textures sampled with a bias or an explicit level anywhere in the stage."""
-    return {n.args[0].attr[1] for n in stage.nodes() if n.op in ("sample_bias", "sample_lod")}
+    """Textures with mip levels: those whose sampler state filters between levels, and those of the
+    default state sampled with a bias, an explicit level or gradients anywhere in the stage."""
+    sampled = {n.args[0].attr[1] for n in stage.nodes() if n.op in ("sample_bias", "sample_lod", "sample_grad")}
+    return {n.attr[1] for n in stage.inputs if n.type.is_texture and (
+        sampler_of(n.type).mipmap not in (None, "auto") or
+        sampler_of(n.type).mipmap == "auto" and n.attr[1] in sampled)}
 
 
 def _components(name: str, node: Node, value, n: int, dtype):
@@ -478,7 +526,8 @@ def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | No
     values: dict[int, tuple] = {}
     for key, node in plan.inputs:
         name = node.attr[1]
-        values[key] = (texture_data(name, inputs[name], name in plan.mipmapped) if node.type.is_texture
+        values[key] = (texture_data(name, inputs[name], name in plan.mipmapped, texture_kind(node.type),
+                                    node.type.sampler) if node.type.is_texture
                        else _components(name, node, inputs[name], n, dtype))
     constants = plan.constants(dtype)
     channels = {} if keep_all else plan.channels  # every node's whole value is asked for: fetch all

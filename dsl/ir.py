@@ -275,13 +275,23 @@ def _attr_text(node: Node) -> str:
     return ""
 
 
+def type_text(t: Type) -> str:
+    """A type's name, and a texture's sampler state where it declares one (so the text, the cache's
+    key, changes with it)."""
+    if t.sampler is None:
+        return t.name
+    state = t.sampler
+    border = ", ".join(format_number(c) for c in state.border)
+    return f"{t.name} {{filter {state.filter or 'default'}, wrap {state.wrap}, border ({border})}}"
+
+
 def stage_text(stage: Stage, with_locations: bool = False) -> str:
     """The stage as a flat list of equations, one per line: stable, readable, diffable."""
     names: dict[int, str] = {}
     count = 0
     lines = [f"stage {stage.kind}"]
     for node in stage.inputs:
-        lines.append(f"  in {node.attr[0]} {node.attr[1]}: {node.type.name}")
+        lines.append(f"  in {node.attr[0]} {node.attr[1]}: {type_text(node.type)}")
     for node in stage.nodes():
         if node.is_input:
             names[id(node)] = node.attr[1]

@@ -17,7 +17,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .types import BOOL, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type, bool_type, float_type, like
+from .types import (BOOL, FLOAT, MAT3, MAT4, TEXTURE2D, TEXTURE_COORDS, TEXTURE_DIMS, TEXTURE_OFFSET_SIZE, VEC2, VEC3,
+                    VEC4, Type, bool_type, float_type, like, texture_kind)
 
 
 class OpTypeError(TypeError):
@@ -130,10 +131,30 @@ def _matmul_rule(types, attr):
 
 
 def _sample_rule(types, attr):
-    want = (TEXTURE2D, VEC2) + (FLOAT,) * (len(types) - 2)
+    """(texture, coordinate, then a bias or a level (one float) or gradients (two vectors)); attr is
+    a texel offset, a tuple of Python ints, or None. A shadow texture gives a float, others a vec4."""
+    tex = types[0]
+    if not tex.is_texture:
+        raise OpTypeError(f"texture sampling takes a texture first, got ({_names(types)})")
+    kind = texture_kind(tex)
+    coord = float_type(TEXTURE_COORDS[kind])
+    extra = types[2:]
+    if len(extra) == 2:  # gradients: as many components as the texels have dimensions (a cube's: 3)
+        grad = float_type(3 if kind == "cube" else TEXTURE_DIMS[kind])
+        want = (tex, coord, grad, grad)
+    else:
+        want = (tex, coord) + (FLOAT,) * len(extra)
     if types != want:
         raise OpTypeError(f"texture sampling takes ({_names(want)}), got ({_names(types)})")
-    return VEC4
+    if attr is not None:
+        size = TEXTURE_OFFSET_SIZE[kind]
+        if not size:
+            raise OpTypeError(f"a {tex.name} takes no texel offset")
+        if not isinstance(attr, tuple) or len(attr) != size or not all(
+                isinstance(c, int) and not isinstance(c, bool) and -8 <= c <= 7 for c in attr):
+            raise OpTypeError(f"the texel offset of a {tex.name} is a tuple of {size} Python ints in [-8, 7] "
+                              f"(GL's minimum range), got {attr!r}")
+    return FLOAT if kind == "2d_shadow" else VEC4
 
 
 def _swizzle_rule(types, attr):
@@ -220,8 +241,8 @@ def _step(edge, x):
 
 
 def _sampler(mode: str) -> Callable:
-    def run(ctx, attr, tex, uv, *level):
-        return ctx.sample(tex, uv, mode, level[0][0] if level else None)
+    def run(ctx, attr, tex, coord, *level):
+        return ctx.sample(tex, coord, mode, level[0][0] if len(level) == 1 else level or None, attr)
     return run
 
 
@@ -297,13 +318,14 @@ _row(Op("dfdy", 1, _float_rule, _derivative("y"), spell={C: "dFdy({0})", "hlsl":
 _row(Op("sample", 2, _sample_rule, _sampler("plain"), foldable=False, arb="TEX"))
 _row(Op("sample_bias", 3, _sample_rule, _sampler("bias"), foldable=False, arb="TXB"))
 _row(Op("sample_lod", 3, _sample_rule, _sampler("lod"), foldable=False))
+_row(Op("sample_grad", 4, _sample_rule, _sampler("grad"), foldable=False, doc="explicit gradients: ARB has none"))
 _row(Op("swizzle", 1, _swizzle_rule, lambda ctx, attr, x: tuple(x[i] for i in attr)))
 _row(Op("construct", None, _construct_rule, lambda ctx, attr, *parts: tuple(c for p in parts for c in p)))
 _row(Op("const", 0, _leaf_rule, None, foldable=False))
 _row(Op("input", 0, _leaf_rule, None, foldable=False))
 
 LEAVES = frozenset({"const", "input"})
-TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod"})
+TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod", "sample_grad"})
 DERIVATIVE_OPS = frozenset({"dfdx", "dfdy"})
 
 

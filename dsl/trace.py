@@ -265,19 +265,37 @@ def select(cond, if_true, if_false):
     return apply("select", cond, if_true, if_false)
 
 
-def texture(tex: Value, uv) -> Value:
-    """Sample a 2D texture bilinearly at uv (repeat wrapping)."""
-    return apply("sample", tex, uv)
+def _offset(offset) -> tuple | None:
+    if offset is None:
+        return None
+    if not isinstance(offset, tuple):
+        raise fail(f"a texel offset is a tuple of Python ints, such as (1, 0), got {offset!r}")
+    return offset
 
 
-def texture_bias(tex: Value, uv, bias) -> Value:
+def texture(tex: Value, coord, offset: tuple | None = None) -> Value:
+    """Sample a texture at coord with its declared sampler state (by default bilinear, repeating).
+
+    coord: vec2 for a 2D texture, a vec3 direction for a cube, vec3 (u, v, w) for a 3D texture,
+    vec3 (u, v, layer) for a 2D array, vec3 (u, v, depth reference) for a shadow texture, which
+    gives a float: 1 where the reference <= the stored depth (LEQUAL), filtered. offset: a constant
+    texel offset, a tuple of Python ints (not for cubes)."""
+    return apply("sample", tex, coord, attr=_offset(offset))
+
+
+def texture_bias(tex: Value, uv, bias, offset: tuple | None = None) -> Value:
     """Sample with a bias added to the level of detail the hardware picks."""
-    return apply("sample_bias", tex, uv, bias)
+    return apply("sample_bias", tex, uv, bias, attr=_offset(offset))
 
 
-def texture_lod(tex: Value, uv, lod) -> Value:
+def texture_lod(tex: Value, uv, lod, offset: tuple | None = None) -> Value:
     """Sample at an explicit level of detail."""
-    return apply("sample_lod", tex, uv, lod)
+    return apply("sample_lod", tex, uv, lod, attr=_offset(offset))
+
+
+def texture_grad(tex: Value, uv, dpdx, dpdy, offset: tuple | None = None) -> Value:
+    """Sample with explicit gradients of the coordinate along x and y (they choose the level)."""
+    return apply("sample_grad", tex, uv, dpdx, dpdy, attr=_offset(offset))
 
 
 def equal(a, b):

@@ -1,4 +1,4 @@
-"""The DSL's value types: scalars, vectors, matrices and 2D textures, and their spellings."""
+"""The DSL's value types: scalars, vectors, matrices and textures (with their sampler state), and their spellings."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,6 +12,10 @@ class Type:
     scalar: str  # "float", "bool" or "texture"
     size: int
     shape: tuple[int, ...]
+    # a texture's sampler state (SamplerState below); None is the default state. It is part of the
+    # type so that it travels with the texture's node through every pass, and two declarations that
+    # differ only in their state are different inputs
+    sampler: "SamplerState | None" = None
 
     def __repr__(self) -> str:
         return self.name
@@ -73,3 +77,94 @@ def bool_type(size: int) -> Type:
 def like(t: Type, size: int) -> Type:
     """The type with t's scalar kind and `size` components."""
     return bool_type(size) if t.is_bool else float_type(size)
+
+
+# ----- textures: sampler kinds and sampler state (issue 10, point 6) ----------------------------
+# Each kind is a texture type; the sampler state a texture declares rides on its type (Type.sampler).
+
+TEXTURE_CUBE = Type("texturecube", "texture", 0, ())
+TEXTURE3D = Type("texture3d", "texture", 0, ())
+TEXTURE2D_ARRAY = Type("texture2darray", "texture", 0, ())
+TEXTURE2D_SHADOW = Type("texture2dshadow", "texture", 0, ())
+TEXTURE_TYPES = {"2d": TEXTURE2D, "cube": TEXTURE_CUBE, "3d": TEXTURE3D, "2d_array": TEXTURE2D_ARRAY,
+                 "2d_shadow": TEXTURE2D_SHADOW}
+TEXTURE_KIND = {t.name: kind for kind, t in TEXTURE_TYPES.items()}
+# per kind: the components of the sampling coordinate (a shadow's third is the depth reference),
+# of a texel offset (0: none allowed) and of the texels' own dimensions
+TEXTURE_COORDS = {"2d": 2, "cube": 3, "3d": 3, "2d_array": 3, "2d_shadow": 3}
+TEXTURE_OFFSET_SIZE = {"2d": 2, "cube": 0, "3d": 3, "2d_array": 2, "2d_shadow": 2}
+TEXTURE_DIMS = {"2d": 2, "cube": 2, "3d": 3, "2d_array": 2, "2d_shadow": 2}
+
+FILTERS = ("nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nearest", "nearest_mipmap_linear",
+           "linear_mipmap_linear")
+WRAPS = ("repeat", "clamp", "mirror", "border")
+
+
+@dataclass(frozen=True)
+class SamplerState:
+    """How a texture is filtered and wrapped, as GL names it.
+
+    filter: None is the default (bilinear; linear_mipmap_linear when the stage samples the texture
+    with a bias, a level or gradients, else its base level only), or one of FILTERS: the first word
+    filters within a level (and magnifies), the last picks levels. wrap applies to every axis;
+    border is the colour read outside [0, 1] under wrap "border". A shadow texture compares
+    with LEQUAL (the reference <= the texel's depth, its red channel, gives 1)."""
+
+    filter: str | None = None
+    wrap: str = "repeat"
+    border: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def texel_filter(self) -> str:
+        """nearest or linear: the filter within one level."""
+        return "linear" if self.filter is None else self.filter.split("_")[0]
+
+    @property
+    def mipmap(self) -> str | None:
+        """How levels are picked: nearest, linear, None (base level only) or "auto" (the default)."""
+        if self.filter is None:
+            return "auto"
+        return self.filter.split("_")[-1] if "_mipmap_" in self.filter else None
+
+    def as_dict(self) -> dict:
+        """The state as the reflection file writes it."""
+        return {"filter": self.filter or "default", "wrap": self.wrap, "border": [float(c) for c in self.border]}
+
+
+DEFAULT_SAMPLER = SamplerState()
+BY_NAME.update({t.name: t for t in TEXTURE_TYPES.values()})
+
+
+def sampler_state(filter: str | None = None, wrap: str = "repeat", border=(0.0, 0.0, 0.0, 0.0)) -> SamplerState:
+    """A SamplerState from a declaration's keywords, or ValueError naming the bad one and the accepted."""
+    if filter is not None and filter not in FILTERS:
+        raise ValueError(f"filter {filter!r}: accepted are {', '.join(FILTERS)}")
+    if wrap not in WRAPS:
+        raise ValueError(f"wrap {wrap!r}: accepted are {', '.join(WRAPS)}")
+    if isinstance(border, (int, float)):
+        border = (border,) * 4
+    try:
+        border = tuple(float(c) for c in border)
+    except (TypeError, ValueError):
+        raise ValueError(f"border {border!r}: accepted is an RGBA colour of four numbers") from None
+    if len(border) != 4:
+        raise ValueError(f"border {border!r}: accepted is an RGBA colour of four numbers")
+    return SamplerState(filter, wrap, border)
+
+
+def texture_type(kind: str, sampler: SamplerState | None = None) -> Type:
+    """The texture type of `kind` ("2d", "cube", "3d", "2d_array", "2d_shadow") with its state."""
+    base = TEXTURE_TYPES[kind]
+    if sampler is None or sampler == DEFAULT_SAMPLER:
+        return base
+    return Type(base.name, base.scalar, base.size, base.shape, sampler)
+
+
+def texture_kind(t: Type) -> str:
+    """"2d", "cube", "3d", "2d_array" or "2d_shadow" for a texture type."""
+    return TEXTURE_KIND[t.name]
+
+
+def sampler_of(t: Type) -> SamplerState:
+    """A texture type's sampler state (the default when it declares none)."""
+    return t.sampler or DEFAULT_SAMPLER

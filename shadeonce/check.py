@@ -47,7 +47,8 @@ from typing import Callable, Mapping
 import numpy as np
 
 import backends
-from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
+from backends.common import Emitted, ToolMissing, ValidationError, texture_for, uniform_block_bytes
+from backends.run_wgpu import DriverUnavailable
 from dsl.host import prepare_inputs
 from dsl.interp import TextureData, evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Program
@@ -80,7 +81,7 @@ def _index(binding: str) -> int:
 
 
 def _textures_of(bindings, inputs, mipmapped, key) -> dict[int, TextureData]:
-    return {key(t): TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped) for t in bindings["textures"]}
+    return {key(t): texture_for(t, inputs[t["name"]], t["name"] in mipmapped) for t in bindings["textures"]}
 
 
 def _run_glsl(emitted: Emitted, inputs, n, mipmapped, notes):
@@ -139,7 +140,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
             for t in b["textures"]:
                 i = int(t["register"][1:])
                 resources.textures.append((i, 16 + int(t["sampler_register"][1:]),
-                                           TextureData(t["name"], inputs[t["name"]], t["name"] in mipmapped)))
+                                           texture_for(t, inputs[t["name"]], t["name"] in mipmapped)))
             notes.setdefault("name", run_wgpu.driver_name() + ", HLSL through glslang SPIR-V")
             return run_wgpu.run_fragment(module, entry, varyings, resources, inputs, n)
         except run_wgpu.DriverUnavailable as err:
@@ -410,6 +411,9 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                     raise
                 except ValidationError as err:
                     col.unavailable = f"error: {err}"
+                    continue
+                except DriverUnavailable as err:  # it cannot run this code at all: say why, compare nothing
+                    col.unavailable = str(err)
                     continue
                 col.name = notes[target].get("name", "")
                 if "wgpu_refused" in notes[target]:

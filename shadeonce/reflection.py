@@ -10,25 +10,22 @@ checks it):
   `matrix_stride` (0: not a matrix) and `matrix_order`. ARB's program.local registers are a
   buffer of 16-byte slots whose matrices are stored by rows.
 - every texture's `unit` (GL, ARB) or `set` and `binding` (Vulkan, WGSL's group, HLSL's register
-  space and number), and its `sampler_state`: what the interpreter samples with and an engine
-  must set, bilinear with repeat wrapping, and a linear mipmap filter (with mipmaps) for a
-  texture sampled with a bias or an explicit level.
+  space and number), and its `sampler_state`: its kind and what the interpreter samples with, so
+  what an engine must set: the declared filter and wrap (by default bilinear with repeat
+  wrapping, and a linear mipmap filter, with mipmaps, for a texture sampled with a bias, an
+  explicit level or gradients), the border colour and the depth comparison.
 - `host_code`: the files that compute the derived uniforms (shadeonce/hostcode.py).
 """
 from __future__ import annotations
 
 from typing import Mapping
 
-from backends.common import STD140, Emitted
+from backends.common import STD140, Emitted, sampler_state
 from dsl.interp import mipmapped_textures
 from dsl.ir import Program, expression_text
+from dsl.types import TEXTURE2D
 
 SCHEMA_VERSION = 1
-
-
-def sampler_state(mipmapped: bool) -> dict:
-    return {"min_filter": "linear", "mag_filter": "linear", "mipmap_filter": "linear" if mipmapped else "none",
-            "address_u": "repeat", "address_v": "repeat", "mipmaps": mipmapped}
 
 
 def _index(binding: str) -> int:
@@ -91,7 +88,8 @@ def complete_bindings(target: str, bindings: dict, mipmapped: set[str], types: M
             t["set"] = t["group"]
         elif target == "hlsl":  # register space 0; glslang (backends/hlsl.py) shifts samplers apart for SPIR-V
             t["space"] = 0
-        t["sampler_state"] = sampler_state(t["name"] in mipmapped)
+        # the backend's (backends/common.py sampler_state; WGSL's border emulation changes it)
+        t.setdefault("sampler_state", sampler_state(TEXTURE2D, t["name"] in mipmapped))
     return b
 
 

@@ -23,6 +23,9 @@ from dsl.host import user_inputs
 from dsl.ir import Program
 from dsl.ops import DERIVATIVE_OPS
 from dsl.trace import in_program_scope
+from dsl.interp import mipmapped_textures
+from dsl.sampling import texel_shape
+from dsl.types import texture_kind
 
 BATCH = 32768  # samples per random batch: one draw of a 512 x 64 target
 
@@ -36,7 +39,9 @@ class Batch:
 
 def needs_quads(program: Program) -> bool:
     stage = program.fragment
-    return any(node.op in DERIVATIVE_OPS or node.op == "sample_bias" for node in stage.nodes())
+    mipmapped = mipmapped_textures(stage)  # an implicit level of detail is taken across quads too
+    return any(node.op in DERIVATIVE_OPS or node.op == "sample_bias" or
+               node.op == "sample" and node.args[0].attr[1] in mipmapped for node in stage.nodes())
 
 
 def _directions() -> np.ndarray:
@@ -86,8 +91,8 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
                 given[name] = random_value(domain, n, rng)
         elif role == "texture":
             # 8x8 texels, each channel exactly 0 or 1 (a normal map's most extreme normals)
-            bits = (np.arange(64)[:, None] >> np.arange(4)[None, :]) & 1
-            given[name] = bits.reshape(8, 8, 4).astype(np.float64)
+            bits = ((np.arange(64)[:, None] >> np.arange(4)[None, :]) & 1).reshape(8, 8, 4).astype(np.float64)
+            given[name] = np.ascontiguousarray(np.broadcast_to(bits, texel_shape(texture_kind(t))))
         elif t.is_matrix or t.size > 1 and domain.unit:
             given[name] = random_value(domain, 1, rng)
         else:

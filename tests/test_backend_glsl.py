@@ -10,7 +10,7 @@ from backends import clike
 from backends.common import BackendError, ValidationError
 from backends.glsl import BACKEND, DIALECT
 from dsl import Effect
-from dsl.ops import LEAVES, OPS
+from dsl.ops import LEAVES, OPS, TEXTURE_OPS
 from dsl.pipeline import build
 from small_effects import VERTEX_BIAS_LINE, ASSORTED, PLAIN, RESERVED, TEXTURED, VERTEX_BIAS, quad_vertex
 
@@ -101,8 +101,8 @@ def test_every_op_is_spelled_for_every_c_like_dialect():
         for name, row in OPS.items():
             if name in LEAVES or name in clike.FREE_OPS:
                 continue
-            spelled = (name in dialect.texture_spell or dialect.name in row.spell or row.infix is not None
-                       or "c" in row.spell)
+            spelled = (name in TEXTURE_OPS and dialect.texture_call is not None or dialect.name in row.spell
+                       or row.infix is not None or "c" in row.spell)
             assert spelled, f"{name} has no spelling for {dialect.name}"
 
 

@@ -16,7 +16,7 @@ from backends import get_backend
 from backends.run_gl import run_glsl_fragment
 from dsl import (Effect, FragmentStage, Scene, abs_, clamp, cos, cross, dot, exp2, floor, fract, length, log2, max_, min_, mix,
                  normalize, pow_, reflect, rsqrt, saturate, select, sign, sin, smoothstep, sqrt, step, texture,
-                 texture_lod, trace, vec2, vec3, vec4)
+                 texture_grad, texture_lod, trace, vec2, vec3, vec4)
 from dsl.interp import evaluate, mipmapped_textures
 from dsl.ops import DERIVATIVE_OPS, OPS
 from dsl.types import MAT3, MAT4
@@ -45,6 +45,9 @@ def _ops(f):
         "reflect": w(reflect(a, normalize(b))), "select": w(select(a > b, p, a)), "matmul": m4 * w(m3 * a),
         "swizzle": a.zxyx, "construct": vec4(s, a.y, p.zx),
         "sample": texture(t, uv), "sample_lod": texture_lod(t, uv, 1.0),
+        # footprints of 2 and 1 texels: lambda 1; between powers of two llvmpipe approximates log2
+        # (docs/textures.md), and its linear blend of levels would differ by up to 0.04 in lambda
+        "sample_grad": texture_grad(t, uv, vec2(0.25, 0.0), vec2(0.0, 0.125)),
         # forms of the rows above: a component of a bool vector as the condition of a vector select
         "select_of_a_bool_component": w(select((fa < fb).y, a, b)),
     }

@@ -4,7 +4,9 @@ layout, a packed component) does not; and the parse counts what the backends cou
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import re
+import types
 from pathlib import Path
 
 import numpy as np
@@ -12,13 +14,14 @@ import pytest
 
 import dsl
 from backends import get_backend
+from backends.clike import TextureCall
 from backends.common import BackendError
 from backends.readback import evaluate_stage_text, text_counts
 from backends.readback_arb import ARB_OPS, ArbReadError
 from backends.readback_clike import DIALECTS, ReadbackError
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate
-from dsl.ops import OPS
+from dsl.ops import OPS, TEXTURE_OPS
 from dsl.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -229,11 +232,18 @@ def test_every_spelled_builtin_reads_back_as_its_op(dialect):
             else:
                 assert name in meant, (dialect, name, callee)
             checked += 1
-    for op, template in {**writer.texture_spell, **writer.vertex_texture_spell}.items():
-        callee, arity = _spelled_calls(template)[0]
-        assert reader.texture_calls[callee, arity][0] in (op, "sample_lod"), (dialect, op, template)
+    extra = {"sample": 0, "sample_bias": 1, "sample_lod": 1, "sample_grad": 2}
+    for op, kind, stage in itertools.product(TEXTURE_OPS, ("2d", "cube", "3d", "2d_shadow"), ("fragment", "vertex")):
+        node = types.SimpleNamespace(op=op, attr=None)  # what texture_call reads of the node
+        call = TextureCall(node, kind, stage, "tex", "smp", ["uv"] + ["x"] * extra[op], ("uv", 10), ValueError)
+        try:
+            text = writer.texture_call(call)
+        except ValueError:  # a form the target refuses (a bias in a vertex stage, a depth comparison's level)
+            continue
+        callee, arity = _spelled_calls(text.replace("tex.", "{tex}."))[0]
+        assert reader.texture_calls[callee, arity][0] in (op, "sample_lod"), (dialect, op, kind, text)
         checked += 1
-    assert checked > 20
+    assert checked > 40
 
 
 def test_arb_mnemonics_mean_the_op_rows_that_name_them():
