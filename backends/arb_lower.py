@@ -206,7 +206,9 @@ _SHARED_MATH = {
 # a condition the lowering itself folds to a constant is a plain choice (simplify.select_rules)
 FRAGMENT_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select],
                  "dfdx": [refuse_derivative], "dfdy": [refuse_derivative], "sample_lod": [refuse_lod],
-                 "sample_grad": [refuse_grad], "sample": [refuse_texture_forms], "sample_bias": [refuse_texture_forms]}
+                 "sample_grad": [refuse_grad], "sample": [refuse_texture_forms], "sample_bias": [refuse_texture_forms],
+                 "texture_size": [unsupported("ARBfp1.0", "there is no texture size query")],
+                 "texel_fetch": [unsupported("ARBfp1.0", "there is no unfiltered texel fetch")]}
 
 VERTEX_MATH = {**_SHARED_MATH, "select": [select_rules, canonical_select, vertex_select], "mix": [vertex_mix],
                "sin": [unsupported("ARBvp1.0", "vertex programs have no SIN")],

@@ -99,6 +99,10 @@ def texture_call(call) -> str:
     """GLSL's texture functions: texture, textureLod, textureGrad, each with Offset, for every kind
     (a shadow sampler's coordinate carries its reference as the third component)."""
     op = call.node.op
+    if op == "texture_size":
+        return f"textureSize({call.tex}, {call.args[0]})"
+    if op == "texel_fetch":
+        return f"texelFetch({call.tex}, {', '.join(call.args)})"
     if op == "sample_bias" and call.stage == "vertex":
         raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
     extra = {"sample": [], "sample_bias": call.args[1:], "sample_lod": call.args[1:],

@@ -74,6 +74,11 @@ def texture_call(call) -> str:
     """HLSL's texture methods; a depth comparison is SampleCmp (SampleCmpLevelZero in a vertex
     shader) with the reference apart from the coordinate, and has no other form."""
     op = call.node.op
+    if op == "texture_size":  # GetDimensions writes out-parameters: a statement, not an expression
+        raise call.refuse("texture_size (HLSL has GetDimensions, a statement with out-parameters, only)")
+    if op == "texel_fetch":  # Load takes the level as the coordinate's last component
+        coord, level = call.args
+        return f"{call.tex}.Load(int{3 if call.kind == '2d' else 4}({coord}, {level}))"
     offset = [f"int{len(call.offset)}({', '.join(map(str, call.offset))})"] if call.offset else []
     if call.kind == "2d_shadow":
         if op != "sample":

@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 
 from dsl.ir import Program
-from dsl.ops import TEXTURE_OPS
+from dsl.ops import SAMPLING_OPS
 from dsl.passes.rewrite import rewrite_program
 from dsl.trace import Value, names_of_program, select, vec4
 from dsl.types import sampler_of, texture_kind
@@ -76,6 +76,14 @@ def texture_call(call) -> str:
     rounds it; WGSL clamps it to the layers), a depth comparison is textureSampleCompare
     (textureSampleCompareLevel, level 0, in a vertex stage) and has no other form."""
     op = call.node.op
+    if op == "texture_size":  # textureDimensions is unsigned, and an array's layers are asked apart
+        size = f"vec{3 if call.kind == '3d' else 2}<i32>(textureDimensions({call.tex}, {call.args[0]}))"
+        return f"vec3<i32>({size}, i32(textureNumLayers({call.tex})))" if call.kind == "2d_array" else size
+    if op == "texel_fetch":
+        coord, level = call.args
+        if call.kind == "2d_array":
+            return f"textureLoad({call.tex}, {call.coord_part('xy')}, {call.coord_part('z')}, {level})"
+        return f"textureLoad({call.tex}, {coord}, {level})"
     offset = [f"vec{len(call.offset)}<i32>({', '.join(map(str, call.offset))})"] if call.offset else []
     if call.kind == "2d_shadow":
         if op != "sample":
@@ -137,7 +145,7 @@ def emulate_border(program: Program) -> Program:
             value = select(c < 0.0, border, select(c >= 1.0, border, value))
         return value.node
 
-    rules = {op: [rule] for op in TEXTURE_OPS}
+    rules = {op: [rule] for op in SAMPLING_OPS}
     return rewrite_program(program, rules)
 
 

@@ -13,7 +13,7 @@ from .scene import DEFAULT as DEFAULT_SCENE, Scene, SceneError, Setting, load_sc
 from .trace import (DSLError, Value, abs_, clamp, cos, cross, dFdx, dFdy, dot, equal, exp2, floor, fract, length,
                     log2, mat3, mat4, max_, min_, mix, named, normalize, not_equal, pow_, reflect, rsqrt, saturate, select,
                     sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_grad, texture_lod,
-                    vec2, vec3, vec4)
+                    texture_size, texel_fetch, vec2, vec3, vec4)
 from .trace import (and_, array, bvec2, bvec3, bvec4, cond, fori_loop, function, int_, ivec2, ivec3, ivec4, not_,
                     or_, struct, to_bool, to_float, to_int, to_uint, uint, uvec2, uvec3, uvec4, while_loop)
 
@@ -23,7 +23,7 @@ __all__ = [
     "vec2", "vec3", "vec4", "mat3", "mat4",
     "abs_", "clamp", "cos", "cross", "dFdx", "dFdy", "dot", "equal", "exp2", "floor", "fract", "length", "log2",
     "max_", "min_", "mix", "named", "normalize", "not_equal", "pow_", "reflect", "rsqrt", "saturate", "select", "sign",
-    "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_grad", "texture_lod",
+    "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_grad", "texture_lod", "texture_size", "texel_fetch",
     "int_", "uint", "ivec2", "ivec3", "ivec4", "uvec2", "uvec3", "uvec4", "bvec2", "bvec3", "bvec4",
     "to_float", "to_int", "to_uint", "to_bool", "and_", "or_", "not_", "array", "struct",
     "cond", "fori_loop", "while_loop", "function",

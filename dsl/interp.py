@@ -266,6 +266,13 @@ class Context:
             rgba = trilinear_channels(tex, u, v, lod, sampling)
         return tuple(None if c is None else c.astype(self.dtype, copy=False) for c in rgba)
 
+    def texture_size(self, tex: TextureData, level):
+        return Sampler(tex).dimensions(level)
+
+    def texel_fetch(self, tex: TextureData, coord, level):
+        rgba = Sampler(tex).texel(coord, level).astype(self.dtype)
+        return tuple(rgba[:, c] for c in range(4))
+
     def _sample_general(self, tex: TextureData, coord, mode: str, level, offset):
         """Any kind and sampler state (dsl/sampling.py); a shadow texture gives one component."""
         coord = [np.broadcast_to(np.asarray(c, dtype=np.float64), (self.n,)) for c in coord]

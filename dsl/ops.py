@@ -17,7 +17,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .types import (BOOL, FLOAT, INT, MAT3, MAT4, TEXTURE2D, TEXTURE_COORDS, TEXTURE_DIMS, TEXTURE_OFFSET_SIZE, UINT,
+from .types import (BOOL, FLOAT, INT, IVEC2, IVEC3, MAT3, MAT4, TEXTURE2D, TEXTURE_COORDS, TEXTURE_DIMS, TEXTURE_OFFSET_SIZE, UINT,
                     VEC2, VEC3, VEC4, Type, bool_type, float_type, like, numeric_type, texture_kind, tuple_type)
 
 
@@ -172,6 +172,27 @@ def _sample_rule(types, attr):
             raise OpTypeError(f"the texel offset of a {tex.name} is a tuple of {size} Python ints in [-8, 7] "
                               f"(GL's minimum range), got {attr!r}")
     return FLOAT if kind == "2d_shadow" else VEC4
+
+
+def _size_rule(types, attr):
+    """texture_size(texture, level): ivec2 (ivec3 for a 3D texture's depth or an array's layers)."""
+    tex, level = types
+    if not tex.is_texture or level != INT:
+        raise OpTypeError(f"texture_size takes (a texture, int), got ({_names(types)})")
+    return IVEC3 if texture_kind(tex) in ("3d", "2d_array") else IVEC2
+
+
+def _fetch_rule(types, attr):
+    """texel_fetch(texture, integer texel coordinate, level): no filter, no wrap, no comparison."""
+    tex, coord, level = types
+    kind = texture_kind(tex) if tex.is_texture else None
+    if kind in ("cube", "2d_shadow"):
+        raise OpTypeError(f"texel_fetch reads 2D, 3D and 2D array textures (GLSL has no texelFetch of a {tex.name})")
+    want = (tex, IVEC3 if kind in ("3d", "2d_array") else IVEC2, INT)
+    if kind is None or types != want:
+        raise OpTypeError(f"texel_fetch takes ({_names(want) if kind else 'a texture, ivec2, int'}), got "
+                          f"({_names(types)})")
+    return VEC4
 
 
 def _swizzle_rule(types, attr):
@@ -396,6 +417,10 @@ _row(Op("sample", 2, _sample_rule, _sampler("plain"), foldable=False, arb="TEX")
 _row(Op("sample_bias", 3, _sample_rule, _sampler("bias"), foldable=False, arb="TXB"))
 _row(Op("sample_lod", 3, _sample_rule, _sampler("lod"), foldable=False))
 _row(Op("sample_grad", 4, _sample_rule, _sampler("grad"), foldable=False, doc="explicit gradients: ARB has none"))
+_row(Op("texture_size", 2, _size_rule, lambda ctx, attr, tex, level: ctx.texture_size(tex, level[0]), foldable=False,
+        doc="a level's size in texels (its layers for an array): what the drivers report"))
+_row(Op("texel_fetch", 3, _fetch_rule, lambda ctx, attr, tex, coord, level: ctx.texel_fetch(tex, coord, level[0]),
+        foldable=False, doc="one texel; (0, 0, 0, 0) outside the level"))
 _row(Op("swizzle", 1, _swizzle_rule, lambda ctx, attr, x: tuple(x[i] for i in attr)))
 _row(Op("construct", None, _construct_rule, lambda ctx, attr, *parts: tuple(c for p in parts for c in p)))
 _row(Op("const", 0, _leaf_rule, None, foldable=False))
@@ -603,7 +628,8 @@ _row(Op("param", 0, _leaf_rule, None, foldable=False, doc="a region's parameter"
 REGION_OPS = frozenset({"cond", "for", "while", "call"})
 AGGREGATE_OPS = frozenset({"index", "set_index", "field", "get", "make_array", "make_struct"})
 LEAVES = frozenset({"const", "input", "param"})
-TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod", "sample_grad"})
+SAMPLING_OPS = frozenset({"sample", "sample_bias", "sample_lod", "sample_grad"})  # filtered, wrapped
+TEXTURE_OPS = SAMPLING_OPS | {"texture_size", "texel_fetch"}
 DERIVATIVE_OPS = frozenset({"dfdx", "dfdy"})
 
 

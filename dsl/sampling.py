@@ -181,6 +181,47 @@ class Sampler:
             lengths.append(np.sqrt(sum(p * p for p in parts)))
         return np.maximum(lengths[0], lengths[1])
 
+    def dimensions(self, level) -> tuple[np.ndarray, ...]:
+        """texture_size: a level's width and height (and depth, or an array's layers), as int32:
+        the base size halved `level` times, never below 1 (what a full mip chain holds)."""
+        base = self.tex.levels[0].shape
+        level = np.asarray(level).astype(np.int64)
+        if self.kind == "3d":
+            sizes = (base[2], base[1], base[0])
+        else:
+            sizes = (base[-2], base[-3])
+        dims = [np.maximum(1, np.right_shift(s, np.clip(level, 0, 62))).astype(np.int32) for s in sizes]
+        if self.kind == "2d_array":
+            dims.append(np.broadcast_to(np.int32(base[0]), dims[0].shape).astype(np.int32))
+        return tuple(dims)
+
+    def texel(self, coord, level) -> np.ndarray:
+        """texel_fetch: the texel at integer coordinates of a level, (n, 4); (0, 0, 0, 0) where the
+        coordinate or the level lies outside the texture (GL leaves that undefined; Mesa's drivers
+        return zeros)."""
+        n = len(coord[0])
+        level = np.broadcast_to(np.asarray(level).astype(np.int64), (n,))
+        coord = [np.broadcast_to(np.asarray(c).astype(np.int64), (n,)) for c in coord]
+        out = np.zeros((n, 4))
+        for d in np.unique(level):
+            if not 0 <= d < len(self.tex.levels):
+                continue
+            mask = level == d
+            texels = self.tex.levels[int(d)]
+            sizes = (texels.shape[2], texels.shape[1], texels.shape[0]) if texels.ndim == 4 else \
+                (texels.shape[1], texels.shape[0])
+            sub = [c[mask] for c in coord]
+            inside = np.ones(len(sub[0]), dtype=bool)
+            for c, size in zip(sub, sizes):
+                inside &= (c >= 0) & (c < size)
+            clipped = [np.clip(c, 0, size - 1) for c, size in zip(sub, sizes)]
+            if texels.ndim == 4:
+                got = texels[clipped[2], clipped[1], clipped[0]]
+            else:
+                got = texels[clipped[1], clipped[0]]
+            out[mask] = np.where(inside[:, None], got, 0.0)
+        return out
+
     @staticmethod
     def cube_st(coord):
         """(face, s, t, sc, tc, |ma|) of a cube's direction components."""

@@ -369,6 +369,18 @@ def texture_grad(tex: Value, uv, dpdx, dpdy, offset: tuple | None = None) -> Val
     return apply("sample_grad", tex, uv, dpdx, dpdy, attr=_offset(offset))
 
 
+def texture_size(tex: Value, level=0) -> Value:
+    """A level's size in texels: ivec2 (width, height), or ivec3 with a 3D texture's depth or a 2D
+    array's layers; level is an int (a Python int or a traced int)."""
+    return apply("texture_size", tex, _lift_as(level, INT))
+
+
+def texel_fetch(tex: Value, coord, level=0) -> Value:
+    """One texel at integer coordinates (ivec2; ivec3 for 3D and 2D arrays) of a level, with no
+    filtering, wrapping or comparison; (0, 0, 0, 0) outside the level in the interpreter."""
+    return apply("texel_fetch", tex, coord, _lift_as(level, INT))
+
+
 def equal(a, b):
     return apply("eq", a, b)
 

@@ -248,14 +248,15 @@ def sampler_state(filter: str | None = None, wrap: str = "repeat", border=(0.0, 
         raise ValueError(f"filter {filter!r}: accepted are {', '.join(FILTERS)}")
     if wrap not in WRAPS:
         raise ValueError(f"wrap {wrap!r}: accepted are {', '.join(WRAPS)}")
+    given = border
     if isinstance(border, (int, float)):
         border = (border,) * 4
     try:
         border = tuple(float(c) for c in border)
     except (TypeError, ValueError):
-        raise ValueError(f"border {border!r}: accepted is an RGBA colour of four numbers") from None
+        border = ()
     if len(border) != 4:
-        raise ValueError(f"border {border!r}: accepted is an RGBA colour of four numbers")
+        raise ValueError(f"border {given!r}: accepted is an RGBA colour of four numbers")
     return SamplerState(filter, wrap, border)
 
 

@@ -119,7 +119,7 @@ def _range(node: Node, rec) -> tuple[float, float]:
         return UNKNOWN
     if op == "const":
         return (min(node.attr), max(node.attr))
-    if op in ("sample", "sample_bias", "sample_lod", "sample_grad"):
+    if op in ("sample", "sample_bias", "sample_lod", "sample_grad", "texel_fetch"):
         return (0.0, 1.0)
     if op in ("normalize", "sin", "cos"):
         return (-1.0, 1.0)
