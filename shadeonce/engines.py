@@ -94,7 +94,8 @@ MAPPINGS: dict[str, tuple[Mapping, ...]] = {
 }
 
 # what every engine must set on each texture's sampler to match the interpreter (the reflection's
-# sampler_state), in each engine's words
+# sampler_state), in each engine's words: for a texture that declares no state; one that does
+# (docs/textures.md) gets its filter, wrap, border colour and comparison from its sampler_state
 SAMPLERS = {
     "three": "wrapS = wrapT = THREE.RepeatWrapping; magFilter = THREE.LinearFilter; minFilter = "
              "THREE.LinearMipmapLinearFilter where the reflection says mipmaps, else THREE.LinearFilter",
@@ -120,5 +121,6 @@ def engines_markdown() -> str:
         parts.append("| --- | --- | --- | --- |")
         for row in rows:
             parts.append(f"| `{row.name}` | {row.kind} | {row.engine} | {row.note} |")
-        parts.append(f"\nTextures: {SAMPLERS[engine]}.\n")
+        parts.append(f"\nTextures: {SAMPLERS[engine]}; a texture that declares its sampler state takes it "
+                     f"from the reflection's sampler_state (docs/textures.md).\n")
     return "\n".join(parts)

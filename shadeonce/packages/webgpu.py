@@ -23,6 +23,15 @@ COMPONENTS = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
 _SIZE = {"float": 4, "vec2": 8, "vec3": 12, "vec4": 16, "mat3": 48, "mat4": 64}
 
 
+VIEW_DIMENSIONS = {"2d": "2d", "2d_shadow": "2d", "cube": "cube", "3d": "3d", "2d_array": "2d-array"}
+
+
+def _address(mode: str | None) -> str:
+    """The reflection's address mode in WebGPU's words (its WGSL reflection never says clamp_to_border:
+    the shader reads the border itself)."""
+    return {"clamp_to_edge": "clamp-to-edge", "mirror_repeat": "mirror-repeat"}.get(mode, mode or "repeat")
+
+
 def layout(emitted) -> dict:
     """What the module builds from the reflection: attributes, uniform buffers, textures."""
     stages = emitted.stages
@@ -47,13 +56,22 @@ def layout(emitted) -> dict:
     for kind, bindings in (("vertex", vertex), ("fragment", fragment)):
         for t in bindings["textures"]:
             state = t.get("sampler_state", {})
-            sampler = {"addressModeU": state.get("address_u", "repeat"),
-                       "addressModeV": state.get("address_v", "repeat"),
+            kind = state.get("kind", "2d")
+            sampler = {"addressModeU": _address(state.get("address_u")), "addressModeV": _address(state.get("address_v")),
+                       "addressModeW": _address(state.get("address_w")),
                        "magFilter": state.get("mag_filter", "linear"), "minFilter": state.get("min_filter", "linear"),
-                       "mipmapFilter": state.get("mipmap_filter", "linear")}
+                       # WebGPU has no "none": one mip level, which nearest reads
+                       "mipmapFilter": {"none": "nearest"}.get(state.get("mipmap_filter"), state.get("mipmap_filter",
+                                                                                                     "linear"))}
+            if kind == "2d_shadow":
+                sampler["compare"] = "less-equal"
             entry = textures.setdefault(t["name"], {"name": t["name"], "group": t["group"], "binding": t["binding"],
                                                     "samplerBinding": t["sampler_binding"], "sampler": sampler,
-                                                    "mipmaps": bool(state.get("mipmaps", False)), "stages": []})
+                                                    "mipmaps": bool(state.get("mipmaps", False)), "stages": [],
+                                                    "viewDimension": VIEW_DIMENSIONS[kind],
+                                                    "sampleType": "depth" if kind == "2d_shadow" else "float",
+                                                    "samplerType": "comparison" if kind == "2d_shadow"
+                                                    else "filtering"})
             entry["stages"].append(kind)
     return {"entryPoints": {"vertex": vertex.get("entry_point", "vs_main"),
                             "fragment": fragment.get("entry_point", "fs_main")},
