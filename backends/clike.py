@@ -201,6 +201,22 @@ class TextureCall:
     def offset(self) -> tuple[int, ...] | None:
         return self.node.attr
 
+    def offset_args(self, int_vector: str) -> list[str]:
+        """The texel offset as one argument in the dialect's int vector ("ivec{n}"), or none."""
+        if self.offset is None:
+            return []
+        return [f"{int_vector.format(n=len(self.offset))}({', '.join(map(str, self.offset))})"]
+
+    def refuse_what_no_target_writes(self, target: str, compare_levels: bool) -> None:
+        """A bias in a vertex stage (it has no implicit level of detail), and, where the target
+        compares depth at the implicit level or level 0 only, a comparison with another form."""
+        op = self.node.op
+        if self.kind == "2d_shadow" and op != "sample" and not compare_levels:
+            raise self.refuse(f"a depth comparison with a bias, a level or gradients ({target} compares at level 0 "
+                              f"or the implicit level only)")
+        if op == "sample_bias" and self.stage == "vertex":
+            raise self.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
+
     def coord_part(self, letters: str) -> str:
         """A swizzle of the coordinate (its first two components, its third), parenthesized as needed."""
         text, prec = self.coord

@@ -103,19 +103,18 @@ def texture_call(call) -> str:
         return f"textureSize({call.tex}, {call.args[0]})"
     if op == "texel_fetch":
         return f"texelFetch({call.tex}, {', '.join(call.args)})"
-    if op == "sample_bias" and call.stage == "vertex":
-        raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
-    extra = {"sample": [], "sample_bias": call.args[1:], "sample_lod": call.args[1:],
-             "sample_grad": call.args[1:]}[op]
+    call.refuse_what_no_target_writes("GLSL", compare_levels=True)
+    extra = call.args[1:]  # a bias, a level or two gradients
     name = {"sample": "texture", "sample_bias": "texture", "sample_lod": "textureLod",
             "sample_grad": "textureGrad"}[op]
     args = [call.tex, clike.array_layer_rounded(call, "vec3")]
     if call.offset is None:
         return f"{name}({', '.join(args + extra)})"
-    offset = f"ivec{len(call.offset)}({', '.join(map(str, call.offset))})"
+    offset = call.offset_args("ivec{n}")
     # textureOffset(s, P, offset, bias): the bias comes last; the others take the offset last
-    tail = [offset] + extra if op == "sample_bias" else extra + [offset]
+    tail = offset + extra if op == "sample_bias" else extra + offset
     return f"{name}Offset({', '.join(args + tail)})"
+
 
 # fp16's unit roundoff is 2^-11: a value within this bound stored in mediump is off by at most
 # 2^-10, below what an 8-bit colour shows; ops that divide by a value, take its root or compare

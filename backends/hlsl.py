@@ -79,16 +79,12 @@ def texture_call(call) -> str:
     if op == "texel_fetch":  # Load takes the level as the coordinate's last component
         coord, level = call.args
         return f"{call.tex}.Load(int{3 if call.kind == '2d' else 4}({coord}, {level}))"
-    offset = [f"int{len(call.offset)}({', '.join(map(str, call.offset))})"] if call.offset else []
+    offset = call.offset_args("int{n}")
+    call.refuse_what_no_target_writes("HLSL", compare_levels=False)
     if call.kind == "2d_shadow":
-        if op != "sample":
-            raise call.refuse("a depth comparison with a bias, a level or gradients (HLSL compares at level 0 "
-                              "or the implicit level only)")
         method = "SampleCmpLevelZero" if call.stage == "vertex" else "SampleCmp"
         args = [call.sampler, call.coord_part("xy"), call.coord_part("z")] + offset
         return f"{call.tex}.{method}({', '.join(args)})"
-    if op == "sample_bias" and call.stage == "vertex":
-        raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
     method, extra = {"sample": ("Sample", []), "sample_bias": ("SampleBias", call.args[1:]),
                      "sample_lod": ("SampleLevel", call.args[1:]), "sample_grad": ("SampleGrad", call.args[1:])}[op]
     if op == "sample" and call.stage == "vertex":  # no derivatives, so no implicit level: read level 0

@@ -84,15 +84,11 @@ def texture_call(call) -> str:
         if call.kind == "2d_array":
             return f"textureLoad({call.tex}, {call.coord_part('xy')}, {call.coord_part('z')}, {level})"
         return f"textureLoad({call.tex}, {coord}, {level})"
-    offset = [f"vec{len(call.offset)}<i32>({', '.join(map(str, call.offset))})"] if call.offset else []
+    offset = call.offset_args("vec{n}<i32>")
+    call.refuse_what_no_target_writes("WGSL", compare_levels=False)
     if call.kind == "2d_shadow":
-        if op != "sample":
-            raise call.refuse("a depth comparison with a bias, a level or gradients (WGSL compares at level 0 "
-                              "or the implicit level only)")
         name = "textureSampleCompareLevel" if call.stage == "vertex" else "textureSampleCompare"
         return f"{name}({', '.join([call.tex, call.sampler, call.coord_part('xy'), call.coord_part('z')] + offset)})"
-    if op == "sample_bias" and call.stage == "vertex":
-        raise call.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
     name, extra = {"sample": ("textureSample", []), "sample_bias": ("textureSampleBias", call.args[1:]),
                    "sample_lod": ("textureSampleLevel", call.args[1:]),
                    "sample_grad": ("textureSampleGrad", call.args[1:])}[op]

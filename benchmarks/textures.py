@@ -9,9 +9,7 @@ with a piecewise-linear log2, which GL allows, so linear blends between levels d
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +17,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
+from browser import median_seconds as seconds  # noqa: E402  (benchmarks/, this script's folder)
 from dsl.interp import TextureData, evaluate  # noqa: E402
 from dsl.pipeline import build  # noqa: E402
 from texture_effects import TEXEL_SHAPES, checker, sampling  # noqa: E402
@@ -27,15 +26,6 @@ CASES = [("2d", None, "repeat", "plain"), ("2d", "nearest", "clamp", "plain"), (
          ("2d", "linear_mipmap_linear", "mirror", "lod"), ("2d", "linear_mipmap_linear", "repeat", "grad"),
          ("cube", "linear", "clamp", "plain"), ("3d", "linear", "repeat", "plain"),
          ("2d_array", "linear", "repeat", "plain"), ("2d_shadow", "linear", "clamp", "plain")]
-
-
-def seconds(runs: int, work) -> float:
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        work()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def sampling_costs(samples: int, runs: int) -> None:

@@ -21,7 +21,7 @@ from backends.readback_arb import ARB_OPS, ArbReadError
 from backends.readback_clike import DIALECTS, ReadbackError
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate
-from dsl.ops import OPS, TEXTURE_OPS
+from dsl.ops import OPS, SAMPLING_OPS
 from dsl.pipeline import build
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -233,7 +233,8 @@ def test_every_spelled_builtin_reads_back_as_its_op(dialect):
                 assert name in meant, (dialect, name, callee)
             checked += 1
     extra = {"sample": 0, "sample_bias": 1, "sample_lod": 1, "sample_grad": 2}
-    for op, kind, stage in itertools.product(TEXTURE_OPS, ("2d", "cube", "3d", "2d_shadow"), ("fragment", "vertex")):
+    # texture_size and texel_fetch read back once the readers read integers
+    for op, kind, stage in itertools.product(SAMPLING_OPS, ("2d", "cube", "3d", "2d_shadow"), ("fragment", "vertex")):
         node = types.SimpleNamespace(op=op, attr=None)  # what texture_call reads of the node
         call = TextureCall(node, kind, stage, "tex", "smp", ["uv"] + ["x"] * extra[op], ("uv", 10), ValueError)
         try:
