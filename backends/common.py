@@ -13,7 +13,10 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from dsl.interp import TextureData, mipmapped_textures
-from dsl.ir import Program
+from dsl.ir import Node, Program
+from dsl.ops import SAMPLING_OPS
+from dsl.passes.rewrite import rewrite_program
+from dsl.trace import Value, select, vec4
 from dsl.types import DEFAULT_SAMPLER, SamplerState, Type, sampler_of, texture_kind
 
 
@@ -327,17 +330,22 @@ def program_mipmapped(program: Program) -> set[str]:
     return set().union(*(mipmapped_textures(s) for s in program.stages))
 
 
-def sampler_state(t: Type, mipmapped: bool) -> dict:
+def sampler_state(t: Type, mipmapped: bool, border_in_shader: bool = False) -> dict:
     """A texture's `sampler_state` in the reflection file: what the interpreter samples with, and
     so what an engine (and every driver harness here) sets. `filter` is the declared one
-    (`default`: bilinear, mipmaps where sampled with a bias, a level or gradients)."""
+    (`default`: bilinear, mipmaps where sampled with a bias, a level or gradients).
+    border_in_shader: the target has no border colour (WebGPU, WebGL2) and its shader reads the
+    border itself (emulate_border), so the sampler clamps to the edge."""
     state = sampler_of(t)
     mip = state.mipmap
     if mip == "auto":
         mip = "linear" if mipmapped else None
     address = _ADDRESS[state.wrap]
     kind = texture_kind(t)
-    return {"kind": kind, "filter": state.filter or "default", "min_filter": state.texel_filter,
+    emulated = {"border_in_shader": True} if border_in_shader and state.wrap == "border" else {}
+    if emulated:
+        address = _ADDRESS["clamp"]
+    return {**emulated, "kind": kind, "filter": state.filter or "default", "min_filter": state.texel_filter,
             "mag_filter": state.texel_filter, "mipmap_filter": mip or "none", "address_u": address,
             "address_v": address, "address_w": address, "border_color": [float(c) for c in state.border],
             "compare": "less_equal" if kind == "2d_shadow" else "none", "mipmaps": mipmapped}
@@ -356,3 +364,39 @@ def texture_for(binding: dict, texels, mipmapped: bool) -> TextureData:
     sampler = SamplerState(declared, wrap, tuple(state["border_color"]))
     return TextureData(binding["name"], texels, mipmapped, state["kind"],
                        None if sampler == DEFAULT_SAMPLER else sampler)
+
+
+BORDERLESS = {"wgsl": "WebGPU", "glsl_es": "WebGL2 (GLSL ES 3.00)", "glsl_es_highp": "WebGL2 (GLSL ES 3.00)"}
+
+
+def emulate_border(program: Program, target: str) -> Program:
+    """Clamp to border in the shader, for a target whose API has no border colour (BORDERLESS).
+    Under nearest filtering a sample reads the border exactly where a coordinate lies outside
+    [0, 1), whatever the level, so the sample (of a texture clamped to its edge) is replaced by the
+    border colour there (for a depth comparison, by the comparison with the border's red). Linear
+    filtering blends border and edge texels, and an offset moves the edge by a level's texel: both
+    are refused. Cubes filter across faces and never read a border."""
+    emulated: set = set()
+
+    def rule(node: Node) -> Node | None:
+        tex = node.args[0]
+        state = sampler_of(tex.type)
+        kind = texture_kind(tex.type)
+        if state.wrap != "border" or node in emulated or kind == "cube":
+            return None
+        if state.texel_filter != "nearest" or node.attr is not None:
+            raise BackendError(f"{node.loc or '<no effect line>'}: texture {tex.attr[1]}: {BORDERLESS[target]} has "
+                               f"no border colour; the shader reads it with nearest filtering and no offset only, "
+                               f"got filter {state.filter or 'default'}{' with an offset' if node.attr else ''} "
+                               f"(target {target})")
+        emulated.add(node)
+        coord = Value(node.args[1])
+        border = select(coord.z <= state.border[0], 1.0, 0.0) if kind == "2d_shadow" else vec4(*state.border)
+        value = Value(node)
+        for axis in range(3 if kind == "3d" else 2):
+            value = select(coord[axis] < 0.0, border, select(coord[axis] >= 1.0, border, value))
+        return value.node
+
+    if not any(sampler_of(n.type).wrap == "border" for stage in program.stages for n in stage.inputs_of("texture")):
+        return program
+    return rewrite_program(program, {op: [rule] for op in SAMPLING_OPS})

@@ -35,8 +35,8 @@ from dsl.types import FLOAT, like
 from dsl.passes.ranges import domain_range
 
 from . import clike
-from .common import (Emitted, StageCode, ValidationError, compile_spirv, glslang_errors, program_mipmapped,
-                     sampler_state,
+from .common import (BORDERLESS, Emitted, StageCode, ValidationError, compile_spirv, emulate_border, glslang_errors,
+                     program_mipmapped, sampler_state,
                      optimized_spirv_counts, run_tool, spirv_tool,
                      std140_layout)
 
@@ -243,7 +243,8 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
                 unit = units[name]
-                decls.textures.append(_texture(profile, names, name, final, t, unit, sampler_state(t, name in mipmapped)))
+                state = sampler_state(t, name in mipmapped, border_in_shader=profile.target in BORDERLESS)
+                decls.textures.append(_texture(profile, names, name, final, t, unit, state))
                 texture_refs[name] = (decls.textures[-1].details.get("expression", final), "")
             refs[name] = final
         if profile.vulkan:
@@ -379,6 +380,8 @@ class GLSLBackend:
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
         program = rewrite_program(program, {"select": [_bool_select_through_floats]})
         profile = self.profile
+        if profile.target in BORDERLESS:  # WebGL2 has no border colour: the shader reads it
+            program = emulate_border(program, profile.target)
         stages: dict[str, StageCode] = {}
         files: dict[str, str] = {}
         for kind, decls in _declarations(program, profile).items():

@@ -11,13 +11,11 @@ from __future__ import annotations
 import re
 
 from dsl.ir import Program
-from dsl.ops import SAMPLING_OPS
-from dsl.passes.rewrite import rewrite_program
-from dsl.trace import Value, names_of_program, select, vec4
-from dsl.types import sampler_of, texture_kind
+from dsl.trace import names_of_program
 
 from . import clike
-from .common import BackendError, Emitted, StageCode, ValidationError, program_mipmapped, sampler_state, wgpu_device
+from .common import (Emitted, StageCode, ValidationError, emulate_border, program_mipmapped, sampler_state,
+                     wgpu_device)
 
 KEYWORDS = """
 alias break case const const_assert continue continuing default diagnostic discard else enable false fn for
@@ -99,52 +97,6 @@ def texture_call(call) -> str:
         coord = [call.coord_part("xy"), f"i32(floor({call.coord_part('z')} + 0.5))"]
     return f"{name}({', '.join([call.tex, call.sampler] + coord + extra + offset)})"
 
-def wgsl_sampler_state(t, mipmapped: bool) -> dict:
-    """The reflection's sampler state, but WebGPU has no border colour: a border-wrapped texture is
-    bound with clamp_to_edge and the shader reads the border itself (emulate_border)."""
-    state = sampler_state(t, mipmapped)
-    if state["address_u"] == "clamp_to_border":
-        state.update(address_u="clamp_to_edge", address_v="clamp_to_edge", address_w="clamp_to_edge",
-                     border_in_shader=True)
-    return state
-
-
-def emulate_border(program: Program) -> Program:
-    """Clamp to border in the shader, for WebGPU, which has no border colour: under nearest filtering
-    a sample reads the border exactly where a coordinate lies outside [0, 1), whatever the level,
-    so the sample (of a clamped texture) is replaced by the border colour there (for a depth
-    comparison, by the comparison with the border's red). Linear filtering blends border and edge
-    texels, and an offset moves the edge per level: both are refused."""
-    emulated: set = set()
-
-    def rule(node):
-        tex = node.args[0]
-        state = sampler_of(tex.type)
-        if state.wrap != "border" or node in emulated or texture_kind(tex.type) == "cube":  # cubes: seamless
-            return None
-        if state.texel_filter != "nearest" or node.attr is not None:
-            where = node.loc or "<no effect line>"
-            raise BackendError(f"{where}: texture {tex.attr[1]}: WGSL has no border colour; shadeonce emulates "
-                               f"clamp to border with nearest filtering and no offset only, got filter "
-                               f"{state.filter or 'default'}{' with an offset' if node.attr else ''} (target wgsl)")
-        emulated.add(node)
-        coord = Value(node.args[1])
-        kind = texture_kind(tex.type)
-        axes = 3 if kind == "3d" else 2
-        if kind == "2d_shadow":
-            border = select(coord.z <= state.border[0], 1.0, 0.0)
-        else:
-            border = vec4(*state.border)
-        value = Value(node)
-        for axis in range(axes):
-            c = coord[axis]
-            value = select(c < 0.0, border, select(c >= 1.0, border, value))
-        return value.node
-
-    rules = {op: [rule] for op in SAMPLING_OPS}
-    return rewrite_program(program, rules)
-
-
 SUFFIX = ".wgsl"
 ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
 UNIFORMS = {"vertex": ("so_VertexUniforms", "so_vertex_uniforms", 0),
@@ -180,7 +132,8 @@ def _layout(program: Program) -> dict:
                                   "binding": binding, "sampler_binding": binding + 1,
                                   "type": DIALECT.type_name(node.type),
                                   "sampler_type": "sampler_comparison" if node.type.name == "texture2dshadow"
-                                  else "sampler", "state": wgsl_sampler_state(node.type, name in mipmapped)}
+                                  else "sampler",
+                                  "state": sampler_state(node.type, name in mipmapped, border_in_shader=True)}
     varyings = [clike.Declaration("varying", out.name, DIALECT.mangle(out.name), DIALECT.type_name(out.node.type),
                                   out.node.type.name, f"@location({i})", {"location": i})
                 for i, out in enumerate(clike.outputs_of(program.vertex, "varying"))]
@@ -244,8 +197,7 @@ class WGSLBackend:
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
-        if any(sampler_of(n.type).wrap == "border" for st in program.stages for n in st.inputs_of("texture")):
-            program = emulate_border(program)
+        program = emulate_border(program, self.name)  # WebGPU has no border colour
         layout = _layout(program)
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
                                            layout["names"].child(), self.name)

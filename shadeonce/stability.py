@@ -25,6 +25,7 @@ from dsl.domain import PRECISIONS, input_domain, random_inputs
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Node, Stage, const
+from dsl.ops import TEXTURE_OPS
 from dsl.types import FLOAT
 from dsl.passes import optimize, specialize
 from dsl.trace import in_program_scope, in_trace_of
@@ -191,7 +192,7 @@ def _samples_texture(node: Node) -> bool:
         if id(n) in seen:
             continue
         seen.add(id(n))
-        if n.op in ("sample", "sample_bias", "sample_lod"):
+        if n.op in TEXTURE_OPS:
             return True
         stack.extend(n.args)
     return False
@@ -462,7 +463,7 @@ class _Space:
                    if n.attr[0] == "varying" and input_domain(n).kind == "texcoord"), None)
         # one texel per candidate only works where every fetch reads exactly at uv
         self.texel_per_sample = uv is not None and all(
-            n.args[1] is uv for n in program.fragment.nodes() if n.op in ("sample", "sample_bias", "sample_lod"))
+            n.args[1] is uv for n in program.fragment.nodes() if n.op in TEXTURE_OPS)
         for node in self.nodes:
             d = input_domain(node)
             role = node.attr[0]

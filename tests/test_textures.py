@@ -140,7 +140,7 @@ CASES = [
     ("2d_shadow", "linear", "clamp", "plain", None), ("2d_shadow", "nearest", "border", "plain", None),
     ("2d_shadow", "linear", "mirror", "plain", (1, 1)),
 ]
-TARGETS = ["glsl", "hlsl", "wgsl", "arb", "glsl_vk"]
+TARGETS = ["glsl", "glsl_es", "hlsl", "wgsl", "arb", "glsl_vk"]
 
 
 def _case_id(case):
@@ -160,8 +160,8 @@ def _expected_refusal(case, target) -> str | None:
             return "texel offset"
         if kind == "2d_array":
             return "2D array"
-    if target == "wgsl" and wrap == "border" and kind != "cube" and (filter or "linear").startswith("linear"):
-        return "WGSL has no border colour"
+    if target in ("wgsl", "glsl_es") and wrap == "border" and kind != "cube" and (filter or "linear").startswith("linear"):
+        return "has no border colour"  # WebGPU's and WebGL2's samplers have none
     return None
 
 
@@ -228,7 +228,7 @@ def _shadow_lookup(filter, wrap, border):
 
 def test_the_shadow_ports_depth_map_agrees_with_the_driver():
     program = _shadow_lookup("nearest", "border", (1.0, 1.0, 1.0, 1.0))
-    for target in ("glsl", "wgsl", "hlsl"):
+    for target in ("glsl", "glsl_es", "wgsl", "hlsl"):
         column = _driver_column(program, target, samples=1024)
         assert not column.unavailable and column.failed == 0, (target, column.failures[:2])
     # the state matters here: bilinear and repeating, as every texture sampled before, reads otherwise
@@ -278,7 +278,7 @@ def test_texels_of_the_wrong_shape_name_the_texture():
 def test_the_reflection_carries_each_textures_state():
     program = build(EVERY_KIND)
     emitted, refused = {}, {}
-    for target in ("glsl", "glsl_vk", "hlsl", "wgsl", "arb"):
+    for target in ("glsl", "glsl_es", "glsl_vk", "hlsl", "wgsl", "arb"):
         try:
             emitted[target] = _emit(program, target)
         except BackendError as err:
@@ -294,9 +294,10 @@ def test_the_reflection_carries_each_textures_state():
         assert states["sky_map"]["kind"] == "cube" and states["layer_map"]["kind"] == "2d_array"
         depth = states["depth_map"]
         assert depth["compare"] == "less_equal" and depth["border_color"] == [1.0, 1.0, 1.0, 1.0]
-        # WebGPU has no border: the WGSL shader reads it, and the sampler clamps
-        assert depth["address_u"] == ("clamp_to_edge" if target == "wgsl" else "clamp_to_border")
-        assert depth.get("border_in_shader", False) == (target == "wgsl")
+        # WebGPU and WebGL2 have no border: the WGSL and GLSL ES shaders read it, and the sampler clamps
+        borderless = target in ("wgsl", "glsl_es")
+        assert depth["address_u"] == ("clamp_to_edge" if borderless else "clamp_to_border")
+        assert depth.get("border_in_shader", False) == borderless
 
 
 def test_the_default_state_keeps_the_flagships_reflection(flagship):

@@ -27,6 +27,7 @@ from dsl import Program
 from dsl.domain import input_domain
 from dsl.host import derived_value, prepare_inputs, user_inputs
 from dsl.interp import TextureData, evaluate, mipmapped_textures
+from dsl.types import texture_kind
 
 from .. import preview
 
@@ -259,6 +260,9 @@ def scene_document(program: Program, view: View) -> dict:
     for name, value in values.items():
         node = kinds[name]
         if node.attr[0] == "texture":
+            if node.type.name != "texture2d":  # the pages make 2D RGBA8 textures
+                raise ViewGap(f"texture {name} is a {texture_kind(node.type)} texture; the browser views upload "
+                              f"2D textures only")
             images[name] = rgba8(value)
             if name in mipmapped:
                 images[name]["levels"] = [rgba8(level) for level in TextureData(name, value, True).levels[1:]]
