@@ -335,3 +335,38 @@ def test_every_kind_golden_arb(golden):
     golden("arb/arb_kinds.fp", emitted.files[".fp"])
     column = _driver_column(program, "arb")
     assert not column.unavailable and column.failed == 0, column.failures[:2]
+
+
+def _fetch_program(kind):
+    def fragment(f, scene):
+        coord = f.varying("coord", vec4, range=(-0.2, 1.2))
+        tex = f.texture("probe", kind=kind, filter="nearest_mipmap_nearest")
+        size = texture_size(tex, 1)
+        where = coord.xy if kind == "2d" else coord.xyz
+        texel = texel_fetch(tex, to_int(where * 4.0), 1)
+        f.out("color", texel + vec4(to_float(size.x), to_float(size.y), 0.0, 0.0))
+
+    return build(Effect(f"fetch_{kind}", quad_vertex, fragment))
+
+
+@pytest.mark.parametrize("target", ["glsl", "wgsl"])
+@pytest.mark.parametrize("kind", ["2d", "3d", "2d_array"])
+def test_texture_size_and_texel_fetch_on_the_drivers(kind, target):
+    program = _fetch_program(kind)
+    if "ivec2" not in backends.get_backend(target).dialect.types:  # runs in full once they do
+        pytest.xfail(f"{target} does not write integers yet (they are in the IR and the interpreter)")
+    emitted = _emit(program, target)
+    column = _driver_column(program, target)
+    assert not column.unavailable and column.failed == 0, column.failures[:2]
+    assert emitted.stages["fragment"].counts.tex >= 2
+
+
+def test_a_texel_fetch_outside_the_level_reads_zero():
+    program = _fetch_program("2d")
+    texels = checker((8, 8, 4))
+    coords = np.array([[0.6, 0.6, 0, 0], [1.1, 0.1, 0, 0], [-0.3, 0.5, 0, 0]])  # level 1 is 4 x 4; to_int truncates
+    got = evaluate(program.fragment, {"coord": coords, "probe": texels}, "fp64")["color"]
+    level = 0.5 * (texels[0::2] + texels[1::2])
+    level = 0.5 * (level[:, 0::2] + level[:, 1::2])
+    np.testing.assert_allclose(got[0], level[2, 2] + [4, 4, 0, 0])
+    np.testing.assert_allclose(got[1:], [[4, 4, 0, 0], [4, 4, 0, 0]])

@@ -28,6 +28,26 @@ ATTRIBUTES = {m.name: m.engine for m in MAPPINGS["three"] if m.kind == "attribut
 ENGINE_TYPES = {"model": "mat4", "view_proj": "mat4", "normal_matrix": "mat3", "eye_pos": "vec3"}
 
 
+# the reflection's sampler state in three's constants (THREE[name]); WebGL2 has no border, so the
+# glsl_es reflection never says clamp_to_border (the shader reads a border itself)
+THREE_WRAP = {"repeat": "RepeatWrapping", "clamp_to_edge": "ClampToEdgeWrapping",
+              "mirror_repeat": "MirroredRepeatWrapping"}
+
+
+def three_sampler(state: Mapping) -> dict:
+    """wrap, magFilter and minFilter for a THREE.Texture, and compareFunction for a depth texture."""
+    def named(texel: str) -> str:
+        return "NearestFilter" if texel == "nearest" else "LinearFilter"
+
+    minify = named(state["min_filter"])
+    if state["mipmap_filter"] != "none":
+        minify = f"{state['min_filter'].title()}Mipmap{state['mipmap_filter'].title()}Filter"
+    sampler = {"wrap": THREE_WRAP[state["address_u"]], "magFilter": named(state["mag_filter"]), "minFilter": minify}
+    if state["compare"] == "less_equal":
+        sampler["compareFunction"] = "LessEqualCompare"
+    return sampler
+
+
 def _without_version(text: str) -> str:
     lines = text.splitlines(keepends=True)
     if not lines or not lines[0].startswith("#version 300 es"):
@@ -49,7 +69,8 @@ def files(program: Program, emitted: Mapping, name: str) -> dict[str, str]:
     textures = {}
     for stage in (vertex, fragment):
         for t in stage["textures"]:
-            textures.setdefault(t["name"], {"name": t["name"], "glsl": t["final_name"]})
+            textures.setdefault(t["name"], {"name": t["name"], "glsl": t["final_name"],
+                                            "sampler": three_sampler(t["sampler_state"])})
     attributes = [{"name": a["name"], "glsl": a["final_name"], "three": ATTRIBUTES.get(a["name"], a["name"])}
                   for a in vertex["inputs"] if a["role"] == "attribute"]
     interface = {"attributes": attributes, "uniforms": list(uniforms.values()), "textures": list(textures.values()),
