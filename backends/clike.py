@@ -359,6 +359,14 @@ class ExpressionWriter:
             call = TextureCall(node, texture_kind(node.args[0].type), self.stage.kind, tex, sampler, rest,
                                self.expr(node.args[1]), lambda what: self.refuse(node, what))
             return self.dialect.texture_call(call), PRIMARY
+        if "{args}" in template:  # a constructor-like call (dsl.ops' matrix rows): type and operands
+            parts = [strip_parentheses(self.operand(node, a, False)[0]) for a in node.args]
+            return template.format(type=self.dialect.type_name(node.type), args=", ".join(parts)), PRIMARY
+        if "[{attr}]" in template:  # an index (a matrix column): the operand binds as a postfix
+            text, prec = self.expr(node.args[0])
+            if prec < PRIMARY or text.startswith("-"):
+                text = f"({text})"
+            return template.format(text, attr=node.attr), PRIMARY
         if template.startswith("-"):  # prefix negation
             text, prec = self.expr(node.args[0])
             if prec < UNARY or text.startswith("-"):

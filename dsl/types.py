@@ -183,7 +183,6 @@ def leaves(t: Type) -> list[Type]:
     if t.is_struct or t.is_tuple:
         return [leaf for _, f in t.fields for leaf in leaves(f)]
     return [t]
-    return bool_type(size) if t.is_bool else float_type(size)
 
 
 # ----- textures: sampler kinds and sampler state (issue 10, point 6) ----------------------------

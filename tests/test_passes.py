@@ -189,13 +189,13 @@ def test_property_builder_covers_the_float_ops():
     seen = set()
     for kind in set(fuzz.KINDS):
         for p1 in range(16):
-            for p3 in range(3):
+            for p3 in range(4):  # the texture step's fourth form is texture_grad
                 f = FragmentStage()
                 b = fuzz.Builder(f)
                 b.step(kind, p1, p1, p1 + 1, p3)
                 b.step("select", p1, 0, 1, 0)
                 seen |= {n.op for n in topological([v.node for v in b.values + b.bools])}
-    wanted = set(ops_table.OPS) - {"input", "const"}
+    wanted = set(ops_table.OPS) - {"input", "const"} - ops_table.LANGUAGE_OPS
     assert wanted <= seen, sorted(wanted - seen)
 
 

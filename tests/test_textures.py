@@ -19,7 +19,7 @@ from dsl.interp import InterpError, evaluate
 from dsl.pipeline import build
 from shadeonce import compile as compiler
 from shadeonce.check import compare
-from texture_effects import EVERY_KIND, TEXEL_SHAPES, checker, quad_vertex, sampling as probe
+from texture_effects import EVERY_KIND, checker, quad_vertex, sampling as probe
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = json.loads((ROOT / "docs" / "reflection.schema.json").read_text())
