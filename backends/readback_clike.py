@@ -35,6 +35,13 @@ _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
 
 
+@dataclass(frozen=True)
+class Offset:
+    """A constant texel offset read from the text: an argument of a texture call, never a value."""
+
+    components: tuple[int, ...]
+
+
 class ReadbackError(ValueError):
     """The text does not parse, or does something the reader cannot run: names the file and line."""
 
@@ -69,6 +76,9 @@ class ReaderDialect:
     # of a depth comparison's reference where it is an argument apart from the coordinate, or None);
     # a method's indices count its receiver as argument 0
     texture_calls: Mapping[tuple[str, int], tuple[str, int | None, int, tuple[int, ...], int | None]]
+    # how the dialect spells a constant texel offset's int vector (GLSL ivec2(1, -2)); a call with
+    # one is read as the call without it (GLSL's ...Offset names lose the suffix), with the offset
+    offset_vectors: frozenset = frozenset()
     matrix_constructor_by_rows: bool = False  # HLSL fills float3x3(...) row by row
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
@@ -90,6 +100,7 @@ GLSL = ReaderDialect(
     texture_calls={("texture", 2): ("sample", 0, 1, (), None), ("texture", 3): ("sample_bias", 0, 1, (2,), None),
                    ("textureLod", 3): ("sample_lod", 0, 1, (2,), None),
                    ("textureGrad", 4): ("sample_grad", 0, 1, (2, 3), None)},
+    offset_vectors=frozenset({"ivec2", "ivec3"}),
     aggregate_equality=True,
 )
 
@@ -106,6 +117,7 @@ HLSL = ReaderDialect(
                    ("SampleLevel", 3): ("sample_lod", None, 2, (3,), None),
                    ("SampleGrad", 4): ("sample_grad", None, 2, (3, 4), None),
                    ("SampleCmp", 3): ("sample", None, 2, (), 3), ("SampleCmpLevelZero", 3): ("sample", None, 2, (), 3)},
+    offset_vectors=frozenset({"int2", "int3"}),
     matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True, index_reads_rows=True,
 )
 
@@ -118,13 +130,18 @@ WGSL = ReaderDialect(
            "sampler_comparison": SAMPLER},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
-              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),)},
+              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),), "i32": (("to_int", ()),)},
     texture_calls={("textureSample", 3): ("sample", 0, 2, (), None),
                    ("textureSampleBias", 4): ("sample_bias", 0, 2, (3,), None),
                    ("textureSampleLevel", 4): ("sample_lod", 0, 2, (3,), None),
                    ("textureSampleGrad", 5): ("sample_grad", 0, 2, (3, 4), None),
                    ("textureSampleCompare", 4): ("sample", 0, 2, (), 3),
-                   ("textureSampleCompareLevel", 4): ("sample", 0, 2, (), 3)},
+                   ("textureSampleCompareLevel", 4): ("sample", 0, 2, (), 3),
+                   # a 2D array's layer is an argument of its own, after the coordinate
+                   ("textureSample", 4): ("sample", 0, 2, (), 3), ("textureSampleBias", 5): ("sample_bias", 0, 2, (4,), 3),
+                   ("textureSampleLevel", 5): ("sample_lod", 0, 2, (4,), 3),
+                   ("textureSampleGrad", 6): ("sample_grad", 0, 2, (4, 5), 3)},
+    offset_vectors=frozenset({"vec2<i32>", "vec3<i32>"}),
 )
 
 DIALECTS = {d.name: d for d in (GLSL, HLSL, WGSL)}
@@ -441,12 +458,19 @@ class Runner:
     def e_call(self, tree, env):
         callee, args_tree = tree.children
         name = str(callee)
+        if name in self.d.offset_vectors:
+            return Offset(self.offset(tree, args_tree))
         args = self.arguments(args_tree, env)
+        args, offset = self.without_offset(args)
+        if offset is not None and self.d.name == "glsl":
+            name = name.removesuffix("Offset")
         if name in self.d.types:
             return self.construct(tree, self.d.types[name], args)
         texture = self.d.texture_calls.get((name, len(args)))
         if texture is not None and texture[1] is not None:
-            return self.sample(tree, texture, args, args[texture[1]])
+            return self.sample(tree, texture, args, args[texture[1]], offset)
+        if offset is not None:
+            raise self.fail(tree, f"`{name}` takes no texel offset")
         if name not in self.d.builtins:
             raise self.fail(tree, f"`{name}` is not a builtin the {self.d.name} reader knows")
         if name == "mul" and self.d.name == "hlsl":
@@ -465,21 +489,39 @@ class Runner:
     def e_method(self, tree, env):
         receiver, name, args_tree = tree.children
         texture = self.expr(receiver, env)
-        args = self.arguments(args_tree, env)
+        args, offset = self.without_offset(self.arguments(args_tree, env))
         spec = self.d.texture_calls.get((str(name), len(args)))
         if spec is None or spec[1] is not None:
             raise self.fail(tree, f"method `{name}` with {len(args)} arguments is not a texture call the reader knows")
-        return self.sample(tree, spec, [texture, *args], texture)
+        return self.sample(tree, spec, [texture, *args], texture, offset)
 
-    def sample(self, tree, spec, args: list[Value], texture: Value) -> Value:
+    def offset(self, tree, args_tree) -> tuple[int, ...]:
+        """A texel offset's components: integer literals, each perhaps negated."""
+        parts = [] if args_tree is None or args_tree.children == [None] else args_tree.children
+        values = []
+        for part in parts:
+            sign = 1
+            while _kind(part) == "neg":
+                sign, part = -sign, part.children[0]
+            if _kind(part) != "number" or not str(part.children[0]).isdigit():
+                raise self.fail(tree, "a texel offset is a vector of integer literals here")
+            values.append(sign * int(str(part.children[0])))
+        return tuple(values)
+
+    @staticmethod
+    def without_offset(args: list) -> tuple[list, tuple[int, ...] | None]:
+        offsets = [a for a in args if isinstance(a, Offset)]
+        return [a for a in args if not isinstance(a, Offset)], (offsets[0].components if offsets else None)
+
+    def sample(self, tree, spec, args: list[Value], texture: Value, offset=None) -> Value:
         op, _tex, coordinate, extras, reference = spec
         if not texture.type.is_texture:
             raise self.fail(tree, f"{op}: the first argument is a {texture.type}, not a texture")
         coord = args[coordinate]
-        if reference is not None:  # HLSL's and WGSL's comparisons take the reference apart: the DSL's third component
+        if reference is not None:  # a comparison's reference or WGSL's array layer, apart: the DSL's third component
             coord = Value(like(FLOAT, coord.type.size + 1), coord.c + args[reference].c)
         operands = [texture, coord] + [args[i] for i in extras]
-        return self.apply(tree, op, operands)
+        return self.apply(tree, op, operands, offset)
 
     # ---- constructors and conversions
     def type_of(self, tree, spelled: str) -> Type:
@@ -605,6 +647,16 @@ def _sample_count(bindings: Mapping, inputs: Mapping[str, Any]) -> int:
     return sizes.pop() if sizes else 1
 
 
+def _argc(args) -> int:
+    return 0 if args is None or args.children == [None] else len(args.children)
+
+
+def _without_offset_trees(args, dialect: ReaderDialect) -> list:
+    """A call's argument trees, less a texel offset's (Runner.without_offset on the values)."""
+    argv = [] if args is None or args.children == [None] else args.children
+    return [a for a in argv if not (_kind(a) == "call" and str(a.children[0]) in dialect.offset_vectors)]
+
+
 def _mipmapped(function: Function, dialect: ReaderDialect) -> set[str]:
     """Names of textures the body samples with a bias or a level: they get mip chains, as in the interpreter."""
     names = set()
@@ -613,13 +665,15 @@ def _mipmapped(function: Function, dialect: ReaderDialect) -> set[str]:
             kind = _kind(sub)
             if kind == "call":
                 callee, args = sub.children
-                argv = [] if args is None or args.children == [None] else args.children
-                spec = dialect.texture_calls.get((str(callee), len(argv)))
+                argv = _without_offset_trees(args, dialect)
+                named = str(callee).removesuffix("Offset") if len(argv) < _argc(args) and dialect.name == "glsl" \
+                    else str(callee)
+                spec = dialect.texture_calls.get((named, len(argv)))
                 if spec and spec[0] != "sample" and spec[1] is not None and _kind(argv[spec[1]]) == "name":
                     names.add(str(argv[spec[1]].children[0]))
             elif kind == "method":
                 receiver, name, args = sub.children
-                argv = [] if args is None or args.children == [None] else args.children
+                argv = _without_offset_trees(args, dialect)
                 spec = dialect.texture_calls.get((str(name), len(argv)))
                 if spec and spec[0] != "sample" and _kind(receiver) == "name":
                     names.add(str(receiver.children[0]))

@@ -370,3 +370,31 @@ def test_a_texel_fetch_outside_the_level_reads_zero():
     level = 0.5 * (level[:, 0::2] + level[:, 1::2])
     np.testing.assert_allclose(got[0], level[2, 2] + [4, 4, 0, 0])
     np.testing.assert_allclose(got[1:], [[4, 4, 0, 0], [4, 4, 0, 0]])
+
+
+# ----- the readers of emitted text ------------------------------------------------------------------
+
+@pytest.mark.parametrize("target", ["glsl", "hlsl", "wgsl", "arb"])
+@pytest.mark.parametrize("case", CASES, ids=_case_id)
+def test_text_reads_back_as_the_interpreter_samples(case, target):
+    kind, filter, wrap, how, offset = case
+    program = build(probe(kind, filter, wrap, BORDER, how=how, offset=offset))
+    if _expected_refusal(case, target) is not None:
+        return  # refused: test_driver_samples_as_the_interpreter_does checks the words
+    report = compare(program, {target: _emit(program, target)}, samples=128, columns=("text",))
+    column = report.targets[target]["text"]
+    assert not column.unavailable and column.failed == 0, (column.unavailable, column.failures[:2])
+
+
+@pytest.mark.parametrize("target,old,new", [("glsl", "ivec2(1, -2)", "ivec2(1, 2)"), ("hlsl", "int2(1, -2)", "int2(2, -2)"),
+                                            ("wgsl", "vec2<i32>(1, -2)", "vec2<i32>(0, -2)")])
+def test_a_reader_sees_a_changed_offset(target, old, new):
+    import dataclasses
+
+    program = build(probe("2d", "linear", "clamp", offset=(1, -2)))
+    emitted = _emit(program, target)
+    code = emitted.stages["fragment"]
+    assert old in code.text
+    stages = dict(emitted.stages, fragment=dataclasses.replace(code, text=code.text.replace(old, new)))
+    report = compare(program, {target: dataclasses.replace(emitted, stages=stages)}, samples=128, columns=("text",))
+    assert report.targets[target]["text"].failed > 0
