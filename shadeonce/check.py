@@ -153,6 +153,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
             return run_wgpu.run_fragment(module, entry, varyings, resources, inputs, n)
         except run_wgpu.DriverUnavailable as err:
             notes["wgpu_refused"] = str(err)
+            notes.pop("name", None)  # it runs on GL instead (a border colour, say, which WebGPU lacks)
     notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
                      + ", HLSL through glslang SPIR-V")
     spirv = _once(notes, "spirv", lambda: run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"])))
