@@ -143,21 +143,22 @@ class Sampler:
         corner = ((ix < 0) | (ix >= size)) & ((iy < 0) | (iy >= size))
         if not outside.any():
             return face, ix, iy, corner
-        sc = 2.0 * (ix + 0.5) / size - 1.0
-        tc = 2.0 * (iy + 0.5) / size - 1.0
-        table = np.array(CUBE_FACES)[face]
-        r = np.zeros((3, len(face)))
-        pick = np.arange(len(face))
+        # a corner texel has no face of its own (level_sample replaces it by the mean of the others)
+        move = np.nonzero(outside & ~corner)[0]  # only these are looked up again, on another face
+        sc = 2.0 * (ix[move] + 0.5) / size - 1.0
+        tc = 2.0 * (iy[move] + 0.5) / size - 1.0
+        table = np.array(CUBE_FACES)[face[move]]
+        r = np.zeros((3, len(move)))
+        pick = np.arange(len(move))
         r[table[:, 0], pick] = table[:, 1]
         r[table[:, 2], pick] = table[:, 3] * sc
         r[table[:, 4], pick] = table[:, 5] * tc
-        # a corner texel has no face of its own (level_sample replaces it by the mean of the others)
         nface, s, t, *_ = _cube_st(r[0], r[1], r[2])
-        nix = np.clip(np.floor(s * size).astype(np.int64), 0, size - 1)
-        niy = np.clip(np.floor(t * size).astype(np.int64), 0, size - 1)
-        keep = ~outside | corner
-        return (np.where(keep, face, nface), np.where(keep, np.clip(ix, 0, size - 1), nix),
-                np.where(keep, np.clip(iy, 0, size - 1), niy), corner)
+        face, ix, iy = face.copy(), np.clip(ix, 0, size - 1), np.clip(iy, 0, size - 1)
+        face[move] = nface
+        ix[move] = np.clip(np.floor(s * size).astype(np.int64), 0, size - 1)
+        iy[move] = np.clip(np.floor(t * size).astype(np.int64), 0, size - 1)
+        return face, ix, iy, corner
 
     # ---- the level of detail
     def rho(self, derivatives, coord, face_data):
