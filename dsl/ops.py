@@ -17,8 +17,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .types import (BOOL, FLOAT, INT, IVEC2, IVEC3, MAT3, MAT4, TEXTURE2D, TEXTURE_COORDS, TEXTURE_DIMS, TEXTURE_OFFSET_SIZE, UINT,
-                    VEC2, VEC3, VEC4, Type, bool_type, float_type, like, numeric_type, texture_kind, tuple_type)
+from .types import (BOOL, FLOAT, INT, IVEC2, IVEC3, MAT3, MAT4, TEXTURE2D, TEXTURE_COORDS, TEXTURE_DIMS,
+                    TEXTURE_OFFSET_SIZE, VEC2, VEC3, VEC4, Type, bool_type, float_type, like, numeric_type,
+                    texture_kind, tuple_type)
 
 
 class OpTypeError(TypeError):
