@@ -40,12 +40,12 @@ BUILTIN = {"exp": lambda a, b: trace.exp(saturate(a) * 4.0 - 2.0), "log": lambda
 MATRIX = ("matrix_product", "transpose", "inverse", "determinant", "outer", "columns", "column", "mat3_of")
 KINDS = (["unary"] * 3 + ["binary"] * 4 + ["ternary", "compare", "select", "dot", "cross", "normalize", "length",
          "reflect", "swizzle", "swizzle", "construct", "construct", "matmul", "texture", "derivative", "const",
-         "builtin", "matrix"])
+         "builtin", "matrix", "texture_grad"])
 # ops the recipes reach (besides input and const); tests check this covers the table
 REACHED = (set(UNARY) | set(BINARY) | set(TERNARY) | set(COMPARE) |
            {"select", "dot", "cross", "normalize", "length", "reflect", "swizzle", "construct", "matmul",
-            "sample", "sample_lod", "sample_bias", "sample_grad", "dfdx", "dfdy"} | set(BUILTIN) | set(MATRIX) - {"matrix_product"}
-           | {"rows"})
+            "sample", "sample_lod", "sample_bias", "sample_grad", "dfdx", "dfdy"} | set(BUILTIN)
+           | set(MATRIX) - {"matrix_product"} | {"rows"})
 
 # steps of the grown language (dsl/trace.py: control flow, ints, local arrays, functions), drawn
 # when a Builder is made with language=True; each makes a float value of the kind the others use
@@ -209,11 +209,14 @@ class Builder:
         elif kind == "texture":
             uv = self.of_size(2, p1)
             level = self.of_size(1, p2)
-            forms = (texture(self.tex, uv), texture_lod(self.tex, uv, level), texture_bias(self.tex, uv, level),
-                     texture_grad(self.tex, uv, self.of_size(2, p2 + 1), self.of_size(2, p2 + 2)))
-            value = forms[p3 % 4] if self.levels else forms[0]
+            forms = (texture(self.tex, uv), texture_lod(self.tex, uv, level), texture_bias(self.tex, uv, level))
+            value = forms[p3 % 3] if self.levels else forms[0]
             if p0 % 2:
                 value = value.xyz
+        elif kind == "texture_grad":  # a kind of its own, so kept regressions of "texture" keep their meaning
+            uv = self.of_size(2, p1)
+            value = texture_grad(self.tex, uv, self.of_size(2, p2), self.of_size(2, p3)) if self.levels \
+                else texture(self.tex, uv)
         elif kind == "derivative" and self.derivatives:
             value = (dFdx, dFdy)[p1 % 2](a)
         elif kind == "builtin":

@@ -249,7 +249,7 @@ def _every_op_stage():
     builder = fuzz.Builder(f)
     for kind in sorted(set(fuzz.KINDS)):
         for p1 in range(16):
-            for p3 in range(4):
+            for p3 in range(3):
                 builder.step(kind, p1, p1, p1 + 1, p3)
     builder.step("select", 0, 0, 1, 0)
     for i, value in enumerate(builder.values):

@@ -189,7 +189,7 @@ def test_property_builder_covers_the_float_ops():
     seen = set()
     for kind in set(fuzz.KINDS):
         for p1 in range(16):
-            for p3 in range(4):  # the texture step's fourth form is texture_grad
+            for p3 in range(3):
                 f = FragmentStage()
                 b = fuzz.Builder(f)
                 b.step(kind, p1, p1, p1 + 1, p3)
