@@ -33,7 +33,7 @@ from .arb_alloc import allocate
 from .arb_flatten import AGGREGATE_LEAVES, registers
 from .arb_lower import lower_program
 from .arb_select import SCALAR, VECTOR, Instr, Ref, Selector, schedule, schedule_by_texture_level
-from .common import BackendError, Counts, Emitted, StageCode, ValidationError
+from .common import BackendError, Counts, Emitted, StageCode, ValidationError, program_mipmapped, sampler_state
 
 XYZW = "xyzw"
 
@@ -277,6 +277,8 @@ class StageWriter:
         self.limits_name = limits_name
         self.kind = stage.kind
         self.textures = {n.attr[1]: i for i, n in enumerate(stage.inputs_of("texture"))}
+        self.texture_types = {n.attr[1]: n.type for n in stage.inputs_of("texture")}
+        self.mipmapped = program_mipmapped(program)
         self.varying_order = varying_order
         outputs = {}
         colors = [o.name for o in stage.outputs if o.role == "color"]
@@ -375,7 +377,7 @@ class StageWriter:
                 operands.append(self.operand(s, where))
         if ins.is_texture:
             operands.append(f"texture[{ins.unit}]")
-            operands.append("2D")
+            operands.append(ins.target)
         # no domain-name comments: names live beside hash-consed nodes, so an equal node traced by
         # another effect in the same process would lend its name and the text would depend on history
         return f"{opcode} {dest}, {', '.join(operands)};"
@@ -404,6 +406,8 @@ class StageWriter:
         alu = len(instrs) - tex
         header = "!!ARBfp1.0" if self.kind == "fragment" else "!!ARBvp1.0"
         lines = [header, f"# {self.program.name}, scene {self.program.scene}: {self.kind} stage, written by shadeonce"]
+        if any(i.target == "SHADOW2D" for i in instrs if i.is_texture):  # Mesa has it; not core ARBfp1.0
+            lines.append("OPTION ARB_fragment_program_shadow;")
         if self.draw_buffers:
             lines.append("OPTION ARB_draw_buffers;")
         if any(i.opcode == "ARL" for i in instrs):
@@ -474,7 +478,9 @@ class StageWriter:
             "uniforms": uniforms,
             "locals": {f"program.local[{i}]": [t or "unused" for t in local.terms]
                        for i, local in enumerate(self.locals.locals)},
-            "textures": [{"name": n, "binding": f"texture[{i}]"} for n, i in self.textures.items()],
+            "textures": [{"name": n, "binding": f"texture[{i}]",
+                          "sampler_state": sampler_state(self.texture_types[n], n in self.mipmapped)}
+                         for n, i in self.textures.items()],
             "outputs": [{"name": name, "binding": b, **({"size": sizes[name]} if sizes.get(name, 4) != 4 else {})}
                         for name, b in self.output_bindings.items()],
             **({"builtins": builtins} if builtins else {}),

@@ -23,7 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .ir import Node, scoped
-from .types import Type
+from .sampling import texel_shape
+from .types import Type, texture_kind
 
 INF = math.inf
 
@@ -193,7 +194,7 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     8x8 texture of random texels for a texture."""
     t = domain.type
     if t.is_texture:
-        return rng.uniform(domain.low, domain.high, size=(8, 8, 4))
+        return rng.uniform(domain.low, domain.high, size=texel_shape(texture_kind(t)))
     if domain.role == "builtin":  # f.front_facing: either; f.frag_coord: a pixel centre of a 2048-wide window
         if t.is_bool:
             return rng.random(n) < 0.5

@@ -17,8 +17,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .types import (BOOL, FLOAT, INT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type, bool_type, float_type,
-                    like, numeric_type, tuple_type)
+from .types import (BOOL, FLOAT, INT, IVEC2, IVEC3, MAT3, MAT4, TEXTURE2D, TEXTURE_COORDS, TEXTURE_DIMS,
+                    TEXTURE_OFFSET_SIZE, VEC2, VEC3, VEC4, Type, bool_type, float_type, like, numeric_type,
+                    texture_kind, tuple_type)
 
 
 class OpTypeError(TypeError):
@@ -149,9 +150,50 @@ def _matmul_rule(types, attr):
 
 
 def _sample_rule(types, attr):
-    want = (TEXTURE2D, VEC2) + (FLOAT,) * (len(types) - 2)
+    """(texture, coordinate, then a bias or a level (one float) or gradients (two vectors)); attr is
+    a texel offset, a tuple of Python ints, or None. A shadow texture gives a float, others a vec4."""
+    tex = types[0]
+    if not tex.is_texture:
+        raise OpTypeError(f"texture sampling takes a texture first, got ({_names(types)})")
+    kind = texture_kind(tex)
+    coord = float_type(TEXTURE_COORDS[kind])
+    extra = types[2:]
+    if len(extra) == 2:  # gradients: as many components as the texels have dimensions (a cube's: 3)
+        grad = float_type(3 if kind == "cube" else TEXTURE_DIMS[kind])
+        want = (tex, coord, grad, grad)
+    else:
+        want = (tex, coord) + (FLOAT,) * len(extra)
     if types != want:
         raise OpTypeError(f"texture sampling takes ({_names(want)}), got ({_names(types)})")
+    if attr is not None:
+        size = TEXTURE_OFFSET_SIZE[kind]
+        if not size:
+            raise OpTypeError(f"a {tex.name} takes no texel offset")
+        if not isinstance(attr, tuple) or len(attr) != size or not all(
+                isinstance(c, int) and not isinstance(c, bool) and -8 <= c <= 7 for c in attr):
+            raise OpTypeError(f"the texel offset of a {tex.name} is a tuple of {size} Python ints in [-8, 7] "
+                              f"(GL's minimum range), got {attr!r}")
+    return FLOAT if kind == "2d_shadow" else VEC4
+
+
+def _size_rule(types, attr):
+    """texture_size(texture, level): ivec2 (ivec3 for a 3D texture's depth or an array's layers)."""
+    tex, level = types
+    if not tex.is_texture or level != INT:
+        raise OpTypeError(f"texture_size takes (a texture, int), got ({_names(types)})")
+    return IVEC3 if texture_kind(tex) in ("3d", "2d_array") else IVEC2
+
+
+def _fetch_rule(types, attr):
+    """texel_fetch(texture, integer texel coordinate, level): no filter, no wrap, no comparison."""
+    tex, coord, level = types
+    kind = texture_kind(tex) if tex.is_texture else None
+    if kind in ("cube", "2d_shadow"):
+        raise OpTypeError(f"texel_fetch reads 2D, 3D and 2D array textures (GLSL has no texelFetch of a {tex.name})")
+    want = (tex, IVEC3 if kind in ("3d", "2d_array") else IVEC2, INT)
+    if kind is None or types != want:
+        raise OpTypeError(f"texel_fetch takes ({_names(want) if kind else 'a texture, ivec2, int'}), got "
+                          f"({_names(types)})")
     return VEC4
 
 
@@ -243,8 +285,8 @@ def _step(edge, x):
 
 
 def _sampler(mode: str) -> Callable:
-    def run(ctx, attr, tex, uv, *level):
-        return ctx.sample(tex, uv, mode, level[0][0] if level else None)
+    def run(ctx, attr, tex, coord, *level):
+        return ctx.sample(tex, coord, mode, level[0][0] if len(level) == 1 else level or None, attr)
     return run
 
 
@@ -380,6 +422,11 @@ _row(Op("dfdy", 1, _float_rule, _derivative("y"), spell={C: "dFdy({0})", "hlsl":
 _row(Op("sample", 2, _sample_rule, _sampler("plain"), foldable=False, arb="TEX"))
 _row(Op("sample_bias", 3, _sample_rule, _sampler("bias"), foldable=False, arb="TXB"))
 _row(Op("sample_lod", 3, _sample_rule, _sampler("lod"), foldable=False))
+_row(Op("sample_grad", 4, _sample_rule, _sampler("grad"), foldable=False, doc="explicit gradients: ARB has none"))
+_row(Op("texture_size", 2, _size_rule, lambda ctx, attr, tex, level: ctx.texture_size(tex, level[0]), foldable=False,
+        doc="a level's size in texels (its layers for an array): what the drivers report"))
+_row(Op("texel_fetch", 3, _fetch_rule, lambda ctx, attr, tex, coord, level: ctx.texel_fetch(tex, coord, level[0]),
+        foldable=False, doc="one texel; (0, 0, 0, 0) outside the level"))
 _row(Op("swizzle", 1, _swizzle_rule, lambda ctx, attr, x: tuple(x[i] for i in attr)))
 _row(Op("construct", None, _construct_rule, lambda ctx, attr, *parts: tuple(c for p in parts for c in p)))
 _row(Op("const", 0, _leaf_rule, None, foldable=False))
@@ -803,9 +850,11 @@ AGGREGATE_OPS = frozenset({"index", "set_index", "field", "get", "make_array", "
 INTEGER_OPS = frozenset({"rem", "and", "or", "xor", "not", "shl", "shr", "to_float", "to_int", "to_uint", "to_bool"})
 # the ops of the language beyond float expressions: tests/test_language_core.py and each
 # backend's tests cover them; the float-expression fuzzer and the per-op driver tests do not
-LANGUAGE_OPS = REGION_OPS | AGGREGATE_OPS | INTEGER_OPS | {"param"}
+SAMPLING_OPS = frozenset({"sample", "sample_bias", "sample_lod", "sample_grad"})  # filtered, wrapped
+INTEGER_TEXTURE_OPS = frozenset({"texture_size", "texel_fetch"})  # int operands or results
+TEXTURE_OPS = SAMPLING_OPS | INTEGER_TEXTURE_OPS
+LANGUAGE_OPS = REGION_OPS | AGGREGATE_OPS | INTEGER_OPS | {"param"} | INTEGER_TEXTURE_OPS
 LEAVES = frozenset({"const", "input", "param"})
-TEXTURE_OPS = frozenset({"sample", "sample_bias", "sample_lod"})
 DERIVATIVE_OPS = frozenset({"dfdx", "dfdy"})
 
 
