@@ -25,7 +25,7 @@ from dsl.domain import PRECISIONS, input_domain, random_inputs, random_value
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate as interp_evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Node, Region, Stage, const, regions, with_regions
-from dsl.ops import REGION_OPS
+from dsl.ops import REGION_OPS, TEXTURE_OPS
 from dsl.types import FLOAT
 from dsl.passes import optimize, specialize
 from dsl.trace import in_program_scope, in_trace_of
@@ -194,7 +194,7 @@ def _samples_texture(node: Node) -> bool:
         if id(n) in seen:
             continue
         seen.add(id(n))
-        if n.op in ("sample", "sample_bias", "sample_lod"):
+        if n.op in TEXTURE_OPS:
             return True
         stack.extend(n.args)
     return False
@@ -483,7 +483,7 @@ class _Space:
                    if n.attr[0] == "varying" and input_domain(n).kind == "texcoord"), None)
         # one texel per candidate only works where every fetch reads exactly at uv
         self.texel_per_sample = uv is not None and all(
-            n.args[1] is uv for n in program.fragment.nodes() if n.op in ("sample", "sample_bias", "sample_lod"))
+            n.args[1] is uv for n in program.fragment.nodes() if n.op in TEXTURE_OPS)
         # inputs the search does not move: ints, bools, arrays and structs, drawn once from their domains
         self.fixed: dict[str, object] = {}
         self.fixed_per_sample: list[tuple[str, object]] = []
