@@ -20,14 +20,17 @@ from typing import Mapping
 
 import jinja2
 
-from dsl.ir import Node, Output, Stage, format_number, use_counts
+from dsl.ir import Function, Node, Output, Stage, format_number, regions
 from dsl.ops import OPS, TEXTURE_OPS
 from dsl.trace import name_of
 from dsl.types import Type, like
 
-from .common import BackendError, Counts
+from .common import FLOW_OPS, QUAD_OPS, BackendError, Counts, Schedule, schedule
 
-FREE_OPS = frozenset({"input", "const", "swizzle", "construct"})
+# written inline, costing nothing: a region's parameter and a member of a region's result are
+# the variables a statement of control flow declares; a flow node itself is a statement
+FREE_OPS = frozenset({"input", "const", "swizzle", "construct", "param", "get"}) | FLOW_OPS
+WRITER_OPS = FLOW_OPS | {"call", "param", "get"}  # written by the writer's own code, never spelled from a row
 MANGLE_PREFIX = "so_"  # the DSL forbids user names with this prefix, so mangled names never collide
 PRIMARY = 10  # precedence of names, calls, constructors and parenthesized text
 UNARY = 6
@@ -53,6 +56,7 @@ class Dialect:
     reserved_infixes: tuple[str, ...] = ()  # e.g. "__", reserved anywhere in a name
     matrix_constructor_by_rows: bool = False  # HLSL fills a matrix constructor row by row
     comment: str = "//"
+    flow: "FlowSyntax" = None  # if/for/while and functions; None: C's (GLSL, HLSL)
 
     def type_name(self, t: Type) -> str:
         return self.types[t.name]
@@ -144,8 +148,13 @@ def temporaries(stage: Stage) -> list[Node]:
     constructor) is written inline wherever it is used, so a use through it counts as many times
     as that free node's own text appears.
     """
-    order = stage.nodes()
-    counts = use_counts(stage)
+    return scope_temporaries(stage_schedule(stage))
+
+
+def scope_temporaries(sched: Schedule) -> list[Node]:
+    """`temporaries` of one scope: a stage's entry point or a function's body."""
+    order = sched.order
+    counts = {id(n): len(sched.uses[n]) for n in order}
     textual = {id(n): counts.get(id(n), 0) for n in order}
     for node in reversed(order):  # users come after their operands
         if node.op in ("swizzle", "construct") and textual[id(node)] > 1:
@@ -161,6 +170,7 @@ def temporaries(stage: Stage) -> list[Node]:
         if d > MAX_INLINE_DEPTH and node.op not in FREE_OPS:
             chosen.add(id(node))
         depth[id(node)] = d
+    chosen |= flow_bound_temporaries(sched)
     return [n for n in order if id(n) in chosen]
 
 
@@ -199,6 +209,7 @@ class StageBody:
     counts: Counts
     temporaries: list[tuple[str, str]] = field(default_factory=list)  # (name, domain name or "")
     qualified: set[str] = field(default_factory=set)  # temporaries declared with a qualifier (GLSL ES mediump)
+    functions: list[str] = field(default_factory=list)  # the user functions it calls that no other stage wrote
 
 
 class ExpressionWriter:
@@ -213,6 +224,7 @@ class ExpressionWriter:
         self.names = names
         self.target = target
         self.bound: dict[int, str] = {}  # node id -> the temporary holding it
+        self.shared: dict = {}  # shared by the stages of one file: the functions already written
 
     # ---- the failure every refusal goes through
     def refuse(self, node: Node, what: str) -> BackendError:
@@ -251,6 +263,8 @@ class ExpressionWriter:
             return self.constant(node)
         if node.op == "swizzle":
             return self.swizzle(node)
+        if node.op in ("param", "get", "call"):
+            return self.flow_value(node)
         if node.op == "construct":
             parts = [strip_parentheses(self.expr(a)[0]) for a in node.args]
             return self.dialect.construct.format(type=self.dialect.type_name(node.type), args=", ".join(parts)), PRIMARY
@@ -324,24 +338,227 @@ class ExpressionWriter:
 
     # ---- statements
     def body(self) -> StageBody:
-        statements: list[str] = []
-        temps: list[tuple[str, str]] = []
-        qualified: set[str] = set()
-        chosen = temporaries(self.stage)
-        for index, node in enumerate(chosen):
-            value = strip_parentheses(self.expr(node)[0])
-            name = self.names.fresh(temporary_base(node, index))
-            type_name = self.dialect.type_name(node.type)
-            if id(node) in self.qualifiers:
-                type_name = f"{self.qualifiers[id(node)]} {type_name}"
-                qualified.add(name)
-            statements.append(self.dialect.declare.format(type=type_name, name=name, value=value))
-            self.bound[id(node)] = name
-            temps.append((name, name_of(node) or ""))
+        """The entry point's statements: temporaries and control flow where the shared scheduler
+        puts them, the discard where its condition is known, then the stores to the outputs."""
+        sched = stage_schedule(self.stage)
+        self.functions_of(sched)
+        chosen = scope_temporaries(sched)
+        self.index = {id(n): i for i, n in enumerate(chosen)}
+        self.chosen = {id(n) for n in chosen}
+        self.temps: list[tuple[str, str]] = []
+        self.qualified: set[str] = set()
+        discard = next((o.node for o in self.stage.outputs if o.role == "discard"), None)
+        statements = self.block(sched, sched.top, 0, discard)
         for out in self.stage.outputs:
+            if out.role == "discard":
+                continue
             value = strip_parentheses(self.expr(out.node)[0])
             statements.append(f"{self.interface.outputs[out.name]} = {value};")
-        return StageBody(statements, count_ops(self.stage, len(chosen)), temps, qualified)
+        return StageBody(statements, count_scope(sched, self.stage), self.temps, self.qualified, self.function_lines)
+
+    def declare(self, node: Node) -> str:
+        value = strip_parentheses(self.expr(node)[0])
+        name = self.names.fresh(temporary_base(node, self.index[id(node)]))
+        type_name = self.type_text(node)
+        if id(node) in self.qualifiers:
+            type_name = f"{self.qualifiers[id(node)]} {type_name}"
+            self.qualified.add(name)
+        self.bound[id(node)] = name
+        self.temps.append((name, name_of(node) or ""))
+        return self.dialect.declare.format(type=type_name, name=name, value=value)
+
+    # ---- control flow and functions (the blocks come from backends.common.schedule)
+    @property
+    def flow(self) -> "FlowSyntax":
+        return self.dialect.flow or C_FLOW
+
+    def type_text(self, node: Node, t: Type | None = None) -> str:
+        t = node.type if t is None else t
+        if t.name not in self.dialect.types and t.name == "int":
+            return self.flow.int_type
+        try:
+            return self.dialect.type_name(t)
+        except KeyError:
+            raise self.refuse(node, f"a value of type {t.name}") from None
+
+    def block(self, sched: Schedule, block, level: int, discard: Node | None = None) -> list[str]:
+        """The statements of one block, indented `level` steps inside the body."""
+        pad = INDENT * level
+        lines: list[str] = []
+        after, position = -1, {}
+        if discard is not None:  # once its condition is known, and after every quad op (see QUAD_OPS)
+            position = {id(n): i for i, n in enumerate(sched.order)}
+            after = max([position[id(discard)]] + [position[id(n)] for n in sched.order if n.op in QUAD_OPS])
+        for node in block.nodes:
+            if discard is not None and position[id(node)] > after:
+                lines += self.discard_lines(discard, pad)
+                discard = None
+            if node.op in FLOW_OPS:
+                lines += [pad + line for line in getattr(self, f"write_{node.op}")(sched, node)]
+            elif id(node) in self.chosen:
+                lines.append(pad + self.declare(node))
+        if discard is not None:
+            lines += self.discard_lines(discard, pad)
+        return lines
+
+    def discard_lines(self, when: Node, pad: str) -> list[str]:
+        if when.op == "const":
+            return [pad + "discard;"] if all(when.attr) else []
+        test = strip_parentheses(self.expr(when)[0])
+        return [pad + f"if ({test}) {{", pad + INDENT + "discard;", pad + "}"]
+
+    def members(self, sched: Schedule, node: Node) -> dict[int, Node]:
+        """The `get` nodes reading each member of a flow node's result."""
+        return {g.attr: g for g in sched.order if g.op == "get" and g.args[0] is node}
+
+    def variable(self, base: str) -> str:
+        return self.names.fresh(base)
+
+    def write_cond(self, sched: Schedule, node: Node) -> list[str]:
+        then, other = regions(node)
+        gets = self.members(sched, node)
+        names = []
+        lines = []
+        for k, r in enumerate(then.results):
+            name = self.variable(name_of(gets[k]) if k in gets and name_of(gets[k]) else f"{MANGLE_PREFIX}cond_{k}")
+            names.append(name)
+            lines.append(self.flow.variable.format(type=self.type_text(r), name=name))
+        pred = strip_parentheses(self.expr(node.args[0])[0])
+        lines.append(f"if ({pred}) {{")
+        for k, r in enumerate((then, other)):
+            if k:
+                lines.append("} else {")
+            lines += self.block(sched, sched.region(node, k), 1)
+            lines += [INDENT + f"{n} = {strip_parentheses(self.expr(x)[0])};" for n, x in zip(names, r.results)]
+        lines.append("}")
+        for k, g in gets.items():
+            self.bound[id(g)] = names[k]
+        return lines
+
+    def carried(self, node: Node, params, init) -> tuple[list[str], list[str]]:
+        """The loop's variables, named after the body's parameters and set to their first values."""
+        names, lines = [], []
+        for p, start in zip(params, init):
+            name = self.variable(p.attr[2])
+            value = strip_parentheses(self.expr(start)[0])
+            lines.append(self.flow.initialized.format(type=self.type_text(p), name=name, value=value))
+            names.append(name)
+        return names, lines
+
+    def updates(self, params, results, names) -> list[str]:
+        """The stores at the end of an iteration; a next value that reads a variable stored
+        before it is computed into a temporary first, so every store reads the old values."""
+        changed = [k for k, (p, r) in enumerate(zip(params, results)) if p is not r]
+        early: list[str] = []
+        stores: list[str] = []
+        for j, k in enumerate(changed):
+            text = strip_parentheses(self.expr(results[k])[0])
+            if self.reads(results[k], {params[i] for i in changed[:j]}):
+                temp = self.variable(f"{names[k]}_next")
+                early.append(INDENT + self.dialect.declare.format(type=self.type_text(results[k]), name=temp,
+                                                                  value=text))
+                text = temp
+            stores.append(INDENT + f"{names[k]} = {text};")
+        return early + stores
+
+    def reads(self, node: Node, targets: set) -> bool:
+        """Whether the inline text of `node` names one of the parameters `targets`."""
+        stack, seen = [node], set()
+        while stack:
+            n = stack.pop()
+            if n in targets:
+                return True
+            if id(n) in self.bound or n in seen:
+                continue
+            seen.add(n)
+            stack.extend(n.args)
+        return False
+
+    def write_for(self, sched: Schedule, node: Node) -> list[str]:
+        (body,) = regions(node)
+        low, high, *init = node.args
+        index, *params = body.params
+        names, lines = self.carried(node, params, init)
+        i = self.variable(index.attr[2])
+        self.bound[id(index)] = i
+        for p, name in zip(params, names):
+            self.bound[id(p)] = name
+        lines.append(self.flow.for_open.format(i=i, low=strip_parentheses(self.expr(low)[0]),
+                                               high=self.expr(high)[0]))
+        lines += self.block(sched, sched.region(node, 0), 1)
+        lines += self.updates(params, body.results, names)
+        lines.append("}")
+        for k, g in self.members(sched, node).items():
+            self.bound[id(g)] = names[k]
+        return lines
+
+    def write_while(self, sched: Schedule, node: Node) -> list[str]:
+        test, body = regions(node)
+        names, lines = self.carried(node, body.params, node.args)
+        for p, q, name in zip(test.params, body.params, names):
+            self.bound[id(p)] = self.bound[id(q)] = name
+        test_lines = self.block(sched, sched.region(node, 0), 1)
+        condition, prec = self.expr(test.results[0])
+        if test_lines:
+            negated = f"!{condition}" if prec >= PRIMARY else f"!({condition})"
+            lines += ["while (true) {", *test_lines, INDENT + f"if ({negated}) {{", INDENT * 2 + "break;",
+                      INDENT + "}"]
+        else:
+            lines.append(f"while ({strip_parentheses(condition)}) {{")
+        lines += self.block(sched, sched.region(node, 1), 1)
+        lines += self.updates(body.params, body.results, names)
+        lines.append("}")
+        for k, g in self.members(sched, node).items():
+            self.bound[id(g)] = names[k]
+        return lines
+
+    def flow_value(self, node: Node) -> tuple[str, int]:
+        if node.op == "call":
+            args = ", ".join(strip_parentheses(self.expr(a)[0]) for a in node.args)
+            return f"{self.function_names[node.attr]}({args})", PRIMARY
+        raise self.refuse(node, "a region's value read outside the region that binds it")
+
+    def functions_of(self, sched: Schedule) -> None:
+        """Writes each function the scope calls, once (callees first), into function_lines; a
+        function the other stage of the same file already wrote the same way is not written again."""
+        written = self.shared.setdefault("functions", {})  # Function -> (name, lines)
+        self.function_names: dict[Function, str] = {}
+        self.function_lines: list[str] = []
+        for name, _lines in written.values():
+            self.names.claim(name)
+        for f in sched.functions:
+            if f in written:
+                name, lines = written[f]
+                self.function_names[f] = name
+                if self.function_text(f, name) == lines:
+                    continue
+            name = self.names.fresh(f.name)
+            self.function_names[f] = name
+            lines = self.function_text(f, name)
+            written.setdefault(f, (name, lines))
+            self.function_lines += [*lines, ""]
+
+    def function_text(self, f: Function, name: str) -> list[str]:
+        sched = schedule(f.body.results, f.body.params)
+        writer = ExpressionWriter(self.dialect, self.stage, self.interface, self.names, self.target)
+        writer.shared = self.shared
+        writer.function_names = self.function_names
+        chosen = scope_temporaries(sched)
+        writer.index = {id(n): i for i, n in enumerate(chosen)}
+        writer.chosen = {id(n) for n in chosen}
+        writer.temps, writer.qualified = [], set()
+        params = []
+        for p in f.body.params:
+            pname = self.names.fresh(p.attr[2])
+            writer.bound[id(p)] = pname
+            params.append(self.flow.parameter.format(type=writer.type_text(p), name=pname))
+        (result,) = f.body.results
+        statements = writer.block(sched, sched.top, 1)
+        statements.append(INDENT + f"return {strip_parentheses(writer.expr(result)[0])};")
+        head = self.flow.function_open.format(result=writer.type_text(result), name=name, params=", ".join(params))
+        if self.flow.brace_on_own_line:
+            return [head, "{", *statements, "}"]
+        return [head + " {", *statements, "}"]
 
 
 def strip_parentheses(text: str) -> str:
@@ -356,18 +573,116 @@ def strip_parentheses(text: str) -> str:
     return text[1:-1]
 
 
-def count_ops(stage: Stage, temporary_count: int | None = None) -> Counts:
-    """ALU and texture ops of the emitted code: each costly node is written exactly once."""
-    nodes = [n for n in stage.nodes() if n.op not in FREE_OPS]
-    tex = sum(1 for n in nodes if n.op in TEXTURE_OPS)
-    if temporary_count is None:
-        temporary_count = len(temporaries(stage))
-    return Counts(alu=len(nodes) - tex, tex=tex, temporaries=temporary_count)
+# ----- control flow: the syntax of each dialect, counts, and what must be named -------------------
+
+INDENT = "    "
+
+
+@dataclass(frozen=True)
+class FlowSyntax:
+    """How a dialect writes declarations of variables, counted loops and functions; `if`,
+    `while`, `break` and `discard` are spelled alike in GLSL, HLSL and WGSL."""
+
+    int_type: str = "int"
+    variable: str = "{type} {name};"  # declared now, stored in each branch
+    initialized: str = "{type} {name} = {value};"  # a loop's variable
+    for_open: str = "for (int {i} = {low}; {i} < {high}; ++{i}) {{"
+    function_open: str = "{result} {name}({params})"
+    parameter: str = "{type} {name}"
+    brace_on_own_line: bool = True
+
+
+C_FLOW = FlowSyntax()
+WGSL_FLOW = FlowSyntax(int_type="i32", variable="var {name}: {type};", initialized="var {name}: {type} = {value};",
+                       for_open="for (var {i}: i32 = {low}; {i} < {high}; {i}++) {{",
+                       function_open="fn {name}({params}) -> {result}", parameter="{name}: {type}",
+                       brace_on_own_line=False)
+
+
+def stage_schedule(stage: Stage) -> Schedule:
+    """backends.common.schedule of a stage's entry point, computed once per stage."""
+    sched = stage.__dict__.get("_schedule")
+    if sched is None:
+        sched = schedule([o.node for o in stage.outputs])
+        object.__setattr__(stage, "_schedule", sched)
+    return sched
+
+
+def flow_bound_temporaries(sched: Schedule) -> set[int]:
+    """Costly nodes control flow makes named: one computed in a block and read in another (a loop
+    invariant read in the loop must not be written into it), and a counted loop's bound, which
+    the loop tests every iteration."""
+    named: set[int] = set()
+    for node in sched.order:
+        if node.op in FREE_OPS:
+            continue
+        home = sched.block_of[node]
+        if any(b is not home for b in sched.uses[node]):
+            named.add(id(node))
+    for node in sched.order:
+        if node.op == "for" and node.args[1].op not in FREE_OPS:
+            named.add(id(node.args[1]))
+    return named
+
+
+def count_scope(sched: Schedule, stage: Stage) -> Counts:
+    """Static counts of an entry point and of each function it calls, each written once: every
+    costly node is one op, a branch or a loop one more (its test and jump), a call one. A loop
+    also reports `loops`: its ops per iteration and its trip count where the bounds are constants."""
+    alu = tex = temps = 0
+    loops: list[str] = []
+    for scope in [sched] + [schedule(f.body.results, f.body.params) for f in sched.functions]:
+        a, t = _block_cost(scope, scope.order)
+        alu, tex = alu + a + sum(1 for n in scope.order if n.op in FLOW_OPS), tex + t
+        temps += len(scope_temporaries(scope))
+        loops += _loop_figures(scope)
+    counts = Counts(alu=alu, tex=tex, temporaries=temps)
+    return counts.with_extra({"loops": "; ".join(loops)}) if loops else counts
+
+
+def _block_cost(sched: Schedule, nodes) -> tuple[int, int]:
+    costly = [n for n in nodes if n.op not in FREE_OPS]
+    tex = sum(1 for n in costly if n.op in TEXTURE_OPS)
+    return len(costly) - tex, tex
+
+
+def _loop_figures(sched: Schedule) -> list[str]:
+    """'for i: 12 alu + 1 tex per iteration, 4 trips' for each loop of a scope."""
+    figures = []
+    for node in sched.order:
+        if node.op not in ("for", "while"):
+            continue
+        inside = [n for n in sched.order if _inside(sched, n, node)]
+        alu, tex = _block_cost(sched, inside)
+        alu += 1 + sum(1 for n in inside if n.op in FLOW_OPS)  # the loop's own test and jump
+        if node.op == "for":
+            low, high = node.args[:2]
+            label = f"for {regions(node)[0].params[0].attr[2]}"
+            trips = (str(max(0, high.attr[0] - low.attr[0])) if low.op == "const" and high.op == "const"
+                     else "unknown")
+        else:
+            label, trips = "while", "unknown"
+        figures.append(f"{label}: {alu} alu + {tex} tex per iteration, {trips} trips")
+    return figures
+
+
+def _inside(sched: Schedule, node: Node, loop: Node) -> bool:
+    block = sched.block_of[node]
+    while block is not None:
+        if block.owner is loop:
+            return True
+        block = block.parent
+    return False
 
 
 def write_body(dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str,
-               qualifiers: Mapping[int, str] | None = None) -> StageBody:
-    return ExpressionWriter(dialect, stage, interface, names, target, qualifiers).body()
+               qualifiers: Mapping[int, str] | None = None, shared: dict | None = None) -> StageBody:
+    """One entry point's body; `shared` carries the functions already written between the stages
+    of one file (HLSL, WGSL), so a function both call is written once."""
+    writer = ExpressionWriter(dialect, stage, interface, names, target, qualifiers)
+    if shared is not None:
+        writer.shared = shared
+    return writer.body()
 
 
 def outputs_of(stage: Stage, role: str) -> list[Output]:

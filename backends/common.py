@@ -313,3 +313,158 @@ def choose_device(devices, override: str | None = None) -> int:
             return i
     shown = "; ".join(f"{d['name']} ({d['kind']}, {d.get('api', '?')})" for d in devices)
     raise ValueError(f"device {override!r} matches none of: {shown}")
+
+
+# ----- where each node is computed: the one scheduler of structured control flow ---------------------
+# Every writer (GLSL, HLSL, WGSL, and ARB where it flattens) places nodes with `schedule`, so all
+# agree on what a branch or a loop computes.
+
+FLOW_OPS = frozenset({"cond", "for", "while"})  # region ops written as statements (a call is an expression)
+LOOP_OPS = frozenset({"for", "while"})
+# ops whose value needs the neighbouring fragments of a 2x2 quad: computed in the outermost block
+# their operands allow, so that no branch or loop leaves them undefined (they are pure, so
+# computing them where a branch is not taken changes no result)
+QUAD_OPS = frozenset({"dfdx", "dfdy", "sample", "sample_bias"})
+
+
+@dataclass(eq=False)
+class Block:
+    """One straight-line body: a scope's top, or region `index` of the flow node `owner`."""
+
+    owner: Any  # the cond/for/while node, or None for the top of the scope
+    index: int
+    parent: "Block | None"
+    nodes: list = field(default_factory=list)  # the nodes computed here, operands first
+    depth: int = 0
+
+
+@dataclass
+class Schedule:
+    """Where each node of one scope (a stage's entry point, or a function's body) is computed."""
+
+    top: Block
+    order: list  # every node of the scope, operands first (a call's body belongs to its function)
+    block_of: dict  # node -> Block
+    regions: dict  # (flow node, region index) -> Block
+    uses: dict  # node -> [Block of each use]: a user's block, a region result's block, the top for a root
+    functions: list  # the user functions the scope calls, callees before callers, each once
+
+    def region(self, node, index: int) -> Block:
+        return self.regions[(node, index)]
+
+    def loops_around(self, block: Block) -> list:
+        """The loop nodes that enclose `block`, innermost first."""
+        out = []
+        while block is not None:
+            if block.owner is not None and block.owner.op in LOOP_OPS:
+                out.append(block.owner)
+            block = block.parent
+        return out
+
+
+def scope_order(roots) -> tuple[list, list]:
+    """(nodes reachable from `roots`, operands first, entering cond/for/while regions but not a
+    call's body; the functions called, callees first). Deterministic, iterative for any depth."""
+    from dsl.ir import regions
+    order: list = []
+    functions: list = []
+    done: set = set()
+    for root in roots:
+        stack = [(root, False)]
+        while stack:
+            node, opened = stack.pop()
+            if node in done:
+                continue
+            if opened:
+                done.add(node)
+                order.append(node)
+                if node.op == "call" and node.attr not in functions:
+                    for f in function_order(node.attr):
+                        if f not in functions:
+                            functions.append(f)
+                continue
+            stack.append((node, True))
+            args = node.args
+            if node.op in FLOW_OPS:
+                args = tuple(x for r in regions(node) for x in (*r.params, *r.results)) + args
+            stack.extend((a, False) for a in reversed(args) if a not in done)
+    return order, functions
+
+
+def function_order(function) -> list:
+    """`function` after every function its body calls."""
+    _nodes, inner = scope_order(function.body.results)
+    return [*inner, function]
+
+
+def schedule(roots, top_params=()) -> Schedule:
+    """Schedule late: a node goes in the innermost block that holds all its uses, so nothing is
+    hoisted out of a branch that guards it; a node that does not depend on a loop's parameters is
+    computed before the loop rather than in every iteration; a QUAD_OPS node goes as far out as
+    its operands allow. `top_params`: a function's parameters, which live at the top."""
+    from dsl.ir import regions
+    order, functions = scope_order(roots)
+    top = Block(None, 0, None)
+    owner_of: dict = {p: top for p in top_params}  # param -> the block it is bound in
+    empty: frozenset = frozenset()
+    free: dict = {}  # node -> the region parameters it depends on
+    for node in order:
+        if node.op == "param":
+            free[node] = frozenset((node,))
+            continue
+        deps = empty
+        for a in node.args:
+            if free[a]:
+                deps = deps | free[a]
+        if node.op in FLOW_OPS:
+            for r in regions(node):
+                inner = empty.union(*(free[x] for x in r.results))
+                deps = deps | (inner - frozenset(r.params))
+        free[node] = deps
+    sites: dict = {n: [] for n in order}  # node -> [("arg", user) | ("block", Block)]
+    for root in roots:
+        sites[root].append(("block", top))
+    for node in order:
+        for a in node.args:
+            sites[a].append(("arg", node))
+    block_of: dict = {}
+    region_blocks: dict = {}
+    uses: dict = {}
+    for node in reversed(order):
+        blocks = [block_of[x] if kind == "arg" else x for kind, x in sites[node]]
+        if node.op == "param":
+            block = owner_of[node]
+        else:
+            must = max((owner_of[p] for p in free[node]), key=lambda b: b.depth, default=top)
+            block = _common_block(blocks) if blocks else top
+            if node.op in QUAD_OPS:
+                block = must
+            while block is not must and block.owner is not None and block.owner.op in LOOP_OPS:
+                block = block.parent
+        block_of[node] = block
+        uses[node] = blocks
+        if node.op in FLOW_OPS:
+            for k, r in enumerate(regions(node)):
+                inner = region_blocks[(node, k)] = Block(node, k, block, depth=block.depth + 1)
+                for p in r.params:
+                    owner_of[p] = inner
+                for x in r.results:
+                    sites[x].append(("block", inner))
+    for node in order:
+        block_of[node].nodes.append(node)
+    return Schedule(top, order, block_of, region_blocks, uses, functions)
+
+
+def _common_block(blocks: list) -> Block:
+    """The innermost block that contains every one of `blocks`."""
+    common = blocks[0]
+    for b in blocks[1:]:
+        x, y = common, b
+        while x.depth > y.depth:
+            x = x.parent
+        while y.depth > x.depth:
+            y = y.parent
+        while x is not y:
+            x, y = x.parent, y.parent
+        common = x
+    return common

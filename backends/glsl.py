@@ -355,6 +355,7 @@ class GLSLBackend:
                 version=profile.version,
                 header=clike.header_comment(DIALECT, program.name, program.scene, f"{profile.title} {kind} shader"),
                 declarations=_declaration_lines(profile, kind, decls, len(mediump)), body=body.statements,
+                functions=body.functions,
                 footer=clike.counts_comment(DIALECT, "main", body.counts),
             )
             counts = body.counts

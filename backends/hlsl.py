@@ -202,16 +202,18 @@ class HLSLBackend:
         column, which runs glslangValidator and spirv-opt."""
         layout = _layout(program, self.packing)
         bodies = {}
+        shared: dict = {}  # the functions both entry points call are written once
         for stage in program.stages:
             info = layout["stages"][stage.kind]
             bodies[stage.kind] = clike.write_body(DIALECT, stage, info["interface"], layout["names"].child(),
-                                                  self.name)
+                                                  self.name, shared=shared)
         footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k][0], b.counts) for k, b in bodies.items())
         text = clike.template("hlsl.j2").render(
             header=clike.header_comment(DIALECT, program.name, program.scene, "HLSL, Shader Model 5 style"),
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,
+            functions=bodies["vertex"].functions + bodies["fragment"].functions,
         )
         stages = {}
         for kind, body in bodies.items():

@@ -68,6 +68,7 @@ DIALECT = clike.Dialect(
     # arithmetic mixes a scalar with a vector (WGSL's vector-scalar forms); comparisons do not
     splat_infix=frozenset({"<", "<=", ">", ">=", "==", "!="}),
     reserved_prefixes=("__",),
+    flow=clike.WGSL_FLOW,
 )
 
 SUFFIX = ".wgsl"
@@ -166,8 +167,9 @@ class WGSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
         layout = _layout(program)
+        shared: dict = {}  # the functions both entry points call are written once
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
-                                           layout["names"].child(), self.name)
+                                           layout["names"].child(), self.name, shared=shared)
                   for s in program.stages}
         footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k], b.counts) for k, b in bodies.items())
         text = clike.template("wgsl.j2").render(
@@ -175,6 +177,7 @@ class WGSLBackend:
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,
+            functions=bodies["vertex"].functions + bodies["fragment"].functions,
         )
         stages = {}
         for kind, body in bodies.items():
