@@ -483,14 +483,18 @@ class ExpressionWriter:
         self.bound[id(index)] = i
         for p, name in zip(params, names):
             self.bound[id(p)] = name
-        lines.append(self.flow.for_open.format(i=i, low=strip_parentheses(self.expr(low)[0]),
-                                               high=self.expr(high)[0]))
+        lines.append(self.flow.for_open.format(i=i, low=self.bound_text(low), high=self.bound_text(high)))
         lines += self.block(sched, sched.region(node, 0), 1)
         lines += self.updates(params, body.results, names)
         lines.append("}")
         for k, g in self.members(sched, node).items():
             self.bound[id(g)] = names[k]
         return lines
+
+    def bound_text(self, node: Node) -> str:
+        if node.op == "const":  # an int literal, whatever the constant writer does with ints
+            return str(node.attr[0])
+        return strip_parentheses(self.expr(node)[0])
 
     def write_while(self, sched: Schedule, node: Node) -> list[str]:
         test, body = regions(node)
@@ -540,7 +544,8 @@ class ExpressionWriter:
 
     def function_text(self, f: Function, name: str) -> list[str]:
         sched = schedule(f.body.results, f.body.params)
-        writer = ExpressionWriter(self.dialect, self.stage, self.interface, self.names, self.target)
+        # its parameters and temporaries are its own: they avoid only the file's globals and functions
+        writer = ExpressionWriter(self.dialect, self.stage, self.interface, self.names.child(), self.target)
         writer.shared = self.shared
         writer.function_names = self.function_names
         chosen = scope_temporaries(sched)
@@ -549,7 +554,7 @@ class ExpressionWriter:
         writer.temps, writer.qualified = [], set()
         params = []
         for p in f.body.params:
-            pname = self.names.fresh(p.attr[2])
+            pname = writer.names.fresh(p.attr[2])
             writer.bound[id(p)] = pname
             params.append(self.flow.parameter.format(type=writer.type_text(p), name=pname))
         (result,) = f.body.results

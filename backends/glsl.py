@@ -221,7 +221,7 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
         if profile.vulkan:
             _uniform_block(stage.kind, decls)
         color_location = 0
-        for out in stage.outputs:
+        for out in (o for o in stage.outputs if o.role != "discard"):  # discard is a statement
             t = out.node.type
             if out.role == "position":
                 lvalues[out.name] = "gl_Position"

@@ -170,7 +170,7 @@ def _layout(program: Program, packing: str) -> dict:
         if stage.kind == "vertex":
             outputs = [clike.Declaration("position", "position", "so_position", "float4", "vec4", "SV_Position",
                                          {"semantic": "SV_Position"})] + varyings
-        for out in stage.outputs:
+        for out in (o for o in stage.outputs if o.role != "discard"):  # discard is a statement
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
         buffers = []

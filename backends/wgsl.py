@@ -148,7 +148,7 @@ def _layout(program: Program) -> dict:
                                          DIALECT.type_name(out.node.type), out.node.type.name, f"@location({i})",
                                          {"location": i})
                        for i, out in enumerate(o for o in stage.outputs if o.role == "color")]
-        for out in stage.outputs:
+        for out in (o for o in stage.outputs if o.role != "discard"):  # discard is a statement
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
         stages[stage.kind] = {"interface": clike.StageInterface(refs, texture_refs, lvalues), "inputs": inputs,

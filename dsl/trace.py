@@ -722,7 +722,10 @@ def function(fn=None, *, name: str | None = None):
 
 def _check_isolated(fname: str, result: ir.Node, params: list[ir.Node]) -> None:
     own = set(params)
-    for node in ir.topological([result]):
+    nodes = ir.topological([result])
+    for node in nodes:  # the parameters of its own loops and of the functions it calls are its own
+        own.update(p for r in ir.regions(node) for p in r.params)
+    for node in nodes:
         if node.op == "param" and node not in own:
             raise fail(f"function {fname} reads a value of the loop or function that calls it; pass it as a "
                        f"parameter")
