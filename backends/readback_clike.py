@@ -147,9 +147,21 @@ class Declaration:
 class Function:
     name: str
     return_type: str
-    parameter: Declaration | None
+    parameter: Declaration | None  # an entry point's one parameter (HLSL, WGSL: the stage struct)
     statements: list[Tree]
     line: int
+    parameters: list[Declaration] = field(default_factory=list)  # every parameter, in order
+
+
+def _parameters(tree, typed_first: bool) -> list[Declaration]:
+    """A function's parameters: `type name` (GLSL, HLSL) or `name: type` (WGSL)."""
+    if tree is None:
+        return []
+    out = []
+    for p in tree.children:
+        a, b = p.children
+        out.append(Declaration(str(b), str(a)) if typed_first else Declaration(str(a), _type_text(b)))
+    return out
 
 
 @dataclass
@@ -195,8 +207,10 @@ def read_module(dialect: str, text: str, filename: str) -> Module:
 
 def _glsl_global(module: Module, item: Tree, kind: str) -> None:
     if kind == "function":
-        name = str(item.children[0])
-        module.functions[name] = Function(name, "void", None, list(item.children[1:]), _line(item))
+        return_type, name, parameters = item.children[:3]
+        params = _parameters(parameters, True)
+        module.functions[str(name)] = Function(str(name), str(return_type), params[0] if params else None,
+                                               list(item.children[3:]), _line(item), params)
         return
     location, type_name, name = item.children if kind != "uniform" else (None, *item.children)
     keys = {"location": int(location.children[0])} if location is not None else {}
@@ -223,11 +237,10 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
         module.structs[name] = [Declaration(str(f.children[1]), str(f.children[0]), {"semantic": str(f.children[2])})
                                 for f in item.children[1:]]
     elif kind == "function":
-        return_type, name, parameter = item.children[:3]
-        param = (Declaration(str(parameter.children[1]), str(parameter.children[0]))
-                 if parameter is not None else None)
-        module.functions[str(name)] = Function(str(name), str(return_type), param, list(item.children[3:]),
-                                               _line(item))
+        return_type, name, parameters = item.children[:3]
+        params = _parameters(parameters, True)
+        module.functions[str(name)] = Function(str(name), str(return_type), params[0] if params else None,
+                                               list(item.children[3:]), _line(item), params)
 
 
 def _wgsl_attributes(children) -> dict[str, Any]:
@@ -259,11 +272,10 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
         role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
-        name, parameter, return_type = rest[:3]
-        param = (Declaration(str(parameter.children[0]), _type_text(parameter.children[1]))
-                 if parameter is not None else None)
-        module.functions[str(name)] = Function(str(name), _type_text(return_type), param, list(rest[3:]),
-                                               _line(item))
+        name, parameters, return_type = rest[:3]
+        params = _parameters(parameters, False)
+        module.functions[str(name)] = Function(str(name), _type_text(return_type), params[0] if params else None,
+                                               list(rest[3:]), _line(item), params)
 
 
 # ----- values ----------------------------------------------------------------------------------------
@@ -338,6 +350,9 @@ class Runner:
     def e_neg(self, tree, env):
         return self.apply(tree, "neg", [self.expr(tree.children[0], env)])
 
+    def e_not(self, tree, env):
+        return self.apply(tree, "not", [self.expr(tree.children[0], env)])
+
     def _binary(self, tree, env, op):
         a, b = (self.expr(c, env) for c in tree.children)
         if op == "mul" and (a.type.is_matrix or b.type.is_matrix):
@@ -407,6 +422,8 @@ class Runner:
         texture = self.d.texture_calls.get((name, len(args)))
         if texture is not None and texture[1] is not None:
             return self.sample(tree, texture, args, args[texture[1]])
+        if name in self.module.functions:
+            return self.call_function(tree, self.module.functions[name], args)
         if name not in self.d.builtins:
             raise self.fail(tree, f"`{name}` is not a builtin the {self.d.name} reader knows")
         if name == "mul" and self.d.name == "hlsl":
@@ -485,18 +502,37 @@ class Runner:
 
     # ---- statements
     def run(self, function: Function, env: dict) -> Value | Struct | None:
-        for stmt in function.statements:
+        self.mask = None  # the lanes the current statement runs for (None: all), as a GPU masks them
+        self.loops: list[np.ndarray] = []  # per enclosing loop: the lanes that left it by break
+        self.discarded = None
+        return self.statements(function.statements, env, None)
+
+    def statements(self, statements, env: dict, mask) -> Value | Struct | None:
+        for stmt in statements:
+            self.mask = _both(mask, ~self.loops[-1]) if self.loops else mask
+            if self.mask is not None and not self.mask.any():
+                return None  # no lane runs the rest of this block
             kind = _kind(stmt)
-            if kind == "local":
+            if kind in FLOW_STATEMENTS:
+                getattr(self, f"s_{kind}")(stmt, env)
+            elif kind == "local":
                 type_name, name, value = stmt.children
                 env[str(name)] = self.convert(stmt, self.type_of(stmt, str(type_name)), self.expr(value, env),
                                               f"`{name}`")
             elif kind == "let":
                 name, value = stmt.children
                 env[str(name)] = self.expr(value, env)
+            elif kind == "var_init":
+                name, type_, value = stmt.children
+                env[str(name)] = self.convert(stmt, self.type_of(stmt, _type_text(type_)), self.expr(value, env),
+                                              f"`{name}`")
             elif kind in ("declare", "var"):
                 name = str(stmt.children[1] if kind == "declare" else stmt.children[0])
                 struct = _type_text(stmt.children[0] if kind == "declare" else stmt.children[1])
+                if struct in self.d.types:  # a variable each branch of an `if` stores to
+                    t = self.type_of(stmt, struct)
+                    env[name] = self.constant(t, (0,) * t.size)
+                    continue
                 if struct not in self.module.structs:
                     raise self.fail(stmt, f"`{name}` is declared without a value and is not a struct")
                 env[name] = Struct(_struct_type=struct)
@@ -513,7 +549,8 @@ class Runner:
         if kind == "name":
             name = str(target.children[0])
             declared = self.module_types.get(name)
-            env[name] = self.convert(stmt, declared, value, f"`{name}`") if declared is not None else value
+            value = self.convert(stmt, declared, value, f"`{name}`") if declared is not None else value
+            env[name] = self.masked(value, env.get(name))
             return
         if kind == "member" and _kind(target.children[0]) == "name":
             base = str(target.children[0].children[0])
@@ -523,11 +560,100 @@ class Runner:
                 fields = {f.name: f for f in self.module.structs[struct["_struct_type"]]}
                 if fname not in fields:
                     raise self.fail(stmt, f"struct {struct['_struct_type']} has no member `{fname}`")
-                struct[fname] = self.convert(stmt, self.type_of(stmt, fields[fname].type_name), value, f"`{base}.{fname}`")
+                value = self.convert(stmt, self.type_of(stmt, fields[fname].type_name), value, f"`{base}.{fname}`")
+                struct[fname] = self.masked(value, struct.get(fname))
                 return
         raise self.fail(stmt, "the reader stores to a variable or a struct member only (no swizzled stores)")
 
     module_types: dict[str, Type] = {}
+    globals: dict = {}  # what a user function sees: the module's uniforms and textures
+
+    # ---- control flow, run as masked SIMD: each lane takes its own path through the same text
+    def masked(self, value: Value, old) -> Value:
+        """A store by the lanes of the current mask: the other lanes keep the old value."""
+        if self.mask is None or not isinstance(old, Value) or old.type != value.type:
+            return value
+        return Value(value.type, tuple(np.where(self.mask, a, b) for a, b in zip(value.c, old.c)))
+
+    def lanes(self, tree, value: Value) -> np.ndarray:
+        if value.type != BOOL:
+            raise self.fail(tree, f"a condition is a bool, got {value.type}")
+        return np.broadcast_to(np.asarray(value.c[0], dtype=bool), (self.n,))
+
+    def s_if(self, stmt, env):
+        test, then, other = stmt.children
+        holds = self.lanes(stmt, self.expr(test, env))
+        outer = self.mask
+        self.statements(then.children, env, _both(outer, holds))
+        if other is not None:
+            self.statements(other.children, env, _both(outer, ~holds))
+        self.mask = outer
+
+    def s_for(self, stmt, env):
+        if self.d.name == "wgsl":
+            name, _type, low, test, step, body = stmt.children
+        else:
+            _type, name, low, test, step, body = stmt.children
+        if str(step) != str(name):
+            raise self.fail(stmt, f"the loop tests {name} and steps {step}")
+        env[str(name)] = self.expr(low, env)
+        self.loop(stmt, env, test, body, str(name))
+
+    def s_while(self, stmt, env):
+        test, body = stmt.children
+        self.loop(stmt, env, test, body, None)
+
+    def loop(self, stmt, env, test, body, counter: str | None) -> None:
+        outer = active = self.mask
+        for _ in range(MAX_ITERATIONS):
+            self.mask = active
+            active = _both(active, self.lanes(stmt, self.expr(test, env)))
+            if not active.any():
+                self.mask = outer
+                return
+            self.loops.append(np.zeros(self.n, dtype=bool))
+            self.statements(body.children, env, active)
+            active = _both(active, ~self.loops.pop())
+            if counter is not None:  # every lane steps: a lane that left never reads it again
+                i = env[counter]
+                env[counter] = Value(i.type, tuple(c + 1 for c in i.c))
+        raise self.fail(stmt, f"a loop ran {MAX_ITERATIONS} iterations without every lane leaving it")
+
+    def s_break(self, stmt, env):
+        if not self.loops:
+            raise self.fail(stmt, "break outside a loop")
+        self.loops[-1] = self.loops[-1] | _both(self.mask, np.ones(self.n, dtype=bool))
+
+    def s_discard(self, stmt, env):
+        lanes = _both(self.mask, np.ones(self.n, dtype=bool))
+        self.discarded = lanes if self.discarded is None else self.discarded | lanes
+
+    def call_function(self, tree, function: Function, args: list[Value]) -> Value:
+        if len(args) != len(function.parameters):
+            raise self.fail(tree, f"{function.name} takes {len(function.parameters)} arguments, got {len(args)}")
+        env = dict(self.globals)
+        for p, a in zip(function.parameters, args):
+            env[p.name] = self.convert(tree, self.type_of(tree, p.type_name), a, f"parameter `{p.name}`")
+        mask, loops = self.mask, self.loops
+        self.loops = []
+        try:
+            result = self.statements(function.statements, env, mask)
+        finally:
+            self.mask, self.loops = mask, loops
+        if not isinstance(result, Value):
+            raise self.fail(tree, f"{function.name} returns no value")
+        return self.convert(tree, self.type_of(tree, function.return_type), result, f"{function.name}'s result")
+
+
+FLOW_STATEMENTS = frozenset({"if", "for", "while", "break", "discard"})
+MAX_ITERATIONS = 1 << 16  # a loop that has not ended for every lane by then is reported, not run on
+
+
+def _both(mask, lanes):
+    """The lanes in both (None: every lane)."""
+    if mask is None:
+        return lanes
+    return mask & lanes
 
 
 # ----- binding inputs and outputs as a host would ----------------------------------------------------
@@ -592,7 +718,7 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     function = _entry(module, bindings, filename)
     n = _sample_count(bindings, inputs) if n is None else n
     runner = Runner(dialect, module, dtype, n, filename)
-    mipmapped = _mipmapped(function, dialect)
+    mipmapped = set().union(*(_mipmapped(f, dialect) for f in module.functions.values()))
     expected = [e["name"] for group in ("inputs", "uniforms", "textures") for e in bindings.get(group, [])]
     missing = [k for k in expected if k not in inputs]
     if missing:
@@ -618,12 +744,16 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     runner.module_types = {d.name: runner.type_of(None, d.type_name)
                            for d in module.globals.get("out", []) if d.type_name in dialect.types}
     runner.module_types["gl_Position"] = VEC4
+    runner.globals = dict(env)
     with np.errstate(all="ignore"):
         returned = runner.run(function, env)
     outputs = {}
     for entry in bindings.get("outputs", []):
         out = _output(module, function, entry, env, returned, filename)
         outputs[entry["name"]] = _as_array(out, n, dtype)
+    if any(_kind(sub) == "discard" for stmt in function.statements for sub in stmt.iter_subtrees()):
+        discarded = runner.discarded if runner.discarded is not None else np.zeros(n, dtype=bool)
+        outputs["discard"] = discarded.reshape(n, 1)
     return outputs
 
 
