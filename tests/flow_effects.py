@@ -22,7 +22,7 @@ def _branches_fragment(f, scene):
         return base.zyx * edge, shade * 2.0
 
     tint, weight = cond(uv.x > edge, lit, unlit, base.w)
-    f.discard(weight < 0.1)
+    f.discard(weight < 0.6)
     f.out("color", vec4(named("tint", tint) * weight, 1.0))
 
 
