@@ -225,6 +225,8 @@ class ExpressionWriter:
         self.target = target
         self.bound: dict[int, str] = {}  # node id -> the temporary holding it
         self.shared: dict = {}  # shared by the stages of one file: the functions already written
+        self.variables = 0  # variables control flow declared (a branch's results, a loop's carried values)
+        self.function_variables: dict = {}  # Function -> its body's temporaries and variables
 
     # ---- the failure every refusal goes through
     def refuse(self, node: Node, what: str) -> BackendError:
@@ -354,7 +356,9 @@ class ExpressionWriter:
                 continue
             value = strip_parentheses(self.expr(out.node)[0])
             statements.append(f"{self.interface.outputs[out.name]} = {value};")
-        return StageBody(statements, count_scope(sched, self.stage), self.temps, self.qualified, self.function_lines)
+        declared = self.variables + sum(self.function_variables[f] for f in sched.functions)
+        return StageBody(statements, count_scope(sched, self.stage, declared), self.temps, self.qualified,
+                         self.function_lines)
 
     def declare(self, node: Node) -> str:
         value = strip_parentheses(self.expr(node)[0])
@@ -423,6 +427,7 @@ class ExpressionWriter:
             name = self.variable(name_of(gets[k]) if k in gets and name_of(gets[k]) else f"{MANGLE_PREFIX}cond_{k}")
             names.append(name)
             lines.append(self.flow.variable.format(type=self.type_text(r), name=name))
+            self.variables += 1
         pred = strip_parentheses(self.expr(node.args[0])[0])
         lines.append(f"if ({pred}) {{")
         for k, r in enumerate((then, other)):
@@ -443,6 +448,7 @@ class ExpressionWriter:
             value = strip_parentheses(self.expr(start)[0])
             lines.append(self.flow.initialized.format(type=self.type_text(p), name=name, value=value))
             names.append(name)
+            self.variables += 1
         return names, lines
 
     def updates(self, params, results, names) -> list[str]:
@@ -455,6 +461,7 @@ class ExpressionWriter:
             text = strip_parentheses(self.expr(results[k])[0])
             if self.reads(results[k], {params[i] for i in changed[:j]}):
                 temp = self.variable(f"{names[k]}_next")
+                self.variables += 1
                 early.append(INDENT + self.dialect.declare.format(type=self.type_text(results[k]), name=temp,
                                                                   value=text))
                 text = temp
@@ -548,6 +555,7 @@ class ExpressionWriter:
         writer = ExpressionWriter(self.dialect, self.stage, self.interface, self.names.child(), self.target)
         writer.shared = self.shared
         writer.function_names = self.function_names
+        writer.function_variables = self.function_variables
         chosen = scope_temporaries(sched)
         writer.index = {id(n): i for i, n in enumerate(chosen)}
         writer.chosen = {id(n) for n in chosen}
@@ -560,6 +568,7 @@ class ExpressionWriter:
         (result,) = f.body.results
         statements = writer.block(sched, sched.top, 1)
         statements.append(INDENT + f"return {strip_parentheses(writer.expr(result)[0])};")
+        self.function_variables[f] = writer.variables + len(writer.temps)
         head = self.flow.function_open.format(result=writer.type_text(result), name=name, params=", ".join(params))
         if self.flow.brace_on_own_line:
             return [head, "{", *statements, "}"]
@@ -630,17 +639,20 @@ def flow_bound_temporaries(sched: Schedule) -> set[int]:
     return named
 
 
-def count_scope(sched: Schedule, stage: Stage) -> Counts:
+def count_scope(sched: Schedule, stage: Stage, variables: int = 0) -> Counts:
     """Static counts of an entry point and of each function it calls, each written once: every
-    costly node is one op, a branch or a loop one more (its test and jump), a call one. A loop
-    also reports `loops`: its ops per iteration and its trip count where the bounds are constants."""
-    alu = tex = temps = 0
+    costly node is one op, a branch, a loop or a discard one more (its test and jump), a call one;
+    temporaries count every declared value, `variables` those control flow declares. A loop also
+    reports `loops`: its ops per iteration and its trip count where the bounds are constants."""
+    alu = sum(1 for o in stage.outputs if o.role == "discard" and o.node.op != "const")
+    tex = 0
     loops: list[str] = []
-    for scope in [sched] + [schedule(f.body.results, f.body.params) for f in sched.functions]:
+    scopes = [sched] + [schedule(f.body.results, f.body.params) for f in sched.functions]
+    for scope in scopes:
         a, t = _block_cost(scope, scope.order)
         alu, tex = alu + a + sum(1 for n in scope.order if n.op in FLOW_OPS), tex + t
-        temps += len(scope_temporaries(scope))
         loops += _loop_figures(scope)
+    temps = len(scope_temporaries(sched)) + variables
     counts = Counts(alu=alu, tex=tex, temporaries=temps)
     return counts.with_extra({"loops": "; ".join(loops)}) if loops else counts
 

@@ -886,32 +886,60 @@ _ARITHMETIC = frozenset({"add", "sub", "mul", "div", "lt", "le", "gt", "ge", "eq
 
 
 def counts(dialect_name: str, text: str, bindings: Mapping, filename: str = "<text>") -> dict[str, int]:
-    """ALU and texture operations and temporaries of one entry point, counted on its parse:
-    each operator, builtin call and texture call is one; constructors, casts, swizzles, member
-    reads and negated literals are free; each declared temporary is one."""
+    """ALU and texture operations and temporaries of one entry point and of the functions it
+    calls (each once), counted on its parse: each operator, builtin call, user function call and
+    texture call is one; an `if` or a `while` one more (a `for` has its test); a loop's exit test
+    `if (!c) { break; }` is part of its loop; constructors, casts, swizzles, member reads and
+    negated literals are free; each declared value is one temporary (a `for` header's is not)."""
     dialect = DIALECTS[dialect_name]
     module = read_module(dialect_name, text, filename)
-    function = _entry(module, bindings, filename)
+    entry = _entry(module, bindings, filename)
+    functions, pending = [entry], [entry]
+    while pending:  # the user functions it reaches
+        for sub in (t for stmt in pending.pop().statements for t in stmt.iter_subtrees()):
+            callee = module.functions.get(str(sub.children[0])) if _kind(sub) == "call" else None
+            if callee is not None and callee not in functions:
+                functions.append(callee)
+                pending.append(callee)
     alu = tex = temporaries = 0
-    for stmt in function.statements:
-        if _kind(stmt) in ("local", "let"):
-            temporaries += 1
-        for sub in stmt.iter_subtrees():
-            kind = _kind(sub)
-            if kind in _ARITHMETIC:
-                alu += 1
-            elif kind == "neg":
-                alu += 0 if _kind(sub.children[0]) == "number" else 1
-            elif kind == "call":
-                callee, args = sub.children
-                name = str(callee)
-                argv = [] if args is None or args.children == [None] else args.children
-                if name in dialect.types:
-                    continue
-                if (name, len(argv)) in dialect.texture_calls:
-                    tex += 1
-                else:
+    for function in functions:
+        for stmt in function.statements:
+            trees = list(stmt.iter_subtrees())
+            exits = {id(t.children[0]) for t in trees if _is_exit_test(t)}
+            for sub in trees:
+                kind = _kind(sub)
+                if kind in _DECLARATIONS:
+                    declared = sub.children[0] if kind == "declare" else sub.children[1] if kind == "var" else None
+                    temporaries += declared is None or _type_text(declared) not in module.structs
+                elif kind in ("if", "while") and not _is_exit_test(sub):
                     alu += 1
-            elif kind == "method":
-                tex += 1
+                elif kind in _ARITHMETIC:
+                    alu += 1
+                elif kind == "neg":
+                    alu += 0 if _kind(sub.children[0]) == "number" else 1
+                elif kind == "not":
+                    alu += 0 if id(sub) in exits else 1
+                elif kind == "call":
+                    callee, args = sub.children
+                    name = str(callee)
+                    argv = [] if args is None or args.children == [None] else args.children
+                    if name in dialect.types:
+                        continue
+                    if (name, len(argv)) in dialect.texture_calls:
+                        tex += 1
+                    else:
+                        alu += 1
+                elif kind == "method":
+                    tex += 1
     return {"total": alu + tex, "alu": alu, "tex": tex, "temporaries": temporaries}
+
+
+_DECLARATIONS = frozenset({"local", "let", "var_init", "declare", "var"})
+
+
+def _is_exit_test(tree) -> bool:
+    """`if (!c) { break; }`: how shadeonce writes a loop whose test needs statements."""
+    if _kind(tree) != "if" or tree.children[2] is not None:
+        return False
+    then = tree.children[1].children
+    return len(then) == 1 and _kind(then[0]) == "break" and _kind(tree.children[0]) == "not"

@@ -13,7 +13,7 @@ import pytest
 
 from backends import get_backend, run_gl, run_wgpu
 from backends.common import schedule
-from backends.readback import evaluate_stage_text
+from backends.readback import evaluate_stage_text, text_counts
 from dsl import Effect, cond, dot, fori_loop, normalize, texture, vec2, vec3, vec4
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate
@@ -212,6 +212,14 @@ def test_loop_counts_give_each_iteration_and_the_trips(emitted, target):
     assert counts["loops"] == ("for i: 5 alu + 1 tex per iteration, 4 trips; "
                                "while: 5 alu + 1 tex per iteration, unknown trips")
     assert "loops" not in emitted["branches", target].stages["fragment"].counts.as_dict()
+
+
+@pytest.mark.parametrize("target", ("glsl", "hlsl", "wgsl"))
+def test_parsed_counts_equal_the_writers_counts(emitted, target):
+    for name in EFFECTS:
+        for kind, code in emitted[name, target].stages.items():
+            own = {k: code.counts.as_dict()[k] for k in ("total", "alu", "tex", "temporaries")}
+            assert text_counts(target, emitted[name, target], kind) == own, (name, kind)
 
 
 def test_output_is_deterministic(programs):

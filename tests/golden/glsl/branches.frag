@@ -25,4 +25,4 @@ void main()
     color = vec4(tint * so_cond_1, 1.0);
 }
 
-// main: approximately 15 instruction slots used (1 texture, 14 arithmetic), 2 temporaries
+// main: approximately 16 instruction slots used (1 texture, 15 arithmetic), 4 temporaries

@@ -24,4 +24,4 @@ void main()
     color = vec4(total * 0.5, depth + height);
 }
 
-// main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 0 temporaries
+// main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 5 temporaries

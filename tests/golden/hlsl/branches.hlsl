@@ -60,4 +60,4 @@ so_FragmentOutput ps_main(so_Varyings so_in)
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 15 instruction slots used (1 texture, 14 arithmetic), 2 temporaries
+// ps_main: approximately 16 instruction slots used (1 texture, 15 arithmetic), 4 temporaries

@@ -59,4 +59,4 @@ so_FragmentOutput ps_main(so_Varyings so_in)
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 0 temporaries
+// ps_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 5 temporaries

@@ -58,4 +58,4 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 15 instruction slots used (1 texture, 14 arithmetic), 2 temporaries
+// fs_main: approximately 16 instruction slots used (1 texture, 15 arithmetic), 4 temporaries

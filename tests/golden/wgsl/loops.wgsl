@@ -57,4 +57,4 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 0 temporaries
+// fs_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 5 temporaries
