@@ -905,7 +905,7 @@ def counts(dialect_name: str, text: str, bindings: Mapping, filename: str = "<te
     for function in functions:
         for stmt in function.statements:
             trees = list(stmt.iter_subtrees())
-            exits = {id(t.children[0]) for t in trees if _is_exit_test(t)}
+            exits = {id(_unwrapped(t.children[0])) for t in trees if _is_exit_test(t)}
             for sub in trees:
                 kind = _kind(sub)
                 if kind in _DECLARATIONS:
@@ -942,4 +942,10 @@ def _is_exit_test(tree) -> bool:
     if _kind(tree) != "if" or tree.children[2] is not None:
         return False
     then = tree.children[1].children
-    return len(then) == 1 and _kind(then[0]) == "break" and _kind(tree.children[0]) == "not"
+    return len(then) == 1 and _kind(then[0]) == "break" and _kind(_unwrapped(tree.children[0])) == "not"
+
+
+def _unwrapped(tree):
+    while _kind(tree) == "parenthesized":
+        tree = tree.children[0]
+    return tree

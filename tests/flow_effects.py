@@ -1,7 +1,8 @@
 """Small effects with control flow and functions, for the C-like writers' tests: each short
 enough to read whole. BRANCHES chooses with cond and discards; LOOPS has a counted loop and a
 ray march with a data-dependent exit; FUNCTIONS calls a user function (which calls another)
-from two places."""
+from two places; NESTED has a branch in a loop in a function, and a loop whose test needs a
+statement of its own."""
 from __future__ import annotations
 
 from dsl import (Effect, cond, dot, fori_loop, function, max_, named, normalize, texture, texture_lod, vec2, vec3,
@@ -71,3 +72,31 @@ def _functions_fragment(f, scene):
 
 
 FUNCTIONS = Effect("functions", quad_vertex, _functions_fragment)
+
+
+def _nested_fragment(f, scene):
+    uv = f.varying("quad_uv", vec2)
+    edge = f.uniform("edge", float)
+    tex = f.texture("detail_map")
+
+    @function
+    def smear(coord):  # a function with a loop, and a branch in the loop
+        def step(i, total, scale):
+            probe = texture_lod(tex, coord * scale, 0.0)
+            (kept,) = cond(probe.x > edge, lambda: (total + probe.xyz,), lambda: (total * 0.5,))
+            return kept, scale * 1.5
+
+        total, _scale = fori_loop(0, 3, step, (vec3(0.0, 0.0, 0.0), 1.0))
+        return total
+
+    def deeper(depth):  # a test that needs a statement of its own
+        return named("probe", texture_lod(tex, uv + vec2(depth, depth), 0.0).y * 2.0) > depth + edge
+
+    def sink(depth):
+        return depth + 0.25
+
+    depth = while_loop(deeper, sink, 0.0)
+    f.out("color", vec4(smear(uv) + smear(uv.yx), depth))
+
+
+NESTED = Effect("nested", quad_vertex, _nested_fragment)

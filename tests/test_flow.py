@@ -18,10 +18,10 @@ from dsl import Effect, cond, dot, fori_loop, normalize, texture, vec2, vec3, ve
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate
 from dsl.pipeline import build
-from flow_effects import BRANCHES, FUNCTIONS, LOOPS
+from flow_effects import BRANCHES, FUNCTIONS, LOOPS, NESTED
 from small_effects import PLAIN, quad_vertex
 
-EFFECTS = {"branches": BRANCHES, "loops": LOOPS, "functions": FUNCTIONS}
+EFFECTS = {"branches": BRANCHES, "loops": LOOPS, "functions": FUNCTIONS, "nested": NESTED}
 CLIKE = ("glsl", "glsl_es", "glsl_vk", "hlsl", "wgsl")
 GOLDEN = {"glsl": ".frag", "hlsl": ".hlsl", "wgsl": ".wgsl"}
 N = 256  # a multiple of 4: implicit levels of detail are taken over 2x2 quads
