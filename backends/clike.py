@@ -35,6 +35,8 @@ MANGLE_PREFIX = "so_"  # the DSL forbids user names with this prefix, so mangled
 PRIMARY = 10  # precedence of names, calls, constructors and parenthesized text
 UNARY = 6
 MAX_INLINE_DEPTH = 24  # deepest inline nesting of one statement (see temporaries)
+MAX_LINE = 120  # the widest emitted line: a longer statement has parts split off into temporaries
+SPLIT_ROOM = 32  # what a declaration adds to the text of the part split off: type, name, " = ", ";"
 _CALL = re.compile(r"^[A-Za-z_][A-Za-z0-9_<>]*\(.*\)$|^\(.*\)$", re.S)
 
 
@@ -344,32 +346,74 @@ class ExpressionWriter:
         puts them, the discard where its condition is known, then the stores to the outputs."""
         sched = stage_schedule(self.stage)
         self.functions_of(sched)
-        chosen = scope_temporaries(sched)
-        self.index = {id(n): i for i, n in enumerate(chosen)}
-        self.chosen = {id(n) for n in chosen}
-        self.temps: list[tuple[str, str]] = []
-        self.qualified: set[str] = set()
+        self.start_scope(sched, len(INDENT))  # the skeleton indents the entry point's body
         discard = next((o.node for o in self.stage.outputs if o.role == "discard"), None)
         statements = self.block(sched, sched.top, 0, discard)
         for out in self.stage.outputs:
             if out.role == "discard":
                 continue
-            value = strip_parentheses(self.expr(out.node)[0])
-            statements.append(f"{self.interface.outputs[out.name]} = {value};")
+            lvalue = self.interface.outputs[out.name]
+            statements += self.fit(0, lambda: f"{lvalue} = {strip_parentheses(self.expr(out.node)[0])};", out.node)
         declared = self.variables + sum(self.function_variables[f] for f in sched.functions)
         return StageBody(statements, count_scope(sched, self.stage, declared), self.temps, self.qualified,
                          self.function_lines)
 
-    def declare(self, node: Node) -> str:
-        value = strip_parentheses(self.expr(node)[0])
+    def start_scope(self, sched: Schedule, offset: int) -> None:
+        chosen = scope_temporaries(sched)
+        self.index = {id(n): i for i, n in enumerate(chosen)}
+        self.chosen = {id(n) for n in chosen}
+        self.temps: list[tuple[str, str]] = []
+        self.qualified: set[str] = set()
+        self.offset = offset  # columns before a statement at level 0
+        self.level = 0  # the block being written, in steps of INDENT
+
+    def declare(self, node: Node, rel: int = 0) -> list[str]:
+        """A temporary's declaration (after those of any part split off to keep it short)."""
         name = self.names.fresh(temporary_base(node, self.index[id(node)]))
         type_name = self.type_text(node)
         if id(node) in self.qualifiers:
             type_name = f"{self.qualifiers[id(node)]} {type_name}"
             self.qualified.add(name)
+        lines = self.fit(rel, lambda: self.dialect.declare.format(
+            type=type_name, name=name, value=strip_parentheses(self.expr(node)[0])), node)
         self.bound[id(node)] = name
         self.temps.append((name, name_of(node) or ""))
-        return self.dialect.declare.format(type=type_name, name=name, value=value)
+        return lines
+
+    def fit(self, rel: int, line, root: Node | None) -> list[str]:
+        """`line()` at `rel` steps inside the current block; while it is longer than MAX_LINE,
+        the longest costly part written inline in `root` becomes a temporary declared first."""
+        early: list[str] = []
+        while True:
+            text = line()
+            if self.offset + len(INDENT) * (self.level + rel) + len(text) <= MAX_LINE or root is None:
+                return early + [INDENT * rel + text]
+            part = self.longest_part(root)
+            if part is None:
+                return early + [INDENT * rel + text]
+            self.index[id(part)] = len(self.index)
+            self.variables += 1
+            early += self.declare(part, rel)
+
+    def longest_part(self, root: Node) -> Node | None:
+        """Among the costly nodes and constructors written inline in `root`'s text, the longest
+        whose own text fits in a declaration (so one split does as much as one line can), else
+        the longest."""
+        parts = []
+        stack, seen = list(root.args), set()
+        while stack:
+            n = stack.pop()
+            if id(n) in self.bound or n in seen:
+                continue
+            seen.add(n)
+            stack.extend(n.args)
+            if n.op not in FREE_OPS and n.op not in WRITER_OPS or n.op in ("call", "construct"):
+                parts.append((len(self.expr(n)[0]), n.serial, n))
+        if not parts:
+            return None
+        parts.sort(key=lambda p: (-p[0], p[1]))
+        room = MAX_LINE - self.offset - len(INDENT) * self.level - SPLIT_ROOM
+        return next((n for length, _s, n in parts if length <= room), parts[0][2])
 
     # ---- control flow and functions (the blocks come from backends.common.schedule)
     @property
@@ -386,8 +430,15 @@ class ExpressionWriter:
             raise self.refuse(node, f"a value of type {t.name}") from None
 
     def block(self, sched: Schedule, block, level: int, discard: Node | None = None) -> list[str]:
-        """The statements of one block, indented `level` steps inside the body."""
-        pad = INDENT * level
+        """The statements of one block, indented `level` steps inside the current one."""
+        outer = self.level
+        self.level = outer + level
+        try:
+            return [INDENT * level + line for line in self.block_lines(sched, block, discard)]
+        finally:
+            self.level = outer
+
+    def block_lines(self, sched: Schedule, block, discard: Node | None) -> list[str]:
         lines: list[str] = []
         after, position = -1, {}
         if discard is not None:  # once its condition is known, and after every quad op (see QUAD_OPS)
@@ -395,21 +446,21 @@ class ExpressionWriter:
             after = max([position[id(discard)]] + [position[id(n)] for n in sched.order if n.op in QUAD_OPS])
         for node in block.nodes:
             if discard is not None and position[id(node)] > after:
-                lines += self.discard_lines(discard, pad)
+                lines += self.discard_lines(discard)
                 discard = None
             if node.op in FLOW_OPS:
-                lines += [pad + line for line in getattr(self, f"write_{node.op}")(sched, node)]
+                lines += getattr(self, f"write_{node.op}")(sched, node)
             elif id(node) in self.chosen:
-                lines.append(pad + self.declare(node))
+                lines += self.declare(node)
         if discard is not None:
-            lines += self.discard_lines(discard, pad)
+            lines += self.discard_lines(discard)
         return lines
 
-    def discard_lines(self, when: Node, pad: str) -> list[str]:
+    def discard_lines(self, when: Node) -> list[str]:
         if when.op == "const":
-            return [pad + "discard;"] if all(when.attr) else []
-        test = strip_parentheses(self.expr(when)[0])
-        return [pad + f"if ({test}) {{", pad + INDENT + "discard;", pad + "}"]
+            return ["discard;"] if all(when.attr) else []
+        return [*self.fit(0, lambda: f"if ({strip_parentheses(self.expr(when)[0])}) {{", when),
+                INDENT + "discard;", "}"]
 
     def members(self, sched: Schedule, node: Node) -> dict[int, Node]:
         """The `get` nodes reading each member of a flow node's result."""
@@ -428,13 +479,13 @@ class ExpressionWriter:
             names.append(name)
             lines.append(self.flow.variable.format(type=self.type_text(r), name=name))
             self.variables += 1
-        pred = strip_parentheses(self.expr(node.args[0])[0])
-        lines.append(f"if ({pred}) {{")
+        lines += self.fit(0, lambda: f"if ({strip_parentheses(self.expr(node.args[0])[0])}) {{", node.args[0])
         for k, r in enumerate((then, other)):
             if k:
                 lines.append("} else {")
             lines += self.block(sched, sched.region(node, k), 1)
-            lines += [INDENT + f"{n} = {strip_parentheses(self.expr(x)[0])};" for n, x in zip(names, r.results)]
+            for n, x in zip(names, r.results):
+                lines += self.fit(1, lambda: f"{n} = {strip_parentheses(self.expr(x)[0])};", x)
         lines.append("}")
         for k, g in gets.items():
             self.bound[id(g)] = names[k]
@@ -445,8 +496,8 @@ class ExpressionWriter:
         names, lines = [], []
         for p, start in zip(params, init):
             name = self.variable(p.attr[2])
-            value = strip_parentheses(self.expr(start)[0])
-            lines.append(self.flow.initialized.format(type=self.type_text(p), name=name, value=value))
+            lines += self.fit(0, lambda: self.flow.initialized.format(
+                type=self.type_text(p), name=name, value=strip_parentheses(self.expr(start)[0])), start)
             names.append(name)
             self.variables += 1
         return names, lines
@@ -454,19 +505,33 @@ class ExpressionWriter:
     def updates(self, params, results, names) -> list[str]:
         """The stores at the end of an iteration; a next value that reads a variable stored
         before it is computed into a temporary first, so every store reads the old values."""
+        return self.inside(lambda: self._updates(params, results, names))
+
+    def _updates(self, params, results, names) -> list[str]:
         changed = [k for k, (p, r) in enumerate(zip(params, results)) if p is not r]
-        early: list[str] = []
+        early: list[str] = []  # everything a store needs, computed before the first store
         stores: list[str] = []
         for j, k in enumerate(changed):
-            text = strip_parentheses(self.expr(results[k])[0])
-            if self.reads(results[k], {params[i] for i in changed[:j]}):
+            x = results[k]
+            if self.reads(x, {params[i] for i in changed[:j]}):
                 temp = self.variable(f"{names[k]}_next")
                 self.variables += 1
-                early.append(INDENT + self.dialect.declare.format(type=self.type_text(results[k]), name=temp,
-                                                                  value=text))
-                text = temp
-            stores.append(INDENT + f"{names[k]} = {text};")
-        return early + stores
+                early += self.fit(0, lambda: self.dialect.declare.format(
+                    type=self.type_text(x), name=temp, value=strip_parentheses(self.expr(x)[0])), x)
+                stores.append(f"{names[k]} = {temp};")
+            else:
+                *parts, store = self.fit(0, lambda: f"{names[k]} = {strip_parentheses(self.expr(x)[0])};", x)
+                early += parts
+                stores.append(store)
+        return [INDENT + line for line in early + stores]
+
+    def inside(self, write):
+        """What `write()` returns, written one step inside the current block."""
+        self.level += 1
+        try:
+            return write()
+        finally:
+            self.level -= 1
 
     def reads(self, node: Node, targets: set) -> bool:
         """Whether the inline text of `node` names one of the parameters `targets`."""
@@ -510,12 +575,16 @@ class ExpressionWriter:
             self.bound[id(p)] = self.bound[id(q)] = name
         test_lines = self.block(sched, sched.region(node, 0), 1)
         condition, prec = self.expr(test.results[0])
-        if test_lines:
-            negated = f"!{condition}" if prec >= PRIMARY else f"!({condition})"
-            lines += ["while (true) {", *test_lines, INDENT + f"if ({negated}) {{", INDENT * 2 + "break;",
-                      INDENT + "}"]
+        simple = f"while ({strip_parentheses(condition)}) {{"
+        if test_lines or self.offset + len(INDENT) * self.level + len(simple) > MAX_LINE:
+            # the test's own statements run in every iteration, before the exit
+            def exit_test():
+                text, precedence = self.expr(test.results[0])
+                return f"if (!{text}) {{" if precedence >= PRIMARY else f"if (!({text})) {{"
+            lines += ["while (true) {", *test_lines, *self.fit(1, exit_test, test.results[0]),
+                      INDENT * 2 + "break;", INDENT + "}"]
         else:
-            lines.append(f"while ({strip_parentheses(condition)}) {{")
+            lines.append(simple)
         lines += self.block(sched, sched.region(node, 1), 1)
         lines += self.updates(body.params, body.results, names)
         lines.append("}")
@@ -551,15 +620,19 @@ class ExpressionWriter:
 
     def function_text(self, f: Function, name: str) -> list[str]:
         sched = schedule(f.body.results, f.body.params)
-        # its parameters and temporaries are its own: they avoid only the file's globals and functions
-        writer = ExpressionWriter(self.dialect, self.stage, self.interface, self.names.child(), self.target)
+        # its parameters and temporaries are its own names: they avoid only the functions and the
+        # globals its body reads, which they would otherwise hide
+        taken = set(self.function_names.values()) | {name}
+        for n in sched.order:
+            if n.op == "input":
+                spelled = (self.interface.textures[n.attr[1]] if n.attr[0] == "texture"
+                           else (self.interface.inputs[n.attr[1]],))
+                taken.update(word for text in spelled for word in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", text))
+        writer = ExpressionWriter(self.dialect, self.stage, self.interface, Names(self.dialect, taken), self.target)
         writer.shared = self.shared
         writer.function_names = self.function_names
         writer.function_variables = self.function_variables
-        chosen = scope_temporaries(sched)
-        writer.index = {id(n): i for i, n in enumerate(chosen)}
-        writer.chosen = {id(n) for n in chosen}
-        writer.temps, writer.qualified = [], set()
+        writer.start_scope(sched, 0)
         params = []
         for p in f.body.params:
             pname = writer.names.fresh(p.attr[2])
@@ -567,7 +640,7 @@ class ExpressionWriter:
             params.append(self.flow.parameter.format(type=writer.type_text(p), name=pname))
         (result,) = f.body.results
         statements = writer.block(sched, sched.top, 1)
-        statements.append(INDENT + f"return {strip_parentheses(writer.expr(result)[0])};")
+        statements += writer.fit(1, lambda: f"return {strip_parentheses(writer.expr(result)[0])};", result)
         self.function_variables[f] = writer.variables + len(writer.temps)
         head = self.flow.function_open.format(result=writer.type_text(result), name=name, params=", ".join(params))
         if self.flow.brace_on_own_line:

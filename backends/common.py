@@ -364,30 +364,13 @@ class Schedule:
 
 def scope_order(roots) -> tuple[list, list]:
     """(nodes reachable from `roots`, operands first, entering cond/for/while regions but not a
-    call's body; the functions called, callees first). Deterministic, iterative for any depth."""
-    from dsl.ir import regions
-    order: list = []
+    call's body; the functions called, callees first, each once)."""
+    from dsl.ir import topological
+    order = topological(roots, FLOW_OPS)
     functions: list = []
-    done: set = set()
-    for root in roots:
-        stack = [(root, False)]
-        while stack:
-            node, opened = stack.pop()
-            if node in done:
-                continue
-            if opened:
-                done.add(node)
-                order.append(node)
-                if node.op == "call" and node.attr not in functions:
-                    for f in function_order(node.attr):
-                        if f not in functions:
-                            functions.append(f)
-                continue
-            stack.append((node, True))
-            args = node.args
-            if node.op in FLOW_OPS:
-                args = tuple(x for r in regions(node) for x in (*r.params, *r.results)) + args
-            stack.extend((a, False) for a in reversed(args) if a not in done)
+    for node in order:
+        if node.op == "call":
+            functions += [f for f in function_order(node.attr) if f not in functions]
     return order, functions
 
 

@@ -267,8 +267,9 @@ class Program:
         return self.vertex if kind == "vertex" else self.fragment
 
 
-def topological(roots: Iterable[Node]) -> list[Node]:
-    """Post-order over `roots` (operands left to right): deterministic for a given graph.
+def topological(roots: Iterable[Node], enter: frozenset | None = None) -> list[Node]:
+    """Post-order over `roots` (operands left to right): deterministic for a given graph. The
+    regions of the ops in `enter` (default: every region op) are walked too.
 
     An explicit stack, so any depth: a node is pushed once to open it (its unfinished operands
     go on top, the leftmost uppermost) and once more to finish it; an operand reached again
@@ -289,7 +290,7 @@ def topological(roots: Iterable[Node]) -> list[Node]:
                 continue
             stack.append((node, True))
             args = node.args
-            if node.op in _REGION_OPS:  # a region's params and results come before the node holding it
+            if node.op in (_REGION_OPS if enter is None else enter):  # a region's params and results come first
                 args = tuple(x for r in regions(node) for x in (*r.params, *r.results)) + args
             if args:
                 stack.extend((a, False) for a in reversed(args) if a not in done)

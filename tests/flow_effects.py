@@ -2,11 +2,11 @@
 enough to read whole. BRANCHES chooses with cond and discards; LOOPS has a counted loop and a
 ray march with a data-dependent exit; FUNCTIONS calls a user function (which calls another)
 from two places; NESTED has a branch in a loop in a function, and a loop whose test needs a
-statement of its own."""
+statement of its own; SHARED calls one function from both stages."""
 from __future__ import annotations
 
-from dsl import (Effect, cond, dot, fori_loop, function, max_, named, normalize, texture, texture_lod, vec2, vec3,
-                 vec4, while_loop)
+from dsl import (Effect, cond, dot, fori_loop, function, mat4, max_, named, normalize, texture, texture_lod, vec2,
+                 vec3, vec4, while_loop)
 from small_effects import quad_vertex
 
 
@@ -100,3 +100,21 @@ def _nested_fragment(f, scene):
 
 
 NESTED = Effect("nested", quad_vertex, _nested_fragment)
+
+
+@function
+def squash(x, k):
+    return x / (x + k)
+
+
+def _squashed_vertex(v, scene):
+    corner = v.attribute("corner", vec2)
+    v.position(v.uniform("clip_from_quad", mat4) * vec4(corner, 0.0, 1.0))
+    v.out("quad_uv", squash(corner * 0.5 + 0.5, 1.0))
+
+
+def _squashed_fragment(f, scene):
+    f.out("color", vec4(squash(f.varying("quad_uv", vec2), f.uniform("k", float)), 0.0, 1.0))
+
+
+SHARED = Effect("shared", _squashed_vertex, _squashed_fragment)  # one function, both stages

@@ -18,7 +18,7 @@ from dsl import Effect, cond, dot, fori_loop, normalize, texture, vec2, vec3, ve
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate
 from dsl.pipeline import build
-from flow_effects import BRANCHES, FUNCTIONS, LOOPS, NESTED
+from flow_effects import BRANCHES, FUNCTIONS, LOOPS, NESTED, SHARED
 from small_effects import PLAIN, quad_vertex
 
 EFFECTS = {"branches": BRANCHES, "loops": LOOPS, "functions": FUNCTIONS, "nested": NESTED}
@@ -220,6 +220,32 @@ def test_parsed_counts_equal_the_writers_counts(emitted, target):
         for kind, code in emitted[name, target].stages.items():
             own = {k: code.counts.as_dict()[k] for k in ("total", "alu", "tex", "temporaries")}
             assert text_counts(target, emitted[name, target], kind) == own, (name, kind)
+
+
+@pytest.mark.parametrize("target", ("glsl", "hlsl", "wgsl"))
+def test_a_function_both_stages_call(target):
+    program = build(SHARED, PLAIN)
+    emitted_ = get_backend(target).emit(program, spirv_counts=False)
+    get_backend(target).validate(emitted_, "shared")
+    texts = list(dict.fromkeys(code.text for code in emitted_.stages.values()))
+    definitions = sum(len(re.findall(r"^(fn |\w+ )squash\(", t, re.M)) for t in texts)
+    assert definitions == (2 if target == "glsl" else 1)  # one file: written once
+    assert all("k_2" not in t for t in texts)  # its parameter keeps its name beside the uniform k
+    rng = np.random.default_rng(3)
+    vertex_inputs = {"corner": rng.uniform(-1, 1, (N, 2)), "clip_from_quad": np.eye(4)}
+    for kind, inputs in (("vertex", vertex_inputs), ("fragment", fragment_inputs(program))):
+        want = evaluate(program.stage(kind), inputs, "fp32")
+        got = evaluate_stage_text(target, emitted_, kind, inputs)
+        assert all(np.array_equal(got[k], want[k]) for k in want), kind
+
+
+def test_no_line_is_longer_than_120_characters(emitted, flagship):
+    from small_effects import ASSORTED
+    files = [text for e in emitted.values() for text in e.files.values()]
+    for program in (build(flagship, flagship.default_scene), build(ASSORTED, PLAIN)):
+        files += [text for t in CLIKE for text in get_backend(t).emit(program, spirv_counts=False).files.values()]
+    widest = max((line for text in files for line in text.splitlines()), key=len)
+    assert len(widest) <= 120, widest
 
 
 def test_output_is_deterministic(programs):

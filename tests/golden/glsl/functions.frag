@@ -20,7 +20,8 @@ vec3 shade(vec3 normal, vec3 light, vec3 albedo)
 void main()
 {
     vec4 so_sample_0 = texture(detail_map, quad_uv);
-    color = vec4(shade(vec3(quad_uv, 1.0), key_light, so_sample_0.xyz) + shade(vec3(quad_uv.yx, 1.0), fill_light, so_sample_0.xyz) * 0.25, 1.0);
+    vec3 so_mul_1 = shade(vec3(quad_uv.yx, 1.0), fill_light, so_sample_0.xyz) * 0.25;
+    color = vec4(shade(vec3(quad_uv, 1.0), key_light, so_sample_0.xyz) + so_mul_1, 1.0);
 }
 
-// main: approximately 13 instruction slots used (1 texture, 12 arithmetic), 1 temporaries
+// main: approximately 13 instruction slots used (1 texture, 12 arithmetic), 2 temporaries

@@ -20,9 +20,10 @@ void main()
     float scale = 1.0 - abs(view.z);
     vec3 light = light_ts * inversesqrt(so_max_2.y);
     vec2 so_add_6 = n.xy + strength * scale * light.xy * dot(view, light);
-    vec3 perturbed_normal = vec3(so_add_6, n.z) * inversesqrt(max(dot(vec3(so_add_6, n.z), vec3(so_add_6, n.z)), 1.1754943508222875e-38));
+    float so_max_9 = max(dot(vec3(so_add_6, n.z), vec3(so_add_6, n.z)), 1.1754943508222875e-38);
+    vec3 perturbed_normal = vec3(so_add_6, n.z) * inversesqrt(so_max_9);
     float diffuse = clamp(dot(perturbed_normal, light), 0.0, 1.0);
     color = vec4(albedo.xyz * (ambient + light_color * diffuse), albedo.w);
 }
 
-// main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 9 temporaries
+// main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 10 temporaries

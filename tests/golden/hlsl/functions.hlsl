@@ -53,9 +53,10 @@ so_FragmentOutput ps_main(so_Varyings so_in)
 {
     so_FragmentOutput so_out;
     float4 so_sample_0 = detail_map.Sample(so_sampler_detail_map, so_in.quad_uv);
-    so_out.color = float4(shade(float3(so_in.quad_uv, 1.0), key_light, so_sample_0.xyz) + shade(float3(so_in.quad_uv.yx, 1.0), fill_light, so_sample_0.xyz) * 0.25, 1.0);
+    float3 so_mul_1 = shade(float3(so_in.quad_uv.yx, 1.0), fill_light, so_sample_0.xyz) * 0.25;
+    so_out.color = float4(shade(float3(so_in.quad_uv, 1.0), key_light, so_sample_0.xyz) + so_mul_1, 1.0);
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 13 instruction slots used (1 texture, 12 arithmetic), 1 temporaries
+// ps_main: approximately 13 instruction slots used (1 texture, 12 arithmetic), 2 temporaries

@@ -50,7 +50,8 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     float depth = 0.0;
     float height = 1.0;
     while (depth < height) {
-        float height_next = detail_map.SampleLevel(so_sampler_detail_map, float2(so_in.quad_uv.x + depth, so_in.quad_uv.y), 0.0).x * edge;
+        float2 so_construct_0 = float2(so_in.quad_uv.x + depth, so_in.quad_uv.y);
+        float height_next = detail_map.SampleLevel(so_sampler_detail_map, so_construct_0, 0.0).x * edge;
         depth = depth + 0.125;
         height = height_next;
     }
@@ -59,4 +60,4 @@ so_FragmentOutput ps_main(so_Varyings so_in)
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 5 temporaries
+// ps_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 6 temporaries

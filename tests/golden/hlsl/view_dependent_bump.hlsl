@@ -64,16 +64,18 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     so_FragmentOutput so_out;
     float4 albedo = albedo_map.Sample(so_sampler_albedo_map, so_in.uv);
     float3 n = normal_map.Sample(so_sampler_normal_map, so_in.uv).xyz * 2.0 - 1.0;
-    float2 so_max_2 = max(float2(dot(so_in.view_ts, so_in.view_ts), dot(so_in.light_ts, so_in.light_ts)), (float2)1.1754943508222875e-38);
+    float2 so_construct_9 = float2(dot(so_in.view_ts, so_in.view_ts), dot(so_in.light_ts, so_in.light_ts));
+    float2 so_max_2 = max(so_construct_9, (float2)1.1754943508222875e-38);
     float3 view = so_in.view_ts * rsqrt(so_max_2.x);
     float scale = 1.0 - abs(view.z);
     float3 light = so_in.light_ts * rsqrt(so_max_2.y);
     float2 so_add_6 = n.xy + strength * scale * light.xy * dot(view, light);
-    float3 perturbed_normal = float3(so_add_6, n.z) * rsqrt(max(dot(float3(so_add_6, n.z), float3(so_add_6, n.z)), 1.1754943508222875e-38));
+    float so_max_10 = max(dot(float3(so_add_6, n.z), float3(so_add_6, n.z)), 1.1754943508222875e-38);
+    float3 perturbed_normal = float3(so_add_6, n.z) * rsqrt(so_max_10);
     float diffuse = saturate(dot(perturbed_normal, light));
     so_out.color = float4(albedo.xyz * (ambient + light_color * diffuse), albedo.w);
     return so_out;
 }
 
 // vs_main: approximately 16 instruction slots used (0 texture, 16 arithmetic), 6 temporaries
-// ps_main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 9 temporaries
+// ps_main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 11 temporaries

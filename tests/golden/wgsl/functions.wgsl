@@ -49,9 +49,12 @@ fn vs_main(so_in: so_VertexInput) -> so_Varyings {
 fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var so_out: so_FragmentOutput;
     let so_sample_0 = textureSample(detail_map, so_sampler_detail_map, so_in.quad_uv);
-    so_out.color = vec4<f32>(shade(vec3<f32>(so_in.quad_uv, 1.0), so_fragment_uniforms.key_light, so_sample_0.xyz) + shade(vec3<f32>(so_in.quad_uv.yx, 1.0), so_fragment_uniforms.fill_light, so_sample_0.xyz) * 0.25, 1.0);
+    let so_construct_1 = vec3<f32>(so_in.quad_uv.yx, 1.0);
+    let so_mul_2 = shade(so_construct_1, so_fragment_uniforms.fill_light, so_sample_0.xyz) * 0.25;
+    let so_construct_3 = vec3<f32>(so_in.quad_uv, 1.0);
+    so_out.color = vec4<f32>(shade(so_construct_3, so_fragment_uniforms.key_light, so_sample_0.xyz) + so_mul_2, 1.0);
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 13 instruction slots used (1 texture, 12 arithmetic), 1 temporaries
+// fs_main: approximately 13 instruction slots used (1 texture, 12 arithmetic), 4 temporaries

@@ -48,7 +48,9 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var depth: f32 = 0.0;
     var height: f32 = 1.0;
     while (depth < height) {
-        let height_next = textureSampleLevel(detail_map, so_sampler_detail_map, vec2<f32>(so_in.quad_uv.x + depth, so_in.quad_uv.y), 0.0).x * so_fragment_uniforms.edge;
+        let so_construct_0 = vec2<f32>(so_in.quad_uv.x + depth, so_in.quad_uv.y);
+        let so_sample_lod_1 = textureSampleLevel(detail_map, so_sampler_detail_map, so_construct_0, 0.0);
+        let height_next = so_sample_lod_1.x * so_fragment_uniforms.edge;
         depth = depth + 0.125;
         height = height_next;
     }
@@ -57,4 +59,4 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 5 temporaries
+// fs_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 7 temporaries

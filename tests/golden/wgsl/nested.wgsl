@@ -58,7 +58,8 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var so_out: so_FragmentOutput;
     var depth: f32 = 0.0;
     while (true) {
-        let probe = textureSampleLevel(detail_map, so_sampler_detail_map, so_in.quad_uv + vec2<f32>(depth, depth), 0.0).y * 2.0;
+        let so_add_1 = so_in.quad_uv + vec2<f32>(depth, depth);
+        let probe = textureSampleLevel(detail_map, so_sampler_detail_map, so_add_1, 0.0).y * 2.0;
         if (!(probe > depth + so_fragment_uniforms.edge)) {
             break;
         }
@@ -69,4 +70,4 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 18 instruction slots used (2 texture, 16 arithmetic), 6 temporaries
+// fs_main: approximately 18 instruction slots used (2 texture, 16 arithmetic), 7 temporaries

@@ -62,16 +62,19 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var so_out: so_FragmentOutput;
     let albedo = textureSample(albedo_map, so_sampler_albedo_map, so_in.uv);
     let n = textureSample(normal_map, so_sampler_normal_map, so_in.uv).xyz * 2.0 - 1.0;
-    let so_max_2 = max(vec2<f32>(dot(so_in.view_ts, so_in.view_ts), dot(so_in.light_ts, so_in.light_ts)), vec2<f32>(1.1754943508222875e-38));
+    let so_construct_9 = vec2<f32>(dot(so_in.view_ts, so_in.view_ts), dot(so_in.light_ts, so_in.light_ts));
+    let so_max_2 = max(so_construct_9, vec2<f32>(1.1754943508222875e-38));
     let view = so_in.view_ts * inverseSqrt(so_max_2.x);
     let scale = 1.0 - abs(view.z);
     let light = so_in.light_ts * inverseSqrt(so_max_2.y);
     let so_add_6 = n.xy + so_fragment_uniforms.strength * scale * light.xy * dot(view, light);
-    let perturbed_normal = vec3<f32>(so_add_6, n.z) * inverseSqrt(max(dot(vec3<f32>(so_add_6, n.z), vec3<f32>(so_add_6, n.z)), 1.1754943508222875e-38));
+    let so_max_10 = max(dot(vec3<f32>(so_add_6, n.z), vec3<f32>(so_add_6, n.z)), 1.1754943508222875e-38);
+    let perturbed_normal = vec3<f32>(so_add_6, n.z) * inverseSqrt(so_max_10);
     let diffuse = saturate(dot(perturbed_normal, light));
-    so_out.color = vec4<f32>(albedo.xyz * (so_fragment_uniforms.ambient + so_fragment_uniforms.light_color * diffuse), albedo.w);
+    let so_add_11 = so_fragment_uniforms.ambient + so_fragment_uniforms.light_color * diffuse;
+    so_out.color = vec4<f32>(albedo.xyz * so_add_11, albedo.w);
     return so_out;
 }
 
 // vs_main: approximately 16 instruction slots used (0 texture, 16 arithmetic), 6 temporaries
-// fs_main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 9 temporaries
+// fs_main: approximately 27 instruction slots used (2 texture, 25 arithmetic), 12 temporaries
