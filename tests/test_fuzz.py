@@ -9,7 +9,6 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from backends import get_backend
-from backends.common import BackendError
 from backends.readback import evaluate_stage_text
 from dsl import fuzz
 from dsl.interp import evaluate
@@ -40,7 +39,7 @@ NEGATED_GATHER_SEED = 1952717349
 # refused it ("select on a const condition"); the lowering now resolves it with simplify.select_rules
 CONSTANT_CHOICE = [('unary', 13303, 54017, 63337, 12603), ('matmul', 1588, 53075, 59465, 35664), ('derivative', 43980, 42672, 52462, 24192), ('binary', 11646, 46126, 50481, 59538), ('unary', 42187, 1836, 28886, 45245), ('binary', 26032, 19500, 11204, 20010), ('ternary', 24679, 48312, 34998, 48823), ('length', 27554, 38264, 11006, 22615), ('reflect', 49593, 15158, 50901, 45248), ('reflect', 32101, 240, 26816, 35023), ('unary', 20919, 50807, 20106, 17674), ('derivative', 3133, 55718, 3986, 61379), ('ternary', 29083, 30601, 60565, 54156), ('normalize', 1417, 52912, 60936, 59029), ('derivative', 50300, 8300, 33795, 24895), ('derivative', 33315, 11720, 31293, 50719), ('ternary', 37361, 21067, 43968, 28429), ('binary', 34925, 6056, 17293, 3878), ('const', 49290, 22386, 52262, 6923), ('unary', 18607, 34462, 45686, 1193)]
 CONSTANT_CHOICE_SEED = 3350039443
-# backends/arb.py wrote every colour output to result.color, so the last one won (now refused)
+# backends/arb.py wrote every colour output to result.color, so the last one won (now result.color[n])
 TWO_COLOURS = [("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0), ("unary", 0, 0, 0, 0)]
 
 
@@ -77,10 +76,20 @@ def test_operands_of_parenthesized_operators_keep_their_parentheses():
         assert np.array_equal(got, want), target
 
 
-def test_arb_refuses_a_second_colour_output():
+def test_arb_writes_a_second_colour_output_through_draw_buffers():
+    """Once refused (every colour went to result.color, so the last one won); now each output has
+    its own result.color[n] under ARB_draw_buffers, and the read-back gives each its value."""
     program = build(fuzz.recipe_effect(TWO_COLOURS), SCENE)
-    with pytest.raises(BackendError, match="more than one colour output"):
-        get_backend("arb").emit(program)
+    emitted = get_backend("arb").emit(program)
+    text = emitted.stages["fragment"].text
+    assert "OPTION ARB_draw_buffers;" in text and "result.color[0]" in text and "result.color[1]" in text
+    given = fuzz.random_inputs(0, 16)
+    inputs = {n.attr[1]: given[n.attr[1]] for n in program.fragment.inputs}
+    got = evaluate_stage_text("arb", emitted, "fragment", inputs, n=16)
+    want = evaluate(program.fragment, inputs, "fp32", n=16)
+    for name in ("color", "extra"):
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-6)
+    get_backend("arb").validate(emitted, "two_colours")  # Mesa's assembler takes it
 
 
 @pytest.mark.parametrize("batch", range(2))

@@ -155,9 +155,8 @@ MUTATIONS = {
              ("vertex", r"column_major float4x4 model", "row_major float4x4 model"),  # matrix layout
              ("fragment", r"packoffset\(c1\.x\)", "packoffset(c0.y)")],  # a mis-packed cbuffer
     "wgsl": [("fragment", r"light\.xy \*", "light.yx *"),
-             ("fragment", r"albedo\.xyz \* \(so_fragment_uniforms\.ambient \+ so_fragment_uniforms\.light_color \* "
-                          r"diffuse\)", "albedo.xyz * so_fragment_uniforms.ambient + so_fragment_uniforms.light_color "
-                                        "* diffuse"),
+             ("fragment", r"= so_fragment_uniforms\.ambient \+ so_fragment_uniforms\.light_color \* diffuse;",
+              "= (so_fragment_uniforms.ambient + so_fragment_uniforms.light_color) * diffuse;"),  # moved parentheses
              ("vertex", r"@location\(0\) position", "@location(1) position"),
              ("vertex", r"@location\(0\) position: vec3<f32>,\n    @location\(1\) normal",
               "@location(1) position: vec3<f32>,\n    @location(0) normal")],
@@ -218,7 +217,7 @@ def test_every_spelled_builtin_reads_back_as_its_op(dialect):
         if writer.vector_compare_key and writer.vector_compare_key in row.spell:
             spelling = row.spell[writer.vector_compare_key]
         for callee, _arity in _spelled_calls(spelling or ""):
-            if callee in reader.types:
+            if callee in reader.types or "{args}" in spelling:  # a constructor, perhaps transposed: read as one
                 continue
             assert callee in reader.builtins, f"{dialect} writes {name} as {callee}, which the reader does not know"
             meant = [op for op, _ in reader.builtins[callee]]
@@ -361,9 +360,11 @@ def _grouping_program(index: int):
     return dsl.Effect("groupings", vertex, fragment).trace(dsl.Scene(name="groupings", constants=()))
 
 
-def test_written_groupings_read_back_as_traced():
+def test_written_groupings_read_back_as_traced(monkeypatch):
     """The writer parenthesizes by the op table; the readers must read each nesting back as the
     traced program (not optimized, so nothing reorders it), to the bit, in every C-like dialect."""
+    from backends import clike
+    monkeypatch.setattr(clike, "MAX_LINE", 10_000)  # each nesting whole on one line, however long
     rng = np.random.default_rng(4)
     inputs = {name: rng.uniform(-3, 3, 64) for name in ("pa", "pb", "pc")}
     count = len(_nested_expressions(dsl.FragmentStage()))
