@@ -356,6 +356,12 @@ class ExpressionWriter:
         self.functions_of(sched)
         self.start_scope(sched, len(INDENT))  # the skeleton indents the entry point's body
         discard = next((o.node for o in self.stage.outputs if o.role == "discard"), None)
+        if discard is not None:  # each quad op its own statement, so the discard can follow them all
+            for n in sched.order:
+                if n.op in QUAD_OPS and id(n) not in self.chosen and sched.block_of[n] is sched.top:
+                    self.chosen.add(id(n))
+                    self.index[id(n)] = len(self.index)
+                    self.variables += 1
         statements = self.block(sched, sched.top, 0, discard)
         for out in self.stage.outputs:
             if out.role == "discard":
@@ -723,54 +729,21 @@ def flow_bound_temporaries(sched: Schedule) -> set[int]:
 def count_scope(sched: Schedule, stage: Stage, variables: int = 0) -> Counts:
     """Static counts of an entry point and of each function it calls, each written once: every
     costly node is one op, a branch, a loop or a discard one more (its test and jump), a call one;
-    temporaries count every declared value, `variables` those control flow declares. A loop also
-    reports `loops`: its ops per iteration and its trip count where the bounds are constants."""
+    temporaries count every declared value, `variables` those control flow declares (each loop's
+    figures per iteration are dsl/loops.py's, which `shadeonce count` prints)."""
     alu = sum(1 for o in stage.outputs if o.role == "discard" and o.node.op != "const")
     tex = 0
-    loops: list[str] = []
     scopes = [sched] + [schedule(f.body.results, f.body.params) for f in sched.functions]
     for scope in scopes:
         a, t = _block_cost(scope, scope.order)
         alu, tex = alu + a + sum(1 for n in scope.order if n.op in FLOW_OPS), tex + t
-        loops += _loop_figures(scope)
-    temps = len(scope_temporaries(sched)) + variables
-    counts = Counts(alu=alu, tex=tex, temporaries=temps)
-    return counts.with_extra({"loops": "; ".join(loops)}) if loops else counts
+    return Counts(alu=alu, tex=tex, temporaries=len(scope_temporaries(sched)) + variables)
 
 
 def _block_cost(sched: Schedule, nodes) -> tuple[int, int]:
     costly = [n for n in nodes if n.op not in FREE_OPS]
     tex = sum(1 for n in costly if n.op in TEXTURE_OPS)
     return len(costly) - tex, tex
-
-
-def _loop_figures(sched: Schedule) -> list[str]:
-    """'for i: 12 alu + 1 tex per iteration, 4 trips' for each loop of a scope."""
-    figures = []
-    for node in sched.order:
-        if node.op not in ("for", "while"):
-            continue
-        inside = [n for n in sched.order if _inside(sched, n, node)]
-        alu, tex = _block_cost(sched, inside)
-        alu += 1 + sum(1 for n in inside if n.op in FLOW_OPS)  # the loop's own test and jump
-        if node.op == "for":
-            low, high = node.args[:2]
-            label = f"for {regions(node)[0].params[0].attr[2]}"
-            trips = (str(max(0, high.attr[0] - low.attr[0])) if low.op == "const" and high.op == "const"
-                     else "unknown")
-        else:
-            label, trips = "while", "unknown"
-        figures.append(f"{label}: {alu} alu + {tex} tex per iteration, {trips} trips")
-    return figures
-
-
-def _inside(sched: Schedule, node: Node, loop: Node) -> bool:
-    block = sched.block_of[node]
-    while block is not None:
-        if block.owner is loop:
-            return True
-        block = block.parent
-    return False
 
 
 def write_body(dialect: Dialect, stage: Stage, interface: StageInterface, names: Names, target: str,

@@ -161,15 +161,23 @@ class Function:
     extra_parameters: list = field(default_factory=list)  # Declarations of builtin inputs (front facing)
 
 
-def _parameters(tree, typed_first: bool) -> list[Declaration]:
-    """A function's parameters: `type name` (GLSL, HLSL) or `name: type` (WGSL)."""
-    if tree is None:
-        return []
-    out = []
-    for p in tree.children:
-        a, b = p.children
-        out.append(Declaration(str(b), str(a)) if typed_first else Declaration(str(a), _type_text(b)))
-    return out
+def _parameters(tree, typed_first: bool) -> tuple[list[Declaration], list[Declaration]]:
+    """A function's parameters, `type name` (GLSL, HLSL) or `name: type` (WGSL), and apart from
+    them the builtin inputs the pipeline gives (an HLSL semantic, a WGSL attribute)."""
+    own: list[Declaration] = []
+    extra: list[Declaration] = []
+    for p in (tree.children if tree is not None else ()):
+        if typed_first:
+            type_name, name, semantic = (list(p.children) + [None])[:3]
+            if semantic is not None:
+                extra.append(Declaration(str(name), str(type_name), {"semantic": str(semantic)}))
+            else:
+                own.append(Declaration(str(name), str(type_name)))
+            continue
+        keys = _wgsl_attributes(p.children)
+        name, type_ = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
+        (extra if keys else own).append(Declaration(str(name), _type_text(type_), keys))
+    return own, extra
 
 
 @dataclass
@@ -216,7 +224,7 @@ def read_module(dialect: str, text: str, filename: str) -> Module:
 def _glsl_global(module: Module, item: Tree, kind: str) -> None:
     if kind == "function":
         return_type, name, parameters = item.children[:3]
-        params = _parameters(parameters, True)
+        params = _parameters(parameters, True)[0]
         module.functions[str(name)] = Function(str(name), str(return_type), params[0] if params else None,
                                                list(item.children[3:]), _line(item), params)
         return
@@ -246,13 +254,9 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
                                 for f in item.children[1:]]
     elif kind == "function":
         return_type, name, parameters = item.children[:3]
-        params = _parameters(parameters, True)
-        rest = list(item.children[3:])
-        extra = [Declaration(str(p.children[1]), str(p.children[0]), {"semantic": str(p.children[2])})
-                 for p in rest if _kind(p) == "extra_parameter"]
+        params, extra = _parameters(parameters, True)
         module.functions[str(name)] = Function(str(name), str(return_type), params[0] if params else None,
-                                               [s for s in rest if _kind(s) != "extra_parameter"], _line(item),
-                                               params, extra)
+                                               list(item.children[3:]), _line(item), params, extra)
 
 
 def _wgsl_attributes(children) -> dict[str, Any]:
@@ -284,13 +288,8 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
         role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
-        extra = []
-        for p in [c for c in rest if isinstance(c, Tree) and _kind(c) == "extra_parameter"]:
-            pname, ptype = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
-            extra.append(Declaration(str(pname), _type_text(ptype), _wgsl_attributes(p.children)))
-        rest = [c for c in rest if not (isinstance(c, Tree) and _kind(c) == "extra_parameter")]
         name, parameters, return_type = rest[:3]
-        params = _parameters(parameters, False)
+        params, extra = _parameters(parameters, False)
         module.functions[str(name)] = Function(str(name), _type_text(return_type), params[0] if params else None,
                                                list(rest[3:]), _line(item), params, extra)
 

@@ -206,12 +206,28 @@ def test_the_text_keeps_the_effects_names(emitted):
     assert "vec3 tint;" in branches and "discard;" in branches
 
 
-@pytest.mark.parametrize("target", CLIKE)
-def test_loop_counts_give_each_iteration_and_the_trips(emitted, target):
-    counts = emitted["loops", target].stages["fragment"].counts.as_dict()
-    assert counts["loops"] == ("for i: 5 alu + 1 tex per iteration, 4 trips; "
-                               "while: 5 alu + 1 tex per iteration, unknown trips")
-    assert "loops" not in emitted["branches", target].stages["fragment"].counts.as_dict()
+def test_scheduler_puts_in_each_loop_what_its_iterations_count(programs):
+    """dsl/loops.py counts an iteration's ops from the parameters they depend on; the scheduler
+    places nodes from the uses: the two agree on what each loop of LOOPS runs per iteration."""
+    from dsl.loops import loop_counts
+    stage = programs["loops"].fragment
+    sched = schedule([o.node for o in stage.outputs])
+    placed = {}
+    for node in sched.order:
+        block = sched.block_of[node]
+        while block is not None:
+            if block.owner is not None and block.owner.op in ("for", "while"):
+                placed.setdefault(block.owner, []).append(node)
+                break
+            block = block.parent
+    figures = loop_counts(stage)
+    loops = [n for n in sched.order if n.op in ("for", "while")]
+    assert [row["loop"] for row in figures] == [n.op for n in loops] == ["for", "while"]
+    for row, loop in zip(figures, loops):
+        costly = [n for n in placed[loop] if n.op not in ("param", "get", "swizzle", "construct", "const")]
+        tex = sum(1 for n in costly if n.op.startswith("sample"))
+        assert (row["alu_per_iteration"], row["tex_per_iteration"]) == (len(costly) - tex, tex)
+    assert figures[0]["trip_count"] == 4 and figures[1]["trip_count"] is None
 
 
 @pytest.mark.parametrize("target", ("glsl", "hlsl", "wgsl"))

@@ -46,7 +46,11 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     float3 so_mul_0 = spread * so_in.wave;
     float3 so_mul_1 = so_mul_0 * 5.0;
     float so_neg_2 = -period;
-    float4x4 so_columns_3 = transpose(float4x4(float4(1.0, so_in.shear.x, 0.0, so_in.shear.y), float4(so_in.shear.z, 1.0, so_in.shear.w, 0.0), float4(0.0, so_in.shear.y, 1.0, so_in.shear.x), float4(so_in.shear.w, 0.0, so_in.shear.z, 1.0)));
+    float4 so_construct_20 = float4(1.0, so_in.shear.x, 0.0, so_in.shear.y);
+    float4 so_construct_21 = float4(so_in.shear.z, 1.0, so_in.shear.w, 0.0);
+    float4 so_construct_22 = float4(0.0, so_in.shear.y, 1.0, so_in.shear.x);
+    float4 so_construct_23 = float4(so_in.shear.w, 0.0, so_in.shear.z, 1.0);
+    float4x4 so_columns_3 = transpose(float4x4(so_construct_20, so_construct_21, so_construct_22, so_construct_23));
     float4x4 so_matmul_4 = mul(so_columns_3, frame);
     float4 so_column_5 = transpose(so_matmul_4)[1];
     float4 so_column_6 = transpose(so_matmul_4)[2];
@@ -63,9 +67,43 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     float3 so_mul_17 = so_cross_10 * so_div_13;
     float3 so_cross_18 = cross(float3(1.0, so_in.shear.xy), float3(so_in.shear.z, float2(1.0, 0.0)));
     float so_div_19 = 1.0 / dot(so_cross_18, float3(so_in.shear.w, float2(0.0, 1.0)));
-    so_out.color = float4(exp(so_in.wave) + log(so_in.wave * so_in.wave + 0.5) + tan(so_in.wave * 1.2) * 0.25 + (so_mul_1 - period * floor(so_mul_1 / period) + (spread - so_neg_2 * floor(spread / so_neg_2)) * 0.125) * 0.5 + mad(so_in.wave, spread, float3(0.5, -0.25, 1.0)) * 0.125 + (trunc(so_mul_0) + round(spread * 1.3) - ceil(so_mul_0 * 0.7)) * 0.0625 + (mul(float4x4(float4(cross(so_column_5.xyz, so_mul_14) + so_mul_15 * so_column_5.w, -dot(so_column_5.xyz, so_mul_15)), float4(cross(so_mul_14, so_column_9.xyz) - so_mul_15 * so_column_9.w, dot(so_column_9.xyz, so_mul_15)), float4(cross(so_column_7.xyz, so_mul_16) + so_mul_17 * so_column_7.w, -dot(so_column_7.xyz, so_mul_17)), float4(cross(so_mul_16, so_column_6.xyz) - so_mul_17 * so_column_6.w, dot(so_column_6.xyz, so_mul_17))), float4(so_in.wave, 1.0)).xyz * 0.25 + (mul((float3x3)tilt, so_in.wave) + mul(transpose((float3x3)frame), so_in.wave)) * 0.125 + (mul(float3x3(cross(float3(so_in.shear.z, float2(1.0, 0.0)), float3(so_in.shear.w, float2(0.0, 1.0))) * so_div_19, cross(float3(so_in.shear.w, float2(0.0, 1.0)), float3(1.0, so_in.shear.xy)) * so_div_19, so_cross_18 * so_div_19), so_in.wave) * determinant(transpose(float3x3(float3(1.0, so_in.shear.xy), float3(so_in.shear.z, float2(1.0, 0.0)), float3(so_in.shear.w, float2(0.0, 1.0))))) + determinant(so_columns_3) * 0.5) + (mul(transpose(float3x3(so_in.wave * 0.5, so_in.wave * 1.0, so_in.wave * (-1.0))), so_in.wave) + mul(transpose(float4x4(so_in.shear * float4(so_in.wave, 1.0).x, so_in.shear * float4(so_in.wave, 1.0).y, so_in.shear * float4(so_in.wave, 1.0).z, so_in.shear * float4(so_in.wave, 1.0).w)), so_in.shear).xyz) + mul(mul(frame, tilt), float4(so_in.wave, 1.0)).xyz * 0.125) + (asin(so_in.wave * 0.9) + acos(so_in.wave.zxy * 0.8) * 0.5 + atan(so_in.wave * 3.0) + atan2(so_in.wave.yzx, so_in.wave + 1.5)) * 0.25, dot(so_in.wave, so_in.wave));
+    float3 so_add_24 = exp(so_in.wave) + log(so_in.wave * so_in.wave + 0.5) + tan(so_in.wave * 1.2) * 0.25;
+    float3 so_add_25 = asin(so_in.wave * 0.9) + acos(so_in.wave.zxy * 0.8) * 0.5 + atan(so_in.wave * 3.0);
+    float3 so_add_26 = mul((float3x3)tilt, so_in.wave) + mul(transpose((float3x3)frame), so_in.wave);
+    float3x3 so_columns_27 = transpose(float3x3(so_in.wave * 0.5, so_in.wave * 1.0, so_in.wave * (-1.0)));
+    float3 so_cross_28 = cross(float3(so_in.shear.w, float2(0.0, 1.0)), float3(1.0, so_in.shear.xy));
+    float3 so_mul_29 = (trunc(so_mul_0) + round(spread * 1.3) - ceil(so_mul_0 * 0.7)) * 0.0625;
+    float3 so_add_30 = cross(so_column_5.xyz, so_mul_14) + so_mul_15 * so_column_5.w;
+    float3 so_sub_31 = cross(so_mul_14, so_column_9.xyz) - so_mul_15 * so_column_9.w;
+    float3 so_add_32 = cross(so_column_7.xyz, so_mul_16) + so_mul_17 * so_column_7.w;
+    float3 so_sub_33 = cross(so_mul_16, so_column_6.xyz) - so_mul_17 * so_column_6.w;
+    float3 so_mul_34 = (so_add_25 + atan2(so_in.wave.yzx, so_in.wave + 1.5)) * 0.25;
+    float3 so_mul_35 = mul(mul(frame, tilt), float4(so_in.wave, 1.0)).xyz * 0.125;
+    float3 so_mul_36 = mad(so_in.wave, spread, float3(0.5, -0.25, 1.0)) * 0.125;
+    float3 so_mul_37 = (spread - so_neg_2 * floor(spread / so_neg_2)) * 0.125;
+    float3 so_add_38 = so_add_24 + (so_mul_1 - period * floor(so_mul_1 / period) + so_mul_37) * 0.5;
+    float4 so_construct_39 = float4(so_add_30, -dot(so_column_5.xyz, so_mul_15));
+    float4 so_construct_40 = float4(so_add_32, -dot(so_column_7.xyz, so_mul_17));
+    float4 so_construct_41 = float4(so_sub_31, dot(so_column_9.xyz, so_mul_15));
+    float4 so_construct_42 = float4(so_sub_33, dot(so_column_6.xyz, so_mul_17));
+    float4x4 so_rows_43 = float4x4(so_construct_39, so_construct_41, so_construct_40, so_construct_42);
+    float3 so_add_44 = mul(so_rows_43, float4(so_in.wave, 1.0)).xyz * 0.25 + so_add_26 * 0.125;
+    float3 so_construct_45 = float3(so_in.shear.z, float2(1.0, 0.0));
+    float3 so_mul_46 = cross(so_construct_45, float3(so_in.shear.w, float2(0.0, 1.0))) * so_div_19;
+    float3x3 so_rows_47 = float3x3(so_mul_46, so_cross_28 * so_div_19, so_cross_18 * so_div_19);
+    float3 so_construct_48 = float3(so_in.shear.w, float2(0.0, 1.0));
+    float3x3 so_columns_49 = transpose(float3x3(float3(1.0, so_in.shear.xy), so_construct_45, so_construct_48));
+    float3 so_mul_50 = mul(so_rows_47, so_in.wave) * determinant(so_columns_49);
+    float3 so_add_51 = so_add_44 + (so_mul_50 + determinant(so_columns_3) * 0.5);
+    float4 so_mul_52 = so_in.shear * float4(so_in.wave, 1.0).x;
+    float4 so_mul_53 = so_in.shear * float4(so_in.wave, 1.0).y;
+    float4 so_mul_54 = so_in.shear * float4(so_in.wave, 1.0).z;
+    float4 so_mul_55 = so_in.shear * float4(so_in.wave, 1.0).w;
+    float4 so_matmul_56 = mul(transpose(float4x4(so_mul_52, so_mul_53, so_mul_54, so_mul_55)), so_in.shear);
+    float3 so_add_57 = so_add_51 + (mul(so_columns_27, so_in.wave) + so_matmul_56.xyz) + so_mul_35;
+    so_out.color = float4(so_add_38 + so_mul_36 + so_mul_29 + so_add_57 + so_mul_34, dot(so_in.wave, so_in.wave));
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 137 instruction slots used (0 texture, 137 arithmetic), 20 temporaries
+// ps_main: approximately 137 instruction slots used (0 texture, 137 arithmetic), 58 temporaries

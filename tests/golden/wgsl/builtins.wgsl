@@ -44,7 +44,11 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     let so_mul_0 = so_fragment_uniforms.spread * so_in.wave;
     let so_mul_1 = so_mul_0 * 5.0;
     let so_neg_2 = -so_fragment_uniforms.period;
-    let so_columns_3 = mat4x4<f32>(vec4<f32>(1.0, so_in.shear.x, 0.0, so_in.shear.y), vec4<f32>(so_in.shear.z, 1.0, so_in.shear.w, 0.0), vec4<f32>(0.0, so_in.shear.y, 1.0, so_in.shear.x), vec4<f32>(so_in.shear.w, 0.0, so_in.shear.z, 1.0));
+    let so_construct_20 = vec4<f32>(1.0, so_in.shear.x, 0.0, so_in.shear.y);
+    let so_construct_21 = vec4<f32>(so_in.shear.z, 1.0, so_in.shear.w, 0.0);
+    let so_construct_22 = vec4<f32>(0.0, so_in.shear.y, 1.0, so_in.shear.x);
+    let so_construct_23 = vec4<f32>(so_in.shear.w, 0.0, so_in.shear.z, 1.0);
+    let so_columns_3 = mat4x4<f32>(so_construct_20, so_construct_21, so_construct_22, so_construct_23);
     let so_matmul_4 = so_columns_3 * so_fragment_uniforms.frame;
     let so_column_5 = so_matmul_4[1];
     let so_column_6 = so_matmul_4[2];
@@ -61,9 +65,62 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     let so_mul_17 = so_cross_10 * so_div_13;
     let so_cross_18 = cross(vec3<f32>(1.0, so_in.shear.xy), vec3<f32>(so_in.shear.z, vec2<f32>(1.0, 0.0)));
     let so_div_19 = 1.0 / dot(so_cross_18, vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0)));
-    so_out.color = vec4<f32>(exp(so_in.wave) + log(so_in.wave * so_in.wave + 0.5) + tan(so_in.wave * 1.2) * 0.25 + (so_mul_1 - so_fragment_uniforms.period * floor(so_mul_1 / so_fragment_uniforms.period) + (so_fragment_uniforms.spread - so_neg_2 * floor(so_fragment_uniforms.spread / so_neg_2)) * 0.125) * 0.5 + fma(so_in.wave, so_fragment_uniforms.spread, vec3<f32>(0.5, -0.25, 1.0)) * 0.125 + (trunc(so_mul_0) + round(so_fragment_uniforms.spread * 1.3) - ceil(so_mul_0 * 0.7)) * 0.0625 + ((transpose(mat4x4<f32>(vec4<f32>(cross(so_column_5.xyz, so_mul_14) + so_mul_15 * so_column_5.w, -dot(so_column_5.xyz, so_mul_15)), vec4<f32>(cross(so_mul_14, so_column_9.xyz) - so_mul_15 * so_column_9.w, dot(so_column_9.xyz, so_mul_15)), vec4<f32>(cross(so_column_7.xyz, so_mul_16) + so_mul_17 * so_column_7.w, -dot(so_column_7.xyz, so_mul_17)), vec4<f32>(cross(so_mul_16, so_column_6.xyz) - so_mul_17 * so_column_6.w, dot(so_column_6.xyz, so_mul_17)))) * vec4<f32>(so_in.wave, 1.0)).xyz * 0.25 + ((mat3x3<f32>(so_fragment_uniforms.tilt[0].xyz, so_fragment_uniforms.tilt[1].xyz, so_fragment_uniforms.tilt[2].xyz) * so_in.wave) + (transpose(mat3x3<f32>(so_fragment_uniforms.frame[0].xyz, so_fragment_uniforms.frame[1].xyz, so_fragment_uniforms.frame[2].xyz)) * so_in.wave)) * 0.125 + ((transpose(mat3x3<f32>(cross(vec3<f32>(so_in.shear.z, vec2<f32>(1.0, 0.0)), vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0))) * so_div_19, cross(vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0)), vec3<f32>(1.0, so_in.shear.xy)) * so_div_19, so_cross_18 * so_div_19)) * so_in.wave) * determinant(mat3x3<f32>(vec3<f32>(1.0, so_in.shear.xy), vec3<f32>(so_in.shear.z, vec2<f32>(1.0, 0.0)), vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0)))) + determinant(so_columns_3) * 0.5) + ((mat3x3<f32>(so_in.wave * 0.5, so_in.wave * 1.0, so_in.wave * (-1.0)) * so_in.wave) + (mat4x4<f32>(so_in.shear * vec4<f32>(so_in.wave, 1.0).x, so_in.shear * vec4<f32>(so_in.wave, 1.0).y, so_in.shear * vec4<f32>(so_in.wave, 1.0).z, so_in.shear * vec4<f32>(so_in.wave, 1.0).w) * so_in.shear).xyz) + ((so_fragment_uniforms.frame * so_fragment_uniforms.tilt) * vec4<f32>(so_in.wave, 1.0)).xyz * 0.125) + (asin(so_in.wave * 0.9) + acos(so_in.wave.zxy * 0.8) * 0.5 + atan(so_in.wave * 3.0) + atan2(so_in.wave.yzx, so_in.wave + 1.5)) * 0.25, dot(so_in.wave, so_in.wave));
+    let so_cross_24 = cross(vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0)), vec3<f32>(1.0, so_in.shear.xy));
+    let so_add_25 = exp(so_in.wave) + log(so_in.wave * so_in.wave + 0.5) + tan(so_in.wave * 1.2) * 0.25;
+    let so_matmul_26 = mat3x3<f32>(so_in.wave * 0.5, so_in.wave * 1.0, so_in.wave * (-1.0)) * so_in.wave;
+    let so_add_27 = asin(so_in.wave * 0.9) + acos(so_in.wave.zxy * 0.8) * 0.5 + atan(so_in.wave * 3.0);
+    let so_sub_28 = trunc(so_mul_0) + round(so_fragment_uniforms.spread * 1.3) - ceil(so_mul_0 * 0.7);
+    let so_mul_29 = fma(so_in.wave, so_fragment_uniforms.spread, vec3<f32>(0.5, -0.25, 1.0)) * 0.125;
+    let so_mul_30 = so_fragment_uniforms.period * floor(so_mul_1 / so_fragment_uniforms.period);
+    let so_add_31 = cross(so_column_5.xyz, so_mul_14) + so_mul_15 * so_column_5.w;
+    let so_sub_32 = cross(so_mul_14, so_column_9.xyz) - so_mul_15 * so_column_9.w;
+    let so_add_33 = cross(so_column_7.xyz, so_mul_16) + so_mul_17 * so_column_7.w;
+    let so_sub_34 = cross(so_mul_16, so_column_6.xyz) - so_mul_17 * so_column_6.w;
+    let so_mul_35 = (so_add_27 + atan2(so_in.wave.yzx, so_in.wave + 1.5)) * 0.25;
+    let so_matmul_36 = so_fragment_uniforms.frame * so_fragment_uniforms.tilt;
+    let so_mul_37 = so_neg_2 * floor(so_fragment_uniforms.spread / so_neg_2);
+    let so_mul_38 = (so_mul_1 - so_mul_30 + (so_fragment_uniforms.spread - so_mul_37) * 0.125) * 0.5;
+    let so_mul_39 = (so_matmul_36 * vec4<f32>(so_in.wave, 1.0)).xyz * 0.125;
+    let so_add_40 = so_add_25 + so_mul_38 + so_mul_29 + so_sub_28 * 0.0625;
+    let so_construct_41 = vec4<f32>(so_add_31, -dot(so_column_5.xyz, so_mul_15));
+    let so_construct_42 = vec4<f32>(so_add_33, -dot(so_column_7.xyz, so_mul_17));
+    let so_construct_43 = vec4<f32>(so_sub_32, dot(so_column_9.xyz, so_mul_15));
+    let so_construct_44 = vec4<f32>(so_sub_34, dot(so_column_6.xyz, so_mul_17));
+    let so_construct_45 = vec3<f32>(so_in.shear.z, vec2<f32>(1.0, 0.0));
+    let so_mul_46 = cross(so_construct_45, vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0))) * so_div_19;
+    let so_rows_47 = transpose(mat3x3<f32>(so_mul_46, so_cross_24 * so_div_19, so_cross_18 * so_div_19));
+    let so_construct_48 = vec3<f32>(so_in.shear.w, vec2<f32>(0.0, 1.0));
+    let so_columns_49 = mat3x3<f32>(vec3<f32>(1.0, so_in.shear.xy), so_construct_45, so_construct_48);
+    let so_mul_50 = (so_rows_47 * so_in.wave) * determinant(so_columns_49);
+    let so_add_51 = so_mul_50 + determinant(so_columns_3) * 0.5;
+    let so_mul_52 = so_in.shear * vec4<f32>(so_in.wave, 1.0).x;
+    let so_mul_53 = so_in.shear * vec4<f32>(so_in.wave, 1.0).y;
+    let so_mul_54 = so_in.shear * vec4<f32>(so_in.wave, 1.0).z;
+    let so_mul_55 = so_in.shear * vec4<f32>(so_in.wave, 1.0).w;
+    let so_matmul_56 = mat4x4<f32>(so_mul_52, so_mul_53, so_mul_54, so_mul_55) * so_in.shear;
+    let so_add_57 = so_matmul_26 + so_matmul_56.xyz;
+    let so_column_58 = so_fragment_uniforms.frame[0];
+    let so_column_59 = so_fragment_uniforms.frame[1];
+    let so_columns_60 = mat3x3<f32>(so_column_58.xyz, so_column_59.xyz, so_fragment_uniforms.frame[2].xyz);
+    let so_matmul_61 = transpose(so_columns_60) * so_in.wave;
+    let so_column_62 = so_fragment_uniforms.tilt[0];
+    let so_column_63 = so_fragment_uniforms.tilt[1];
+    let so_columns_64 = mat3x3<f32>(so_column_62.xyz, so_column_63.xyz, so_fragment_uniforms.tilt[2].xyz);
+    let so_mul_65 = ((so_columns_64 * so_in.wave) + so_matmul_61) * 0.125;
+    let so_dot_66 = dot(so_in.wave, so_in.wave);
+    let so_construct_67 = vec4<f32>(so_in.wave, 1.0);
+    let so_rows_76 = transpose(mat4x4<f32>(so_construct_41, so_construct_43, so_construct_42, so_construct_44));
+    let so_matmul_75 = so_rows_76 * so_construct_67;
+    let so_mul_74 = so_matmul_75.xyz * 0.25;
+    let so_add_73 = so_mul_74 + so_mul_65;
+    let so_add_72 = so_add_73 + so_add_51;
+    let so_add_71 = so_add_72 + so_add_57;
+    let so_add_70 = so_add_71 + so_mul_39;
+    let so_add_69 = so_add_40 + so_add_70;
+    let so_add_68 = so_add_69 + so_mul_35;
+    so_out.color = vec4<f32>(so_add_68, so_dot_66);
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 143 instruction slots used (0 texture, 143 arithmetic), 20 temporaries
+// fs_main: approximately 143 instruction slots used (0 texture, 143 arithmetic), 77 temporaries
