@@ -415,25 +415,11 @@ def schedule(roots, top_params=()) -> Schedule:
     hoisted out of a branch that guards it; a node that does not depend on a loop's parameters is
     computed before the loop rather than in every iteration; a QUAD_OPS node goes as far out as
     its operands allow. `top_params`: a function's parameters, which live at the top."""
-    from dsl.ir import regions
+    from dsl.ir import param_dependence, regions, topological
     order, functions = scope_order(roots)
     top = Block(None, 0, None)
-    owner_of: dict = {p: top for p in top_params}  # param -> the block it is bound in
-    empty: frozenset = frozenset()
-    free: dict = {}  # node -> the region parameters it depends on
-    for node in order:
-        if node.op == "param":
-            free[node] = frozenset((node,))
-            continue
-        deps = empty
-        for a in node.args:
-            if free[a]:
-                deps = deps | free[a]
-        if node.op in FLOW_OPS:
-            for r in regions(node):
-                inner = empty.union(*(free[x] for x in r.results))
-                deps = deps | (inner - frozenset(r.params))
-        free[node] = deps
+    owner_of: dict = {id(p): top for p in top_params}  # param id -> the block it is bound in
+    free = param_dependence(topological(roots))  # node id -> the ids of the parameters it depends on
     sites: dict = {n: [] for n in order}  # node -> [("arg", user) | ("block", Block)]
     for root in roots:
         sites[root].append(("block", top))
@@ -446,9 +432,9 @@ def schedule(roots, top_params=()) -> Schedule:
     for node in reversed(order):
         blocks = [block_of[x] if kind == "arg" else x for kind, x in sites[node]]
         if node.op == "param":
-            block = owner_of[node]
+            block = owner_of[id(node)]
         else:
-            must = max((owner_of[p] for p in free[node]), key=lambda b: b.depth, default=top)
+            must = max((owner_of[p] for p in free[id(node)]), key=lambda b: b.depth, default=top)
             block = _common_block(blocks) if blocks else top
             if node.op in QUAD_OPS:
                 block = must
@@ -460,7 +446,7 @@ def schedule(roots, top_params=()) -> Schedule:
             for k, r in enumerate(regions(node)):
                 inner = region_blocks[(node, k)] = Block(node, k, block, depth=block.depth + 1)
                 for p in r.params:
-                    owner_of[p] = inner
+                    owner_of[id(p)] = inner
                 for x in r.results:
                     sites[x].append(("block", inner))
     for node in order:

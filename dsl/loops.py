@@ -9,8 +9,7 @@ per iteration; a loop nested in the body is reported on its own.
 """
 from __future__ import annotations
 
-from .interp import _param_dependence
-from .ir import Stage, regions
+from .ir import Stage, param_dependence, regions
 from .ops import TEXTURE_OPS
 
 FREE_OPS = frozenset({"input", "const", "swizzle", "construct", "param", "get"})  # no work of their own
@@ -21,7 +20,7 @@ def loop_counts(stage: Stage) -> list[dict]:
     """[{"loop": "for" | "while", "line", "alu_per_iteration", "tex_per_iteration", "trip_count"
     (None unless known), "trip": how it is known or why not}] in the stage's order."""
     nodes = stage.nodes()
-    deps = _param_dependence(nodes)
+    deps = param_dependence(nodes)
     out = []
     for holder in nodes:
         if holder.op not in LOOP_OPS:
