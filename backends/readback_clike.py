@@ -26,10 +26,20 @@ from lark.exceptions import LarkError
 
 from dsl.interp import DTYPES, Context, TextureData
 from dsl.ops import OPS, OpTypeError, infer
-from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type)
+from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, TEXTURE2D_ARRAY, TEXTURE2D_SHADOW,
+                       TEXTURE3D, TEXTURE_CUBE, VEC2, VEC3, VEC4, Type, like, texture_type)
+
+from .common import texture_for
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
+
+
+@dataclass(frozen=True)
+class Offset:
+    """A constant texel offset read from the text: an argument of a texture call, never a value."""
+
+    components: tuple[int, ...]
 
 
 class ReadbackError(ValueError):
@@ -62,9 +72,13 @@ class ReaderDialect:
     types: Mapping[str, Type]
     builtins: Mapping[str, tuple[tuple[str, tuple[int, ...]], ...]]
     # (call or method name, argument count) -> (op, index of the texture argument or None for a
-    # method of the texture, index of the coordinate, index of the bias or level or None); a
-    # method's indices count its receiver as argument 0
-    texture_calls: Mapping[tuple[str, int], tuple[str, int | None, int, int | None]]
+    # method of the texture, index of the coordinate, indices of the bias, level or gradients, index
+    # of a depth comparison's reference where it is an argument apart from the coordinate, or None);
+    # a method's indices count its receiver as argument 0
+    texture_calls: Mapping[tuple[str, int], tuple[str, int | None, int, tuple[int, ...], int | None]]
+    # how the dialect spells a constant texel offset's int vector (GLSL ivec2(1, -2)); a call with
+    # one is read as the call without it (GLSL's ...Offset names lose the suffix), with the offset
+    offset_vectors: frozenset = frozenset()
     matrix_constructor_by_rows: bool = False  # HLSL fills float3x3(...) row by row
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
@@ -75,15 +89,18 @@ class ReaderDialect:
 GLSL = ReaderDialect(
     name="glsl", grammar="glsl.lark",
     types={"float": FLOAT, "vec2": VEC2, "vec3": VEC3, "vec4": VEC4, "bool": BOOL, "bvec2": BVEC2, "bvec3": BVEC3,
-           "bvec4": BVEC4, "mat3": MAT3, "mat4": MAT4, "sampler2D": TEXTURE2D},
+           "bvec4": BVEC4, "mat3": MAT3, "mat4": MAT4, "sampler2D": TEXTURE2D, "samplerCube": TEXTURE_CUBE,
+           "sampler3D": TEXTURE3D, "sampler2DArray": TEXTURE2D_ARRAY, "sampler2DShadow": TEXTURE2D_SHADOW},
     builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),),
               "mix": (("mix", ()), ("select", (2, 1, 0))), "dFdx": (("dfdx", ()),), "dFdy": (("dfdy", ()),),
               "lessThan": (("lt", ()),), "lessThanEqual": (("le", ()),), "greaterThan": (("gt", ()),),
               "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),),
               "atan": (("atan", ()), ("atan2", ())), "mod": (("mod", ()),), "fma": (("fma", ()),),
               "roundEven": (("round", ()),), "inverse": (("inverse", ()),), "outerProduct": (("outer", ()),)},
-    texture_calls={("texture", 2): ("sample", 0, 1, None), ("texture", 3): ("sample_bias", 0, 1, 2),
-                   ("textureLod", 3): ("sample_lod", 0, 1, 2)},
+    texture_calls={("texture", 2): ("sample", 0, 1, (), None), ("texture", 3): ("sample_bias", 0, 1, (2,), None),
+                   ("textureLod", 3): ("sample_lod", 0, 1, (2,), None),
+                   ("textureGrad", 4): ("sample_grad", 0, 1, (2, 3), None)},
+    offset_vectors=frozenset({"ivec2", "ivec3"}),
     aggregate_equality=True,
 )
 
@@ -91,12 +108,16 @@ HLSL = ReaderDialect(
     name="hlsl", grammar="hlsl.lark",
     types={"float": FLOAT, "float2": VEC2, "float3": VEC3, "float4": VEC4, "bool": BOOL, "bool2": BVEC2,
            "bool3": BVEC3, "bool4": BVEC4, "float3x3": MAT3, "float4x4": MAT4, "Texture2D": TEXTURE2D,
-           "SamplerState": SAMPLER},
+           "TextureCube": TEXTURE_CUBE, "Texture3D": TEXTURE3D, "Texture2DArray": TEXTURE2D_ARRAY,
+           "Texture2D<float>": TEXTURE2D_SHADOW, "SamplerState": SAMPLER, "SamplerComparisonState": SAMPLER},
     builtins={**_SHARED, "rsqrt": (("rsqrt", ()),), "frac": (("fract", ()),), "lerp": (("mix", ()),),
               "saturate": (("saturate", ()),), "rcp": (("rcp", ()),), "ddx": (("dfdx", ()),),
               "ddy": (("dfdy", ()),), "mul": (("matmul", ()),), **_HLSL_WGSL, "mad": (("fma", ()),)},
-    texture_calls={("Sample", 2): ("sample", None, 2, None), ("SampleBias", 3): ("sample_bias", None, 2, 3),
-                   ("SampleLevel", 3): ("sample_lod", None, 2, 3)},
+    texture_calls={("Sample", 2): ("sample", None, 2, (), None), ("SampleBias", 3): ("sample_bias", None, 2, (3,), None),
+                   ("SampleLevel", 3): ("sample_lod", None, 2, (3,), None),
+                   ("SampleGrad", 4): ("sample_grad", None, 2, (3, 4), None),
+                   ("SampleCmp", 3): ("sample", None, 2, (), 3), ("SampleCmpLevelZero", 3): ("sample", None, 2, (), 3)},
+    offset_vectors=frozenset({"int2", "int3"}),
     matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True, index_reads_rows=True,
 )
 
@@ -104,12 +125,23 @@ WGSL = ReaderDialect(
     name="wgsl", grammar="wgsl.lark",
     types={"f32": FLOAT, "vec2<f32>": VEC2, "vec3<f32>": VEC3, "vec4<f32>": VEC4, "bool": BOOL,
            "vec2<bool>": BVEC2, "vec3<bool>": BVEC3, "vec4<bool>": BVEC4, "mat3x3<f32>": MAT3, "mat4x4<f32>": MAT4,
-           "texture_2d<f32>": TEXTURE2D, "sampler": SAMPLER},
+           "texture_2d<f32>": TEXTURE2D, "texture_cube<f32>": TEXTURE_CUBE, "texture_3d<f32>": TEXTURE3D,
+           "texture_2d_array<f32>": TEXTURE2D_ARRAY, "texture_depth_2d": TEXTURE2D_SHADOW, "sampler": SAMPLER,
+           "sampler_comparison": SAMPLER},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
-              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),)},
-    texture_calls={("textureSample", 3): ("sample", 0, 2, None), ("textureSampleBias", 4): ("sample_bias", 0, 2, 3),
-                   ("textureSampleLevel", 4): ("sample_lod", 0, 2, 3)},
+              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),), "i32": (("to_int", ()),)},
+    texture_calls={("textureSample", 3): ("sample", 0, 2, (), None),
+                   ("textureSampleBias", 4): ("sample_bias", 0, 2, (3,), None),
+                   ("textureSampleLevel", 4): ("sample_lod", 0, 2, (3,), None),
+                   ("textureSampleGrad", 5): ("sample_grad", 0, 2, (3, 4), None),
+                   ("textureSampleCompare", 4): ("sample", 0, 2, (), 3),
+                   ("textureSampleCompareLevel", 4): ("sample", 0, 2, (), 3),
+                   # a 2D array's layer is an argument of its own, after the coordinate
+                   ("textureSample", 4): ("sample", 0, 2, (), 3), ("textureSampleBias", 5): ("sample_bias", 0, 2, (4,), 3),
+                   ("textureSampleLevel", 5): ("sample_lod", 0, 2, (4,), 3),
+                   ("textureSampleGrad", 6): ("sample_grad", 0, 2, (4, 5), 3)},
+    offset_vectors=frozenset({"vec2<i32>", "vec3<i32>"}),
 )
 
 DIALECTS = {d.name: d for d in (GLSL, HLSL, WGSL)}
@@ -231,7 +263,7 @@ def _glsl_global(module: Module, item: Tree, kind: str) -> None:
     location, type_name, name = item.children if kind != "uniform" else (None, *item.children)
     keys = {"location": int(location.children[0])} if location is not None else {}
     role = {"input": "in", "output": "out", "uniform": "uniform"}[kind]
-    if role == "uniform" and str(type_name) == "sampler2D":
+    if role == "uniform" and GLSL.types.get(str(type_name), FLOAT).is_texture:
         role = "texture"
     module.add(role, Declaration(str(name), str(type_name), keys))
 
@@ -245,9 +277,8 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
                 "cbuffer": str(name), "register": str(register.children[0]), "packoffset": str(pack),
                 "layout": str(layout) if layout is not None else "column_major"}))
     elif kind in ("texture", "sampler"):
-        name, register = item.children
-        module.add(kind, Declaration(str(name), "Texture2D" if kind == "texture" else "SamplerState",
-                                     {"register": str(register.children[0])}))
+        type_name, name, register = item.children
+        module.add(kind, Declaration(str(name), str(type_name), {"register": str(register.children[0])}))
     elif kind == "struct":
         name = str(item.children[0])
         module.structs[name] = [Declaration(str(f.children[1]), str(f.children[0]), {"semantic": str(f.children[2])})
@@ -285,7 +316,7 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
     elif kind in ("uniform", "resource"):
         name, type_ = rest
         type_name = _type_text(type_)
-        role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
+        role = "uniform" if kind == "uniform" else ("sampler" if type_name.startswith("sampler") else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
         name, parameters, return_type = rest[:3]
@@ -442,12 +473,19 @@ class Runner:
     def e_call(self, tree, env):
         callee, args_tree = tree.children
         name = str(callee)
+        if name in self.d.offset_vectors:
+            return Offset(self.offset(tree, args_tree))
         args = self.arguments(args_tree, env)
+        args, offset = self.without_offset(args)
+        if offset is not None and self.d.name == "glsl":
+            name = name.removesuffix("Offset")
         if name in self.d.types:
             return self.construct(tree, self.d.types[name], args)
         texture = self.d.texture_calls.get((name, len(args)))
         if texture is not None and texture[1] is not None:
-            return self.sample(tree, texture, args, args[texture[1]])
+            return self.sample(tree, texture, args, args[texture[1]], offset)
+        if offset is not None:
+            raise self.fail(tree, f"`{name}` takes no texel offset")
         if name in self.module.functions:
             return self.call_function(tree, self.module.functions[name], args)
         if name not in self.d.builtins:
@@ -468,18 +506,39 @@ class Runner:
     def e_method(self, tree, env):
         receiver, name, args_tree = tree.children
         texture = self.expr(receiver, env)
-        args = self.arguments(args_tree, env)
+        args, offset = self.without_offset(self.arguments(args_tree, env))
         spec = self.d.texture_calls.get((str(name), len(args)))
         if spec is None or spec[1] is not None:
             raise self.fail(tree, f"method `{name}` with {len(args)} arguments is not a texture call the reader knows")
-        return self.sample(tree, spec, [texture, *args], texture)
+        return self.sample(tree, spec, [texture, *args], texture, offset)
 
-    def sample(self, tree, spec, args: list[Value], texture: Value) -> Value:
-        op, _tex, coordinate, extra = spec
-        if texture.type != TEXTURE2D:
+    def offset(self, tree, args_tree) -> tuple[int, ...]:
+        """A texel offset's components: integer literals, each perhaps negated."""
+        parts = [] if args_tree is None or args_tree.children == [None] else args_tree.children
+        values = []
+        for part in parts:
+            sign = 1
+            while _kind(part) == "neg":
+                sign, part = -sign, part.children[0]
+            if _kind(part) != "number" or not str(part.children[0]).isdigit():
+                raise self.fail(tree, "a texel offset is a vector of integer literals here")
+            values.append(sign * int(str(part.children[0])))
+        return tuple(values)
+
+    @staticmethod
+    def without_offset(args: list) -> tuple[list, tuple[int, ...] | None]:
+        offsets = [a for a in args if isinstance(a, Offset)]
+        return [a for a in args if not isinstance(a, Offset)], (offsets[0].components if offsets else None)
+
+    def sample(self, tree, spec, args: list[Value], texture: Value, offset=None) -> Value:
+        op, _tex, coordinate, extras, reference = spec
+        if not texture.type.is_texture:
             raise self.fail(tree, f"{op}: the first argument is a {texture.type}, not a texture")
-        operands = [texture, args[coordinate]] + ([args[extra]] if extra is not None else [])
-        return self.apply(tree, op, operands)
+        coord = args[coordinate]
+        if reference is not None:  # a comparison's reference or WGSL's array layer, apart: the DSL's third component
+            coord = Value(like(FLOAT, coord.type.size + 1), coord.c + args[reference].c)
+        operands = [texture, coord] + [args[i] for i in extras]
+        return self.apply(tree, op, operands, offset)
 
     # ---- constructors and conversions
     def type_of(self, tree, spelled: str) -> Type:
@@ -714,6 +773,16 @@ def _sample_count(bindings: Mapping, inputs: Mapping[str, Any]) -> int:
     return sizes.pop() if sizes else 1
 
 
+def _argc(args) -> int:
+    return 0 if args is None or args.children == [None] else len(args.children)
+
+
+def _without_offset_trees(args, dialect: ReaderDialect) -> list:
+    """A call's argument trees, less a texel offset's (Runner.without_offset on the values)."""
+    argv = [] if args is None or args.children == [None] else args.children
+    return [a for a in argv if not (_kind(a) == "call" and str(a.children[0]) in dialect.offset_vectors)]
+
+
 def _mipmapped(function: Function, dialect: ReaderDialect) -> set[str]:
     """Names of textures the body samples with a bias or a level: they get mip chains, as in the interpreter."""
     names = set()
@@ -722,13 +791,15 @@ def _mipmapped(function: Function, dialect: ReaderDialect) -> set[str]:
             kind = _kind(sub)
             if kind == "call":
                 callee, args = sub.children
-                argv = [] if args is None or args.children == [None] else args.children
-                spec = dialect.texture_calls.get((str(callee), len(argv)))
+                argv = _without_offset_trees(args, dialect)
+                named = str(callee).removesuffix("Offset") if len(argv) < _argc(args) and dialect.name == "glsl" \
+                    else str(callee)
+                spec = dialect.texture_calls.get((named, len(argv)))
                 if spec and spec[0] != "sample" and spec[1] is not None and _kind(argv[spec[1]]) == "name":
                     names.add(str(argv[spec[1]].children[0]))
             elif kind == "method":
                 receiver, name, args = sub.children
-                argv = [] if args is None or args.children == [None] else args.children
+                argv = _without_offset_trees(args, dialect)
                 spec = dialect.texture_calls.get((str(name), len(argv)))
                 if spec and spec[0] != "sample" and _kind(receiver) == "name":
                     names.add(str(receiver.children[0]))
@@ -763,7 +834,9 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     def value(entry, role):
         name = entry["name"]
         if role == "texture":
-            return TextureData(name, inputs[name], False)
+            state = entry.get("sampler_state", {})
+            texture = texture_for(entry, inputs[name], bool(state.get("mipmaps")) and state.get("filter") != "default")
+            return Value(texture_type(texture.kind), texture)
         t = _dsl_type(entry["type"])
         return Value(t, _components(name, t, inputs[name], n, dtype, role))
 
@@ -772,8 +845,8 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     parameter = binder(module, function, bindings, value, env, runner, filename)
     for name, decl_value in list(env.items()):
         if isinstance(decl_value, Value) and isinstance(decl_value.c, TextureData) and name in mipmapped:
-            entry_name = decl_value.c.name
-            env[name] = Value(TEXTURE2D, TextureData(entry_name, inputs[entry_name], True))
+            entry = next(e for e in bindings["textures"] if e["name"] == decl_value.c.name)
+            env[name] = Value(decl_value.type, texture_for(entry, inputs[entry["name"]], True))
     if parameter is not None:
         env[parameter[0]] = parameter[1]
     for entry in bindings.get("builtins", []):  # HLSL's and WGSL's front-facing parameter
@@ -834,7 +907,7 @@ def _bind_glsl(module, function, bindings, value, env, runner, filename):
         decl = next((d for d in module.globals.get("texture", []) if d.name == entry["final_name"]), None)
         if decl is None:
             raise ReadbackError(f"{filename}: no sampler2D named {entry['final_name']}")
-        env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+        env[decl.name] = value(entry, "texture")
     for entry in bindings.get("builtins", []):  # gl_FragCoord, gl_FrontFacing
         env[entry["final_name"]] = value(entry, "builtin")
     return None
@@ -874,7 +947,7 @@ def _bind_hlsl(module, function, bindings, value, env, runner, filename):
         env[decl.name] = v
     for entry in bindings.get("textures", []):
         decl = module.find("texture", filename, register=entry["register"])
-        env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+        env[decl.name] = value(entry, "texture")
         sampler = module.find("sampler", filename, register=entry["sampler_register"])
         env[sampler.name] = Value(SAMPLER, None)
     return _bind_struct_parameter(module, function, bindings, value, runner, filename, "semantic")
@@ -892,7 +965,7 @@ def _bind_wgsl(module, function, bindings, value, env, runner, filename):
         struct[member.name] = value(entry, "uniform")
     for entry in bindings.get("textures", []):
         decl = module.find("texture", filename, group=entry["group"], binding=entry["binding"])
-        env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+        env[decl.name] = value(entry, "texture")
         sampler = module.find("sampler", filename, group=entry["group"], binding=entry["sampler_binding"])
         env[sampler.name] = Value(SAMPLER, None)
     return _bind_struct_parameter(module, function, bindings, value, runner, filename, "location")

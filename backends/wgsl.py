@@ -15,7 +15,8 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import NAGA_BASIS, Emitted, StageCode, ValidationError, optimized_spirv_counts, wgpu_device
+from .common import (NAGA_BASIS, Emitted, StageCode, ValidationError, emulate_border, optimized_spirv_counts,
+                     program_mipmapped, sampler_state, wgpu_device)
 from .naga_spirv import naga_spirv
 
 KEYWORDS = """
@@ -57,21 +58,47 @@ DIALECT = clike.Dialect(
     name="wgsl",
     types={"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4": "vec4<f32>", "bool": "bool",
            "bvec2": "vec2<bool>", "bvec3": "vec3<bool>", "bvec4": "vec4<bool>", "mat3": "mat3x3<f32>",
-           "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>"},
+           "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>", "texturecube": "texture_cube<f32>",
+           "texture3d": "texture_3d<f32>", "texture2darray": "texture_2d_array<f32>",
+           "texture2dshadow": "texture_depth_2d"},
     reserved=frozenset((KEYWORDS + PREDECLARED).split()),
-    texture_spell={"sample": "textureSample({tex}, {sampler}, {1})",
-                   "sample_bias": "textureSampleBias({tex}, {sampler}, {1}, {2})",
-                   "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
-    # textureSample needs derivatives, which only fragment shaders have
-    vertex_texture_spell={"sample": "textureSampleLevel({tex}, {sampler}, {1}, 0.0)",
-                          "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
     declare="let {name} = {value};",
     splat="{type}({0})",
     # arithmetic mixes a scalar with a vector (WGSL's vector-scalar forms); comparisons do not
     splat_infix=frozenset({"<", "<=", ">", ">=", "==", "!="}),
     reserved_prefixes=("__",),
     flow=clike.WGSL_FLOW,
+    texture_call=lambda call: texture_call(call),
 )
+
+
+def texture_call(call) -> str:
+    """WGSL's texture builtins: a 2D array's layer is an i32 argument of its own (rounded as GL
+    rounds it; WGSL clamps it to the layers), a depth comparison is textureSampleCompare
+    (textureSampleCompareLevel, level 0, in a vertex stage) and has no other form."""
+    op = call.node.op
+    if op == "texture_size":  # textureDimensions is unsigned, and an array's layers are asked apart
+        size = f"vec{3 if call.kind == '3d' else 2}<i32>(textureDimensions({call.tex}, {call.args[0]}))"
+        return f"vec3<i32>({size}, i32(textureNumLayers({call.tex})))" if call.kind == "2d_array" else size
+    if op == "texel_fetch":
+        coord, level = call.args
+        if call.kind == "2d_array":
+            return f"textureLoad({call.tex}, {call.coord_part('xy')}, {call.coord_part('z')}, {level})"
+        return f"textureLoad({call.tex}, {coord}, {level})"
+    offset = call.offset_args("vec{n}<i32>")
+    call.refuse_what_no_target_writes("WGSL", compare_levels=False)
+    if call.kind == "2d_shadow":
+        name = "textureSampleCompareLevel" if call.stage == "vertex" else "textureSampleCompare"
+        return f"{name}({', '.join([call.tex, call.sampler, call.coord_part('xy'), call.coord_part('z')] + offset)})"
+    name, extra = {"sample": ("textureSample", []), "sample_bias": ("textureSampleBias", call.args[1:]),
+                   "sample_lod": ("textureSampleLevel", call.args[1:]),
+                   "sample_grad": ("textureSampleGrad", call.args[1:])}[op]
+    if op == "sample" and call.stage == "vertex":  # textureSample needs derivatives, which only fragments have
+        name, extra = "textureSampleLevel", ["0.0"]
+    coord = [call.args[0]]
+    if call.kind == "2d_array":
+        coord = [call.coord_part("xy"), f"i32(floor({call.coord_part('z')} + 0.5))"]
+    return f"{name}({', '.join([call.tex, call.sampler] + coord + extra + offset)})"
 
 SUFFIX = ".wgsl"
 ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
@@ -100,6 +127,7 @@ def _layout(program: Program) -> dict:
     globals_ = clike.Names(DIALECT, {"so_VertexInput", "so_Varyings", "so_FragmentOutput", "so_in", "so_out",
                                      *(n for u in UNIFORMS.values() for n in u[:2])})
     textures: dict[str, dict] = {}
+    mipmapped = program_mipmapped(program)
     for stage in program.stages:
         for node in stage.inputs_of("texture"):
             name = node.attr[1]
@@ -107,7 +135,11 @@ def _layout(program: Program) -> dict:
                 final = globals_.user(name, "texture")
                 binding = FIRST_TEXTURE_BINDING + 2 * len(textures)
                 textures[name] = {"final": final, "sampler": globals_.fresh(f"so_sampler_{final}"),
-                                  "binding": binding, "sampler_binding": binding + 1}
+                                  "binding": binding, "sampler_binding": binding + 1,
+                                  "type": DIALECT.type_name(node.type),
+                                  "sampler_type": "sampler_comparison" if node.type.name == "texture2dshadow"
+                                  else "sampler",
+                                  "state": sampler_state(node.type, name in mipmapped, border_in_shader=True)}
     varyings = [clike.Declaration("varying", out.name, DIALECT.mangle(out.name), DIALECT.type_name(out.node.type),
                                   out.node.type.name, f"@location({i})", {"location": i})
                 for i, out in enumerate(clike.outputs_of(program.vertex, "varying"))]
@@ -129,11 +161,11 @@ def _layout(program: Program) -> dict:
             if role == "texture":
                 tex = textures[name]
                 texture_decls.append(clike.Declaration(
-                    role, name, tex["final"], "texture_2d<f32>", node.type.name,
+                    role, name, tex["final"], tex["type"], node.type.name,
                     f"@group(0) @binding({tex['binding']}), sampler {tex['sampler']} "
                     f"@group(0) @binding({tex['sampler_binding']})",
                     {"group": 0, "binding": tex["binding"], "sampler": tex["sampler"],
-                     "sampler_binding": tex["sampler_binding"]}))
+                     "sampler_binding": tex["sampler_binding"], "sampler_state": tex["state"]}))
                 texture_refs[name] = (tex["final"], tex["sampler"])
             elif role == "attribute":
                 location = len(inputs)
@@ -180,6 +212,7 @@ class WGSLBackend:
         """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
         that naga makes of it for Vulkan, after spirv-opt -O (backends/naga_spirv.py)."""
         program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
+        program = emulate_border(program, self.name)  # WebGPU has no border colour
         layout = _layout(program)
         shared: dict = {}  # the functions both entry points call are written once
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],

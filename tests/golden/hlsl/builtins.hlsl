@@ -82,28 +82,37 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     float3 so_mul_36 = mad(so_in.wave, spread, float3(0.5, -0.25, 1.0)) * 0.125;
     float3 so_mul_37 = (spread - so_neg_2 * floor(spread / so_neg_2)) * 0.125;
     float3 so_add_38 = so_add_24 + (so_mul_1 - period * floor(so_mul_1 / period) + so_mul_37) * 0.5;
-    float4 so_construct_39 = float4(so_add_30, -dot(so_column_5.xyz, so_mul_15));
-    float4 so_construct_40 = float4(so_add_32, -dot(so_column_7.xyz, so_mul_17));
-    float4 so_construct_41 = float4(so_sub_31, dot(so_column_9.xyz, so_mul_15));
-    float4 so_construct_42 = float4(so_sub_33, dot(so_column_6.xyz, so_mul_17));
-    float4x4 so_rows_43 = float4x4(so_construct_39, so_construct_41, so_construct_40, so_construct_42);
-    float3 so_add_44 = mul(so_rows_43, float4(so_in.wave, 1.0)).xyz * 0.25 + so_add_26 * 0.125;
-    float3 so_construct_45 = float3(so_in.shear.z, float2(1.0, 0.0));
-    float3 so_mul_46 = cross(so_construct_45, float3(so_in.shear.w, float2(0.0, 1.0))) * so_div_19;
-    float3x3 so_rows_47 = float3x3(so_mul_46, so_cross_28 * so_div_19, so_cross_18 * so_div_19);
-    float3 so_construct_48 = float3(so_in.shear.w, float2(0.0, 1.0));
-    float3x3 so_columns_49 = transpose(float3x3(float3(1.0, so_in.shear.xy), so_construct_45, so_construct_48));
-    float3 so_mul_50 = mul(so_rows_47, so_in.wave) * determinant(so_columns_49);
-    float3 so_add_51 = so_add_44 + (so_mul_50 + determinant(so_columns_3) * 0.5);
-    float4 so_mul_52 = so_in.shear * float4(so_in.wave, 1.0).x;
-    float4 so_mul_53 = so_in.shear * float4(so_in.wave, 1.0).y;
-    float4 so_mul_54 = so_in.shear * float4(so_in.wave, 1.0).z;
-    float4 so_mul_55 = so_in.shear * float4(so_in.wave, 1.0).w;
-    float4 so_matmul_56 = mul(transpose(float4x4(so_mul_52, so_mul_53, so_mul_54, so_mul_55)), so_in.shear);
-    float3 so_add_57 = so_add_51 + (mul(so_columns_27, so_in.wave) + so_matmul_56.xyz) + so_mul_35;
-    so_out.color = float4(so_add_38 + so_mul_36 + so_mul_29 + so_add_57 + so_mul_34, dot(so_in.wave, so_in.wave));
+    float4 so_mul_39 = so_in.shear * float4(so_in.wave, 1.0).x;
+    float4 so_mul_40 = so_in.shear * float4(so_in.wave, 1.0).y;
+    float4 so_mul_41 = so_in.shear * float4(so_in.wave, 1.0).z;
+    float4 so_mul_42 = so_in.shear * float4(so_in.wave, 1.0).w;
+    float4 so_matmul_43 = mul(transpose(float4x4(so_mul_39, so_mul_40, so_mul_41, so_mul_42)), so_in.shear);
+    float3 so_add_44 = mul(so_columns_27, so_in.wave) + so_matmul_43.xyz;
+    float3 so_add_45 = so_add_38 + so_mul_36 + so_mul_29;
+    float so_neg_46 = -dot(so_column_5.xyz, so_mul_15);
+    float so_neg_47 = -dot(so_column_7.xyz, so_mul_17);
+    float so_mul_48 = determinant(so_columns_3) * 0.5;
+    float so_dot_49 = dot(so_column_9.xyz, so_mul_15);
+    float so_dot_50 = dot(so_column_6.xyz, so_mul_17);
+    float so_dot_51 = dot(so_in.wave, so_in.wave);
+    float3 so_mul_52 = so_cross_28 * so_div_19;
+    float3 so_mul_53 = so_cross_18 * so_div_19;
+    float3 so_mul_54 = so_add_26 * 0.125;
+    float3 so_construct_55 = float3(so_in.shear.z, float2(1.0, 0.0));
+    float3 so_mul_56 = cross(so_construct_55, float3(so_in.shear.w, float2(0.0, 1.0))) * so_div_19;
+    float3 so_matmul_57 = mul(float3x3(so_mul_56, so_mul_52, so_mul_53), so_in.wave);
+    float3 so_construct_58 = float3(so_in.shear.w, float2(0.0, 1.0));
+    float3x3 so_columns_59 = transpose(float3x3(float3(1.0, so_in.shear.xy), so_construct_55, so_construct_58));
+    float3 so_add_60 = so_matmul_57 * determinant(so_columns_59) + so_mul_48;
+    float4 so_construct_61 = float4(so_add_30, so_neg_46);
+    float4 so_construct_62 = float4(so_sub_31, so_dot_49);
+    float4 so_construct_63 = float4(so_add_32, so_neg_47);
+    float4 so_construct_64 = float4(so_sub_33, so_dot_50);
+    float4x4 so_rows_65 = float4x4(so_construct_61, so_construct_62, so_construct_63, so_construct_64);
+    float3 so_add_66 = mul(so_rows_65, float4(so_in.wave, 1.0)).xyz * 0.25 + so_mul_54 + so_add_60;
+    so_out.color = float4(so_add_45 + (so_add_66 + so_add_44 + so_mul_35) + so_mul_34, so_dot_51);
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 137 instruction slots used (0 texture, 137 arithmetic), 58 temporaries
+// ps_main: approximately 137 instruction slots used (0 texture, 137 arithmetic), 67 temporaries

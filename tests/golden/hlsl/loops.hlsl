@@ -50,8 +50,9 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     float depth = 0.0;
     float height = 1.0;
     while (depth < height) {
-        float2 so_construct_0 = float2(so_in.quad_uv.x + depth, so_in.quad_uv.y);
-        float height_next = detail_map.SampleLevel(so_sampler_detail_map, so_construct_0, 0.0).x * edge;
+        float so_add_0 = so_in.quad_uv.x + depth;
+        float2 so_construct_1 = float2(so_add_0, so_in.quad_uv.y);
+        float height_next = detail_map.SampleLevel(so_sampler_detail_map, so_construct_1, 0.0).x * edge;
         depth = depth + 0.125;
         height = height_next;
     }
@@ -60,4 +61,4 @@ so_FragmentOutput ps_main(so_Varyings so_in)
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 6 temporaries
+// ps_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 7 temporaries

@@ -64,8 +64,8 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     so_FragmentOutput so_out;
     float4 albedo = albedo_map.Sample(so_sampler_albedo_map, so_in.uv);
     float3 n = normal_map.Sample(so_sampler_normal_map, so_in.uv).xyz * 2.0 - 1.0;
-    float2 so_construct_9 = float2(dot(so_in.view_ts, so_in.view_ts), dot(so_in.light_ts, so_in.light_ts));
-    float2 so_max_2 = max(so_construct_9, (float2)1.1754943508222875e-38);
+    float so_dot_9 = dot(so_in.light_ts, so_in.light_ts);
+    float2 so_max_2 = max(float2(dot(so_in.view_ts, so_in.view_ts), so_dot_9), (float2)1.1754943508222875e-38);
     float3 view = so_in.view_ts * rsqrt(so_max_2.x);
     float scale = 1.0 - abs(view.z);
     float3 light = so_in.light_ts * rsqrt(so_max_2.y);

@@ -48,9 +48,10 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var depth: f32 = 0.0;
     var height: f32 = 1.0;
     while (depth < height) {
-        let so_construct_0 = vec2<f32>(so_in.quad_uv.x + depth, so_in.quad_uv.y);
-        let so_sample_lod_1 = textureSampleLevel(detail_map, so_sampler_detail_map, so_construct_0, 0.0);
-        let height_next = so_sample_lod_1.x * so_fragment_uniforms.edge;
+        let so_add_0 = so_in.quad_uv.x + depth;
+        let so_construct_1 = vec2<f32>(so_add_0, so_in.quad_uv.y);
+        let so_sample_lod_2 = textureSampleLevel(detail_map, so_sampler_detail_map, so_construct_1, 0.0);
+        let height_next = so_sample_lod_2.x * so_fragment_uniforms.edge;
         depth = depth + 0.125;
         height = height_next;
     }
@@ -59,4 +60,4 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 7 temporaries
+// fs_main: approximately 14 instruction slots used (2 texture, 12 arithmetic), 8 temporaries

@@ -62,8 +62,8 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var so_out: so_FragmentOutput;
     let albedo = textureSample(albedo_map, so_sampler_albedo_map, so_in.uv);
     let n = textureSample(normal_map, so_sampler_normal_map, so_in.uv).xyz * 2.0 - 1.0;
-    let so_construct_9 = vec2<f32>(dot(so_in.view_ts, so_in.view_ts), dot(so_in.light_ts, so_in.light_ts));
-    let so_max_2 = max(so_construct_9, vec2<f32>(1.1754943508222875e-38));
+    let so_dot_9 = dot(so_in.light_ts, so_in.light_ts);
+    let so_max_2 = max(vec2<f32>(dot(so_in.view_ts, so_in.view_ts), so_dot_9), vec2<f32>(1.1754943508222875e-38));
     let view = so_in.view_ts * inverseSqrt(so_max_2.x);
     let scale = 1.0 - abs(view.z);
     let light = so_in.light_ts * inverseSqrt(so_max_2.y);
