@@ -259,7 +259,7 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
         if profile.vulkan:
             _uniform_block(stage.kind, decls)
         color_location = 0
-        for out in stage.outputs:
+        for out in (o for o in stage.outputs if o.role != "discard"):  # discard is a statement
             t = out.node.type
             if out.role == "position":
                 lvalues[out.name] = "gl_Position"
@@ -404,6 +404,7 @@ class GLSLBackend:
                 version=profile.version,
                 header=clike.header_comment(DIALECT, program.name, program.scene, f"{profile.title} {kind} shader"),
                 declarations=_declaration_lines(profile, kind, decls, len(mediump)), body=body.statements,
+                functions=body.functions,
                 footer=clike.counts_comment(DIALECT, "main", body.counts),
             )
             counts = body.counts

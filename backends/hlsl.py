@@ -204,7 +204,7 @@ def _layout(program: Program, packing: str) -> dict:
         if stage.kind == "vertex":
             outputs = [clike.Declaration("position", "position", "so_position", "float4", "vec4", "SV_Position",
                                          {"semantic": "SV_Position"})] + varyings
-        for out in stage.outputs:
+        for out in (o for o in stage.outputs if o.role != "discard"):  # discard is a statement
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
         buffers = []
@@ -239,16 +239,18 @@ class HLSLBackend:
         program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
         layout = _layout(program, self.packing)
         bodies = {}
+        shared: dict = {}  # the functions both entry points call are written once
         for stage in program.stages:
             info = layout["stages"][stage.kind]
             bodies[stage.kind] = clike.write_body(DIALECT, stage, info["interface"], layout["names"].child(),
-                                                  self.name)
+                                                  self.name, shared=shared)
         footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k][0], b.counts) for k, b in bodies.items())
         text = clike.template("hlsl.j2").render(
             header=clike.header_comment(DIALECT, program.name, program.scene, "HLSL, Shader Model 5 style"),
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,
+            functions=bodies["vertex"].functions + bodies["fragment"].functions,
         )
         stages = {}
         for kind, body in bodies.items():

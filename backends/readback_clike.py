@@ -186,10 +186,30 @@ class Declaration:
 class Function:
     name: str
     return_type: str
-    parameter: Declaration | None
+    parameter: Declaration | None  # an entry point's one parameter (HLSL, WGSL: the stage struct)
     statements: list[Tree]
     line: int
+    parameters: list[Declaration] = field(default_factory=list)  # every parameter, in order
     extra_parameters: list = field(default_factory=list)  # Declarations of builtin inputs (front facing)
+
+
+def _parameters(tree, typed_first: bool) -> tuple[list[Declaration], list[Declaration]]:
+    """A function's parameters, `type name` (GLSL, HLSL) or `name: type` (WGSL), and apart from
+    them the builtin inputs the pipeline gives (an HLSL semantic, a WGSL attribute)."""
+    own: list[Declaration] = []
+    extra: list[Declaration] = []
+    for p in (tree.children if tree is not None else ()):
+        if typed_first:
+            type_name, name, semantic = (list(p.children) + [None])[:3]
+            if semantic is not None:
+                extra.append(Declaration(str(name), str(type_name), {"semantic": str(semantic)}))
+            else:
+                own.append(Declaration(str(name), str(type_name)))
+            continue
+        keys = _wgsl_attributes(p.children)
+        name, type_ = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
+        (extra if keys else own).append(Declaration(str(name), _type_text(type_), keys))
+    return own, extra
 
 
 @dataclass
@@ -235,8 +255,10 @@ def read_module(dialect: str, text: str, filename: str) -> Module:
 
 def _glsl_global(module: Module, item: Tree, kind: str) -> None:
     if kind == "function":
-        name = str(item.children[0])
-        module.functions[name] = Function(name, "void", None, list(item.children[1:]), _line(item))
+        return_type, name, parameters = item.children[:3]
+        params = _parameters(parameters, True)[0]
+        module.functions[str(name)] = Function(str(name), str(return_type), params[0] if params else None,
+                                               list(item.children[3:]), _line(item), params)
         return
     location, type_name, name = item.children if kind != "uniform" else (None, *item.children)
     keys = {"location": int(location.children[0])} if location is not None else {}
@@ -262,14 +284,10 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
         module.structs[name] = [Declaration(str(f.children[1]), str(f.children[0]), {"semantic": str(f.children[2])})
                                 for f in item.children[1:]]
     elif kind == "function":
-        return_type, name, parameter = item.children[:3]
-        param = (Declaration(str(parameter.children[1]), str(parameter.children[0]))
-                 if parameter is not None else None)
-        rest = list(item.children[3:])
-        extra = [Declaration(str(p.children[1]), str(p.children[0]), {"semantic": str(p.children[2])})
-                 for p in rest if _kind(p) == "extra_parameter"]
-        module.functions[str(name)] = Function(str(name), str(return_type), param,
-                                               [s for s in rest if _kind(s) != "extra_parameter"], _line(item), extra)
+        return_type, name, parameters = item.children[:3]
+        params, extra = _parameters(parameters, True)
+        module.functions[str(name)] = Function(str(name), str(return_type), params[0] if params else None,
+                                               list(item.children[3:]), _line(item), params, extra)
 
 
 def _wgsl_attributes(children) -> dict[str, Any]:
@@ -301,16 +319,10 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
         role = "uniform" if kind == "uniform" else ("sampler" if type_name.startswith("sampler") else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
-        extra = []
-        for p in [c for c in rest if isinstance(c, Tree) and _kind(c) == "extra_parameter"]:
-            pname, ptype = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
-            extra.append(Declaration(str(pname), _type_text(ptype), _wgsl_attributes(p.children)))
-        rest = [c for c in rest if not (isinstance(c, Tree) and _kind(c) == "extra_parameter")]
-        name, parameter, return_type = rest[:3]
-        param = (Declaration(str(parameter.children[0]), _type_text(parameter.children[1]))
-                 if parameter is not None else None)
-        module.functions[str(name)] = Function(str(name), _type_text(return_type), param, list(rest[3:]),
-                                               _line(item), extra)
+        name, parameters, return_type = rest[:3]
+        params, extra = _parameters(parameters, False)
+        module.functions[str(name)] = Function(str(name), _type_text(return_type), params[0] if params else None,
+                                               list(rest[3:]), _line(item), params, extra)
 
 
 # ----- values ----------------------------------------------------------------------------------------
@@ -384,6 +396,9 @@ class Runner:
 
     def e_neg(self, tree, env):
         return self.apply(tree, "neg", [self.expr(tree.children[0], env)])
+
+    def e_not(self, tree, env):
+        return self.apply(tree, "not", [self.expr(tree.children[0], env)])
 
     def _binary(self, tree, env, op):
         a, b = (self.expr(c, env) for c in tree.children)
@@ -471,6 +486,8 @@ class Runner:
             return self.sample(tree, texture, args, args[texture[1]], offset)
         if offset is not None:
             raise self.fail(tree, f"`{name}` takes no texel offset")
+        if name in self.module.functions:
+            return self.call_function(tree, self.module.functions[name], args)
         if name not in self.d.builtins:
             raise self.fail(tree, f"`{name}` is not a builtin the {self.d.name} reader knows")
         if name == "mul" and self.d.name == "hlsl":
@@ -576,18 +593,37 @@ class Runner:
 
     # ---- statements
     def run(self, function: Function, env: dict) -> Value | Struct | None:
-        for stmt in function.statements:
+        self.mask = None  # the lanes the current statement runs for (None: all), as a GPU masks them
+        self.loops: list[np.ndarray] = []  # per enclosing loop: the lanes that left it by break
+        self.discarded = None
+        return self.statements(function.statements, env, None)
+
+    def statements(self, statements, env: dict, mask) -> Value | Struct | None:
+        for stmt in statements:
+            self.mask = _both(mask, ~self.loops[-1]) if self.loops else mask
+            if self.mask is not None and not self.mask.any():
+                return None  # no lane runs the rest of this block
             kind = _kind(stmt)
-            if kind == "local":
+            if kind in FLOW_STATEMENTS:
+                getattr(self, f"s_{kind}")(stmt, env)
+            elif kind == "local":
                 type_name, name, value = stmt.children
                 env[str(name)] = self.convert(stmt, self.type_of(stmt, str(type_name)), self.expr(value, env),
                                               f"`{name}`")
             elif kind == "let":
                 name, value = stmt.children
                 env[str(name)] = self.expr(value, env)
+            elif kind == "var_init":
+                name, type_, value = stmt.children
+                env[str(name)] = self.convert(stmt, self.type_of(stmt, _type_text(type_)), self.expr(value, env),
+                                              f"`{name}`")
             elif kind in ("declare", "var"):
                 name = str(stmt.children[1] if kind == "declare" else stmt.children[0])
                 struct = _type_text(stmt.children[0] if kind == "declare" else stmt.children[1])
+                if struct in self.d.types:  # a variable each branch of an `if` stores to
+                    t = self.type_of(stmt, struct)
+                    env[name] = self.constant(t, (0,) * t.size)
+                    continue
                 if struct not in self.module.structs:
                     raise self.fail(stmt, f"`{name}` is declared without a value and is not a struct")
                 env[name] = Struct(_struct_type=struct)
@@ -604,7 +640,8 @@ class Runner:
         if kind == "name":
             name = str(target.children[0])
             declared = self.module_types.get(name)
-            env[name] = self.convert(stmt, declared, value, f"`{name}`") if declared is not None else value
+            value = self.convert(stmt, declared, value, f"`{name}`") if declared is not None else value
+            env[name] = self.masked(value, env.get(name))
             return
         if kind == "member" and _kind(target.children[0]) == "name":
             base = str(target.children[0].children[0])
@@ -614,11 +651,100 @@ class Runner:
                 fields = {f.name: f for f in self.module.structs[struct["_struct_type"]]}
                 if fname not in fields:
                     raise self.fail(stmt, f"struct {struct['_struct_type']} has no member `{fname}`")
-                struct[fname] = self.convert(stmt, self.type_of(stmt, fields[fname].type_name), value, f"`{base}.{fname}`")
+                value = self.convert(stmt, self.type_of(stmt, fields[fname].type_name), value, f"`{base}.{fname}`")
+                struct[fname] = self.masked(value, struct.get(fname))
                 return
         raise self.fail(stmt, "the reader stores to a variable or a struct member only (no swizzled stores)")
 
     module_types: dict[str, Type] = {}
+    globals: dict = {}  # what a user function sees: the module's uniforms and textures
+
+    # ---- control flow, run as masked SIMD: each lane takes its own path through the same text
+    def masked(self, value: Value, old) -> Value:
+        """A store by the lanes of the current mask: the other lanes keep the old value."""
+        if self.mask is None or not isinstance(old, Value) or old.type != value.type:
+            return value
+        return Value(value.type, tuple(np.where(self.mask, a, b) for a, b in zip(value.c, old.c)))
+
+    def lanes(self, tree, value: Value) -> np.ndarray:
+        if value.type != BOOL:
+            raise self.fail(tree, f"a condition is a bool, got {value.type}")
+        return np.broadcast_to(np.asarray(value.c[0], dtype=bool), (self.n,))
+
+    def s_if(self, stmt, env):
+        test, then, other = stmt.children
+        holds = self.lanes(stmt, self.expr(test, env))
+        outer = self.mask
+        self.statements(then.children, env, _both(outer, holds))
+        if other is not None:
+            self.statements(other.children, env, _both(outer, ~holds))
+        self.mask = outer
+
+    def s_for(self, stmt, env):
+        if self.d.name == "wgsl":
+            name, _type, low, test, step, body = stmt.children
+        else:
+            _type, name, low, test, step, body = stmt.children
+        if str(step) != str(name):
+            raise self.fail(stmt, f"the loop tests {name} and steps {step}")
+        env[str(name)] = self.expr(low, env)
+        self.loop(stmt, env, test, body, str(name))
+
+    def s_while(self, stmt, env):
+        test, body = stmt.children
+        self.loop(stmt, env, test, body, None)
+
+    def loop(self, stmt, env, test, body, counter: str | None) -> None:
+        outer = active = self.mask
+        for _ in range(MAX_ITERATIONS):
+            self.mask = active
+            active = _both(active, self.lanes(stmt, self.expr(test, env)))
+            if not active.any():
+                self.mask = outer
+                return
+            self.loops.append(np.zeros(self.n, dtype=bool))
+            self.statements(body.children, env, active)
+            active = _both(active, ~self.loops.pop())
+            if counter is not None:  # every lane steps: a lane that left never reads it again
+                i = env[counter]
+                env[counter] = Value(i.type, tuple(c + 1 for c in i.c))
+        raise self.fail(stmt, f"a loop ran {MAX_ITERATIONS} iterations without every lane leaving it")
+
+    def s_break(self, stmt, env):
+        if not self.loops:
+            raise self.fail(stmt, "break outside a loop")
+        self.loops[-1] = self.loops[-1] | _both(self.mask, np.ones(self.n, dtype=bool))
+
+    def s_discard(self, stmt, env):
+        lanes = _both(self.mask, np.ones(self.n, dtype=bool))
+        self.discarded = lanes if self.discarded is None else self.discarded | lanes
+
+    def call_function(self, tree, function: Function, args: list[Value]) -> Value:
+        if len(args) != len(function.parameters):
+            raise self.fail(tree, f"{function.name} takes {len(function.parameters)} arguments, got {len(args)}")
+        env = dict(self.globals)
+        for p, a in zip(function.parameters, args):
+            env[p.name] = self.convert(tree, self.type_of(tree, p.type_name), a, f"parameter `{p.name}`")
+        mask, loops = self.mask, self.loops
+        self.loops = []
+        try:
+            result = self.statements(function.statements, env, mask)
+        finally:
+            self.mask, self.loops = mask, loops
+        if not isinstance(result, Value):
+            raise self.fail(tree, f"{function.name} returns no value")
+        return self.convert(tree, self.type_of(tree, function.return_type), result, f"{function.name}'s result")
+
+
+FLOW_STATEMENTS = frozenset({"if", "for", "while", "break", "discard"})
+MAX_ITERATIONS = 1 << 16  # a loop that has not ended for every lane by then is reported, not run on
+
+
+def _both(mask, lanes):
+    """The lanes in both (None: every lane)."""
+    if mask is None:
+        return lanes
+    return mask & lanes
 
 
 # ----- binding inputs and outputs as a host would ----------------------------------------------------
@@ -698,7 +824,7 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     function = _entry(module, bindings, filename)
     n = _sample_count(bindings, inputs) if n is None else n
     runner = Runner(dialect, module, dtype, n, filename)
-    mipmapped = _mipmapped(function, dialect)
+    mipmapped = set().union(*(_mipmapped(f, dialect) for f in module.functions.values()))
     expected = [e["name"] for group in ("inputs", "uniforms", "textures") for e in bindings.get(group, [])]
     missing = [k for k in expected if k not in inputs]
     if missing:
@@ -729,12 +855,16 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     runner.module_types = {d.name: runner.type_of(None, d.type_name)
                            for d in module.globals.get("out", []) if d.type_name in dialect.types}
     runner.module_types["gl_Position"] = VEC4
+    runner.globals = dict(env)
     with np.errstate(all="ignore"):
         returned = runner.run(function, env)
     outputs = {}
     for entry in bindings.get("outputs", []):
         out = _output(module, function, entry, env, returned, filename)
         outputs[entry["name"]] = _as_array(out, n, dtype)
+    if any(_kind(sub) == "discard" for stmt in function.statements for sub in stmt.iter_subtrees()):
+        discarded = runner.discarded if runner.discarded is not None else np.zeros(n, dtype=bool)
+        outputs["discard"] = discarded.reshape(n, 1)
     return outputs
 
 
@@ -876,32 +1006,66 @@ _ARITHMETIC = frozenset({"add", "sub", "mul", "div", "lt", "le", "gt", "ge", "eq
 
 
 def counts(dialect_name: str, text: str, bindings: Mapping, filename: str = "<text>") -> dict[str, int]:
-    """ALU and texture operations and temporaries of one entry point, counted on its parse:
-    each operator, builtin call and texture call is one; constructors, casts, swizzles, member
-    reads and negated literals are free; each declared temporary is one."""
+    """ALU and texture operations and temporaries of one entry point and of the functions it
+    calls (each once), counted on its parse: each operator, builtin call, user function call and
+    texture call is one; an `if` or a `while` one more (a `for` has its test); a loop's exit test
+    `if (!c) { break; }` is part of its loop; constructors, casts, swizzles, member reads and
+    negated literals are free; each declared value is one temporary (a `for` header's is not)."""
     dialect = DIALECTS[dialect_name]
     module = read_module(dialect_name, text, filename)
-    function = _entry(module, bindings, filename)
+    entry = _entry(module, bindings, filename)
+    functions, pending = [entry], [entry]
+    while pending:  # the user functions it reaches
+        for sub in (t for stmt in pending.pop().statements for t in stmt.iter_subtrees()):
+            callee = module.functions.get(str(sub.children[0])) if _kind(sub) == "call" else None
+            if callee is not None and callee not in functions:
+                functions.append(callee)
+                pending.append(callee)
     alu = tex = temporaries = 0
-    for stmt in function.statements:
-        if _kind(stmt) in ("local", "let"):
-            temporaries += 1
-        for sub in stmt.iter_subtrees():
-            kind = _kind(sub)
-            if kind in _ARITHMETIC:
-                alu += 1
-            elif kind == "neg":
-                alu += 0 if _kind(sub.children[0]) == "number" else 1
-            elif kind == "call":
-                callee, args = sub.children
-                name = str(callee)
-                argv = [] if args is None or args.children == [None] else args.children
-                if name in dialect.types:
-                    continue
-                if (name, len(argv)) in dialect.texture_calls:
-                    tex += 1
-                else:
+    for function in functions:
+        for stmt in function.statements:
+            trees = list(stmt.iter_subtrees())
+            exits = {id(_unwrapped(t.children[0])) for t in trees if _is_exit_test(t)}
+            for sub in trees:
+                kind = _kind(sub)
+                if kind in _DECLARATIONS:
+                    declared = sub.children[0] if kind == "declare" else sub.children[1] if kind == "var" else None
+                    temporaries += declared is None or _type_text(declared) not in module.structs
+                elif kind in ("if", "while") and not _is_exit_test(sub):
                     alu += 1
-            elif kind == "method":
-                tex += 1
+                elif kind in _ARITHMETIC:
+                    alu += 1
+                elif kind == "neg":
+                    alu += 0 if _kind(sub.children[0]) == "number" else 1
+                elif kind == "not":
+                    alu += 0 if id(sub) in exits else 1
+                elif kind == "call":
+                    callee, args = sub.children
+                    name = str(callee)
+                    argv = [] if args is None or args.children == [None] else args.children
+                    if name in dialect.types:
+                        continue
+                    if (name, len(argv)) in dialect.texture_calls:
+                        tex += 1
+                    else:
+                        alu += 1
+                elif kind == "method":
+                    tex += 1
     return {"total": alu + tex, "alu": alu, "tex": tex, "temporaries": temporaries}
+
+
+_DECLARATIONS = frozenset({"local", "let", "var_init", "declare", "var"})
+
+
+def _is_exit_test(tree) -> bool:
+    """`if (!c) { break; }`: how shadeonce writes a loop whose test needs statements."""
+    if _kind(tree) != "if" or tree.children[2] is not None:
+        return False
+    then = tree.children[1].children
+    return len(then) == 1 and _kind(then[0]) == "break" and _kind(_unwrapped(tree.children[0])) == "not"
+
+
+def _unwrapped(tree):
+    while _kind(tree) == "parenthesized":
+        tree = tree.children[0]
+    return tree

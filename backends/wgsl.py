@@ -67,6 +67,7 @@ DIALECT = clike.Dialect(
     # arithmetic mixes a scalar with a vector (WGSL's vector-scalar forms); comparisons do not
     splat_infix=frozenset({"<", "<=", ">", ">=", "==", "!="}),
     reserved_prefixes=("__",),
+    flow=clike.WGSL_FLOW,
     texture_call=lambda call: texture_call(call),
 )
 
@@ -189,7 +190,7 @@ def _layout(program: Program) -> dict:
                                          DIALECT.type_name(out.node.type), out.node.type.name, f"@location({i})",
                                          {"location": i})
                        for i, out in enumerate(o for o in stage.outputs if o.role == "color")]
-        for out in stage.outputs:
+        for out in (o for o in stage.outputs if o.role != "discard"):  # discard is a statement
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
         parameters = "".join(f", {d.binding} {d.final}: {d.type}" for d in builtins if not d.final.startswith("so_in."))
@@ -213,8 +214,9 @@ class WGSLBackend:
         program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
         program = emulate_border(program, self.name)  # WebGPU has no border colour
         layout = _layout(program)
+        shared: dict = {}  # the functions both entry points call are written once
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
-                                           layout["names"].child(), self.name)
+                                           layout["names"].child(), self.name, shared=shared)
                   for s in program.stages}
         footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k], b.counts) for k, b in bodies.items())
         text = clike.template("wgsl.j2").render(
@@ -222,6 +224,7 @@ class WGSLBackend:
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,
+            functions=bodies["vertex"].functions + bodies["fragment"].functions,
         )
         stages = {}
         for kind, body in bodies.items():

@@ -44,9 +44,19 @@ so_Varyings vs_main(so_VertexInput so_in)
 so_FragmentOutput ps_main(so_Varyings so_in)
 {
     so_FragmentOutput so_out;
-    so_out.color = (flat_map.Sample(so_sampler_flat_map, so_in.coord.xy, int2(1, -1)) + sky_map.Sample(so_sampler_sky_map, so_in.coord.xyz * 2.0 - 1.0) + volume_map.SampleLevel(so_sampler_volume_map, so_in.coord.xyz, so_in.coord.w) + layer_map.SampleGrad(so_sampler_layer_map, float3(float3(so_in.coord.xy, 1.0).xy, floor(float3(so_in.coord.xy, 1.0).z + 0.5)), float2(so_in.coord.w, 0.0), float2(0.0, so_in.coord.w))) * depth_map.SampleCmp(so_sampler_depth_map, so_in.coord.xyz.xy, so_in.coord.xyz.z);
+    float so_sample_0 = depth_map.SampleCmp(so_sampler_depth_map, so_in.coord.xyz.xy, so_in.coord.xyz.z);
+    float4 so_sample_lod_1 = volume_map.SampleLevel(so_sampler_volume_map, so_in.coord.xyz, so_in.coord.w);
+    float4 so_sample_2 = flat_map.Sample(so_sampler_flat_map, so_in.coord.xy, int2(1, -1));
+    float4 so_add_3 = so_sample_2 + sky_map.Sample(so_sampler_sky_map, so_in.coord.xyz * 2.0 - 1.0);
+    float4 so_add_4 = so_add_3 + so_sample_lod_1;
+    float3 so_construct_5 = float3(so_in.coord.xy, 1.0);
+    float2 so_construct_6 = float2(so_in.coord.w, 0.0);
+    float2 so_construct_7 = float2(0.0, so_in.coord.w);
+    float4 so_sample_grad_9 = layer_map.SampleGrad(so_sampler_layer_map, float3(so_construct_5.xy, floor(so_construct_5.z + 0.5)), so_construct_6, so_construct_7);
+    float4 so_add_8 = so_add_4 + so_sample_grad_9;
+    so_out.color = so_add_8 * so_sample_0;
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// ps_main: approximately 11 instruction slots used (5 texture, 6 arithmetic), 0 temporaries
+// ps_main: approximately 11 instruction slots used (5 texture, 6 arithmetic), 10 temporaries

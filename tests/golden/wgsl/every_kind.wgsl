@@ -42,9 +42,27 @@ fn vs_main(so_in: so_VertexInput) -> so_Varyings {
 fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     var so_out: so_FragmentOutput;
     let so_select_0 = select(0.0, 1.0, so_in.coord.xyz.z <= 1.0);
-    so_out.color = (textureSample(flat_map, so_sampler_flat_map, so_in.coord.xy, vec2<i32>(1, -1)) + textureSample(sky_map, so_sampler_sky_map, so_in.coord.xyz * 2.0 - 1.0) + textureSampleLevel(volume_map, so_sampler_volume_map, so_in.coord.xyz, so_in.coord.w) + textureSampleGrad(layer_map, so_sampler_layer_map, vec3<f32>(so_in.coord.xy, 1.0).xy, i32(floor(vec3<f32>(so_in.coord.xy, 1.0).z + 0.5)), vec2<f32>(so_in.coord.w, 0.0), vec2<f32>(0.0, so_in.coord.w))) * select(select(select(select(textureSampleCompare(depth_map, so_sampler_depth_map, so_in.coord.xyz.xy, so_in.coord.xyz.z), so_select_0, so_in.coord.xyz.x >= 1.0), so_select_0, so_in.coord.xyz.x < 0.0), so_select_0, so_in.coord.xyz.y >= 1.0), so_select_0, so_in.coord.xyz.y < 0.0);
+    let so_sample_1 = textureSample(flat_map, so_sampler_flat_map, so_in.coord.xy, vec2<i32>(1, -1));
+    let so_sample_2 = textureSample(sky_map, so_sampler_sky_map, so_in.coord.xyz * 2.0 - 1.0);
+    let so_add_3 = so_sample_1 + so_sample_2;
+    let so_ge_4 = so_in.coord.xyz.x >= 1.0;
+    let so_ge_5 = so_in.coord.xyz.y >= 1.0;
+    let so_lt_6 = so_in.coord.xyz.x < 0.0;
+    let so_lt_7 = so_in.coord.xyz.y < 0.0;
+    let so_construct_8 = vec3<f32>(so_in.coord.xy, 1.0);
+    let so_construct_9 = vec2<f32>(so_in.coord.w, 0.0);
+    let so_construct_10 = vec2<f32>(0.0, so_in.coord.w);
+    let so_sample_grad_12 = textureSampleGrad(layer_map, so_sampler_layer_map, so_construct_8.xy, i32(floor(so_construct_8.z + 0.5)), so_construct_9, so_construct_10);
+    let so_add_13 = so_add_3 + textureSampleLevel(volume_map, so_sampler_volume_map, so_in.coord.xyz, so_in.coord.w);
+    let so_add_11 = so_add_13 + so_sample_grad_12;
+    let so_sample_18 = textureSampleCompare(depth_map, so_sampler_depth_map, so_in.coord.xyz.xy, so_in.coord.xyz.z);
+    let so_select_17 = select(so_sample_18, so_select_0, so_ge_4);
+    let so_select_16 = select(so_select_17, so_select_0, so_lt_6);
+    let so_select_15 = select(so_select_16, so_select_0, so_ge_5);
+    let so_select_14 = select(so_select_15, so_select_0, so_lt_7);
+    so_out.color = so_add_11 * so_select_14;
     return so_out;
 }
 
 // vs_main: approximately 3 instruction slots used (0 texture, 3 arithmetic), 0 temporaries
-// fs_main: approximately 21 instruction slots used (5 texture, 16 arithmetic), 1 temporaries
+// fs_main: approximately 21 instruction slots used (5 texture, 16 arithmetic), 19 temporaries
