@@ -16,23 +16,40 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Callable, Mapping
 
 import jinja2
 
-from dsl.ir import Node, Output, Stage, format_number, use_counts
+from dsl.ir import Node, Output, Stage, const, format_number, use_counts
 from dsl.ops import OPS, TEXTURE_OPS
+from dsl.passes.rewrite import rewrite_program
 from dsl.trace import name_of
-from dsl.types import Type, like
+from dsl.types import INT, UINT, Type, like
 
 from .common import BackendError, Counts
 
 FREE_OPS = frozenset({"input", "const", "swizzle", "construct"})
+AGGREGATE_EXPRESSIONS = frozenset({"index", "field", "make_array", "make_struct"})
+# always a declared temporary: HLSL builds arrays and structs only in declarations, a set_index is a
+# copy and a store, and a named local array reads as the effect's own
+DECLARED_OPS = frozenset({"make_array", "make_struct", "set_index"})
 MANGLE_PREFIX = "so_"  # the DSL forbids user names with this prefix, so mangled names never collide
 PRIMARY = 10  # precedence of names, calls, constructors and parenthesized text
 UNARY = 6
 MAX_INLINE_DEPTH = 24  # deepest inline nesting of one statement (see temporaries)
 _CALL = re.compile(r"^[A-Za-z_][A-Za-z0-9_<>]*\(.*\)$|^\(.*\)$", re.S)
+
+
+@dataclass(frozen=True)
+class Storage:
+    """How a buffer stores a value of some type, where that differs from the value: `slot`, a
+    scalar or vec2 in the first components of a 16-byte vector (an array's elements in WGSL);
+    bools are stored as u32 where `same` is false; `parts`, the storage of an array's element
+    (one) or of a struct's fields (in order)."""
+
+    same: bool = True
+    slot: bool = False
+    parts: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -53,9 +70,25 @@ class Dialect:
     reserved_infixes: tuple[str, ...] = ()  # e.g. "__", reserved anywhere in a name
     matrix_constructor_by_rows: bool = False  # HLSL fills a matrix constructor row by row
     comment: str = "//"
+    array_type: str | None = "{element}[{length}]"  # an array type's spelling; None: arrays are declarators only
+    declare_mutable: str | None = None  # a temporary that is assigned to after its declaration (WGSL's var)
+    uniform_storage: "Callable[[Type], Storage] | None" = None  # how uniforms are stored, where not as their values
+    conditional_widens: bool = True  # ?: takes a vector condition (HLSL); GLSL's takes a scalar only
 
     def type_name(self, t: Type) -> str:
+        if t.is_array:
+            if self.array_type is None:
+                raise BackendError(f"{self.name} has no spelling of the type {t.name} outside a declaration")
+            return self.array_type.format(element=self.type_name(t.element), length=t.length)
+        if t.is_struct:
+            return self.mangle(t.name)
         return self.types[t.name]
+
+    def declarator(self, t: Type, name: str) -> str:
+        """`type name` in a C declaration: an array as `element name[length]`, as C and HLSL need."""
+        if t.is_array:
+            return f"{self.type_name(t.element)} {name}[{t.length}]"
+        return f"{self.type_name(t)} {name}"
 
     def is_reserved(self, name: str) -> bool:
         return (name in self.reserved or any(name.startswith(p) for p in self.reserved_prefixes)
@@ -113,12 +146,56 @@ class Declaration:
     dsl_type: str
     binding: str  # where it binds, in the target's own words: "location 0", "register(t0)", ...
     details: dict = field(default_factory=dict)  # extra reflection facts (offsets, semantics, units)
+    value_type: Type | None = None  # the DSL type, where the declaration needs more than its name (arrays)
+
+    @property
+    def declarator(self) -> str:
+        """`type name`, or for an array `element name[length]` (HLSL's cbuffers, GLSL's uniforms)."""
+        if self.value_type is not None and self.value_type.is_array:
+            return f"{self.type.split('[', 1)[0] if '[' in self.type else self.type} {self.final}[{self.value_type.length}]"
+        return f"{self.type} {self.final}"
+
+    @property
+    def flat(self) -> bool:
+        """An int or uint varying, which every target passes without interpolation."""
+        return self.value_type is not None and self.value_type.is_int
 
     def reflection(self) -> dict:
         entry = {"name": self.name, "final_name": self.final, "role": self.role, "type": self.dsl_type,
                  "target_type": self.type, "binding": self.binding}
         entry.update(self.details)
         return entry
+
+
+def struct_types(types) -> list[Type]:
+    """The struct types that values of `types` hold, each once, a struct after those it contains."""
+    order: list[Type] = []
+
+    def visit(t: Type) -> None:
+        if t.is_array:
+            visit(t.element)
+        elif t.is_struct or t.is_tuple:
+            for _, f in t.fields:
+                visit(f)
+            if t.is_struct and t not in order:
+                order.append(t)
+    for t in types:
+        visit(t)
+    return order
+
+
+def stage_types(stage: Stage) -> list[Type]:
+    return [n.type for n in stage.nodes()] + [o.node.type for o in stage.outputs]
+
+
+def c_struct_declaration(dialect: Dialect, t: Type, storage=None) -> list[str]:
+    """`struct Light { vec3 position; ... };` in GLSL and HLSL; `storage(field type)` gives a
+    field's type where a buffer stores it otherwise (HLSL's bools as uint)."""
+    lines = [f"struct {dialect.type_name(t)}", "{"]
+    for name, f in t.fields:
+        spelled = storage(f) if storage is not None else f
+        lines.append(f"    {dialect.declarator(spelled, dialect.mangle(name))};")
+    return lines + ["};", ""]
 
 
 def reflection(inputs: list[Declaration], uniforms: list[Declaration], textures: list[Declaration],
@@ -151,7 +228,8 @@ def temporaries(stage: Stage) -> list[Node]:
         if node.op in ("swizzle", "construct") and textual[id(node)] > 1:
             for arg in node.args:
                 textual[id(arg)] += textual[id(node)] - 1
-    chosen = {id(n) for n in order if n.op not in FREE_OPS and (textual[id(n)] > 1 or name_of(n) is not None)}
+    chosen = {id(n) for n in order if n.op not in FREE_OPS and (textual[id(n)] > 1 or name_of(n) is not None
+                                                                 or n.op in DECLARED_OPS)}
     # a value written inline inside MAX_INLINE_DEPTH others gets a temporary too, so no statement
     # nests deeper than that: the writer's recursion and every statement's length stay bounded
     # whatever the effect's size, and no compiler meets an expression nested thousands deep
@@ -170,6 +248,27 @@ def temporary_base(node: Node, index: int) -> str:
 
 
 # ----- expressions ---------------------------------------------------------------------------
+
+def int_literal(x: int, kind: str) -> str:
+    """An int as a decimal literal, a uint with the suffix u; the one int without a positive
+    literal, -2**31, is written as the difference that makes it."""
+    if kind == "uint":
+        return f"{x}u"
+    return "(-2147483647 - 1)" if x == -2 ** 31 else str(x)
+
+
+def kind_keys(dialect: str, node: Node) -> tuple[str, ...]:
+    """The `spell` keys of an op for this node, most specific first: "glsl_bool_vector", then
+    "glsl_bool". The kind is the operands' (a select's: its values'), so to_float of an int and
+    the and of two bools are told apart from their float and int forms."""
+    if not node.args:
+        return ()
+    t = node.args[1].type if node.op == "select" else node.args[0].type
+    if not t.is_numeric:
+        return ()
+    keys = (f"{dialect}_{t.scalar}",)
+    return (f"{dialect}_{t.scalar}_vector",) + keys if not t.is_scalar else keys
+
 
 def float_literal(x: float, where: str) -> str:
     """Always with a decimal point, the shortest text that reads back as the same value."""
@@ -213,6 +312,7 @@ class ExpressionWriter:
         self.names = names
         self.target = target
         self.bound: dict[int, str] = {}  # node id -> the temporary holding it
+        self.declaring: set[int] = set()  # aggregates whose declaration is being written (HLSL initializers)
 
     # ---- the failure every refusal goes through
     def refuse(self, node: Node, what: str) -> BackendError:
@@ -230,6 +330,9 @@ class ExpressionWriter:
             return table[node.op], None
         if self.dialect.vector_compare_key and not node.type.is_scalar and self.dialect.vector_compare_key in row.spell:
             return row.spell[self.dialect.vector_compare_key], None
+        for key in kind_keys(self.dialect.name, node):
+            if key in row.spell:
+                return row.spell[key], None
         if self.dialect.name in row.spell:
             return row.spell[self.dialect.name], None
         if row.infix:
@@ -246,11 +349,16 @@ class ExpressionWriter:
             role, name = node.attr
             if role == "texture":
                 raise self.refuse(node, "a texture used as a value")
+            stored = self.stored(node)
+            if stored is not None:
+                return self.load(stored[0], node.type, stored[1]), PRIMARY
             return self.interface.inputs[name], PRIMARY
         if node.op == "const":
             return self.constant(node)
         if node.op == "swizzle":
             return self.swizzle(node)
+        if node.op in AGGREGATE_EXPRESSIONS:
+            return self.aggregate(node)
         if node.op == "construct":
             parts = [strip_parentheses(self.expr(a)[0]) for a in node.args]
             return self.dialect.construct.format(type=self.dialect.type_name(node.type), args=", ".join(parts)), PRIMARY
@@ -261,6 +369,8 @@ class ExpressionWriter:
         where = node.loc or "<constant>"
         if t.is_bool:
             parts = ["true" if v else "false" for v in node.attr]
+        elif t.is_int:
+            parts = [int_literal(v, t.scalar) for v in node.attr]
         else:
             parts = [float_literal(v, where) for v in node.attr]
         if t.is_scalar:
@@ -269,6 +379,84 @@ class ExpressionWriter:
             n = t.shape[0]
             parts = [parts[c * n + r] for r in range(n) for c in range(n)]
         return self.dialect.construct.format(type=self.dialect.type_name(t), args=", ".join(parts)), PRIMARY
+
+    def stored(self, node: Node) -> tuple[str, Storage] | None:
+        """(text, how the buffer stores it) of a uniform, or of an element or field of one, where
+        the dialect stores uniforms otherwise than their values (WGSL: bools as u32, scalars of
+        arrays in vec4 slots); None where the value is read as it is."""
+        if self.dialect.uniform_storage is None or id(node) in self.bound:
+            return None
+        if node.op == "input" and node.attr[0] == "uniform":
+            return self.interface.inputs[node.attr[1]], self.dialect.uniform_storage(node.type)
+        if node.op in ("index", "field"):
+            base = self.stored(node.args[0])
+            if base is None:
+                return None
+            text, storage = base
+            if node.op == "index":
+                return f"{text}[{strip_parentheses(self.expr(node.args[1])[0])}]", storage.parts[0]
+            return f"{text}.{self.dialect.mangle(node.attr[0])}", storage.parts[node.attr[1]]
+        return None
+
+    def load(self, text: str, t: Type, storage: "Storage") -> str:
+        """A stored value as its own type: components out of their slot, bools compared with 0."""
+        if storage.same:
+            return text
+        if t.is_array:
+            parts = [self.load(f"{text}[{i}]", t.element, storage.parts[0]) for i in range(t.length)]
+            return self.dialect.construct.format(type=self.dialect.type_name(t), args=", ".join(parts))
+        if t.is_struct:
+            parts = [self.load(f"{text}.{self.dialect.mangle(f)}", ft, storage.parts[i])
+                     for i, (f, ft) in enumerate(t.fields)]
+            return self.dialect.construct.format(type=self.dialect.type_name(t), args=", ".join(parts))
+        if storage.slot:
+            text = f"{text}.{'xyzw'[:t.size]}" if t.size > 1 else f"{text}.x"
+        if t.is_bool:
+            zero = "0u" if t.is_scalar else self.dialect.splat.format("0u", type=self.dialect.type_name(like(UINT, t.size)))
+            text = f"({text} != {zero})"
+        return text
+
+    def aggregate(self, node: Node) -> tuple[str, int]:
+        """An element of an array (its index clamped by `lower`), a field of a struct, or an array
+        or struct built from its parts."""
+        stored = self.stored(node)
+        if stored is not None:
+            return self.load(stored[0], node.type, stored[1]), PRIMARY
+        template = self.spelling(node)[0]
+        if node.op in ("index", "field"):
+            text, prec = self.expr(node.args[0])
+            if prec < PRIMARY:
+                text = f"({text})"
+            index = strip_parentheses(self.expr(node.args[1])[0]) if node.op == "index" else None
+            field_name = self.dialect.mangle(node.attr[0]) if node.op == "field" else None
+            return template.format(text, index, field=field_name), PRIMARY
+        parts = ", ".join(strip_parentheses(self.expr(a)[0]) for a in node.args)
+        if template.startswith("{{"):  # an initializer list: only where a temporary is declared
+            if id(node) not in self.declaring:
+                raise self.refuse(node, "an array or struct value outside its declaration")
+            return template.format(args=parts), PRIMARY
+        return template.format(type=self.dialect.type_name(node.type), args=parts), PRIMARY
+
+    def declaration(self, node: Node, name: str, type_name: str) -> list[str]:
+        """The statements that declare a temporary: an array or struct in the dialect's declarator
+        form; a set_index as a copy of the array and a store to its element."""
+        t = node.type
+        if node.op == "set_index":
+            array, index, value = node.args
+            copy = strip_parentheses(self.expr(array)[0])
+            store = self.spelling(node)[0].format(None, *(strip_parentheses(self.expr(a)[0]) for a in (index, value)),
+                                                  name=name)
+            return [self._declare(t, name, type_name, copy, mutable=True), store]
+        self.declaring.add(id(node))
+        value = strip_parentheses(self.expr(node)[0])
+        return [self._declare(t, name, type_name, value, mutable=t.is_array)]
+
+    def _declare(self, t: Type, name: str, type_name: str, value: str, mutable: bool) -> str:
+        if mutable and self.dialect.declare_mutable is not None:
+            return self.dialect.declare_mutable.format(type=type_name, name=name, value=value)
+        if t.is_aggregate and "{type}" in self.dialect.declare:
+            return f"{self.dialect.declarator(t, name)} = {value};"
+        return self.dialect.declare.format(type=type_name, name=name, value=value)
 
     def swizzle(self, node: Node) -> tuple[str, int]:
         (arg,) = node.args
@@ -306,21 +494,24 @@ class ExpressionWriter:
             tex, sampler = self.interface.textures[node.args[0].attr[1]]
             rest = [strip_parentheses(self.expr(a)[0]) for a in node.args[1:]]
             return template.format(None, *rest, tex=tex, sampler=sampler), PRIMARY
-        if template.startswith("-"):  # prefix negation
+        if template.startswith(("-", "~", "!")):  # prefix negation, complement and logical not
             text, prec = self.expr(node.args[0])
-            if prec < UNARY or text.startswith("-"):
+            if prec < UNARY or text.startswith(("-", "~", "!")):
                 text = f"({text})"
             return template.format(text), UNARY
         # a call: operands are separated by commas, so they need no parentheses; scalars among
         # vector operands are widened, since not every target's built-ins broadcast them
-        operands = [self.operand(node, a, True) for a in node.args]
+        # (but GLSL's ?: keeps its scalar condition: it takes no other)
+        keep = "?" in template and not self.dialect.conditional_widens
+        operands = [self.operand(node, a, not (i == 0 and keep)) for i, a in enumerate(node.args)]
         if template.startswith("(") and "?" not in template:  # "(1.0 / {0})", "({0} * {1})": operands bind tighter
             args = [text if prec >= PRIMARY else f"({text})" for text, prec in operands]
         elif "?" in template:  # an operand that is itself a conditional keeps its parentheses: ?: nests to the right
             args = [text if "?" in text else strip_parentheses(text) for text, _prec in operands]
         else:
             args = [strip_parentheses(text) for text, _prec in operands]
-        return template.format(*args), PRIMARY if _CALL.match(template) else 0
+        called = _CALL.match(template.replace("{type}", "T"))
+        return template.format(*args, type=self.dialect.type_name(node.type)), PRIMARY if called else 0
 
     # ---- statements
     def body(self) -> StageBody:
@@ -329,13 +520,12 @@ class ExpressionWriter:
         qualified: set[str] = set()
         chosen = temporaries(self.stage)
         for index, node in enumerate(chosen):
-            value = strip_parentheses(self.expr(node)[0])
             name = self.names.fresh(temporary_base(node, index))
-            type_name = self.dialect.type_name(node.type)
+            type_name = self.dialect.type_name(node.type) if not node.type.is_array else ""
             if id(node) in self.qualifiers:
                 type_name = f"{self.qualifiers[id(node)]} {type_name}"
                 qualified.add(name)
-            statements.append(self.dialect.declare.format(type=type_name, name=name, value=value))
+            statements += self.declaration(node, name, type_name)
             self.bound[id(node)] = name
             temps.append((name, name_of(node) or ""))
         for out in self.stage.outputs:
@@ -403,3 +593,100 @@ def counts_comment(dialect: Dialect, label: str, counts: Counts) -> str:
 def header_comment(dialect: Dialect, program_name: str, scene: str, what: str) -> str:
     return f"{dialect.comment} {program_name}, scene {scene}: {what}, written by shadeonce"
 
+
+
+# ----- lowering: what the IR means, in forms every C-like target computes alike ---------------------
+
+def _int_operands_rule(dialect: str):
+    def rem(node: Node) -> Node | None:
+        """C's a % b as a - b * (a / b) on int: GLSL leaves % undefined for negative operands and
+        HLSL for operands of mixed sign; division truncates toward zero in every target."""
+        if dialect == "wgsl" or node.type.scalar != "int":
+            return None
+        a, b = node.args
+        return Node.make("sub", (a, Node.make("mul", (b, Node.make("div", (a, b))))))
+    return rem
+
+
+def _masked_count(dialect: str):
+    def shift(node: Node) -> Node | None:
+        """The IR shifts by the count modulo 32; GLSL leaves counts of 32 and more undefined, and
+        WGSL takes a u32 count of the value's size: the count is masked, converted and widened."""
+        value, count = node.args
+        core = count
+        while core.op in ("construct", "to_uint") and core is not core.args[0]:  # undo what an earlier pass made
+            core = core.args[0]
+        if core.op == "and" and core.args[1].op == "const" and all(c == 31 for c in core.args[1].attr):
+            masked = core
+        elif core.op == "const" and all(0 <= c <= 31 for c in core.attr):
+            masked = core
+        else:
+            masked = Node.make("and", (core, const(31, core.type)))
+        if dialect == "wgsl":
+            if masked.type.scalar != "uint":
+                masked = (const(masked.attr, like(UINT, masked.type.size)) if masked.op == "const"
+                          else Node.make("to_uint", (masked,)))
+            if masked.type.size != value.type.size:
+                masked = Node.make("construct", (masked,) * value.type.size)
+        return None if masked is count else node.with_args((value, masked))
+    return shift
+
+
+def _clamped_index(node: Node) -> Node | None:
+    """An out-of-range index is clamped to the array in the IR's meaning; every target clamps
+    too, unless the index is a constant in range."""
+    array, index = node.args[0], node.args[1]
+    last = array.type.length - 1
+    if index.op == "const":
+        fixed = min(max(index.attr[0], 0), last)
+        return None if fixed == index.attr[0] else node.with_args((array, const(fixed, index.type), *node.args[2:]))
+    if index.op in ("clamp", "min") and index.args[-1].op == "const" and index.args[-1].attr[0] == last:
+        return None
+    if index.type.scalar == "uint":
+        clamped = Node.make("min", (index, const(last, UINT)))
+    else:
+        clamped = Node.make("clamp", (index, const(0, INT), const(last, INT)))
+    return node.with_args((array, clamped, *node.args[2:]))
+
+
+def _unsigned_sign(node: Node) -> Node | None:
+    """sign and abs of a uint: GLSL has neither, WGSL no sign."""
+    (x,) = node.args
+    if node.type.scalar != "uint":
+        return None
+    return x if node.op == "abs" else Node.make("min", (x, const(1, like(UINT, x.type.size))))
+
+
+def _componentwise(node: Node) -> Node | None:
+    """GLSL has no and/or of bvec, and ?: takes a scalar condition (mix() of ints and bools needs
+    GL_EXT_shader_integer_mix): such an op on vectors is written one component at a time."""
+    if node.type.is_scalar:
+        return None
+    if node.op == "select":
+        cond, if_true, if_false = node.args
+        if node.type.is_float or cond.type.is_scalar:
+            return None
+    elif not node.type.is_bool:
+        return None
+    size = node.type.size
+
+    def part(arg: Node, i: int) -> Node:
+        if arg.type.is_scalar:
+            return arg
+        if arg.op == "construct" and all(a.type.is_scalar for a in arg.args):
+            return arg.args[i]
+        return Node.make("swizzle", (arg,), None, (i,))
+
+    return Node.make("construct", tuple(Node.make(node.op, tuple(part(a, i) for a in node.args))
+                                        for i in range(size)))
+
+
+def lower(program, dialect: str):
+    """The program in the forms `dialect` writes (see the rules above); each rule keeps the
+    IR's meaning, so the interpreter's result is the target's."""
+    rules = {"rem": [_int_operands_rule(dialect)], "shl": [_masked_count(dialect)], "shr": [_masked_count(dialect)],
+             "index": [_clamped_index], "set_index": [_clamped_index], "sign": [_unsigned_sign],
+             "abs": [_unsigned_sign]}
+    if dialect == "glsl":
+        rules.update({"select": [_componentwise], "and": [_componentwise], "or": [_componentwise]})
+    return rewrite_program(program, rules)

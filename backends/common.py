@@ -10,7 +10,7 @@ import sysconfig
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Mapping, Protocol
 
 from dsl.ir import Program
 
@@ -202,58 +202,141 @@ def optimized_spirv_counts(spirv: bytes, filename: str) -> dict[str, int]:
 # ----- uniform buffers: layouts shared by the backends, bytes shared by the driver runners ---------
 
 # (base alignment, size) in bytes under std140, which WGSL's uniform address space and the
-# strict readers of HLSL's SPIR-V (naga, spirv-val for Vulkan, SPIRV-Cross) share for these types
+# strict readers of HLSL's SPIR-V (naga, spirv-val for Vulkan, SPIRV-Cross) share for these types;
+# a bool takes 4 bytes (0 or 1), as GLSL's std140 and the uint that HLSL and WGSL read it through
 STD140 = {"float": (4, 4), "vec2": (8, 8), "vec3": (16, 12), "vec4": (16, 16), "mat3": (16, 48), "mat4": (16, 64),
           "bool": (4, 4)}
+for _kind in ("int", "uint", "bool"):
+    _prefix = {"int": "i", "uint": "u", "bool": "b"}[_kind]
+    STD140.update({_kind: (4, 4), f"{_prefix}vec2": (8, 8), f"{_prefix}vec3": (16, 12), f"{_prefix}vec4": (16, 16)})
+
+
+def _round_up(x: int, to: int) -> int:
+    return -(-x // to) * to
+
+
+def std140_member(t, offset: int = 0) -> dict:
+    """A value's std140 layout from `offset`: offset, size, array_stride (0: not an array),
+    matrix_stride (0: not a matrix), and for an array its `length` and `element` (offsets from
+    the element's start), for a struct its `fields` in order (offsets from the struct's start).
+    An array's elements and a struct are aligned to 16 bytes and padded to a multiple of 16."""
+    name = getattr(t, "name", t)
+    if getattr(t, "is_array", False):
+        element = std140_member(t.element)
+        stride = _round_up(element["size"], 16)
+        return {"type": name, "offset": offset, "size": stride * t.length, "array_stride": stride,
+                "matrix_stride": 0, "length": t.length, "element": element}
+    if getattr(t, "is_struct", False):
+        fields, cursor = [], 0
+        for field_name, field_type in t.fields:
+            cursor = _round_up(cursor, std140_alignment(field_type))
+            fields.append({"name": field_name, **std140_member(field_type, cursor)})
+            cursor += fields[-1]["size"]
+        return {"type": name, "offset": offset, "size": _round_up(cursor, 16), "array_stride": 0, "matrix_stride": 0,
+                "fields": fields}
+    size = STD140[name][1]
+    return {"type": name, "offset": offset, "size": size, "array_stride": 0,
+            "matrix_stride": 16 if name in ("mat3", "mat4") else 0}
+
+
+def std140_alignment(t) -> int:
+    if getattr(t, "is_array", False) or getattr(t, "is_struct", False):
+        return 16
+    return STD140[getattr(t, "name", t)][0]
 
 
 @dataclass
 class BufferLayout:
     """A uniform buffer's members in order: offset, size, array stride (0: not an array) and
-    matrix stride (0: not a matrix), in bytes; `size` is the whole buffer's, padded to 16."""
+    matrix stride (0: not a matrix), in bytes (see std140_member); `size` is the whole buffer's,
+    padded to 16."""
 
-    members: list[dict[str, int]]
+    members: list[dict]
     size: int
 
 
 def std140_layout(types) -> BufferLayout:
-    """std140 offsets of members of these DSL types (names or Types), in declaration order."""
+    """std140 offsets of members of these DSL types (Types, or names of numeric types), in declaration order."""
     members, cursor = [], 0
     for t in types:
-        name = getattr(t, "name", t)
-        align, size = STD140[name]
-        offset = -(-cursor // align) * align
-        members.append({"offset": offset, "size": size, "array_stride": 0,
-                        "matrix_stride": 16 if name in ("mat3", "mat4") else 0})
-        cursor = offset + size
-    return BufferLayout(members, max(16, -(-cursor // 16) * 16))
+        offset = _round_up(cursor, std140_alignment(t))
+        member = std140_member(t, offset)
+        del member["type"]
+        members.append(member)
+        cursor = offset + member["size"]
+    return BufferLayout(members, max(16, _round_up(cursor, 16)))
 
 
+_KINDS = {"i": "int", "u": "uint", "b": "bool"}
 
-_SCALARS_OF = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+
+def _component_kind(name: str) -> str:
+    if name in ("int", "uint", "bool"):
+        return name
+    return _KINDS.get(name[0], "float") if name[1:4] == "vec" else "float"
+
+
+def _write(words, layout, offset: int, value) -> None:
+    """Store `value` at byte `offset` as `layout` (a numeric type's name or a std140_member dict) says."""
+    import numpy as np
+
+    if isinstance(layout, dict) and "element" in layout:
+        element = layout["element"]
+        for i in range(layout["length"]):
+            _write(words, element, offset + i * layout["array_stride"], value[i])
+        return
+    if isinstance(layout, dict) and "fields" in layout:
+        for position, f in enumerate(layout["fields"]):
+            part = value[f["name"]] if isinstance(value, Mapping) else value[position]
+            _write(words, f, offset + f["offset"], part)
+        return
+    name = layout["type"] if isinstance(layout, dict) else layout
+    at = offset // 4
+    if name in ("mat3", "mat4"):  # [row][column] arrays, stored column by column, each column in 16 bytes
+        value = np.asarray(value, dtype=np.float64)
+        rows = value.shape[0]
+        for c in range(rows):
+            words[at + 4 * c: at + 4 * c + rows] = value[:, c].astype(np.float32).view(np.uint32)
+        return
+    kind = _component_kind(name)
+    flat = np.asarray(value).reshape(-1)
+    if kind == "float":
+        bits = flat.astype(np.float32).view(np.uint32)
+    elif kind == "bool":
+        bits = (flat != 0).astype(np.uint32)
+    else:  # two's complement bits of an int, a uint as it is
+        bits = flat.astype(np.int64).astype(np.uint32) if kind == "int" else flat.astype(np.uint64).astype(np.uint32)
+    words[at:at + bits.size] = bits
+
+
+def _extent(layout) -> int:
+    if isinstance(layout, dict):
+        return layout["size"]
+    return {"mat3": 48, "mat4": 64}.get(layout, STD140.get(layout, (4, 16))[1])
 
 
 def uniform_block_bytes(members) -> bytes:
-    """A uniform buffer's bytes from (DSL type, byte offset, value) per member: vectors at their
-    offset, matrices ([row][column] arrays) column by column, each column in its own 16-byte slot,
-    as WGSL structs and HLSL column_major cbuffers lay them out. Padded to a multiple of 16."""
+    """A uniform buffer's bytes from (layout, byte offset, value) per member. A layout is a
+    numeric type's name, or a reflection entry (std140_member's keys) for arrays and structs: an
+    array's value is a sequence of its elements', a struct's a mapping by field name (or a
+    sequence in field order). Vectors sit at their offset, matrices ([row][column] arrays) go
+    column by column, each column in its own 16-byte slot, as WGSL structs and HLSL column_major
+    cbuffers lay them out; ints and bools are written as 32-bit integers. Padded to a multiple of 16."""
     import numpy as np
 
     end = 16
-    for t, offset, _ in members:
-        end = max(end, offset + {"mat3": 48, "mat4": 64}.get(t, 4 * _SCALARS_OF.get(t, 4)))
-    data = np.zeros(-(-end // 16) * 4, dtype=np.float32)
-    for t, offset, value in members:
-        value = np.asarray(value, dtype=np.float64)
-        at = offset // 4
-        if t in ("mat3", "mat4"):
-            rows = value.shape[0]
-            for c in range(rows):
-                data[at + 4 * c: at + 4 * c + rows] = value[:, c]
-        else:
-            flat = value.reshape(-1)
-            data[at:at + flat.size] = flat
-    return data.tobytes()
+    for layout, offset, _ in members:
+        end = max(end, offset + _extent(layout))
+    words = np.zeros(_round_up(end, 16) // 4, dtype=np.uint32)
+    for layout, offset, value in members:
+        _write(words, layout, offset, value)
+    return words.tobytes()
+
+
+def block_layout(uniform: Mapping):
+    """What uniform_block_bytes takes as a reflected uniform's layout: the entry itself for an
+    array or a struct, its type's name otherwise."""
+    return uniform if ("element" in uniform or "fields" in uniform) else uniform["type"]
 
 
 # ----- wgpu on lavapipe -------------------------------------------------------------------------

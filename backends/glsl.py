@@ -27,11 +27,9 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from dsl.passes.rewrite import rewrite_program
-from dsl.trace import Value, names_of_program, not_equal, select
+from dsl.trace import names_of_program
 from dsl.domain import input_domain
-from dsl.ir import Node, Program, Stage, const
-from dsl.types import FLOAT, like
+from dsl.ir import Node, Program, Stage
 from dsl.passes.ranges import domain_range
 
 from . import clike
@@ -76,7 +74,9 @@ main
 DIALECT = clike.Dialect(
     name="glsl",
     types={"float": "float", "vec2": "vec2", "vec3": "vec3", "vec4": "vec4", "bool": "bool", "bvec2": "bvec2",
-           "bvec3": "bvec3", "bvec4": "bvec4", "mat3": "mat3", "mat4": "mat4", "texture2d": "sampler2D"},
+           "bvec3": "bvec3", "bvec4": "bvec4", "mat3": "mat3", "mat4": "mat4", "texture2d": "sampler2D",
+           "int": "int", "ivec2": "ivec2", "ivec3": "ivec3", "ivec4": "ivec4", "uint": "uint", "uvec2": "uvec2",
+           "uvec3": "uvec3", "uvec4": "uvec4"},
     reserved=frozenset((KEYWORDS + BUILTINS).split()),
     texture_spell={"sample": "texture({tex}, {1})", "sample_bias": "texture({tex}, {1}, {2})",
                    "sample_lod": "textureLod({tex}, {1}, {2})"},
@@ -85,6 +85,7 @@ DIALECT = clike.Dialect(
     declare="{type} {name} = {value};",
     splat="{type}({0})",
     vector_compare_key="glsl_vector",
+    conditional_widens=False,
     reserved_prefixes=("gl_",),
     reserved_infixes=("__",),
 )
@@ -197,20 +198,20 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 if profile.vulkan:
                     location = varying_locations[name]
                     decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                          f"location {location}", {"location": location}))
+                                                          f"location {location}", {"location": location}, t))
                 else:
                     decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                          f"in {final} (matched by name)"))
+                                                          f"in {final} (matched by name)", value_type=t))
             elif role == "attribute":
                 final = names.claim(DIALECT.mangle(name)) if profile.attributes_keep_names else names.user(name, role)
                 location = len(decls.inputs)
                 decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                      f"location {location}", {"location": location}))
+                                                      f"location {location}", {"location": location}, t))
             elif role == "uniform":
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
                 decls.uniforms.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                        f"uniform {final}"))
+                                                        f"uniform {final}", value_type=t))
             else:
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
@@ -233,10 +234,10 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 if profile.vulkan:
                     location = varying_locations[out.name]
                     decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
-                                                           f"location {location}", {"location": location}))
+                                                           f"location {location}", {"location": location}, t))
                 else:
                     decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
-                                                           f"out {final} (matched by name)"))
+                                                           f"out {final} (matched by name)", value_type=t))
             else:
                 final = names.user(out.name, "output")
                 lvalues[out.name] = final
@@ -268,7 +269,7 @@ def _uniform_block(kind: str, decls: _StageDeclarations) -> None:
     if not decls.uniforms:
         return
     block, binding = UNIFORM_BLOCKS[kind]
-    layout = std140_layout([d.dsl_type for d in decls.uniforms])
+    layout = std140_layout([d.value_type for d in decls.uniforms])
     for d, member in zip(decls.uniforms, layout.members):
         d.binding = f"set 0 binding {binding} offset {member['offset']}"
         d.details.update({"block": block, "set": 0, "binding": binding, **member})
@@ -276,7 +277,8 @@ def _uniform_block(kind: str, decls: _StageDeclarations) -> None:
                           "layout": "std140", "members": [d.final for d in decls.uniforms]})
 
 
-def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, mediump_count: int) -> list[str]:
+def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, mediump_count: int,
+                       structs: list = ()) -> list[str]:
     """The declarations between the header and main(), in the profile's spelling."""
     lines = []
     if profile.precision:
@@ -285,17 +287,20 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
             lines.append(f"// {mediump_count} temporaries are mediump: bounded values from which no division, "
                          f"root or comparison follows")
         lines.append("")
+    for t in structs:
+        lines += clike.c_struct_declaration(DIALECT, t)
     for d in decls.inputs:
         layout = f"layout(location = {d.details['location']}) " if "location" in d.details else ""
-        lines.append(f"{layout}in {d.type} {d.final};")
+        flat = "flat " if d.flat and d.role == "varying" else ""
+        lines.append(f"{layout}{flat}in {d.type} {d.final};")
     if profile.vulkan and decls.uniforms:
         buffer = decls.buffers[0]
         lines.append(f"layout(std140, set = 0, binding = {buffer['binding']}) uniform {buffer['name']}")
         lines.append("{")
-        lines += [f"    {d.type} {d.final};  // offset {d.details['offset']}" for d in decls.uniforms]
+        lines += [f"    {d.declarator};  // offset {d.details['offset']}" for d in decls.uniforms]
         lines.append("};")
     else:
-        lines += [f"uniform {d.type} {d.final};" for d in decls.uniforms]
+        lines += [f"uniform {d.declarator};" for d in decls.uniforms]
     for d in decls.textures:
         if not profile.vulkan:
             lines.append(f"uniform sampler2D {d.final};  // texture unit {d.details['unit']}")
@@ -308,23 +313,12 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
     for d in decls.outputs:
         if d.role == "position":
             continue
+        flat = "flat " if d.flat and d.role == "varying" else ""
         if "location" in d.details:
-            lines.append(f"layout(location = {d.details['location']}) out {d.type} {d.final};")
+            lines.append(f"layout(location = {d.details['location']}) {flat}out {d.type} {d.final};")
         else:
-            lines.append(f"out {d.type} {d.final};")
+            lines.append(f"{flat}out {d.type} {d.final};")
     return lines
-
-
-def _bool_select_through_floats(node: Node) -> Node | None:
-    """GLSL's mix() takes no bool operands without GL_EXT_shader_integer_mix, and ?: takes only a
-    scalar condition: a select of bools becomes a select of 0.0 and 1.0 compared with 0.0."""
-    if not node.type.is_bool:
-        return None
-    cond, if_true, if_false = (Value(a) for a in node.args)
-    size = node.type.size
-    one, zero = (Value(const((x,) * size, like(FLOAT, size))) for x in (1.0, 0.0))
-    with_floats = select(cond, select(if_true, one, zero), select(if_false, one, zero))
-    return not_equal(with_floats, zero).node
 
 
 class GLSLBackend:
@@ -341,7 +335,7 @@ class GLSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
-        program = rewrite_program(program, {"select": [_bool_select_through_floats]})
+        program = clike.lower(program, DIALECT.name)
         profile = self.profile
         stages: dict[str, StageCode] = {}
         files: dict[str, str] = {}
@@ -354,7 +348,8 @@ class GLSLBackend:
             text = clike.template("glsl.j2").render(
                 version=profile.version,
                 header=clike.header_comment(DIALECT, program.name, program.scene, f"{profile.title} {kind} shader"),
-                declarations=_declaration_lines(profile, kind, decls, len(mediump)), body=body.statements,
+                declarations=_declaration_lines(profile, kind, decls, len(mediump),
+                                                clike.struct_types(clike.stage_types(stage))), body=body.statements,
                 footer=clike.counts_comment(DIALECT, "main", body.counts),
             )
             counts = body.counts

@@ -21,7 +21,8 @@ from dsl.trace import names_of_program
 from dsl.ir import Program
 
 from . import clike
-from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool, std140_layout)
+from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, spirv_tool, std140_layout,
+                     std140_member)
 
 KEYWORDS = """
 AppendStructuredBuffer asm asm_fragment BlendState bool break Buffer ByteAddressBuffer case cbuffer centroid
@@ -56,7 +57,9 @@ texCUBE transpose trunc main vs_main ps_main
 DIALECT = clike.Dialect(
     name="hlsl",
     types={"float": "float", "vec2": "float2", "vec3": "float3", "vec4": "float4", "bool": "bool", "bvec2": "bool2",
-           "bvec3": "bool3", "bvec4": "bool4", "mat3": "float3x3", "mat4": "float4x4", "texture2d": "Texture2D"},
+           "bvec3": "bool3", "bvec4": "bool4", "mat3": "float3x3", "mat4": "float4x4", "texture2d": "Texture2D",
+           "int": "int", "ivec2": "int2", "ivec3": "int3", "ivec4": "int4", "uint": "uint", "uvec2": "uint2",
+           "uvec3": "uint3", "uvec4": "uint4"},
     reserved=frozenset((KEYWORDS + INTRINSICS).split()),
     texture_spell={"sample": "{tex}.Sample({sampler}, {1})", "sample_bias": "{tex}.SampleBias({sampler}, {1}, {2})",
                    "sample_lod": "{tex}.SampleLevel({sampler}, {1}, {2})"},
@@ -66,6 +69,7 @@ DIALECT = clike.Dialect(
     declare="{type} {name} = {value};",
     splat="(({type}){0})",  # HLSL constructors take every component; a cast widens a scalar
     matrix_constructor_by_rows=True,
+    array_type=None,  # an array is a declarator, `float w[4]`, and is built by an initializer list
     reserved_prefixes=("SV_",),
     reserved_infixes=("__",),
 )
@@ -92,6 +96,8 @@ def cbuffer_layout(types, packing: str = "std140") -> list[tuple[int, int]]:
         raise ValueError(f"packing {packing!r}: accepted: {', '.join(PACKINGS)}")
     layout, cursor = [], 0
     for t in types:
+        if t.is_aggregate:
+            raise ValueError(f"packing d3d lays out numbers, vectors and matrices; {t.name} is packed std140")
         if t.is_matrix:
             offset = -(-cursor // 16) * 16
             size = t.shape[1] * 16
@@ -105,7 +111,12 @@ def cbuffer_layout(types, packing: str = "std140") -> list[tuple[int, int]]:
 
 def packoffset(offset: int, t) -> str:
     register, component = divmod(offset, 16)
-    return f"c{register}" if t.is_matrix else f"c{register}.{'xyzw'[component // 4]}"
+    return f"c{register}" if t.is_matrix or t.is_aggregate else f"c{register}.{'xyzw'[component // 4]}"
+
+
+def _type_text(t) -> str:
+    """The type as the reflection shows it: an array as `element[length]`."""
+    return f"{DIALECT.type_name(t.element)}[{t.length}]" if t.is_array else DIALECT.type_name(t)
 
 
 def _layout(program: Program, packing: str) -> dict:
@@ -124,7 +135,7 @@ def _layout(program: Program, packing: str) -> dict:
     for i, out in enumerate(clike.outputs_of(program.vertex, "varying")):
         varyings.append(clike.Declaration("varying", out.name, DIALECT.mangle(out.name),
                                           DIALECT.type_name(out.node.type), out.node.type.name,
-                                          f"TEXCOORD{i}", {"semantic": f"TEXCOORD{i}"}))
+                                          f"TEXCOORD{i}", {"semantic": f"TEXCOORD{i}"}, out.node.type))
     stages = {}
     for stage in program.stages:
         cbuffer, register = CBUFFER[stage.kind]
@@ -135,11 +146,12 @@ def _layout(program: Program, packing: str) -> dict:
             name = node.attr[1]
             final = globals_.user(name, "uniform")
             where = packoffset(offset, node.type)
-            uniforms.append(clike.Declaration("uniform", name, final, DIALECT.type_name(node.type), node.type.name,
+            member = std140_member(node.type, offset)
+            del member["type"]
+            uniforms.append(clike.Declaration("uniform", name, final, _type_text(node.type), node.type.name,
                                               f"register(b{register}) packoffset({where})",
-                                              {"cbuffer": cbuffer, "register": f"b{register}", "offset": offset,
-                                               "packoffset": where, "size": size, "array_stride": 0,
-                                               "matrix_stride": 16 if node.type.is_matrix else 0}))
+                                              {"cbuffer": cbuffer, "register": f"b{register}", **member,
+                                               "packoffset": where, "size": size}, node.type))
             refs[name] = final
         texcoord = 0
         for node in stage.inputs:
@@ -200,6 +212,7 @@ class HLSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
         column, which runs glslangValidator and spirv-opt."""
+        program = clike.lower(program, DIALECT.name)
         layout = _layout(program, self.packing)
         bodies = {}
         for stage in program.stages:
@@ -207,8 +220,10 @@ class HLSLBackend:
             bodies[stage.kind] = clike.write_body(DIALECT, stage, info["interface"], layout["names"].child(),
                                                   self.name)
         footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k][0], b.counts) for k, b in bodies.items())
+        structs = clike.struct_types([t for s in program.stages for t in clike.stage_types(s)])
         text = clike.template("hlsl.j2").render(
             header=clike.header_comment(DIALECT, program.name, program.scene, "HLSL, Shader Model 5 style"),
+            structs=[line for t in structs for line in clike.c_struct_declaration(DIALECT, t)],
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,

@@ -11,10 +11,13 @@ from __future__ import annotations
 import re
 
 from dsl.trace import names_of_program
-from dsl.ir import Program
+from dataclasses import replace
+
+from dsl.ir import Node, Output, Program, const
+from dsl.types import FLOAT, VEC3, VEC4, Type, like
 
 from . import clike
-from .common import Emitted, StageCode, ValidationError, wgpu_device
+from .common import Emitted, StageCode, ValidationError, std140_layout, wgpu_device
 
 KEYWORDS = """
 alias break case const const_assert continue continuing default diagnostic discard else enable false fn for
@@ -55,7 +58,9 @@ DIALECT = clike.Dialect(
     name="wgsl",
     types={"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4": "vec4<f32>", "bool": "bool",
            "bvec2": "vec2<bool>", "bvec3": "vec3<bool>", "bvec4": "vec4<bool>", "mat3": "mat3x3<f32>",
-           "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>"},
+           "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>", "int": "i32", "ivec2": "vec2<i32>",
+           "ivec3": "vec3<i32>", "ivec4": "vec4<i32>", "uint": "u32", "uvec2": "vec2<u32>", "uvec3": "vec3<u32>",
+           "uvec4": "vec4<u32>"},
     reserved=frozenset((KEYWORDS + PREDECLARED).split()),
     texture_spell={"sample": "textureSample({tex}, {sampler}, {1})",
                    "sample_bias": "textureSampleBias({tex}, {sampler}, {1}, {2})",
@@ -64,10 +69,13 @@ DIALECT = clike.Dialect(
     vertex_texture_spell={"sample": "textureSampleLevel({tex}, {sampler}, {1}, 0.0)",
                           "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
     declare="let {name} = {value};",
+    declare_mutable="var {name} = {value};",  # an array indexed by a value is a variable (a memory view)
     splat="{type}({0})",
+    array_type="array<{element}, {length}>",
     # arithmetic mixes a scalar with a vector (WGSL's vector-scalar forms); comparisons do not
     splat_infix=frozenset({"<", "<=", ">", ">=", "==", "!="}),
     reserved_prefixes=("__",),
+    uniform_storage=lambda t: storage(t),
 )
 
 SUFFIX = ".wgsl"
@@ -75,19 +83,81 @@ ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
 UNIFORMS = {"vertex": ("so_VertexUniforms", "so_vertex_uniforms", 0),
             "fragment": ("so_FragmentUniforms", "so_fragment_uniforms", 1)}
 FIRST_TEXTURE_BINDING = 2
-_ALIGN_SIZE = {"float": (4, 4), "vec2": (8, 8), "vec3": (16, 12), "vec4": (16, 16), "mat3": (16, 48),
-               "mat4": (16, 64)}
+STORAGE_PREFIX = "so_uniform_"  # a struct as a uniform buffer stores it, where that differs from its value
 
 
 def uniform_layout(types) -> list[int]:
-    """Byte offsets of a uniform struct's members under WGSL's alignment rules."""
-    offsets, cursor = [], 0
-    for t in types:
-        align, size = _ALIGN_SIZE[t.name]
-        offset = -(-cursor // align) * align
-        offsets.append(offset)
-        cursor = offset + size
-    return offsets
+    """Byte offsets of a uniform struct's members: std140's, which WGSL's uniform address space
+    keeps for these types once arrays of scalars sit in vec4 slots and structs are 16-aligned."""
+    return [m["offset"] for m in std140_layout(types).members]
+
+
+def storage(t: Type) -> clike.Storage:
+    """How WGSL's uniform address space holds a value of t: it has no bool (a u32 instead), and an
+    array's stride is a multiple of 16 (a scalar or vec2 element sits in a vec4)."""
+    if t.is_array:
+        element = storage(t.element)
+        if t.element.is_scalar or t.element.size == 2 and t.element.is_vector:
+            element = clike.Storage(False, True)
+        return clike.Storage(element.same, False, (element,))
+    if t.is_struct:
+        parts = tuple(storage(f) for _, f in t.fields)
+        return clike.Storage(all(p.same for p in parts), False, parts)
+    return clike.Storage(not t.is_bool)
+
+
+def stored_type_name(t: Type, how: clike.Storage) -> str:
+    """The WGSL type a uniform buffer holds a value of t in."""
+    if how.same:
+        return DIALECT.type_name(t)
+    if t.is_array:
+        return f"array<{stored_type_name(t.element, how.parts[0])}, {t.length}>"
+    if t.is_struct:
+        return STORAGE_PREFIX + DIALECT.type_name(t)
+    kind = "u32" if t.is_bool else DIALECT.type_name(like(t, 1))
+    size = 4 if how.slot else t.size
+    return kind if size == 1 else f"vec{size}<{kind}>"
+
+
+def _written_as(t: Type) -> Type:
+    """WebGPU has no three-channel render target format, so a vec3 colour is written as a vec4."""
+    return VEC4 if t == VEC3 else t
+
+
+def _written_note(t: Type) -> dict:
+    return {"written_as": "vec4", "written_w": 1.0} if t == VEC3 else {}
+
+
+def _with_four_channel_colors(program: Program) -> Program:
+    """Each vec3 colour output as vec4(value, 1.0) (see _written_as); the reflection says so."""
+    def widen(out: Output) -> Output:
+        if out.role != "color" or out.node.type != VEC3:
+            return out
+        return replace(out, node=Node.make("construct", (out.node, const(1.0, FLOAT))))
+    fragment = program.fragment
+    widened = replace(fragment, outputs=tuple(widen(o) for o in fragment.outputs))
+    return replace(program, fragment=widened)
+
+
+def struct_declarations(program: Program) -> list[str]:
+    """Each struct once: as a value, and, where a uniform holds it otherwise, as stored. The
+    first field is 16-aligned, as std140 aligns a struct, so offsets in buffers are std140's."""
+    value_structs = clike.struct_types([t for s in program.stages for t in clike.stage_types(s)])
+    stored: list[Type] = []
+    for s in program.stages:
+        for node in s.inputs_of("uniform"):
+            for t in clike.struct_types([node.type]):
+                if not storage(t).same and t not in stored:
+                    stored.append(t)
+    lines = []
+    for t, how in [(t, None) for t in value_structs] + [(t, storage(t)) for t in stored]:
+        name = DIALECT.type_name(t) if how is None else STORAGE_PREFIX + DIALECT.type_name(t)
+        lines += ["", f"struct {name} {{"]
+        for i, (field, ft) in enumerate(t.fields):
+            spelled = DIALECT.type_name(ft) if how is None else stored_type_name(ft, how.parts[i])
+            lines.append(f"    {'@align(16) ' if i == 0 else ''}{DIALECT.mangle(field)}: {spelled},")
+        lines.append("}")
+    return lines
 
 
 def _layout(program: Program) -> dict:
@@ -103,7 +173,7 @@ def _layout(program: Program) -> dict:
                 textures[name] = {"final": final, "sampler": globals_.fresh(f"so_sampler_{final}"),
                                   "binding": binding, "sampler_binding": binding + 1}
     varyings = [clike.Declaration("varying", out.name, DIALECT.mangle(out.name), DIALECT.type_name(out.node.type),
-                                  out.node.type.name, f"@location({i})", {"location": i})
+                                  out.node.type.name, f"@location({i})", {"location": i}, out.node.type)
                 for i, out in enumerate(clike.outputs_of(program.vertex, "varying"))]
     stages = {}
     for stage in program.stages:
@@ -111,12 +181,13 @@ def _layout(program: Program) -> dict:
         refs, texture_refs, lvalues = {}, {}, {}
         inputs, uniforms, texture_decls, outputs = [], [], [], []
         uniform_nodes = stage.inputs_of("uniform")
-        for node, offset in zip(uniform_nodes, uniform_layout([n.type for n in uniform_nodes])):
+        for node, member in zip(uniform_nodes, std140_layout([n.type for n in uniform_nodes]).members):
             name = node.attr[1]
             final = DIALECT.mangle(name)
-            uniforms.append(clike.Declaration("uniform", name, final, DIALECT.type_name(node.type), node.type.name,
-                                              f"@group(0) @binding({binding}) offset {offset}",
-                                              {"group": 0, "binding": binding, "struct": struct, "offset": offset}))
+            offset = member["offset"]
+            uniforms.append(clike.Declaration("uniform", name, final, stored_type_name(node.type, storage(node.type)),
+                                              node.type.name, f"@group(0) @binding({binding}) offset {offset}",
+                                              {"group": 0, "binding": binding, "struct": struct, **member}, node.type))
             refs[name] = f"{variable}.{final}"
         for node in stage.inputs:
             role, name = node.attr
@@ -133,7 +204,7 @@ def _layout(program: Program) -> dict:
                 location = len(inputs)
                 final = DIALECT.mangle(name)
                 inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(node.type), node.type.name,
-                                                f"@location({location})", {"location": location}))
+                                                f"@location({location})", {"location": location}, node.type))
                 refs[name] = f"so_in.{final}"
             elif role == "varying":
                 decl = next(v for v in varyings if v.name == name)
@@ -144,8 +215,8 @@ def _layout(program: Program) -> dict:
                                          "@builtin(position)")] + varyings
         else:
             outputs = [clike.Declaration("color", out.name, DIALECT.mangle(out.name),
-                                         DIALECT.type_name(out.node.type), out.node.type.name, f"@location({i})",
-                                         {"location": i})
+                                         DIALECT.type_name(_written_as(out.node.type)), out.node.type.name,
+                                         f"@location({i})", {"location": i, **_written_note(out.node.type)})
                        for i, out in enumerate(o for o in stage.outputs if o.role == "color")]
         for out in stage.outputs:
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
@@ -165,13 +236,16 @@ class WGSLBackend:
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
+        program = clike.lower(program, DIALECT.name)
         layout = _layout(program)
+        program = _with_four_channel_colors(program)
         bodies = {s.kind: clike.write_body(DIALECT, s, layout["stages"][s.kind]["interface"],
                                            layout["names"].child(), self.name)
                   for s in program.stages}
         footer = "\n".join(clike.counts_comment(DIALECT, ENTRY[k], b.counts) for k, b in bodies.items())
         text = clike.template("wgsl.j2").render(
             header=clike.header_comment(DIALECT, program.name, program.scene, "WGSL"),
+            structs=struct_declarations(program),
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,
@@ -205,14 +279,19 @@ class WGSLBackend:
                 vertex={"module": module, "entry_point": ENTRY["vertex"], "buffers": buffers},
                 primitive={"topology": "triangle-list"},
                 fragment={"module": module, "entry_point": ENTRY["fragment"],
-                          "targets": [{"format": "rgba32float"} for _ in colors]},
+                          "targets": [{"format": TARGET_FORMATS[c["type"]]} for c in colors]},
             )
         except Exception as err:
             raise ValidationError(_naga_message(str(err), filename, "wgpu render pipeline")) from None
 
 
-_SIZE = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
-_FORMAT = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
+_SIZE = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4, "int": 1, "ivec2": 2, "ivec3": 3, "ivec4": 4,
+         "uint": 1, "uvec2": 2, "uvec3": 3, "uvec4": 4}
+_FORMAT = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4",
+           "int": "sint32", "ivec2": "sint32x2", "ivec3": "sint32x3", "ivec4": "sint32x4",
+           "uint": "uint32", "uvec2": "uint32x2", "uvec3": "uint32x3", "uvec4": "uint32x4"}
+# a render target per colour output: as many float components as the output has (no 3-channel format)
+TARGET_FORMATS = {"float": "r32float", "vec2": "rg32float", "vec3": "rgba32float", "vec4": "rgba32float"}
 _LINE = re.compile(r"wgsl:(\d+):(\d+)")
 
 

@@ -34,7 +34,7 @@ class Op:
     spell: Mapping[str, str] = field(default_factory=dict)  # dialect -> "{0} + {1}" style template
     arb: str | None = None
     infix: str | None = None  # the C-like binary operator, when the op is one
-    precedence: int = 0  # C-like binding strength of `infix` (higher binds tighter)
+    precedence: float = 0  # C-like binding strength of `infix` (higher binds tighter): C's order
     foldable: bool = True  # the constant folder may evaluate it
     commutative: bool = False
     doc: str = ""
@@ -163,12 +163,13 @@ def _swizzle_rule(types, attr):
 
 def _construct_rule(types, attr):
     size = sum(t.size for t in types)
-    if any(not t.is_float or t.is_matrix or t.is_texture for t in types) or not 1 <= size <= 4:
+    kinds = {t.scalar for t in types}
+    if (len(kinds) != 1 or any(not t.is_numeric or t.is_matrix for t in types)) or not 1 <= size <= 4:
         raise OpTypeError(
-            f"a vector is built from float scalars and vectors with 2 to 4 components in all, "
-            f"got ({_names(types)})"
+            f"a vector is built from scalars and vectors of one component kind (float, int, uint or bool) "
+            f"with 2 to 4 components in all, got ({_names(types)})"
         )
-    return float_type(size)
+    return numeric_type(kinds.pop(), size)
 
 
 def _leaf_rule(types, attr):
@@ -321,7 +322,8 @@ _row(Op("add", 2, _arith_rule, elementwise(np.add), infix="+", precedence=4, arb
 _row(Op("sub", 2, _arith_rule, elementwise(np.subtract), infix="-", precedence=4, arb="SUB"))
 _row(Op("mul", 2, _arith_rule, elementwise(np.multiply), infix="*", precedence=5, arb="MUL", commutative=True))
 _row(Op("div", 2, _arith_rule, elementwise(_divide), infix="/", precedence=5))
-_row(Op("neg", 1, _arith_rule, elementwise(np.negative), spell={C: "-{0}"}, precedence=6))
+_row(Op("neg", 1, _arith_rule, elementwise(np.negative), spell={C: "-{0}", "wgsl_uint": "(0u - {0})"}, precedence=6,
+        doc="WGSL has no unary minus on u32: 0u - x wraps the same way"))
 _row(Op("lt", 2, _compare_rule, elementwise(np.less), infix="<", precedence=3,
         spell={"glsl_vector": "lessThan({0}, {1})"}))
 _row(Op("le", 2, _compare_rule, elementwise(np.less_equal), infix="<=", precedence=3,
@@ -365,7 +367,10 @@ _row(Op("fract", 1, _float_rule, elementwise(lambda x: x - np.floor(x)),
         spell={C: "fract({0})", "hlsl": "frac({0})"}, arb="FRC"))
 _row(Op("reflect", 2, _reflect_rule, _reflect, spell={C: "reflect({0}, {1})"}))
 _row(Op("select", 3, _select_rule, elementwise(np.where),
-        spell={"glsl": "mix({2}, {1}, {0})", "hlsl": "({0} ? {1} : {2})", "wgsl": "select({2}, {1}, {0})"},
+        spell={"glsl": "mix({2}, {1}, {0})", "hlsl": "({0} ? {1} : {2})", "wgsl": "select({2}, {1}, {0})",
+               # GLSL's mix() takes int, uint and bool operands only with GL_EXT_shader_integer_mix; ?:
+               # takes a scalar condition (a vector one is made component-wise before writing)
+               **{f"glsl_{k}": "({0} ? {1} : {2})" for k in ("int", "uint", "bool")}},
         doc="select(cond, if_true, if_false), per component; ARB: CMP on a float condition"))
 _row(Op("matmul", 2, _matmul_rule, _matmul, spell={C: "({0} * {1})", "hlsl": "mul({0}, {1})"}))
 _row(Op("dfdx", 1, _float_rule, _derivative("x"), spell={C: "dFdx({0})", "hlsl": "ddx({0})", "wgsl": "dpdx({0})"},
@@ -417,18 +422,35 @@ def _conversion_rule(kind: str):
     return rule
 
 
+# WGSL's bitwise and shift operators take unary operands only (`a & b + c` does not parse), so WGSL
+# writes them parenthesized, with parenthesized operands
+# logical forms: GLSL and HLSL take && || ! on bools (GLSL's & | ~ take integers only); WGSL's & | on
+# bools are the component-wise logical forms; xor of bools is inequality everywhere
+_BOOL_AND = {"glsl_bool": "({0} && {1})", "hlsl_bool": "({0} && {1})", "hlsl_bool_vector": "({0} && {1})",
+             "wgsl_bool": "({0} & {1})", "wgsl_bool_vector": "({0} & {1})"}
+_BOOL_OR = {"glsl_bool": "({0} || {1})", "hlsl_bool": "({0} || {1})", "hlsl_bool_vector": "({0} || {1})",
+            "wgsl_bool": "({0} | {1})", "wgsl_bool_vector": "({0} | {1})"}
+_BOOL_XOR = {"glsl_bool": "({0} != {1})", "glsl_bool_vector": "notEqual({0}, {1})", "hlsl_bool": "({0} != {1})",
+             "hlsl_bool_vector": "({0} != {1})", "wgsl_bool": "({0} != {1})", "wgsl_bool_vector": "({0} != {1})"}
 _row(Op("rem", 2, _int_only_rule, elementwise(_remainder), infix="%", precedence=5,
-        doc="C's remainder on int/uint: the sign of the dividend"))
-_row(Op("and", 2, _logic_rule, elementwise(np.bitwise_and), infix="&", precedence=1, commutative=True,
-        doc="logical on bools, bitwise on int/uint"))
-_row(Op("or", 2, _logic_rule, elementwise(np.bitwise_or), infix="|", precedence=1, commutative=True))
-_row(Op("xor", 2, _logic_rule, elementwise(np.bitwise_xor), infix="^", precedence=1, commutative=True))
-_row(Op("not", 1, _not_rule, elementwise(np.invert), doc="logical on bools, bitwise on int/uint"))
-_row(Op("shl", 2, _shift_rule, elementwise(_shift(True)), infix="<<", precedence=4))
-_row(Op("shr", 2, _shift_rule, elementwise(_shift(False)), infix=">>", precedence=4,
+        doc="C's remainder on int/uint: the sign of the dividend (GLSL and HLSL write a - b * (a / b) on int)"))
+_row(Op("and", 2, _logic_rule, elementwise(np.bitwise_and), infix="&", precedence=1.6, commutative=True,
+        spell={"wgsl": "({0} & {1})", **_BOOL_AND}, doc="logical on bools, bitwise on int/uint"))
+_row(Op("or", 2, _logic_rule, elementwise(np.bitwise_or), infix="|", precedence=1, commutative=True,
+        spell={"wgsl": "({0} | {1})", **_BOOL_OR}))
+_row(Op("xor", 2, _logic_rule, elementwise(np.bitwise_xor), infix="^", precedence=1.3, commutative=True,
+        spell={"wgsl": "({0} ^ {1})", **_BOOL_XOR}))
+_row(Op("not", 1, _not_rule, elementwise(np.invert),
+        spell={C: "~{0}", "glsl_bool": "!{0}", "glsl_bool_vector": "not({0})", "hlsl_bool": "!{0}",
+               "hlsl_bool_vector": "!{0}", "wgsl_bool": "!{0}", "wgsl_bool_vector": "!{0}"},
+        precedence=6, doc="logical on bools, bitwise on int/uint"))
+# the count is masked to 0..31 before writing (backends.clike.lower), so every target shifts alike
+_row(Op("shl", 2, _shift_rule, elementwise(_shift(True)), infix="<<", precedence=3.5, spell={"wgsl": "({0} << {1})"}))
+_row(Op("shr", 2, _shift_rule, elementwise(_shift(False)), infix=">>", precedence=3.5, spell={"wgsl": "({0} >> {1})"},
         doc="arithmetic on int, logical on uint"))
 for _kind in ("float", "int", "uint", "bool"):
     _row(Op(f"to_{_kind}", 1, _conversion_rule(_kind), _converter(_kind),
+            spell={C: "{type}({0})", "hlsl": "(({type}){0})"},
             doc="float to int/uint truncates toward zero; to bool is x != 0"))
 
 
@@ -517,12 +539,17 @@ def _set_index(ctx, attr, array, index, value):
 
 _row(Op("index", 2, _index_rule, lambda ctx, attr, array, index: pick(array, index[0]), spell={C: "{0}[{1}]"},
         doc="an out-of-range index is clamped to the array, in every target"))
-_row(Op("set_index", 3, _set_index_rule, _set_index, doc="the array with one element replaced"))
-_row(Op("field", 1, _field_rule, lambda ctx, attr, s: s[attr[1]], foldable=False,
+_row(Op("set_index", 3, _set_index_rule, _set_index, spell={C: "{name}[{1}] = {2};"},
+        doc="the array with one element replaced: C-like targets copy the array and store {2} in the copy {name}"))
+_row(Op("field", 1, _field_rule, lambda ctx, attr, s: s[attr[1]], foldable=False, spell={C: "{0}.{field}"},
         doc="attr: (field name, its position)"))
 _row(Op("get", 1, _get_rule, lambda ctx, attr, t: t[attr], foldable=False, doc="a member of a tuple"))
-_row(Op("make_array", None, _make_array_rule, lambda ctx, attr, *elements: tuple(elements), foldable=False))
-_row(Op("make_struct", None, _make_struct_rule, lambda ctx, attr, *fields: tuple(fields), foldable=False))
+# HLSL has no array or struct constructors: an initializer list, in the declaration of a temporary
+_AGGREGATE_SPELL = {C: "{type}({args})", "hlsl": "{{ {args} }}"}
+_row(Op("make_array", None, _make_array_rule, lambda ctx, attr, *elements: tuple(elements), foldable=False,
+        spell=_AGGREGATE_SPELL))
+_row(Op("make_struct", None, _make_struct_rule, lambda ctx, attr, *fields: tuple(fields), foldable=False,
+        spell=_AGGREGATE_SPELL))
 
 
 # ----- structured control flow --------------------------------------------------------------

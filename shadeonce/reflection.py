@@ -52,12 +52,17 @@ def _arb_buffers(bindings: dict) -> None:
 
 
 def _wgsl_buffers(bindings: dict) -> None:
-    """A WGSL uniform struct's size is its end rounded up to its largest member alignment."""
+    """A WGSL uniform struct's size is its end rounded up to its largest member alignment; the
+    backend gives each member's std140 layout (arrays' strides, structs' fields), which WGSL's
+    uniform address space keeps."""
     buffers: dict[str, dict] = {}
     for u in bindings["uniforms"]:
-        align, size = STD140[u["type"]]
-        u.update({"buffer": u["struct"], "size": size, "array_stride": 0,
-                  "matrix_stride": 16 if u["type"] in ("mat3", "mat4") else 0, "matrix_order": "column_major"})
+        aggregate = "element" in u or "fields" in u
+        align = 16 if aggregate else STD140[u["type"]][0]
+        size = u["size"] if "size" in u else STD140[u["type"]][1]
+        u.update({"buffer": u["struct"], "size": size, "array_stride": u.get("array_stride", 0),
+                  "matrix_stride": u.get("matrix_stride", 16 if u["type"] in ("mat3", "mat4") else 0),
+                  "matrix_order": "column_major"})
         buffer = buffers.setdefault(u["struct"], {"name": u["struct"], "set": u["group"], "binding": u["binding"],
                                                    "size": 0, "layout": "wgsl_uniform", "members": [], "align": 4})
         buffer["members"].append(u["final_name"])

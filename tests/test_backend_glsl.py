@@ -258,5 +258,6 @@ def test_a_select_of_bools_is_written_in_core_glsl_and_runs(tmp_path):
         emitted = backend.emit(program, spirv_counts=False)
         backend.validate(emitted, "bool_select")
         fragment = emitted.stages["fragment"].text
-        assert "GL_EXT_shader_integer_mix" not in fragment and "notEqual" in fragment or "!= 0.0" in fragment
+        # ?: with a scalar condition, one component at a time (backends.clike._componentwise)
+        assert "GL_EXT_shader_integer_mix" not in fragment and " ? " in fragment
     assert_backends_agree(effect, Scene(), samples=2048, targets=["glsl", "glsl_es", "glsl_vk", "wgsl", "hlsl"])

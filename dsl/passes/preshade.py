@@ -57,7 +57,9 @@ def _hoisted(stage: Stage) -> list[Node]:
 def _reciprocal_rule(flags: dict[int, bool]):
     def rule(node: Node) -> Node | None:
         # x / u with u uniform-only: the host computes 1 / u, the shader multiplies
-        if node.op == "div" and not flags.get(id(node.args[0]), False) and flags.get(id(node.args[1]), False):
+        # (on floats: an int division truncates, and has no reciprocal)
+        if node.op == "div" and node.type.is_float and not flags.get(id(node.args[0]), False) \
+                and flags.get(id(node.args[1]), False):
             rcp = Node.make("rcp", (node.args[1],), None, None, node.loc)
             flags[id(rcp)] = True
             return Node.make("mul", (node.args[0], rcp), None, None, node.loc)
