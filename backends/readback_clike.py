@@ -24,9 +24,10 @@ import numpy as np
 from lark import Lark, Tree
 from lark.exceptions import LarkError
 
-from dsl.interp import DTYPES, Context, TextureData
+from dsl.interp import DTYPES, INT_DTYPES, Context, TextureData, uniform_value
 from dsl.ops import OPS, OpTypeError, infer
-from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, MAT3, MAT4, TEXTURE2D, VEC2, VEC3, VEC4, Type)
+from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, INT, MAT3, MAT4, TEXTURE2D, UINT, VEC2, VEC3, VEC4, Type,
+                       array_type, int_type, numeric_type, struct_type, uint_type)
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
@@ -70,8 +71,9 @@ class ReaderDialect:
 GLSL = ReaderDialect(
     name="glsl", grammar="glsl.lark",
     types={"float": FLOAT, "vec2": VEC2, "vec3": VEC3, "vec4": VEC4, "bool": BOOL, "bvec2": BVEC2, "bvec3": BVEC3,
-           "bvec4": BVEC4, "mat3": MAT3, "mat4": MAT4, "sampler2D": TEXTURE2D},
-    builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),),
+           "bvec4": BVEC4, "mat3": MAT3, "mat4": MAT4, "sampler2D": TEXTURE2D, "int": INT, "uint": UINT,
+           **{f"ivec{k}": int_type(k) for k in (2, 3, 4)}, **{f"uvec{k}": uint_type(k) for k in (2, 3, 4)}},
+    builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "not": (("not", ()),),
               "mix": (("mix", ()), ("select", (2, 1, 0))), "dFdx": (("dfdx", ()),), "dFdy": (("dfdy", ()),),
               "lessThan": (("lt", ()),), "lessThanEqual": (("le", ()),), "greaterThan": (("gt", ()),),
               "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),)},
@@ -84,7 +86,8 @@ HLSL = ReaderDialect(
     name="hlsl", grammar="hlsl.lark",
     types={"float": FLOAT, "float2": VEC2, "float3": VEC3, "float4": VEC4, "bool": BOOL, "bool2": BVEC2,
            "bool3": BVEC3, "bool4": BVEC4, "float3x3": MAT3, "float4x4": MAT4, "Texture2D": TEXTURE2D,
-           "SamplerState": SAMPLER},
+           "SamplerState": SAMPLER, "int": INT, "uint": UINT, **{f"int{k}": int_type(k) for k in (2, 3, 4)},
+           **{f"uint{k}": uint_type(k) for k in (2, 3, 4)}},
     builtins={**_SHARED, "rsqrt": (("rsqrt", ()),), "frac": (("fract", ()),), "lerp": (("mix", ()),),
               "saturate": (("saturate", ()),), "rcp": (("rcp", ()),), "ddx": (("dfdx", ()),),
               "ddy": (("dfdy", ()),), "mul": (("matmul", ()),)},
@@ -97,7 +100,8 @@ WGSL = ReaderDialect(
     name="wgsl", grammar="wgsl.lark",
     types={"f32": FLOAT, "vec2<f32>": VEC2, "vec3<f32>": VEC3, "vec4<f32>": VEC4, "bool": BOOL,
            "vec2<bool>": BVEC2, "vec3<bool>": BVEC3, "vec4<bool>": BVEC4, "mat3x3<f32>": MAT3, "mat4x4<f32>": MAT4,
-           "texture_2d<f32>": TEXTURE2D, "sampler": SAMPLER},
+           "texture_2d<f32>": TEXTURE2D, "sampler": SAMPLER, "i32": INT, "u32": UINT,
+           **{f"vec{k}<i32>": int_type(k) for k in (2, 3, 4)}, **{f"vec{k}<u32>": uint_type(k) for k in (2, 3, 4)}},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
               "dpdy": (("dfdy", ()),)},
@@ -193,13 +197,27 @@ def read_module(dialect: str, text: str, filename: str) -> Module:
     return module
 
 
+def _length(tree) -> dict:
+    """{"length": n} of an array declarator, {} without one."""
+    return {"length": int(tree.children[0])} if isinstance(tree, Tree) and _kind(tree) == "length" else {}
+
+
 def _glsl_global(module: Module, item: Tree, kind: str) -> None:
     if kind == "function":
         name = str(item.children[0])
         module.functions[name] = Function(name, "void", None, list(item.children[1:]), _line(item))
         return
-    location, type_name, name = item.children if kind != "uniform" else (None, *item.children)
-    keys = {"location": int(location.children[0])} if location is not None else {}
+    if kind == "struct":
+        module.structs[str(item.children[0])] = [
+            Declaration(str(m.children[1]), str(m.children[0]), _length(m.children[2])) for m in item.children[1:]]
+        return
+    if kind == "uniform":
+        type_name, name, length = item.children
+        location, keys = None, _length(length)
+    else:
+        location, _flat, type_name, name = item.children
+        keys = {}
+    keys.update({"location": int(location.children[0])} if location is not None else {})
     role = {"input": "in", "output": "out", "uniform": "uniform"}[kind]
     if role == "uniform" and str(type_name) == "sampler2D":
         role = "texture"
@@ -210,17 +228,19 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
     if kind == "cbuffer":
         name, register = item.children[0], item.children[1]
         for constant in item.children[2:]:
-            layout, type_name, cname, pack = constant.children
+            layout, type_name, cname, length, pack = constant.children
             module.add("constant", Declaration(str(cname), str(type_name), {
                 "cbuffer": str(name), "register": str(register.children[0]), "packoffset": str(pack),
-                "layout": str(layout) if layout is not None else "column_major"}))
+                "layout": str(layout) if layout is not None else "column_major", **_length(length)}))
     elif kind in ("texture", "sampler"):
         name, register = item.children
         module.add(kind, Declaration(str(name), "Texture2D" if kind == "texture" else "SamplerState",
                                      {"register": str(register.children[0])}))
     elif kind == "struct":
         name = str(item.children[0])
-        module.structs[name] = [Declaration(str(f.children[1]), str(f.children[0]), {"semantic": str(f.children[2])})
+        module.structs[name] = [Declaration(str(f.children[2]), str(f.children[1]),
+                                            {**({"semantic": str(f.children[4])} if f.children[4] is not None else {}),
+                                             **_length(f.children[3])})
                                 for f in item.children[1:]]
     elif kind == "function":
         return_type, name, parameter = item.children[:3]
@@ -323,6 +343,46 @@ class Runner:
     def e_number(self, tree, env):
         return self.constant(FLOAT, (float(tree.children[0]),))
 
+    def e_integer(self, tree, env):
+        return Value(INT, (np.int32(int(tree.children[0])),))
+
+    def e_unsigned(self, tree, env):
+        return Value(UINT, (np.uint32(int(str(tree.children[0])[:-1])),))
+
+    def e_rem(self, tree, env): return self._binary(tree, env, "rem")
+    def e_and(self, tree, env): return self._binary(tree, env, "and")
+    def e_or(self, tree, env): return self._binary(tree, env, "or")
+    def e_xor(self, tree, env): return self._binary(tree, env, "xor")
+    def e_shl(self, tree, env): return self._binary(tree, env, "shl")
+    def e_shr(self, tree, env): return self._binary(tree, env, "shr")
+
+    def e_not(self, tree, env):
+        return self.apply(tree, "not", [self.expr(tree.children[0], env)])
+
+    def e_index(self, tree, env):
+        array, index = (self.expr(c, env) for c in tree.children)
+        if not array.type.is_array:
+            raise self.fail(tree, f"`[...]` indexes an array, not a {array.type}")
+        return self.apply(tree, "index", [array, index])
+
+    def e_array_call(self, tree, env):
+        spelled, args_tree = tree.children
+        element, _, length = str(spelled)[:-1].partition("[")
+        t = array_type(self.type_of(tree, element), int(length))
+        return self.make_array(tree, t, self.arguments(args_tree, env))
+
+    def make_array(self, tree, t: Type, args: list[Value]) -> Value:
+        if len(args) != t.length:
+            raise self.fail(tree, f"{t} built from {len(args)} values")
+        elements = [self.convert(tree, t.element, a, f"{t} element") for a in args]
+        return self.apply(tree, "make_array", elements)
+
+    def make_struct(self, tree, t: Type, args: list[Value]) -> Value:
+        if len(args) != len(t.fields):
+            raise self.fail(tree, f"{t} built from {len(args)} values; it has {len(t.fields)} fields")
+        parts = [self.convert(tree, ft, a, f"{t}.{f}") for a, (f, ft) in zip(args, t.fields)]
+        return self.apply(tree, "make_struct", parts, t)
+
     def e_boolean(self, tree, env):
         return self.constant(BOOL, (str(tree.children[0]) == "true",))
 
@@ -388,6 +448,11 @@ class Runner:
             if name not in value:
                 raise self.fail(tree, f"member `{name}` is not set")
             return value[name]
+        if value.type.is_struct:
+            for position, (f, _) in enumerate(value.type.fields):
+                if f == name:
+                    return self.apply(tree, "field", [value], (name, position))
+            raise self.fail(tree, f"struct {value.type} has no field `{name}`")
         indices = _swizzle_indices(name)
         if indices is None:
             raise self.fail(tree, f"`.{name}` is neither a member nor a swizzle")
@@ -404,6 +469,10 @@ class Runner:
         args = self.arguments(args_tree, env)
         if name in self.d.types:
             return self.construct(tree, self.d.types[name], args)
+        if name in self.module.structs:
+            return self.make_struct(tree, self.type_of(tree, name), args)
+        if name.startswith("array<"):
+            return self.make_array(tree, self.type_of(tree, name), args)
         texture = self.d.texture_calls.get((name, len(args)))
         if texture is not None and texture[1] is not None:
             return self.sample(tree, texture, args, args[texture[1]])
@@ -439,15 +508,27 @@ class Runner:
         return self.apply(tree, op, operands)
 
     # ---- constructors and conversions
-    def type_of(self, tree, spelled: str) -> Type:
-        if spelled not in self.d.types:
-            raise self.fail(tree, f"`{spelled}` is not a {self.d.name} type the reader knows")
-        return self.d.types[spelled]
+    def type_of(self, tree, spelled: str, length: int | None = None) -> Type:
+        """The DSL type the text spells: a dialect's type, a struct the text declares (its
+        fields' types read the same way), WGSL's array<T, n>, or with `length` an array of it."""
+        if length is not None:
+            return array_type(self.type_of(tree, spelled), length)
+        if spelled in self.d.types:
+            return self.d.types[spelled]
+        if spelled in self.module.structs:
+            return struct_type(spelled, tuple((f.name, self.type_of(tree, f.type_name, f.keys.get("length")))
+                                              for f in self.module.structs[spelled]))
+        if spelled.startswith("array<") and spelled.endswith(">"):
+            element, _, count = spelled[len("array<"):-1].rpartition(",")
+            return array_type(self.type_of(tree, element.strip()), int(count))
+        raise self.fail(tree, f"`{spelled}` is not a {self.d.name} type the reader knows")
 
     def construct(self, tree, t: Type, args: list[Value]) -> Value:
+        if len(args) == 1 and args[0].type.is_numeric and not args[0].type.is_matrix and \
+                args[0].type.scalar != t.scalar and args[0].type.size in (1, t.size):
+            converted = self.apply(tree, f"to_{t.scalar}", args)  # int(x), vec3(ivec3), bvec2(x): conversions
+            return converted if converted.type == t else Value(t, converted.c * t.size)
         if len(args) == 1 and args[0].type.is_scalar and not t.is_scalar and not t.is_matrix:
-            if args[0].type.scalar != t.scalar:
-                raise self.fail(tree, f"{t}({args[0].type}) converts between bool and float, which shadeonce never writes")
             return Value(t, args[0].c * t.size)
         if t.is_matrix:
             if len(args) != t.size or not all(a.type == FLOAT for a in args):
@@ -473,10 +554,14 @@ class Runner:
         """A value stored to a declaration of type t (or cast to it)."""
         if value.type == t:
             return value
+        if how == "cast" and value.type.is_numeric and value.type.scalar != t.scalar \
+                and value.type.size in (1, t.size) and t.is_numeric:
+            converted = self.apply(tree, f"to_{t.scalar}", [value])  # (int)x, (float3)i3: HLSL's conversions
+            return converted if converted.type == t else Value(t, converted.c * t.size)
         if value.type.is_scalar and (t.is_vector or t.is_scalar) and (how == "cast" and self.d.cast_widens
                                                                       or self.d.implicit_truncation):
             if value.type.scalar != t.scalar:
-                raise self.fail(tree, f"{how}: {value.type} to {t} converts between bool and float")
+                raise self.fail(tree, f"{how}: {value.type} to {t} converts between kinds implicitly")
             return Value(t, value.c * t.size)
         if (self.d.implicit_truncation and value.type.is_vector and (t.is_vector or t.is_scalar)
                 and value.type.size > t.size and value.type.scalar == t.scalar):
@@ -491,9 +576,18 @@ class Runner:
                 type_name, name, value = stmt.children
                 env[str(name)] = self.convert(stmt, self.type_of(stmt, str(type_name)), self.expr(value, env),
                                               f"`{name}`")
-            elif kind == "let":
+            elif kind in ("let", "var_value"):
                 name, value = stmt.children
                 env[str(name)] = self.expr(value, env)
+            elif kind == "local_array":
+                type_name, name, length, value = stmt.children
+                t = self.type_of(stmt, str(type_name), int(length.children[0]))
+                env[str(name)] = self.convert(stmt, t, self.expr(value, env), f"`{name}`")
+            elif kind == "local_list":  # HLSL: T a[n] = { ... }; or S s = { ... };
+                type_name, name, length, *items = stmt.children
+                t = self.type_of(stmt, str(type_name), int(length.children[0]) if length is not None else None)
+                values = [self.expr(v, env) for v in items]
+                env[str(name)] = (self.make_array(stmt, t, values) if t.is_array else self.make_struct(stmt, t, values))
             elif kind in ("declare", "var"):
                 name = str(stmt.children[1] if kind == "declare" else stmt.children[0])
                 struct = _type_text(stmt.children[0] if kind == "declare" else stmt.children[1])
@@ -525,7 +619,15 @@ class Runner:
                     raise self.fail(stmt, f"struct {struct['_struct_type']} has no member `{fname}`")
                 struct[fname] = self.convert(stmt, self.type_of(stmt, fields[fname].type_name), value, f"`{base}.{fname}`")
                 return
-        raise self.fail(stmt, "the reader stores to a variable or a struct member only (no swizzled stores)")
+        if kind == "index" and _kind(target.children[0]) == "name":  # a[i] = v: the array with one element replaced
+            base = str(target.children[0].children[0])
+            array, index = env.get(base), self.expr(target.children[1], env)
+            if not isinstance(array, Value) or not array.type.is_array:
+                raise self.fail(stmt, f"`{base}[...] =` stores to an element of an array; `{base}` is none")
+            env[base] = self.apply(stmt, "set_index", [array, index, self.convert(stmt, array.type.element, value,
+                                                                                 f"`{base}[...]`")])
+            return
+        raise self.fail(stmt, "the reader stores to a variable, a struct member or an array element only")
 
     module_types: dict[str, Type] = {}
 
@@ -538,7 +640,9 @@ def _components(name: str, t: Type, value, n: int, dtype, role: str):
         if arr.shape not in ((n, t.size),) + (((n,),) if t.size == 1 else ()):
             raise ReadbackError(f"input {name}: a {role} {t.name} takes shape ({n}, {t.size}), got {arr.shape}")
         arr = arr.reshape(n, t.size)
-        return tuple(np.ascontiguousarray(arr[:, i], dtype=dtype) for i in range(t.size))
+        kind = INT_DTYPES.get(t.scalar, dtype)  # int attributes and flat varyings keep their integers
+        return tuple(np.ascontiguousarray(arr[:, i].astype(np.int64) if t.is_int else arr[:, i], dtype=kind)
+                     for i in range(t.size))
     if arr.shape != t.shape:
         raise ReadbackError(f"input {name}: a uniform {t.name} takes shape {t.shape}, got {arr.shape}")
     if t.is_matrix:
@@ -603,7 +707,9 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
         name = entry["name"]
         if role == "texture":
             return TextureData(name, inputs[name], False)
-        t = _dsl_type(entry["type"])
+        t = _dsl_type(entry["type"], runner)
+        if role == "uniform" and (t.is_aggregate or not t.is_float):
+            return Value(t, uniform_value(name, t, inputs[name], dtype))
         return Value(t, _components(name, t, inputs[name], n, dtype, role))
 
     env: dict[str, Any] = {}
@@ -627,10 +733,32 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
     return outputs
 
 
-def _dsl_type(name: str) -> Type:
+def _dsl_type(name: str, runner: "Runner | None" = None) -> Type:
+    """A reflected type's name as a Type: numeric types by name; "Light[4]" or a struct's name
+    through the structs the text declares."""
     from dsl.types import BY_NAME
 
-    return BY_NAME[name]
+    if name in BY_NAME or runner is None:
+        return BY_NAME[name]
+    base, _, length = name.partition("[")
+    element = BY_NAME[base] if base in BY_NAME else runner.type_of(None, base)
+    return array_type(element, int(length[:-1])) if length else element
+
+
+def _to_storage(value: Value, stored: Type) -> Value:
+    """A value as a uniform buffer holds it where the text declares another type for it (WGSL:
+    a bool as a u32, an array's scalar or vec2 in the first components of a vec4)."""
+    t = value.type
+    if t == stored:
+        return value
+    if t.is_array:
+        return Value(stored, tuple(_to_storage(Value(t.element, e), stored.element).c for e in value.c))
+    if t.is_struct:
+        return Value(stored, tuple(_to_storage(Value(ft, v), st).c
+                                   for v, (_, ft), (_, st) in zip(value.c, t.fields, stored.fields)))
+    comps = tuple(np.asarray(c).astype(np.uint32) for c in value.c) if t.is_bool else value.c
+    zero = np.zeros_like(np.asarray(comps[0]))
+    return Value(stored, comps + (zero,) * (stored.size - len(comps)))
 
 
 def _as_array(value: Value, n: int, dtype) -> np.ndarray:
@@ -641,7 +769,7 @@ def _as_array(value: Value, n: int, dtype) -> np.ndarray:
 
 
 def _check_type(runner: Runner, decl: Declaration, entry: Mapping, filename: str) -> None:
-    declared = runner.type_of(None, decl.type_name)
+    declared = runner.type_of(None, decl.type_name, decl.keys.get("length"))
     if declared.name != entry["type"]:
         raise ReadbackError(f"{filename}: {decl.name} is declared {decl.type_name}, but binds {entry['name']}, "
                             f"a {entry['type']}")
@@ -711,8 +839,13 @@ def _bind_wgsl(module, function, bindings, value, env, runner, filename):
         member = next((f for f in fields if f.name == entry["final_name"]), None)
         if member is None:
             raise ReadbackError(f"{filename}: struct {decl.type_name} has no member {entry['final_name']}")
+        v = value(entry, "uniform")
+        stored = runner.type_of(None, member.type_name)
+        if stored.name != v.type.name and (v.type.is_aggregate or v.type.is_bool):  # as the buffer holds it
+            struct[member.name] = _to_storage(v, stored)
+            continue
         _check_type(runner, member, entry, filename)
-        struct[member.name] = value(entry, "uniform")
+        struct[member.name] = v
     for entry in bindings.get("textures", []):
         decl = module.find("texture", filename, group=entry["group"], binding=entry["binding"])
         env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))

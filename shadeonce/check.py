@@ -301,6 +301,8 @@ def _describe(batch: Batch, inputs: Mapping, i: int, program: Program) -> str:
         if role == "varying":
             v = np.asarray(value).reshape(batch.n, -1)[i]
             parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})")
+        elif role == "uniform" and node.type.is_aggregate:
+            parts.append(f"{name}={value!r}")
         elif role == "uniform":
             v = np.asarray(value, dtype=np.float64).reshape(-1)
             parts.append(f"{name}=({', '.join(f'{x:.9g}' for x in v)})" if v.size > 1 else f"{name}={v[0]:.9g}")

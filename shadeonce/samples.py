@@ -88,7 +88,7 @@ def extreme_batch(program: Program, rng: np.random.Generator) -> Batch:
             # 8x8 texels, each channel exactly 0 or 1 (a normal map's most extreme normals)
             bits = (np.arange(64)[:, None] >> np.arange(4)[None, :]) & 1
             given[name] = bits.reshape(8, 8, 4).astype(np.float64)
-        elif t.is_matrix or t.size > 1 and domain.unit:
+        elif t.is_matrix or t.is_aggregate or t.size > 1 and domain.unit:
             given[name] = random_value(domain, 1, rng)
         else:
             ends = _uniform_extremes(domain)
