@@ -35,7 +35,7 @@ from dsl.passes.ranges import domain_range
 from . import clike
 from .common import (Emitted, StageCode, ValidationError, compile_spirv, glslang_errors,
                      optimized_spirv_counts, run_tool, spirv_tool,
-                     std140_layout)
+                     std140_layout, std140_member)
 
 KEYWORDS = """
 attribute const uniform varying layout centroid flat smooth noperspective break continue do for while switch
@@ -211,7 +211,7 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
                 decls.uniforms.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                        f"uniform {final}", value_type=t))
+                                                        f"uniform {final}", _parts(t), t))
             else:
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
@@ -246,6 +246,15 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 color_location += 1
         per_stage[stage.kind] = decls
     return per_stage
+
+
+def _parts(t) -> dict:
+    """An array's `length` and `element`, a struct's `fields` (each with its type, and the offsets
+    std140 would give), which a host walks to set `lights[2].color` one by one."""
+    if not t.is_aggregate:
+        return {}
+    member = std140_member(t)
+    return {k: member[k] for k in ("length", "element", "fields", "array_stride") if k in member}
 
 
 def _texture(profile: Profile, names: clike.Names, name: str, final: str, t, unit: int) -> clike.Declaration:

@@ -33,8 +33,17 @@ from .common import ToolMissing, ValidationError, compile_spirv, spirv_tool
 
 POINTS_WIDTH = 512  # samples per row of the target; a draw holds POINTS_WIDTH * POINTS_HEIGHT samples
 POINTS_HEIGHT = 256
-_GLSL_TYPES = {"float": "float", "vec2": "vec2", "vec3": "vec3", "vec4": "vec4"}
-_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4, "mat3": 9, "mat4": 16}
+_GLSL_TYPES = {"float": "float", "vec2": "vec2", "vec3": "vec3", "vec4": "vec4", "int": "int", "uint": "uint",
+               **{f"{p}vec{k}": f"{p}vec{k}" for p in "iu" for k in (2, 3, 4)}}
+_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4, "mat3": 9, "mat4": 16, "int": 1, "uint": 1, "bool": 1,
+          **{f"{p}vec{k}": k for p in "iub" for k in (2, 3, 4)}}
+
+
+def _kind(t: str) -> str:
+    """A numeric type name's component kind: float, int, uint or bool."""
+    if t in ("int", "uint", "bool"):
+        return t
+    return {"i": "int", "u": "uint", "b": "bool"}.get(t[0], "float") if "vec" in t[:4] else "float"
 
 
 class CoreContext:
@@ -101,17 +110,22 @@ def batches(n: int, per_draw: int):
 
 
 class _Target:
-    """An RGBA32F framebuffer object of width x height, bound while alive."""
+    """An RGBA32F framebuffer object of width x height with `attachments` colour targets (a
+    fragment stage's outputs at locations 0, 1, ...), bound while alive."""
 
-    def __init__(self, GL, width: int, height: int):
+    def __init__(self, GL, width: int, height: int, attachments: int = 1):
         self.GL = GL
         self.width, self.height = width, height
         self.fbo = GL.glGenFramebuffers(1)
-        self.colour = GL.glGenRenderbuffers(1)
+        self.colours = [GL.glGenRenderbuffers(1) for _ in range(max(1, attachments))]
+        self.colour = self.colours[0]
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self.fbo)
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self.colour)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA32F, width, height)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self.colour)
+        for i, colour in enumerate(self.colours):
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, colour)
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA32F, width, height)
+            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + i, GL.GL_RENDERBUFFER, colour)
+        if len(self.colours) > 1:
+            GL.glDrawBuffers(len(self.colours), [GL.GL_COLOR_ATTACHMENT0 + i for i in range(len(self.colours))])
         if GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) != GL.GL_FRAMEBUFFER_COMPLETE:
             raise ValidationError("Mesa: the RGBA32F framebuffer is incomplete")
         GL.glViewport(0, 0, width, height)
@@ -124,10 +138,11 @@ class _Target:
         GL.glClearColor(0, 0, 0, 0)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT)
 
-    def read(self) -> np.ndarray:
-        """The target as (height * width, 4) float64, row 0 first (the bottom row in GL terms)."""
+    def read(self, attachment: int = 0) -> np.ndarray:
+        """A colour target as (height * width, 4) float64, row 0 first (the bottom row in GL terms)."""
         GL = self.GL
         GL.glFinish()
+        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0 + attachment)
         pixels = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_FLOAT)
         return np.asarray(pixels, dtype=np.float64).reshape(-1, 4)
 
@@ -135,7 +150,7 @@ class _Target:
         GL = self.GL
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
         GL.glDeleteFramebuffers(1, [self.fbo])
-        GL.glDeleteRenderbuffers(1, [self.colour])
+        GL.glDeleteRenderbuffers(len(self.colours), self.colours)
 
 
 def points_target(GL, n: int) -> _Target:
@@ -143,16 +158,23 @@ def points_target(GL, n: int) -> _Target:
     return _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)))
 
 
-def draw_points(GL, target: _Target, n: int, bind_batch) -> np.ndarray:
+def draw_points(GL, target: _Target, n: int, bind_batch, every_target: bool = False):
     """The n samples as 1-pixel points, as many per draw as the target has pixels;
-    bind_batch(start, stop) binds one batch's vertex data. Returns the (n, 4) colours."""
-    out = np.empty((n, 4))
+    bind_batch(start, stop) binds one batch's vertex data. Returns the (n, 4) colours (with
+    every_target, a list of them, one per colour target)."""
+    outs = [np.empty((n, 4)) for _ in target.colours]
     for start, stop in batches(n, target.width * target.height):
         bind_batch(start, stop)
         target.clear()
         GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
-        out[start:stop] = target.read()[:stop - start]
-    return out
+        for i, out in enumerate(outs if every_target else outs[:1]):
+            out[start:stop] = target.read(i)[:stop - start]
+    return outs if every_target else outs[0]
+
+
+def outputs_by_name(outputs: Sequence[Mapping], images: Sequence[np.ndarray]) -> dict[str, np.ndarray]:
+    """{output name: (n, size)}: each colour output read from the target at its location."""
+    return {o["name"]: images[o.get("location", i)][:, :_SIZES[o["type"]]] for i, o in enumerate(outputs)}
 
 
 class _SampleAttributes:
@@ -172,7 +194,8 @@ class _SampleAttributes:
         self._delete()
         self.buffers = [_attribute_buffer(self.GL, 0, pixel_centres(stop - start, self.target.width,
                                                                     self.target.height))]
-        self.buffers += [_attribute_buffer(self.GL, i + 1, c[start:stop]) for i, c in enumerate(self.columns)]
+        self.buffers += [_attribute_buffer(self.GL, i + 1, c[start:stop], c.dtype.kind in "iu")
+                         for i, c in enumerate(self.columns)]
 
     def close(self) -> None:
         for i in range(len(self.columns) + 1):
@@ -201,7 +224,11 @@ def upload_texture(GL, unit: int, texture: TextureData) -> int:
     return name
 
 
-def _per_sample(values, n: int, size: int) -> np.ndarray:
+def _per_sample(values, n: int, size: int, kind: str = "float") -> np.ndarray:
+    """(n, size) float32, or int32 / uint32 for an int or uint attribute (glVertexAttribIPointer)."""
+    if kind in ("int", "uint"):
+        ints = np.asarray(values).reshape(n, size).astype(np.int64)
+        return np.ascontiguousarray(ints, dtype=np.int32 if kind == "int" else np.uint32)
     return np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(n, size), dtype=np.float32)
 
 
@@ -257,8 +284,9 @@ def passthrough_vertex_glsl(varyings: Sequence[dict], version: str = "#version 3
              "// shadeonce: one point per sample, varyings passed through",
              "layout(location = 0) in vec2 so_pixel;"]
     for i, v in enumerate(varyings):
+        flat = "flat " if _kind(v["type"]) != "float" else ""  # an int varying is not interpolated
         lines.append(f"layout(location = {i + 1}) in {_GLSL_TYPES[v['type']]} so_in_{i};")
-        lines.append(f"out {_GLSL_TYPES[v['type']]} {v['final_name']};")
+        lines.append(f"{flat}out {_GLSL_TYPES[v['type']]} {v['final_name']};")
     lines += ["void main()", "{", "    gl_Position = vec4(so_pixel, 0.0, 1.0);"]
     lines += [f"    {v['final_name']} = so_in_{i};" for i, v in enumerate(varyings)]
     lines += ["}", ""]
@@ -270,6 +298,9 @@ def set_uniforms(GL, program: int, declarations: Sequence[dict], values: Mapping
     """glUniform* for each declared uniform, by its final name; matrices as the DSL stores them
     ([row][column] arrays, uploaded with transpose so GLSL's column-major M * v is the DSL's)."""
     for d in declarations:
+        if "element" in d or "fields" in d or _kind(d["type"]) != "float":
+            _set_uniform(GL, program, d["final_name"], d, values[d["name"]], filename)
+            continue
         location = GL.glGetUniformLocation(program, d["final_name"])
         value = np.asarray(values[d["name"]], dtype=np.float32)
         if location < 0:
@@ -287,6 +318,34 @@ def set_uniforms(GL, program: int, declarations: Sequence[dict], values: Mapping
             raise ValidationError(f"{filename}: uniform {d['name']} of type {t} cannot be set")
 
 
+def _set_uniform(GL, program: int, gl_name: str, layout: Mapping, value, filename: str) -> None:
+    """One uniform of any type by the names GL gives its parts: `lights[2].color`, element by
+    element and field by field (`layout`: the reflection's entry, whose `element` and `fields`
+    describe arrays and structs); ints with glUniform*i, uints with glUniform*ui, bools as ints."""
+    if "element" in layout:
+        for i in range(layout["length"]):
+            _set_uniform(GL, program, f"{gl_name}[{i}]", layout["element"], value[i], filename)
+        return
+    if "fields" in layout:
+        for position, f in enumerate(layout["fields"]):
+            part = value[f["name"]] if isinstance(value, Mapping) else value[position]
+            _set_uniform(GL, program, f"{gl_name}.{f.get('final_name', f['name'])}", f, part, filename)
+        return
+    location = GL.glGetUniformLocation(program, gl_name)
+    if location < 0:
+        return  # dropped by the compiler, unused
+    t = layout["type"]
+    kind, size = _kind(t), _SIZES[t]
+    if t in ("mat3", "mat4"):
+        getattr(GL, f"glUniformMatrix{t[-1]}fv")(location, 1, GL.GL_TRUE, np.asarray(value, np.float32).reshape(-1))
+    elif kind == "float":
+        getattr(GL, f"glUniform{size}fv")(location, 1, np.asarray(value, np.float32).reshape(-1))
+    elif kind == "uint":
+        getattr(GL, f"glUniform{size}uiv")(location, 1, np.asarray(value).astype(np.int64).astype(np.uint32).reshape(-1))
+    else:
+        getattr(GL, f"glUniform{size}iv")(location, 1, np.asarray(value).astype(np.int64).astype(np.int32).reshape(-1))
+
+
 def _textures(GL, program: int, declarations: Sequence[dict], values: Mapping[str, object],
               mipmapped: set[str]) -> list[int]:
     names = []
@@ -302,35 +361,44 @@ def _textures(GL, program: int, declarations: Sequence[dict], values: Mapping[st
     return names
 
 
-def _attribute_buffer(GL, location: int, data: np.ndarray) -> int:
-    data = np.ascontiguousarray(data, dtype=np.float32)
+def _attribute_buffer(GL, location: int, data: np.ndarray, integer: bool = False) -> int:
+    """An attribute's buffer: floats, or (integer) int32/uint32 read as integers by glVertexAttribIPointer."""
+    data = np.ascontiguousarray(data, dtype=data.dtype if integer else np.float32)
     buffer = GL.glGenBuffers(1)
     GL.glBindBuffer(GL.GL_ARRAY_BUFFER, buffer)
     GL.glBufferData(GL.GL_ARRAY_BUFFER, data.nbytes, data, GL.GL_STREAM_DRAW)
     GL.glEnableVertexAttribArray(location)
-    GL.glVertexAttribPointer(location, data.shape[1], GL.GL_FLOAT, GL.GL_FALSE, 0, ctypes.c_void_p(0))
+    if integer:
+        kind = GL.GL_INT if data.dtype == np.int32 else GL.GL_UNSIGNED_INT
+        GL.glVertexAttribIPointer(location, data.shape[1], kind, 0, ctypes.c_void_p(0))
+    else:
+        GL.glVertexAttribPointer(location, data.shape[1], GL.GL_FLOAT, GL.GL_FALSE, 0, ctypes.c_void_p(0))
     return buffer
 
 
 def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
                       mipmapped: set[str] = frozenset(), output: str = "color",
-                      filename: str = "shader.frag") -> np.ndarray:
+                      filename: str = "shader.frag", every_output: bool = False):
     """Run an emitted GLSL fragment shader on n samples: `inputs` are the stage's exact inputs
-    (as dsl.interp.evaluate takes them), `bindings` its reflection. Returns (n, 4) float64."""
+    (as dsl.interp.evaluate takes them), `bindings` its reflection. Returns (n, 4) float64 of
+    the target at location 0; with every_output, {output name: (n, size)} of every render target."""
     ctx = core_context()
     GL = ctx.GL
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     version = fragment_text.split("\n", 1)[0]  # an ES fragment shader links with an ES vertex shader only
     program = link(GL, passthrough_vertex_glsl(varyings, version), fragment_text,
                    filenames=("passthrough.vert", filename))
-    target = points_target(GL, n)
-    columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
+    colours = [o for o in bindings["outputs"] if o["role"] == "color"]
+    target = _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)), len(colours))
+    columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]], _kind(v["type"])) for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)
     textures = []
     try:
         GL.glUseProgram(program)
         set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
         textures = _textures(GL, program, bindings["textures"], inputs, mipmapped)
+        if every_output:
+            return outputs_by_name(colours, draw_points(GL, target, n, attributes.bind, every_target=True))
         return draw_points(GL, target, n, attributes.bind)
     finally:
         attributes.close()
@@ -375,7 +443,9 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
         for d in bindings["inputs"]:
             location = GL.glGetAttribLocation(program, d["final_name"])
             if location >= 0:
-                buffers.append(_attribute_buffer(GL, location, _per_sample(inputs[d["name"]], n, _SIZES[d["type"]])))
+                kind = _kind(d["type"])
+                buffers.append(_attribute_buffer(GL, location, _per_sample(inputs[d["name"]], n, _SIZES[d["type"]],
+                                                                           kind), kind in ("int", "uint")))
         GL.glBindBuffer(GL.GL_TRANSFORM_FEEDBACK_BUFFER, captured)
         GL.glBufferData(GL.GL_TRANSFORM_FEEDBACK_BUFFER, n * stride * 4, None, GL.GL_STREAM_READ)
         GL.glBindBufferBase(GL.GL_TRANSFORM_FEEDBACK_BUFFER, 0, captured)
@@ -385,8 +455,8 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
         GL.glEndTransformFeedback()
         GL.glDisable(GL.GL_RASTERIZER_DISCARD)
         GL.glFinish()
-        raw = np.frombuffer(GL.glGetBufferSubData(GL.GL_TRANSFORM_FEEDBACK_BUFFER, 0, n * stride * 4),
-                            dtype=np.float32).reshape(n, stride).astype(np.float64)
+        words = np.frombuffer(GL.glGetBufferSubData(GL.GL_TRANSFORM_FEEDBACK_BUFFER, 0, n * stride * 4),
+                              dtype=np.uint32).reshape(n, stride)
     finally:
         GL.glDisable(GL.GL_RASTERIZER_DISCARD)
         for location in range(len(bindings["inputs"]) + 1):
@@ -395,8 +465,9 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
         GL.glUseProgram(0)
         GL.glDeleteProgram(program)
     got, start = {}, 0
-    for o, size in zip(outputs, sizes):
-        got[o["name"]] = raw[:, start:start + size]
+    for o, size in zip(outputs, sizes):  # each output's words as its kind (an int varying captures ints)
+        view = {"int": np.int32, "uint": np.uint32}.get(_kind(o["type"]), np.float32)
+        got[o["name"]] = words[:, start:start + size].view(view).astype(np.float64)
         start += size
     return got
 
@@ -419,8 +490,10 @@ def render_glsl(vertex_text: str, fragment_text: str, vertex_bindings: Mapping, 
                              mipmapped)
         count = len(next(iter(attributes.values())))
         for d in vertex_bindings["inputs"]:
+            kind = _kind(d["type"])
             buffers.append(_attribute_buffer(GL, d["location"],
-                                             _per_sample(attributes[d["name"]], count, _SIZES[d["type"]])))
+                                             _per_sample(attributes[d["name"]], count, _SIZES[d["type"]], kind),
+                                             kind in ("int", "uint")))
         index = np.ascontiguousarray(triangles, dtype=np.uint32).reshape(-1)
         target.clear()
         GL.glDrawElements(GL.GL_TRIANGLES, index.size, GL.GL_UNSIGNED_INT, index)

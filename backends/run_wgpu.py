@@ -26,13 +26,24 @@ import numpy as np
 
 from dsl.interp import TextureData
 
-from .common import ValidationError, uniform_block_bytes, wgpu_device
+from .common import ValidationError, block_layout, uniform_block_bytes, wgpu_device
 
 POINTS_WIDTH = 512
 POINTS_HEIGHT = 256
-_WGSL_TYPES = {"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4": "vec4<f32>"}
-_FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
-_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+_WGSL_TYPES = {"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4": "vec4<f32>", "int": "i32",
+               "uint": "u32", **{f"{p}vec{k}": f"vec{k}<{w}>" for p, w in (("i", "i32"), ("u", "u32")) for k in (2, 3, 4)}}
+_FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4", "int": "sint32",
+            "uint": "uint32", **{f"{p}vec{k}": f"{w}32x{k}" for p, w in (("i", "sint"), ("u", "uint")) for k in (2, 3, 4)}}
+_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4, "int": 1, "uint": 1,
+          **{f"{p}vec{k}": k for p in "iu" for k in (2, 3, 4)}}
+# a render target per colour output, with as many float channels as it has (WebGPU has no 3-channel
+# format: a vec3 output is written as vec4 by backends/wgsl.py and the fourth channel ignored)
+_TARGET_FORMATS = {1: "r32float", 2: "rg32float", 3: "rgba32float", 4: "rgba32float"}
+_TEXEL_CHANNELS = {"r32float": 1, "rg32float": 2, "rgba32float": 4}
+
+
+def _vertex_dtype(t: str):
+    return {"i": np.int32, "u": np.uint32}.get(t[0] if t not in ("int", "uint") else t[0], np.float32)
 
 
 class DriverUnavailable(RuntimeError):
@@ -67,8 +78,9 @@ def passthrough_vertex_wgsl(varyings: Sequence[dict]) -> str:
     copies = []
     for i, v in enumerate(varyings):
         t = _WGSL_TYPES[v["type"]]
+        flat = "@interpolate(flat) " if v["type"][0] in "iu" else ""  # int varyings are never interpolated
         fields_in.append(f"    @location({i + 1}) v{i}: {t},")
-        fields_out.append(f"    @location({v['location']}) v{i}: {t},")
+        fields_out.append(f"    @location({v['location']}) {flat}v{i}: {t},")
         copies.append(f"    so_out.v{i} = so_in.v{i};")
     return "\n".join([
         "// shadeonce: one point per sample, varyings passed through",
@@ -121,21 +133,26 @@ class Resources:
 
 
 def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray], count: int, width: int,
-            height: int, index: np.ndarray | None = None) -> np.ndarray:
+            height: int, index: np.ndarray | None = None, formats: Sequence[str] = ("rgba32float",)):
+    """The draw's colour target as (height, width, 4), row 0 at window y = 0; with several
+    `formats`, a list of them, one per render target (missing channels 0)."""
     import wgpu
 
-    target = dev.create_texture(size=(width, height, 1), format="rgba32float",
-                                usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+    targets = [dev.create_texture(size=(width, height, 1), format=f,
+                                  usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+               for f in formats]
     entries, _keep = resources.entries(dev)
     encoder = dev.create_command_encoder()
     rpass = encoder.begin_render_pass(color_attachments=[{
-        "view": target.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}])
+        "view": target.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}
+        for target in targets])
     rpass.set_pipeline(pipeline)
     if entries:
         rpass.set_bind_group(0, dev.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=entries))
     buffers = []
     for slot, data in enumerate(vertex_buffers):
-        buffer = dev.create_buffer_with_data(data=np.ascontiguousarray(data, dtype=np.float32).tobytes(),
+        dtype = data.dtype if isinstance(data, np.ndarray) and data.dtype in (np.int32, np.uint32) else np.float32
+        buffer = dev.create_buffer_with_data(data=np.ascontiguousarray(data, dtype=dtype).tobytes(),
                                              usage=wgpu.BufferUsage.VERTEX)
         buffers.append(buffer)
         rpass.set_vertex_buffer(slot, buffer)
@@ -148,11 +165,16 @@ def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray
         rpass.draw(count)
     rpass.end()
     dev.queue.submit([encoder.finish()])
-    data = dev.queue.read_texture({"texture": target, "mip_level": 0, "origin": (0, 0, 0)},
-                                  {"offset": 0, "bytes_per_row": width * 16, "rows_per_image": height},
-                                  (width, height, 1))
-    # WebGPU's framebuffer row 0 is the top; flip so row 0 is window y = 0 as in GL
-    return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4)[::-1].astype(np.float64)
+    images = []
+    for target, f in zip(targets, formats):
+        channels = _TEXEL_CHANNELS[f]
+        data = dev.queue.read_texture({"texture": target, "mip_level": 0, "origin": (0, 0, 0)},
+                                      {"offset": 0, "bytes_per_row": width * 4 * channels, "rows_per_image": height},
+                                      (width, height, 1))
+        # WebGPU's framebuffer row 0 is the top; flip so row 0 is window y = 0 as in GL
+        texels = np.frombuffer(data, dtype=np.float32).reshape(height, width, channels)[::-1].astype(np.float64)
+        images.append(np.concatenate([texels, np.zeros((height, width, 4 - channels))], axis=2))
+    return images[0] if len(formats) == 1 and tuple(formats) == ("rgba32float",) else images
 
 
 def _buffer_layout(location: int, t: str) -> dict:
@@ -160,41 +182,58 @@ def _buffer_layout(location: int, t: str) -> dict:
             "attributes": [{"format": _FORMATS[t], "offset": 0, "shader_location": location}]}
 
 
+def _columns(inputs: Mapping[str, object], varyings: Sequence[dict], n: int) -> list[np.ndarray]:
+    """Each varying's (n, k) values: float32, or int32 / uint32 for an int or uint varying."""
+    columns = []
+    for v in varyings:
+        dtype = _vertex_dtype(v["type"])
+        raw = np.asarray(inputs[v["name"]]).reshape(n, _SIZES[v["type"]])
+        columns.append(raw.astype(np.int64).astype(dtype) if dtype != np.float32 else raw.astype(np.float64))
+    return columns
+
+
 def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], resources: Resources,
-                 inputs: Mapping[str, object], n: int) -> np.ndarray:
+                 inputs: Mapping[str, object], n: int, outputs: Sequence[Mapping] | None = None):
     """Run a fragment entry point on n samples. `varyings`: [{"name", "type", "location"}] as the
-    fragment stage reads them; `inputs[name]` their (n, k) values. Returns (n, 4) float64."""
+    fragment stage reads them; `inputs[name]` their (n, k) values. Returns (n, 4) float64 of
+    the one target; with `outputs` (the reflection's colour outputs, in location order), a
+    render target for each and {output name: (n, size)}."""
     dev = device()
     vertex_module = load_module(passthrough_vertex_wgsl(varyings), "passthrough.wgsl")
     layouts = [_buffer_layout(0, "vec2")] + [_buffer_layout(i + 1, v["type"]) for i, v in enumerate(varyings)]
+    formats = [_TARGET_FORMATS[_SIZES[o["type"]]] for o in outputs] if outputs is not None else ["rgba32float"]
     try:
         pipeline = dev.create_render_pipeline(
             layout="auto",
             vertex={"module": vertex_module, "entry_point": "vs_main", "buffers": layouts},
             primitive={"topology": "point-list"},
-            fragment={"module": fragment_module, "entry_point": entry_point, "targets": [{"format": "rgba32float"}]})
+            fragment={"module": fragment_module, "entry_point": entry_point,
+                      "targets": [{"format": f} for f in formats]})
     except Exception as err:
         raise ValidationError(f"wgpu render pipeline: {' '.join(str(err).split())}") from None
-    columns = [np.asarray(inputs[v["name"]], dtype=np.float64).reshape(n, _SIZES[v["type"]]) for v in varyings]
+    columns = _columns(inputs, varyings, n)
     width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
-    out = np.empty((n, 4))
+    outs = [np.empty((n, 4)) for _ in formats]
     for start in range(0, n, width * height):
         stop = min(n, start + width * height)
         i = np.arange(stop - start)
         x = ((i % width) + 0.5) / width * 2.0 - 1.0
         y = ((i // width) + 0.5) / height * 2.0 - 1.0
         pixels = np.stack([x, y], axis=1)
-        image = _render(dev, pipeline, resources, [pixels] + [c[start:stop] for c in columns], stop - start,
-                        width, height)
-        out[start:stop] = image.reshape(-1, 4)[:stop - start]
-    return out
+        images = _render(dev, pipeline, resources, [pixels] + [c[start:stop] for c in columns], stop - start,
+                         width, height, formats=formats)
+        for out, image in zip(outs, images if isinstance(images, list) else [images]):
+            out[start:stop] = image.reshape(-1, 4)[:stop - start]
+    if outputs is None:
+        return outs[0]
+    return {o["name"]: out[:, :_SIZES[o["type"]]] for o, out in zip(outputs, outs)}
 
 
 def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mipmapped: set[str]) -> Resources:
     """Group 0 of emitted WGSL stages (backends/wgsl.py's reflection), filled from the inputs."""
     resources = Resources()
     for b in bindings:
-        members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+        members = [(block_layout(u), u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
         if members:
             resources.uniforms.append((b["uniforms"][0]["binding"], uniform_block_bytes(members)))
         for t in b["textures"]:
@@ -206,12 +245,24 @@ def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mi
 
 
 def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
-                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl") -> np.ndarray:
-    """The emitted WGSL's fs_main on n samples (inputs as dsl.interp.evaluate takes them)."""
+                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl", every_output: bool = False):
+    """The emitted WGSL's fs_main on n samples (inputs as dsl.interp.evaluate takes them): (n, 4)
+    of the target at location 0, or with every_output {output name: (n, size)} of every target."""
     module = load_module(text, filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
-    return run_fragment(module, bindings.get("entry_point", "fs_main"), varyings,
-                        wgsl_resources([bindings], inputs, mipmapped), inputs, n)
+    colours = [o for o in bindings["outputs"] if o["role"] == "color"]
+    plain = not every_output and len(colours) == 1 and colours[0]["type"] == "vec4"  # one RGBA32F target
+    result = run_fragment(module, bindings.get("entry_point", "fs_main"), varyings,
+                          wgsl_resources([bindings], inputs, mipmapped), inputs, n, None if plain else colours)
+    return result if plain or every_output else _first(result, colours)
+
+
+def _first(result, colours) -> np.ndarray:
+    """The location-0 target as (n, 4) from run_fragment's result of either shape."""
+    if isinstance(result, dict):
+        first = result[colours[0]["name"]]
+        return np.concatenate([first, np.zeros((first.shape[0], 4 - first.shape[1]))], axis=1)
+    return result
 
 
 def render_wgsl(text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,
@@ -256,7 +307,7 @@ def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], 
     textures: dict[str, tuple[int, int, TextureData]] = {}
     for b in bindings:
         for buffer in b.get("uniform_buffers", []):
-            members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+            members = [(block_layout(u), u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
             resources.uniforms.append((buffer["binding"], uniform_block_bytes(members)))
         for t in b["textures"]:
             data = inputs[t["name"]]

@@ -253,11 +253,11 @@ class Driver:
             texcoords = {_index(d["binding"]): inputs[d["name"]] for d in b["inputs"]}
             return run_gl.timed_arb(code.text, texcoords, fill_locals(b, inputs),
                                     textures_of(lambda t: _index(t["binding"])), size, size)
-        from backends.common import uniform_block_bytes
+        from backends.common import block_layout, uniform_block_bytes
 
         entry = b.get("entry_point", "ps_main")
         spirv = run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"]))
-        members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+        members = [(block_layout(u), u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
         blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
         varyings = [dict(d, location=i) for i, d in enumerate(b["inputs"])]
         return run_gl.timed_spirv(spirv, entry, varyings, blocks, textures_of(lambda t: int(t["register"][1:])),

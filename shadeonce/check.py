@@ -47,7 +47,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 import backends
-from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
+from backends.common import Emitted, ToolMissing, ValidationError, block_layout, uniform_block_bytes
 from dsl.host import prepare_inputs
 from dsl.interp import TextureData, evaluate, evaluate_node_values, mipmapped_textures
 from dsl.ir import Program
@@ -128,7 +128,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes):
     b = code.bindings
     entry = b.get("entry_point", "ps_main")
     varyings = hlsl_varyings(b["inputs"])
-    members = [(u["type"], u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+    members = [(block_layout(u), u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
     if "wgpu_refused" not in notes:
         try:
             module = _once(notes, "module", lambda: run_wgpu.load_module(

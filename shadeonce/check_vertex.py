@@ -25,7 +25,7 @@ from typing import Mapping
 
 import numpy as np
 
-from backends.common import Emitted, ToolMissing, ValidationError, uniform_block_bytes
+from backends.common import Emitted, ToolMissing, ValidationError, block_layout, uniform_block_bytes
 from dsl.domain import input_domain, random_value
 from dsl.host import prepare_inputs, user_inputs
 from dsl.interp import evaluate
@@ -105,7 +105,8 @@ def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, 
         suffix = ".hlsl" if target == "hlsl" else ""
         spirv = get_backend(target).compile(code.text, "vertex", "shader" + suffix)
         text, bindings, layouts = _translated(code, spirv)
-        blocks = {binding: uniform_block_bytes([(t, offset, inputs[u["name"]]) for (t, offset, _), u
+        blocks = {binding: uniform_block_bytes([(block_layout(u) if "element" in u or "fields" in u else t, offset,
+                                                  inputs[u["name"]]) for (t, offset, _), u
                                                  in zip(members, code.bindings["uniforms"])])
                   for binding, members in layouts.items()}
         return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks),
