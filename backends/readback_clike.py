@@ -363,7 +363,16 @@ class Runner:
         array, index = (self.expr(c, env) for c in tree.children)
         if not array.type.is_array:
             raise self.fail(tree, f"`[...]` indexes an array, not a {array.type}")
+        self.check_index(tree, array.type, index)
         return self.apply(tree, "index", [array, index])
+
+    def check_index(self, tree, t: Type, index: Value) -> None:
+        """An index past the array is undefined in the text's own language (the writer clamps):
+        the reader refuses it rather than clamp as the IR does, so a missing clamp shows."""
+        i = np.asarray(index.c[0]).astype(np.int64)
+        if np.any((i < 0) | (i >= t.length)):
+            bad = int(i[(i < 0) | (i >= t.length)].reshape(-1)[0])
+            raise self.fail(tree, f"index {bad} is outside {t} (undefined in {self.d.name}; the writer clamps)")
 
     def e_array_call(self, tree, env):
         spelled, args_tree = tree.children
@@ -624,6 +633,7 @@ class Runner:
             array, index = env.get(base), self.expr(target.children[1], env)
             if not isinstance(array, Value) or not array.type.is_array:
                 raise self.fail(stmt, f"`{base}[...] =` stores to an element of an array; `{base}` is none")
+            self.check_index(stmt, array.type, index)
             env[base] = self.apply(stmt, "set_index", [array, index, self.convert(stmt, array.type.element, value,
                                                                                  f"`{base}[...]`")])
             return
