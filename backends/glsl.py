@@ -151,7 +151,8 @@ def mediump_nodes(stage: Stage, temporaries: list[Node]) -> set[int]:
                                   for u in users.get(id(node), []))
     chosen = set()
     for node in temporaries:
-        if node.type.is_bool or node.type.is_matrix or magnifies[id(node)]:
+        # (floats only: a mediump int holds 16 bits, and the interval analysis bounds float values)
+        if not node.type.is_float or node.type.is_matrix or magnifies[id(node)]:
             continue
         low, high = domain_range(node, lambda n: input_domain(n).range(), memo)
         if -MEDIUMP_BOUND <= low and high <= MEDIUMP_BOUND:
