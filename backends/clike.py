@@ -151,8 +151,8 @@ class Declaration:
     @property
     def declarator(self) -> str:
         """`type name`, or for an array `element name[length]` (HLSL's cbuffers, GLSL's uniforms)."""
-        if self.value_type is not None and self.value_type.is_array:
-            return f"{self.type.split('[', 1)[0] if '[' in self.type else self.type} {self.final}[{self.value_type.length}]"
+        if self.value_type is not None and self.value_type.is_array:  # `type` reads element[length]
+            return f"{self.type.split('[', 1)[0]} {self.final}[{self.value_type.length}]"
         return f"{self.type} {self.final}"
 
     @property
@@ -188,13 +188,11 @@ def stage_types(stage: Stage) -> list[Type]:
     return [n.type for n in stage.nodes()] + [o.node.type for o in stage.outputs]
 
 
-def c_struct_declaration(dialect: Dialect, t: Type, storage=None) -> list[str]:
-    """`struct Light { vec3 position; ... };` in GLSL and HLSL; `storage(field type)` gives a
-    field's type where a buffer stores it otherwise (HLSL's bools as uint)."""
+def c_struct_declaration(dialect: Dialect, t: Type) -> list[str]:
+    """`struct Light { vec3 position; ... };` in GLSL and HLSL, and a blank line."""
     lines = [f"struct {dialect.type_name(t)}", "{"]
     for name, f in t.fields:
-        spelled = storage(f) if storage is not None else f
-        lines.append(f"    {dialect.declarator(spelled, dialect.mangle(name))};")
+        lines.append(f"    {dialect.declarator(f, dialect.mangle(name))};")
     return lines + ["};", ""]
 
 

@@ -236,7 +236,8 @@ CATALOGUE: tuple[Mutation, ...] = (
              "f\"c{register}.{'xyzw'[component // 8]}\"",
              # std140 puts the flagship's every uniform at .x; the fuzzer's s and k share c0
              ("tests/test_drivers.py", "tests/test_fuzz.py"), keyword="hlsl or agree"),
-    Mutation("wgsl_vec3_aligned_to_8", "backends/wgsl.py",
+    # WGSL's uniform offsets are std140's (backends/wgsl.py uniform_layout), from the shared table
+    Mutation("wgsl_vec3_aligned_to_8", "backends/common.py",
              '"vec3": (16, 12)',
              '"vec3": (8, 12)',
              ("tests/test_drivers.py",), keyword="driver_agrees and wgsl"),
