@@ -45,7 +45,11 @@ def _same(*names: str) -> dict[str, tuple[tuple[str, tuple[int, ...]], ...]]:
 
 # builtins spelled alike in all three languages, and meaning the DSL op of the same name
 _SHARED = _same("dot", "cross", "normalize", "length", "abs", "sign", "min", "max", "clamp", "step", "smoothstep",
-                "sqrt", "pow", "exp2", "log2", "sin", "cos", "floor", "reflect")
+                "sqrt", "pow", "exp2", "log2", "sin", "cos", "floor", "reflect",
+                # issue 10 point 5
+                "exp", "log", "tan", "asin", "acos", "trunc", "ceil", "transpose", "determinant")
+# spelled alike in HLSL and WGSL (GLSL: atan with two arguments, roundEven, outerProduct, inverse)
+_HLSL_WGSL = {"atan": (("atan", ()),), "atan2": (("atan2", ()),), "round": (("round", ()),)}
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,7 @@ class ReaderDialect:
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
     cast_widens: bool = False  # HLSL: `(float3)x` widens a scalar
+    index_reads_rows: bool = False  # HLSL: m[i] is row i of a matrix (GLSL and WGSL: column i)
 
 
 GLSL = ReaderDialect(
@@ -76,7 +81,9 @@ GLSL = ReaderDialect(
     builtins={**_SHARED, "inversesqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "not": (("not", ()),),
               "mix": (("mix", ()), ("select", (2, 1, 0))), "dFdx": (("dfdx", ()),), "dFdy": (("dfdy", ()),),
               "lessThan": (("lt", ()),), "lessThanEqual": (("le", ()),), "greaterThan": (("gt", ()),),
-              "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),)},
+              "greaterThanEqual": (("ge", ()),), "equal": (("eq", ()),), "notEqual": (("ne", ()),),
+              "atan": (("atan", ()), ("atan2", ())), "mod": (("mod", ()),), "fma": (("fma", ()),),
+              "roundEven": (("round", ()),), "inverse": (("inverse", ()),), "outerProduct": (("outer", ()),)},
     texture_calls={("texture", 2): ("sample", 0, 1, None), ("texture", 3): ("sample_bias", 0, 1, 2),
                    ("textureLod", 3): ("sample_lod", 0, 1, 2)},
     aggregate_equality=True,
@@ -90,10 +97,10 @@ HLSL = ReaderDialect(
            **{f"uint{k}": uint_type(k) for k in (2, 3, 4)}},
     builtins={**_SHARED, "rsqrt": (("rsqrt", ()),), "frac": (("fract", ()),), "lerp": (("mix", ()),),
               "saturate": (("saturate", ()),), "rcp": (("rcp", ()),), "ddx": (("dfdx", ()),),
-              "ddy": (("dfdy", ()),), "mul": (("matmul", ()),)},
+              "ddy": (("dfdy", ()),), "mul": (("matmul", ()),), **_HLSL_WGSL, "mad": (("fma", ()),)},
     texture_calls={("Sample", 2): ("sample", None, 2, None), ("SampleBias", 3): ("sample_bias", None, 2, 3),
                    ("SampleLevel", 3): ("sample_lod", None, 2, 3)},
-    matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True,
+    matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True, index_reads_rows=True,
 )
 
 WGSL = ReaderDialect(
@@ -104,7 +111,7 @@ WGSL = ReaderDialect(
            **{f"vec{k}<i32>": int_type(k) for k in (2, 3, 4)}, **{f"vec{k}<u32>": uint_type(k) for k in (2, 3, 4)}},
     builtins={**_SHARED, "inverseSqrt": (("rsqrt", ()),), "fract": (("fract", ()),), "mix": (("mix", ()),),
               "saturate": (("saturate", ()),), "select": (("select", (2, 1, 0)),), "dpdx": (("dfdx", ()),),
-              "dpdy": (("dfdy", ()),)},
+              "dpdy": (("dfdy", ()),), **_HLSL_WGSL, "fma": (("fma", ()),)},
     texture_calls={("textureSample", 3): ("sample", 0, 2, None), ("textureSampleBias", 4): ("sample_bias", 0, 2, 3),
                    ("textureSampleLevel", 4): ("sample_lod", 0, 2, 3)},
 )
@@ -154,6 +161,7 @@ class Function:
     parameter: Declaration | None
     statements: list[Tree]
     line: int
+    extra_parameters: list = field(default_factory=list)  # Declarations of builtin inputs (front facing)
 
 
 @dataclass
@@ -246,8 +254,11 @@ def _hlsl_item(module: Module, item: Tree, kind: str) -> None:
         return_type, name, parameter = item.children[:3]
         param = (Declaration(str(parameter.children[1]), str(parameter.children[0]))
                  if parameter is not None else None)
-        module.functions[str(name)] = Function(str(name), str(return_type), param, list(item.children[3:]),
-                                               _line(item))
+        rest = list(item.children[3:])
+        extra = [Declaration(str(p.children[1]), str(p.children[0]), {"semantic": str(p.children[2])})
+                 for p in rest if _kind(p) == "extra_parameter"]
+        module.functions[str(name)] = Function(str(name), str(return_type), param,
+                                               [s for s in rest if _kind(s) != "extra_parameter"], _line(item), extra)
 
 
 def _wgsl_attributes(children) -> dict[str, Any]:
@@ -279,11 +290,16 @@ def _wgsl_item(module: Module, item: Tree, kind: str) -> None:
         role = "uniform" if kind == "uniform" else ("sampler" if type_name == "sampler" else "texture")
         module.add(role, Declaration(str(name), type_name, attributes))
     elif kind == "function":
+        extra = []
+        for p in [c for c in rest if isinstance(c, Tree) and _kind(c) == "extra_parameter"]:
+            pname, ptype = [c for c in p.children if not (isinstance(c, Tree) and _kind(c) == "attribute")]
+            extra.append(Declaration(str(pname), _type_text(ptype), _wgsl_attributes(p.children)))
+        rest = [c for c in rest if not (isinstance(c, Tree) and _kind(c) == "extra_parameter")]
         name, parameter, return_type = rest[:3]
         param = (Declaration(str(parameter.children[0]), _type_text(parameter.children[1]))
                  if parameter is not None else None)
         module.functions[str(name)] = Function(str(name), _type_text(return_type), param, list(rest[3:]),
-                                               _line(item))
+                                               _line(item), extra)
 
 
 # ----- values ----------------------------------------------------------------------------------------
@@ -359,13 +375,6 @@ class Runner:
     def e_not(self, tree, env):
         return self.apply(tree, "not", [self.expr(tree.children[0], env)])
 
-    def e_index(self, tree, env):
-        array, index = (self.expr(c, env) for c in tree.children)
-        if not array.type.is_array:
-            raise self.fail(tree, f"`[...]` indexes an array, not a {array.type}")
-        self.check_index(tree, array.type, index)
-        return self.apply(tree, "index", [array, index])
-
     def check_index(self, tree, t: Type, index: Value) -> None:
         """An index past the array is undefined in the text's own language (the writer clamps):
         the reader refuses it rather than clamp as the IR does, so a missing clamp shows."""
@@ -418,7 +427,7 @@ class Runner:
         return self.apply(tree, op, [a, b])
 
     def matrix_product(self, tree, a: Value, b: Value) -> Value:
-        if a.type.is_matrix and b.type.is_vector:
+        if a.type.is_matrix and (b.type.is_vector or b.type.is_matrix):
             return self.apply(tree, "matmul", [a, b])
         if a.type.is_vector and b.type.is_matrix:  # a row vector: v * M is transpose(M) * v
             return self.apply(tree, "matmul", [self.transpose(b), a])
@@ -466,6 +475,22 @@ class Runner:
         if indices is None:
             raise self.fail(tree, f"`.{name}` is neither a member nor a swizzle")
         return self.apply(tree, "swizzle", [value], indices)
+
+    def e_index(self, tree, env):
+        base, index = tree.children
+        value = self.expr(base, env)
+        if value.type.is_array:  # an element, by any int
+            element = self.expr(index, env)
+            self.check_index(tree, value.type, element)
+            return self.apply(tree, "index", [value, element])
+        if _kind(index) != "integer":
+            raise self.fail(tree, f"a {value.type} is indexed by an integer literal here")
+        i = int(index.children[0])
+        if value.type.is_matrix:
+            if self.d.index_reads_rows:  # HLSL: row i, which is column i of the transpose
+                value = self.apply(tree, "transpose", [value])
+            return self.apply(tree, "column", [value], i)
+        return self.apply(tree, "swizzle", [value], (i,))
 
     def arguments(self, tree, env) -> list[Value]:
         if tree is None or (not tree.children) or tree.children == [None]:
@@ -539,6 +564,10 @@ class Runner:
             return converted if converted.type == t else Value(t, converted.c * t.size)
         if len(args) == 1 and args[0].type.is_scalar and not t.is_scalar and not t.is_matrix:
             return Value(t, args[0].c * t.size)
+        if t.is_matrix and len(args) == t.shape[0] and all(a.type.is_vector for a in args):
+            return self.apply(tree, "rows" if self.d.matrix_constructor_by_rows else "columns", args)
+        if t == MAT3 and len(args) == 1 and args[0].type == MAT4:  # GLSL's mat3(m): the upper-left 3x3
+            return self.apply(tree, "mat3_of", args)
         if t.is_matrix:
             if len(args) != t.size or not all(a.type == FLOAT for a in args):
                 raise self.fail(tree, f"a {t} is built from {t.size} floats here")
@@ -563,6 +592,8 @@ class Runner:
         """A value stored to a declaration of type t (or cast to it)."""
         if value.type == t:
             return value
+        if how == "cast" and (value.type, t) == (MAT4, MAT3):  # HLSL's (float3x3)m: the upper-left 3x3
+            return self.apply(tree, "mat3_of", [value])
         if how == "cast" and value.type.is_numeric and value.type.scalar != t.scalar \
                 and value.type.size in (1, t.size) and t.is_numeric:
             converted = self.apply(tree, f"to_{t.scalar}", [value])  # (int)x, (float3)i3: HLSL's conversions
@@ -646,7 +677,9 @@ class Runner:
 
 def _components(name: str, t: Type, value, n: int, dtype, role: str):
     arr = np.asarray(value)
-    if role in ("varying", "attribute"):
+    if role == "builtin" and t.is_bool:  # front_facing, per sample
+        return (np.broadcast_to(arr.astype(bool).reshape(-1), (n,)).copy(),)
+    if role in ("varying", "attribute", "builtin"):
         if arr.shape not in ((n, t.size),) + (((n,),) if t.size == 1 else ()):
             raise ReadbackError(f"input {name}: a {role} {t.name} takes shape ({n}, {t.size}), got {arr.shape}")
         arr = arr.reshape(n, t.size)
@@ -661,7 +694,8 @@ def _components(name: str, t: Type, value, n: int, dtype, role: str):
 
 
 def _sample_count(bindings: Mapping, inputs: Mapping[str, Any]) -> int:
-    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in bindings.get("inputs", []) if e["name"] in inputs}
+    sizes = {np.asarray(inputs[e["name"]]).shape[0] for e in bindings.get("inputs", []) + bindings.get("builtins", [])
+             if e["name"] in inputs}
     if len(sizes) > 1:
         raise ReadbackError(f"per-sample inputs disagree on the number of samples: {sorted(sizes)}")
     return sizes.pop() if sizes else 1
@@ -731,6 +765,9 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
             env[name] = Value(TEXTURE2D, TextureData(entry_name, inputs[entry_name], True))
     if parameter is not None:
         env[parameter[0]] = parameter[1]
+    for entry in bindings.get("builtins", []):  # HLSL's and WGSL's front-facing parameter
+        if any(p.name == entry["final_name"] for p in function.extra_parameters):
+            env[entry["final_name"]] = value(entry, "builtin")
     runner.module_types = {d.name: runner.type_of(None, d.type_name)
                            for d in module.globals.get("out", []) if d.type_name in dialect.types}
     runner.module_types["gl_Position"] = VEC4
@@ -805,6 +842,8 @@ def _bind_glsl(module, function, bindings, value, env, runner, filename):
         if decl is None:
             raise ReadbackError(f"{filename}: no sampler2D named {entry['final_name']}")
         env[decl.name] = Value(TEXTURE2D, value(entry, "texture"))
+    for entry in bindings.get("builtins", []):  # gl_FragCoord, gl_FrontFacing
+        env[entry["final_name"]] = value(entry, "builtin")
     return None
 
 
@@ -822,6 +861,13 @@ def _bind_struct_parameter(module, function, bindings, value, runner, filename, 
                                 f"{entry[key]} (for {entry['name']})")
         _check_type(runner, decl, entry, filename)
         struct[decl.name] = value(entry, entry["role"])
+    for entry in bindings.get("builtins", []):  # f.frag_coord as so_in.so_position; others are parameters
+        base, _, member = entry["final_name"].partition(".")
+        if base == function.parameter.name and member:
+            struct[member] = value(entry, "builtin")
+        elif not any(p.name == entry["final_name"] for p in function.extra_parameters):
+            raise ReadbackError(f"{filename}: {function.name} has no parameter {entry['final_name']} "
+                                f"(for {entry['name']})")
     return function.parameter.name, struct
 
 

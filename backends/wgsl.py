@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 
+from dsl.passes.expand import expand_for
 from dsl.trace import names_of_program
 from dataclasses import replace
 
@@ -17,7 +18,8 @@ from dsl.ir import Node, Output, Program, const
 from dsl.types import FLOAT, VEC3, VEC4, Type, like
 
 from . import clike
-from .common import Emitted, StageCode, ValidationError, std140_layout, wgpu_device
+from .common import NAGA_BASIS, Emitted, StageCode, ValidationError, optimized_spirv_counts, std140_layout, wgpu_device
+from .naga_spirv import naga_spirv
 
 KEYWORDS = """
 alias break case const const_assert continue continuing default diagnostic discard else enable false fn for
@@ -80,6 +82,9 @@ DIALECT = clike.Dialect(
 
 SUFFIX = ".wgsl"
 ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
+# a fragment stage's builtin inputs: (expression, attribute)
+BUILTIN_INPUTS = {"frag_coord": ("so_in.so_position", "@builtin(position)"),
+                  "front_facing": ("so_front_facing", "@builtin(front_facing)")}
 UNIFORMS = {"vertex": ("so_VertexUniforms", "so_vertex_uniforms", 0),
             "fragment": ("so_FragmentUniforms", "so_fragment_uniforms", 1)}
 FIRST_TEXTURE_BINDING = 2
@@ -179,7 +184,7 @@ def _layout(program: Program) -> dict:
     for stage in program.stages:
         struct, variable, binding = UNIFORMS[stage.kind]
         refs, texture_refs, lvalues = {}, {}, {}
-        inputs, uniforms, texture_decls, outputs = [], [], [], []
+        inputs, uniforms, texture_decls, outputs, builtins = [], [], [], [], []
         uniform_nodes = stage.inputs_of("uniform")
         for node, member in zip(uniform_nodes, std140_layout([n.type for n in uniform_nodes]).members):
             name = node.attr[1]
@@ -210,6 +215,11 @@ def _layout(program: Program) -> dict:
                 decl = next(v for v in varyings if v.name == name)
                 inputs.append(decl)
                 refs[name] = f"so_in.{decl.final}"
+            elif role == "builtin":  # f.frag_coord: the varyings' @builtin(position); f.front_facing: a parameter
+                final, attribute = BUILTIN_INPUTS[name]
+                builtins.append(clike.Declaration(role, name, final, DIALECT.type_name(node.type), node.type.name,
+                                                  attribute))
+                refs[name] = final
         if stage.kind == "vertex":
             outputs = [clike.Declaration("position", "position", "so_position", "vec4<f32>", "vec4",
                                          "@builtin(position)")] + varyings
@@ -221,7 +231,9 @@ def _layout(program: Program) -> dict:
         for out in stage.outputs:
             decl = next(d for d in outputs if d.name == out.name and d.role == out.role)
             lvalues[out.name] = f"so_out.{decl.final}"
+        parameters = "".join(f", {d.binding} {d.final}: {d.type}" for d in builtins if not d.final.startswith("so_in."))
         stages[stage.kind] = {"interface": clike.StageInterface(refs, texture_refs, lvalues), "inputs": inputs,
+                              "builtins": builtins, "parameters": parameters,
                               "uniforms": uniforms, "textures": texture_decls, "outputs": outputs,
                               "struct": struct, "variable": variable, "binding": binding}
     return {"names": globals_, "textures": list(textures.values()), "varyings": varyings, "stages": stages}
@@ -235,7 +247,9 @@ class WGSLBackend:
 
     @names_of_program
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
-        """Both stages in one file (spirv_counts is accepted for a uniform interface; WGSL has no SPIR-V column)."""
+        """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
+        that naga makes of it for Vulkan, after spirv-opt -O (backends/naga_spirv.py)."""
+        program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
         program = clike.lower(program, DIALECT.name)
         layout = _layout(program)
         program = _with_four_channel_colors(program)
@@ -256,7 +270,16 @@ class WGSLBackend:
             bindings = clike.reflection(info["inputs"], info["uniforms"], info["textures"], info["outputs"],
                                         body.temporaries)
             bindings["entry_point"] = ENTRY[kind]
+            if info["builtins"]:
+                bindings["builtins"] = [d.reflection() for d in info["builtins"]]
             stages[kind] = StageCode(SUFFIX, text, body.counts, bindings)
+        if spirv_counts:
+            spirv = naga_spirv(text, dict(ENTRY), [(a["location"], _FORMAT[a["type"]], 4 * _SIZE[a["type"]])
+                                                  for a in stages["vertex"].bindings["inputs"]],
+                               len(stages["fragment"].bindings["outputs"]), "shader" + SUFFIX)
+            for kind, code in stages.items():
+                code.counts = code.counts.with_extra(
+                    optimized_spirv_counts(spirv[kind], f"shader{SUFFIX} ({ENTRY[kind]})", NAGA_BASIS))
         return Emitted(self.name, stages, {SUFFIX: text})
 
     def validate(self, emitted: Emitted, basename: str = "shader") -> None:
