@@ -50,11 +50,11 @@ def entry_points(spirv: bytes) -> list[tuple[str, str]]:
     return found
 
 
-def naga_spirv(wgsl: str, entries: dict[str, str], attributes: list[tuple[int, str, int]], colors: int,
+def naga_spirv(wgsl: str, entries: dict[str, str], attributes: list[tuple[int, str, int]], colors,
                filename: str) -> dict[str, bytes]:
     """{stage: SPIR-V} that naga makes of `wgsl` for the entry points `entries` ({stage: name}) in
     a render pipeline whose vertex attributes are (location, wgpu format, stride in bytes) and
-    with `colors` rgba32float targets."""
+    with `colors` rgba32float targets (or a list of each target's format)."""
     request = json.dumps({"wgsl": wgsl, "entries": entries, "attributes": attributes, "colors": colors},
                          sort_keys=True)
     key = hashlib.sha256(request.encode()).hexdigest()
@@ -108,7 +108,8 @@ def _build_pipeline() -> None:
         vertex={"module": module, "entry_point": request["entries"]["vertex"], "buffers": buffers},
         primitive={"topology": "triangle-list"},
         fragment={"module": module, "entry_point": request["entries"]["fragment"],
-                  "targets": [{"format": "rgba32float"} for _ in range(request["colors"])]},
+                  "targets": [{"format": f} for f in (request["colors"] if isinstance(request["colors"], list)
+                                                      else ["rgba32float"] * request["colors"])]},
     )
     device.queue.submit([])
 

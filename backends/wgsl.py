@@ -276,7 +276,8 @@ class WGSLBackend:
         if spirv_counts:
             spirv = naga_spirv(text, dict(ENTRY), [(a["location"], _FORMAT[a["type"]], 4 * _SIZE[a["type"]])
                                                   for a in stages["vertex"].bindings["inputs"]],
-                               len(stages["fragment"].bindings["outputs"]), "shader" + SUFFIX)
+                               [TARGET_FORMATS[c["type"]] for c in stages["fragment"].bindings["outputs"]],
+                               "shader" + SUFFIX)
             for kind, code in stages.items():
                 code.counts = code.counts.with_extra(
                     optimized_spirv_counts(spirv[kind], f"shader{SUFFIX} ({ENTRY[kind]})", NAGA_BASIS))

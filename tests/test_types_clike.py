@@ -239,3 +239,13 @@ def test_type_goldens(effect, golden):
         _program, _backend, emitted = _emit(effect, target)
         for suffix, text in emitted.files.items():
             golden(f"{target}/{effect.name}{suffix}", text)
+
+
+@pytest.mark.parametrize("effect", [TARGETS, SKINNED], ids=["targets", "skinned"])
+def test_wgsl_counts_build_the_pipeline_with_each_targets_format_and_int_attributes(effect):
+    """naga's SPIR-V (the WGSL counts' basis) comes from a render pipeline, which must take a
+    float or vec2 output's own target format and an ivec4 attribute's sint32x4."""
+    emitted = backends.get_backend("wgsl").emit(build(effect, Scene()))
+    for code in emitted.stages.values():
+        counts = code.counts.as_dict()
+        assert counts["basis"] == "naga+spirv-opt" and counts["spirv_alu"] > 0
