@@ -31,7 +31,7 @@ from __future__ import annotations
 import weakref
 from dataclasses import replace
 
-from dsl.ir import Node, Output, Program, Stage, const, input_node, regions
+from dsl.ir import Node, Program, Stage, const, input_node, regions
 from dsl.ops import REGION_OPS
 from dsl.types import FLOAT, INT, Type, float_type
 
@@ -41,10 +41,6 @@ from .common import BackendError
 AGGREGATE_LEAVES: "weakref.WeakKeyDictionary[Node, tuple[Node, int]]" = weakref.WeakKeyDictionary()
 
 _COMPARISONS = {"lt": "ge", "ge": "lt", "gt": "le", "le": "gt", "eq": "ne", "ne": "eq"}
-_SAME_OP = frozenset({"add", "sub", "mul", "neg", "abs", "sign", "min", "max", "clamp", "dot", "cross", "normalize",
-                      "length", "saturate", "mix", "step", "smoothstep", "sqrt", "rsqrt", "rcp", "pow", "exp2",
-                      "log2", "sin", "cos", "floor", "fract", "reflect", "matmul", "dfdx", "dfdy", "sample",
-                      "sample_bias", "sample_lod", "lt", "le", "gt", "ge", "div"})
 
 
 def registers(t: Type) -> int:
@@ -149,6 +145,9 @@ class Flattener:
             return const(tuple(1.0 if v else 0.0 for v in b.attr), float_type(b.type.size), loc)
         if b.op == "gt" and b.args[1].is_splat(0.0) and b.args[0] in self.bits:
             return b.args[0]
+        if b.op in ("ge", "le"):  # a >= b is SGE a, b: one instruction (step(edge, x) is x >= edge)
+            x, edge = b.args if b.op == "ge" else b.args[::-1]
+            return _make("step", edge, x, loc=loc)
         one, zero = const(1.0, float_type(b.type.size)), const(0.0, float_type(b.type.size))
         return _make("select", b, one, zero, loc=loc)
 
@@ -197,9 +196,10 @@ class Flattener:
             if node.type.is_bool:
                 return self.as_bool(_make(op, *(self.as01(a, loc) for a in args), loc=loc, attr=node.attr), loc)
             return _make(op, *args, loc=loc, attr=node.attr)
-        if op in _SAME_OP:
-            return Node.make(op, tuple(args), None, node.attr, loc)
-        raise refuse(node, f"{op}")
+        if any(isinstance(a, tuple) for a in args):
+            raise refuse(node, f"{op} of an array or struct")
+        # every other op is float arithmetic already: arb_lower lowers (or refuses) it
+        return Node.make(op, tuple(args), None, node.attr, loc)
 
     def _input(self, node: Node):
         role, name = node.attr
@@ -292,9 +292,9 @@ class Flattener:
         q = _make("sub", q, _make("select", _make("lt", r, zero, loc=loc), one, zero, loc=loc), loc=loc)
         negative = _make("lt", _make("mul", a, b, loc=loc), zero, loc=loc)
         q = _make("select", negative, _make("neg", q, loc=loc), q, loc=loc)
-        q = _make("select", _make("eq", b, zero, loc=loc), zero, q, loc=loc)
+        by_zero = _make("eq", b, zero, loc=loc)
         rem = _make("sub", a, _make("mul", b, q, loc=loc), loc=loc)
-        return q, rem
+        return _make("select", by_zero, zero, q, loc=loc), _make("select", by_zero, zero, rem, loc=loc)
 
     # ---- aggregates
     def _aggregate(self, node: Node, args):

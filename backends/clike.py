@@ -655,14 +655,6 @@ def _clamped_index(node: Node) -> Node | None:
     return node.with_args((array, clamped, *node.args[2:]))
 
 
-def _unsigned_sign(node: Node) -> Node | None:
-    """sign and abs of a uint: GLSL has neither, WGSL no sign."""
-    (x,) = node.args
-    if node.type.scalar != "uint":
-        return None
-    return x if node.op == "abs" else Node.make("min", (x, const(1, like(UINT, x.type.size))))
-
-
 def _componentwise(node: Node) -> Node | None:
     """GLSL has no and/or of bvec, and ?: takes a scalar condition (mix() of ints and bools needs
     GL_EXT_shader_integer_mix): such an op on vectors is written one component at a time."""
@@ -691,8 +683,7 @@ def lower(program, dialect: str):
     """The program in the forms `dialect` writes (see the rules above); each rule keeps the
     IR's meaning, so the interpreter's result is the target's."""
     rules = {"rem": [_int_operands_rule(dialect)], "shl": [_masked_count(dialect)], "shr": [_masked_count(dialect)],
-             "index": [_clamped_index], "set_index": [_clamped_index], "sign": [_unsigned_sign],
-             "abs": [_unsigned_sign]}
+             "index": [_clamped_index], "set_index": [_clamped_index]}
     if dialect == "glsl":
         rules.update({"select": [_componentwise], "and": [_componentwise], "or": [_componentwise]})
     return rewrite_program(program, rules)

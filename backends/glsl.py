@@ -27,6 +27,7 @@ import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from dsl.passes.expand import expand_for
 from dsl.trace import names_of_program
 from dsl.domain import input_domain
 from dsl.ir import Node, Program, Stage
@@ -353,6 +354,7 @@ class GLSLBackend:
     def emit(self, program: Program, spirv_counts: bool = True) -> Emitted:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
+        program = expand_for(program, DIALECT.name)  # what GLSL lacks: abs and sign of a uint
         program = clike.lower(program, DIALECT.name)
         profile = self.profile
         stages: dict[str, StageCode] = {}

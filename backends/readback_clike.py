@@ -27,7 +27,7 @@ from lark.exceptions import LarkError
 from dsl.interp import DTYPES, INT_DTYPES, Context, TextureData, uniform_value
 from dsl.ops import OPS, OpTypeError, infer
 from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, INT, MAT3, MAT4, TEXTURE2D, UINT, VEC2, VEC3, VEC4, Type,
-                       array_type, int_type, numeric_type, struct_type, uint_type)
+                       array_type, int_type, struct_type, uint_type)
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture

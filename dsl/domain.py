@@ -194,6 +194,11 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     t = domain.type
     if t.is_texture:
         return rng.uniform(domain.low, domain.high, size=(8, 8, 4))
+    if domain.role == "builtin":  # f.front_facing: either; f.frag_coord: a pixel centre of a 2048-wide window
+        if t.is_bool:
+            return rng.random(n) < 0.5
+        centres = np.floor(rng.uniform(0.0, 2048.0, size=(n, 2))) + 0.5
+        return np.concatenate([centres, rng.uniform(0.0, 1.0, size=(n, 1)), np.ones((n, 1))], axis=1)
     if t.is_array:  # each element in the array's declared domain
         element = replace(domain, type=t.element, name=f"{domain.name}[]")
         return [random_value(element, n, rng, max_length) for _ in range(t.length)]

@@ -1,8 +1,8 @@
 """Small effects that use the builtins of issue 10 point 5, for the backend, driver and golden tests.
 
 BUILTINS uses every one of them (exp ... ceil, matrix products, transpose, inverse, determinant,
-outer products, matrix constructors from columns and mat3(mat4)); ARB refuses its asin, acos and
-atan. BUILTINS_ARB and BUILTINS_ARB_MATRIX are the parts ARB assembly can express (in two, for
+outer products, matrix constructors from columns and mat3(mat4)); ARB refuses its inverse of a
+matrix of uniforms and varyings. BUILTINS_ARB and BUILTINS_ARB_MATRIX are the parts ARB assembly can express (in two, for
 ARBfp1.0's 48 instructions): exp, log, tan, mod, fma, trunc, round, ceil; a matrix product and a
 transposed uniform matrix applied to a vector, and a mat3 built from varyings inverted, its
 determinant and an outer product. The matrices that
@@ -15,6 +15,7 @@ from __future__ import annotations
 from dsl import (Effect, acos, asin, atan, atan2, ceil, determinant, dot, exp, floor as floor_, fma, inverse, log, mat3,
                  mat4, mod, select,
                  outer, round_, tan, transpose, trunc, vec2, vec3, vec4)
+from dsl import abs_, clamp, max_, min_, sign, to_float, to_int
 
 
 def _vertex(v, scene):
@@ -97,8 +98,6 @@ ANGLES = Effect("builtin_angles", _vertex, _angles_fragment)
 MATRICES = Effect("builtin_matrices", _vertex, _matrices_fragment)
 BUILTINS_ARB = Effect("builtins_arb", _vertex, _fragment_arb)
 BUILTINS_ARB_MATRIX = Effect("builtins_arb_matrix", _vertex, _fragment_arb_matrix)
-# the line where BUILTINS makes its asin: ARB's refusal must name it
-ASIN_LINE = _angles.__code__.co_firstlineno + 1
 
 
 def _host_builtins_fragment(f, scene):
@@ -132,3 +131,13 @@ def _facing_fragment(f, scene):
 
 WINDOW = Effect("builtin_frag_coord", _vertex, _window_fragment)
 FACING = Effect("builtin_front_facing", _vertex, _facing_fragment)
+
+
+def _integer_fragment(f, scene):
+    wave = f.varying("wave", vec3, range=(-0.9, 0.9))
+    a, b = to_int(wave * 40.0), to_int(wave.zxy * 30.0)
+    mixed = min_(a, b) + max_(a, b) * 2 + abs_(a) * 3 + clamp(a, -7, 9) * 5 + sign(b)
+    f.out("color", vec4(to_float(mixed) * 0.01, 1.0))
+
+
+INTEGERS = Effect("builtin_integers", _vertex, _integer_fragment)
