@@ -9,6 +9,7 @@ independent reference), and a planted bug (an index left unclamped) must be caug
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,6 +30,7 @@ from shadeonce.testing import assert_backends_agree
 from types_effects import AGGREGATES, C_RULES, EFFECTS, INTEGERS, LOGIC, SKINNED, TARGETS
 
 C_LIKE = ("glsl", "glsl_es", "glsl_vk", "hlsl", "wgsl")
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _emit(effect, target: str):
@@ -249,3 +251,24 @@ def test_wgsl_counts_build_the_pipeline_with_each_targets_format_and_int_attribu
     for code in emitted.stages.values():
         counts = code.counts.as_dict()
         assert counts["basis"] == "naga+spirv-opt" and counts["spirv_alu"] > 0
+
+
+def test_the_reflection_of_each_effect_passes_the_schema_and_a_bad_stride_does_not():
+    import json
+
+    import jsonschema
+
+    from shadeonce.reflection import reflection
+
+    schema = json.loads((ROOT / "docs" / "reflection.schema.json").read_text())
+    for name, effect in EFFECTS.items():
+        program = build(effect, Scene())
+        emitted = {t: backends.get_backend(t).emit(program, spirv_counts=False) for t in C_LIKE}
+        jsonschema.validate(json.loads(json.dumps(reflection(program, emitted, name))), schema)
+    program = build(AGGREGATES, Scene())
+    document = json.loads(json.dumps(reflection(program, {"wgsl": _emit(AGGREGATES, "wgsl")[2]}, "aggregates")))
+    falloff = next(u for u in document["targets"]["wgsl"]["stages"]["fragment"]["bindings"]["uniforms"]
+                   if u["name"] == "falloff")
+    falloff["fields"][0]["array_stride"] = 4  # std140 never packs an array's elements tighter than 16 bytes
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(document, schema)
