@@ -1,7 +1,7 @@
 """The one writer of the C-like targets (GLSL, HLSL, WGSL): expressions, statements, temporaries, names.
 
 What differs between the three is data in a `Dialect` (type names, constructor and splat
-spelling, literals, reserved words, how a texture is sampled, which operators need operands of
+spelling, literals, reserved words, how a texture is sampled (its texture_call), which operators need operands of
 one shape); the writer itself is shared. Ops are spelled from their row in dsl.ops.OPS: the
 dialect's own key in `spell`, else the row's `infix` operator, else the shared "c" spelling. An op
 with none of these is one the dialect lacks, and the writer refuses it with a BackendError that
@@ -24,7 +24,7 @@ from dsl.ir import Node, Output, Stage, const, format_number, use_counts
 from dsl.ops import OPS, TEXTURE_OPS
 from dsl.passes.rewrite import rewrite_program
 from dsl.trace import name_of
-from dsl.types import INT, UINT, Type, like
+from dsl.types import INT, UINT, Type, like, texture_kind
 
 from .common import BackendError, Counts
 
@@ -59,8 +59,6 @@ class Dialect:
     name: str  # the key of this target in an op row's `spell`
     types: Mapping[str, str]  # DSL type name -> the target's spelling
     reserved: frozenset[str]  # keywords, built-in functions and types: never used as a user's name
-    texture_spell: Mapping[str, str]  # sample op -> template over {tex}, {sampler}, {1} (uv), {2} (bias/lod)
-    vertex_texture_spell: Mapping[str, str]  # the same in a vertex stage, which has no implicit level of detail
     declare: str  # a temporary: "{type} {name} = {value};" or "let {name} = {value};"
     splat: str  # one scalar widened to a vector type: "{type}({0})" or "(({type}){0})"
     construct: str = "{type}({args})"
@@ -74,6 +72,8 @@ class Dialect:
     declare_mutable: str | None = None  # a temporary that is assigned to after its declaration (WGSL's var)
     uniform_storage: "Callable[[Type], Storage] | None" = None  # how uniforms are stored, where not as their values
     conditional_widens: bool = True  # ?: takes a vector condition (HLSL); GLSL's takes a scalar only
+    # (TextureCall) -> the sampling expression, for every kind, offset and gradient (or a refusal)
+    texture_call: Callable | None = None
 
     def type_name(self, t: Type) -> str:
         if t.is_array:
@@ -280,6 +280,58 @@ def float_literal(x: float, where: str) -> str:
 
 
 @dataclass
+class TextureCall:
+    """One sampling op as a dialect's texture_call sees it: the texture's kind, the stage, the
+    texture and sampler expressions, the operands' texts (coordinate, then bias, level or
+    gradients), the coordinate's (text, precedence) and `refuse(what)`, the error to raise."""
+
+    node: Node
+    kind: str
+    stage: str
+    tex: str
+    sampler: str
+    args: list[str]
+    coord: tuple[str, int]
+    refuse: Callable[[str], Exception]
+
+    @property
+    def offset(self) -> tuple[int, ...] | None:
+        return self.node.attr
+
+    def offset_args(self, int_vector: str) -> list[str]:
+        """The texel offset as one argument in the dialect's int vector ("ivec{n}"), or none."""
+        if self.offset is None:
+            return []
+        return [f"{int_vector.format(n=len(self.offset))}({', '.join(map(str, self.offset))})"]
+
+    def refuse_what_no_target_writes(self, target: str, compare_levels: bool) -> None:
+        """A bias in a vertex stage (it has no implicit level of detail), and, where the target
+        compares depth at the implicit level or level 0 only, a comparison with another form."""
+        op = self.node.op
+        if self.kind == "2d_shadow" and op != "sample" and not compare_levels:
+            raise self.refuse(f"a depth comparison with a bias, a level or gradients ({target} compares at level 0 "
+                              f"or the implicit level only)")
+        if op == "sample_bias" and self.stage == "vertex":
+            raise self.refuse("texture sampling with a bias (a vertex stage has no implicit level of detail)")
+
+    def coord_part(self, letters: str) -> str:
+        """A swizzle of the coordinate (its first two components, its third), parenthesized as needed."""
+        text, prec = self.coord
+        if prec < PRIMARY or text.startswith("-"):
+            text = f"({text})"
+        return f"{text}.{letters}"
+
+
+def array_layer_rounded(call: TextureCall, vec3: str) -> str:
+    """The coordinate, with a 2D array's layer rounded in the shader as GL rounds it (floor(z + 0.5)):
+    Vulkan and D3D round half to even, and naga's SPIR-V reader truncates, so every target rounds
+    the same way only when the shader does it."""
+    if call.kind != "2d_array":
+        return call.args[0]
+    return f"{vec3}({call.coord_part('xy')}, floor({call.coord_part('z')} + 0.5))"
+
+
+@dataclass
 class StageInterface:
     """How the body of one entry point refers to its stage's inputs and where outputs go."""
 
@@ -322,10 +374,9 @@ class ExpressionWriter:
         """(template, infix operator or None) for a node's op in this dialect."""
         row = OPS[node.op]
         if node.op in TEXTURE_OPS:
-            table = self.dialect.vertex_texture_spell if self.stage.kind == "vertex" else self.dialect.texture_spell
-            if node.op not in table:
+            if self.dialect.texture_call is None:
                 raise self.refuse(node, "texture sampling")
-            return table[node.op], None
+            return "", None
         if self.dialect.vector_compare_key and not node.type.is_scalar and self.dialect.vector_compare_key in row.spell:
             return row.spell[self.dialect.vector_compare_key], None
         for key in kind_keys(self.dialect.name, node):
@@ -491,7 +542,9 @@ class ExpressionWriter:
         if node.op in TEXTURE_OPS:
             tex, sampler = self.interface.textures[node.args[0].attr[1]]
             rest = [strip_parentheses(self.expr(a)[0]) for a in node.args[1:]]
-            return template.format(None, *rest, tex=tex, sampler=sampler), PRIMARY
+            call = TextureCall(node, texture_kind(node.args[0].type), self.stage.kind, tex, sampler, rest,
+                               self.expr(node.args[1]), lambda what: self.refuse(node, what))
+            return self.dialect.texture_call(call), PRIMARY
         if "{args}" in template:  # a constructor-like call (dsl.ops' matrix rows): type and operands
             parts = [strip_parentheses(self.operand(node, a, False)[0]) for a in node.args]
             return template.format(type=self.dialect.type_name(node.type), args=", ".join(parts)), PRIMARY

@@ -18,7 +18,8 @@ from dsl.ir import Node, Output, Program, const
 from dsl.types import FLOAT, VEC3, VEC4, Type, like
 
 from . import clike
-from .common import NAGA_BASIS, Emitted, StageCode, ValidationError, optimized_spirv_counts, std140_layout, wgpu_device
+from .common import (NAGA_BASIS, Emitted, StageCode, ValidationError, emulate_border, optimized_spirv_counts,
+                     program_mipmapped, sampler_state, std140_layout, wgpu_device)
 from .naga_spirv import naga_spirv
 
 KEYWORDS = """
@@ -62,14 +63,10 @@ DIALECT = clike.Dialect(
            "bvec2": "vec2<bool>", "bvec3": "vec3<bool>", "bvec4": "vec4<bool>", "mat3": "mat3x3<f32>",
            "mat4": "mat4x4<f32>", "texture2d": "texture_2d<f32>", "int": "i32", "ivec2": "vec2<i32>",
            "ivec3": "vec3<i32>", "ivec4": "vec4<i32>", "uint": "u32", "uvec2": "vec2<u32>", "uvec3": "vec3<u32>",
-           "uvec4": "vec4<u32>"},
+           "uvec4": "vec4<u32>", "texturecube": "texture_cube<f32>",
+           "texture3d": "texture_3d<f32>", "texture2darray": "texture_2d_array<f32>",
+           "texture2dshadow": "texture_depth_2d"},
     reserved=frozenset((KEYWORDS + PREDECLARED).split()),
-    texture_spell={"sample": "textureSample({tex}, {sampler}, {1})",
-                   "sample_bias": "textureSampleBias({tex}, {sampler}, {1}, {2})",
-                   "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
-    # textureSample needs derivatives, which only fragment shaders have
-    vertex_texture_spell={"sample": "textureSampleLevel({tex}, {sampler}, {1}, 0.0)",
-                          "sample_lod": "textureSampleLevel({tex}, {sampler}, {1}, {2})"},
     declare="let {name} = {value};",
     declare_mutable="var {name} = {value};",  # an array indexed by a value is a variable (a memory view)
     splat="{type}({0})",
@@ -78,7 +75,37 @@ DIALECT = clike.Dialect(
     splat_infix=frozenset({"<", "<=", ">", ">=", "==", "!="}),
     reserved_prefixes=("__",),
     uniform_storage=lambda t: storage(t),
+    texture_call=lambda call: texture_call(call),
 )
+
+
+def texture_call(call) -> str:
+    """WGSL's texture builtins: a 2D array's layer is an i32 argument of its own (rounded as GL
+    rounds it; WGSL clamps it to the layers), a depth comparison is textureSampleCompare
+    (textureSampleCompareLevel, level 0, in a vertex stage) and has no other form."""
+    op = call.node.op
+    if op == "texture_size":  # textureDimensions is unsigned, and an array's layers are asked apart
+        size = f"vec{3 if call.kind == '3d' else 2}<i32>(textureDimensions({call.tex}, {call.args[0]}))"
+        return f"vec3<i32>({size}, i32(textureNumLayers({call.tex})))" if call.kind == "2d_array" else size
+    if op == "texel_fetch":
+        coord, level = call.args
+        if call.kind == "2d_array":
+            return f"textureLoad({call.tex}, {call.coord_part('xy')}, {call.coord_part('z')}, {level})"
+        return f"textureLoad({call.tex}, {coord}, {level})"
+    offset = call.offset_args("vec{n}<i32>")
+    call.refuse_what_no_target_writes("WGSL", compare_levels=False)
+    if call.kind == "2d_shadow":
+        name = "textureSampleCompareLevel" if call.stage == "vertex" else "textureSampleCompare"
+        return f"{name}({', '.join([call.tex, call.sampler, call.coord_part('xy'), call.coord_part('z')] + offset)})"
+    name, extra = {"sample": ("textureSample", []), "sample_bias": ("textureSampleBias", call.args[1:]),
+                   "sample_lod": ("textureSampleLevel", call.args[1:]),
+                   "sample_grad": ("textureSampleGrad", call.args[1:])}[op]
+    if op == "sample" and call.stage == "vertex":  # textureSample needs derivatives, which only fragments have
+        name, extra = "textureSampleLevel", ["0.0"]
+    coord = [call.args[0]]
+    if call.kind == "2d_array":
+        coord = [call.coord_part("xy"), f"i32(floor({call.coord_part('z')} + 0.5))"]
+    return f"{name}({', '.join([call.tex, call.sampler] + coord + extra + offset)})"
 
 SUFFIX = ".wgsl"
 ENTRY = {"vertex": "vs_main", "fragment": "fs_main"}
@@ -169,6 +196,7 @@ def _layout(program: Program) -> dict:
     globals_ = clike.Names(DIALECT, {"so_VertexInput", "so_Varyings", "so_FragmentOutput", "so_in", "so_out",
                                      *(n for u in UNIFORMS.values() for n in u[:2])})
     textures: dict[str, dict] = {}
+    mipmapped = program_mipmapped(program)
     for stage in program.stages:
         for node in stage.inputs_of("texture"):
             name = node.attr[1]
@@ -176,7 +204,11 @@ def _layout(program: Program) -> dict:
                 final = globals_.user(name, "texture")
                 binding = FIRST_TEXTURE_BINDING + 2 * len(textures)
                 textures[name] = {"final": final, "sampler": globals_.fresh(f"so_sampler_{final}"),
-                                  "binding": binding, "sampler_binding": binding + 1}
+                                  "binding": binding, "sampler_binding": binding + 1,
+                                  "type": DIALECT.type_name(node.type),
+                                  "sampler_type": "sampler_comparison" if node.type.name == "texture2dshadow"
+                                  else "sampler",
+                                  "state": sampler_state(node.type, name in mipmapped, border_in_shader=True)}
     varyings = [clike.Declaration("varying", out.name, DIALECT.mangle(out.name), DIALECT.type_name(out.node.type),
                                   out.node.type.name, f"@location({i})", {"location": i}, out.node.type)
                 for i, out in enumerate(clike.outputs_of(program.vertex, "varying"))]
@@ -199,11 +231,11 @@ def _layout(program: Program) -> dict:
             if role == "texture":
                 tex = textures[name]
                 texture_decls.append(clike.Declaration(
-                    role, name, tex["final"], "texture_2d<f32>", node.type.name,
+                    role, name, tex["final"], tex["type"], node.type.name,
                     f"@group(0) @binding({tex['binding']}), sampler {tex['sampler']} "
                     f"@group(0) @binding({tex['sampler_binding']})",
                     {"group": 0, "binding": tex["binding"], "sampler": tex["sampler"],
-                     "sampler_binding": tex["sampler_binding"]}))
+                     "sampler_binding": tex["sampler_binding"], "sampler_state": tex["state"]}))
                 texture_refs[name] = (tex["final"], tex["sampler"])
             elif role == "attribute":
                 location = len(inputs)
@@ -250,6 +282,7 @@ class WGSLBackend:
         """Both stages in one file; with spirv_counts (the default) the counts include the SPIR-V
         that naga makes of it for Vulkan, after spirv-opt -O (backends/naga_spirv.py)."""
         program = expand_for(program, DIALECT.name)  # builtins HLSL/WGSL lack (inverse, mod, ...)
+        program = emulate_border(program, self.name)  # WebGPU has no border colour
         program = clike.lower(program, DIALECT.name)
         layout = _layout(program)
         program = _with_four_channel_colors(program)

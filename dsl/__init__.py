@@ -12,7 +12,8 @@ from .ir import Node, Program, Stage, program_text, stage_text, validate
 from .scene import DEFAULT as DEFAULT_SCENE, Scene, SceneError, Setting, load_scene
 from .trace import (DSLError, Value, abs_, clamp, cos, cross, dFdx, dFdy, dot, equal, exp2, floor, fract, length,
                     log2, mat3, mat4, max_, min_, mix, named, normalize, not_equal, pow_, reflect, rsqrt, saturate, select,
-                    sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_lod, vec2, vec3, vec4)
+                    sign, sin, smoothstep, sqrt, step, texture, texture_bias, texture_grad, texture_lod,
+                    texture_size, texel_fetch, vec2, vec3, vec4)
 from .trace import (acos, asin, atan, atan2, ceil, determinant, exp, fma, inverse, log, mod, outer, round_, tan,
                     transpose, trunc)
 from .trace import (and_, array, bvec2, bvec3, bvec4, cond, fori_loop, function, int_, ivec2, ivec3, ivec4, not_,
@@ -24,7 +25,8 @@ __all__ = [
     "vec2", "vec3", "vec4", "mat3", "mat4",
     "abs_", "clamp", "cos", "cross", "dFdx", "dFdy", "dot", "equal", "exp2", "floor", "fract", "length", "log2",
     "max_", "min_", "mix", "named", "normalize", "not_equal", "pow_", "reflect", "rsqrt", "saturate", "select", "sign",
-    "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_lod",
+    "sin", "smoothstep", "sqrt", "step", "texture", "texture_bias", "texture_grad", "texture_lod", "texture_size",
+    "texel_fetch",
     # issue 10 point 5
     "acos", "asin", "atan", "atan2", "ceil", "determinant", "exp", "fma", "inverse", "log", "mod", "outer", "round_",
     "tan", "transpose", "trunc",
