@@ -343,6 +343,14 @@ class Value:
     c: Any  # components (tuple of arrays or 0-d values); TextureData for a texture; None for a sampler
 
 
+@dataclass
+class OffsetValue(Value):
+    """An int vector of literals (`ivec2(1, -1)`): a texel offset where a texture call takes one,
+    a value anywhere else."""
+
+    components: tuple = ()
+
+
 class Struct(dict):
     """A struct value: field name -> Value."""
 
@@ -533,12 +541,17 @@ class Runner:
     def e_call(self, tree, env):
         callee, args_tree = tree.children
         name = str(callee)
-        if name in self.d.offset_vectors:
-            return Offset(self.offset(tree, args_tree))
+        if name in self.d.offset_vectors and self.literal_parts(args_tree):
+            # ivec2(1, -1): a texture call's texel offset, or an int vector like any other
+            value = self.construct(tree, self.d.types[name], self.arguments(args_tree, env))
+            return OffsetValue(value.type, value.c, self.offset(tree, args_tree))
         args = self.arguments(args_tree, env)
-        args, offset = self.without_offset(args)
-        if offset is not None and self.d.name == "glsl":
-            name = name.removesuffix("Offset")
+        stripped, offset = self.without_offset(args)
+        sampled = name.removesuffix("Offset") if offset is not None and self.d.name == "glsl" else name
+        if offset is not None and (sampled, len(stripped)) in self.d.texture_calls:
+            args, name = stripped, sampled
+        else:
+            offset = None
         if name in self.d.types:
             return self.construct(tree, self.d.types[name], args)
         if name in self.module.structs:
@@ -574,6 +587,17 @@ class Runner:
             raise self.fail(tree, f"method `{name}` with {len(args)} arguments is not a texture call the reader knows")
         return self.sample(tree, spec, [texture, *args], texture, offset)
 
+    @staticmethod
+    def literal_parts(args_tree) -> bool:
+        """The call's arguments are integer literals, each perhaps negated (a texel offset's form)."""
+        parts = [] if args_tree is None or args_tree.children == [None] else args_tree.children
+        for part in parts:
+            while _kind(part) == "neg":
+                part = part.children[0]
+            if _kind(part) not in ("integer", "number") or not str(part.children[0]).isdigit():
+                return False
+        return bool(parts)
+
     def offset(self, tree, args_tree) -> tuple[int, ...]:
         """A texel offset's components: integer literals, each perhaps negated."""
         parts = [] if args_tree is None or args_tree.children == [None] else args_tree.children
@@ -582,15 +606,16 @@ class Runner:
             sign = 1
             while _kind(part) == "neg":
                 sign, part = -sign, part.children[0]
-            if _kind(part) != "number" or not str(part.children[0]).isdigit():
+            if _kind(part) not in ("integer", "number") or not str(part.children[0]).isdigit():
                 raise self.fail(tree, "a texel offset is a vector of integer literals here")
             values.append(sign * int(str(part.children[0])))
         return tuple(values)
 
     @staticmethod
     def without_offset(args: list) -> tuple[list, tuple[int, ...] | None]:
-        offsets = [a for a in args if isinstance(a, Offset)]
-        return [a for a in args if not isinstance(a, Offset)], (offsets[0].components if offsets else None)
+        offsets = [a for a in args if isinstance(a, (Offset, OffsetValue))]
+        return ([a for a in args if not isinstance(a, (Offset, OffsetValue))],
+                (offsets[0].components if offsets else None))
 
     def sample(self, tree, spec, args: list[Value], texture: Value, offset=None) -> Value:
         op, _tex, coordinate, extras, reference = spec

@@ -211,7 +211,8 @@ class Resources:
             tex, sampler, dimension = _texture(dev, texture)
             keep += [tex, sampler]
             entries.append({"binding": binding, "resource": tex.create_view(dimension=dimension)})
-            entries.append({"binding": sampler_binding, "resource": sampler})
+            if sampler_binding is not None:  # None: the shader never samples it (textureLoad only)
+                entries.append({"binding": sampler_binding, "resource": sampler})
         return sorted(entries, key=lambda e: e["binding"]), keep
 
 
@@ -337,8 +338,13 @@ def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object]
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     colours = [o for o in bindings["outputs"] if o["role"] == "color"]
     plain = not every_output and len(colours) == 1 and colours[0]["type"] == "vec4"  # one RGBA32F target
-    result = run_fragment(module, bindings.get("entry_point", "fs_main"), varyings,
-                          wgsl_resources([bindings], inputs, mipmapped), inputs, n, None if plain else colours)
+    resources = wgsl_resources([bindings], inputs, mipmapped)
+    # a layout="auto" pipeline leaves out a sampler the code declares and never uses (a texture
+    # read with textureLoad and textureDimensions only), so the draw binds none for it either
+    unused = {t["sampler_binding"] for t in bindings["textures"] if text.count(t["sampler"]) == 1}
+    resources.textures = [(b, None if s in unused else s, d) for b, s, d in resources.textures]
+    result = run_fragment(module, bindings.get("entry_point", "fs_main"), varyings, resources, inputs, n,
+                          None if plain else colours)
     return result if plain or every_output else _first(result, colours)
 
 
