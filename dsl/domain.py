@@ -174,7 +174,7 @@ def input_domain(node: Node) -> InputDomain:
     facts: dict = {}
     if role == "texture":
         facts.update(low=0.0, high=1.0, typical=(0.0, 1.0))
-    if role == "varying" and t.is_vector and t.size == 3:
+    if role == "varying" and t.is_vector and t.is_float and t.size == 3:  # int varyings are flat, not vectors
         facts.update(interpolated_vector=True, note="interpolated vector: any direction, any length including zero")
     scope = _DECLARED.get()
     if scope is not None:
@@ -206,12 +206,12 @@ def random_value(domain: InputDomain, n: int, rng: np.random.Generator, max_leng
     if t.is_struct:  # each field in its type's default domain
         return {f: random_value(InputDomain(domain.role, f"{domain.name}.{f}", ft), n, rng, max_length)
                 for f, ft in t.fields}
-    shape = (n, t.size) if domain.role in ("varying", "attribute") else t.shape
+    shape = (n, t.size) if domain.role in ("varying", "attribute", "builtin") else t.shape
     if t.is_bool:
         return rng.integers(0, 2, size=shape).astype(bool)
     lo, hi = domain.typical
     lo, hi = max(lo, domain.low), min(hi, domain.high)
-    per_sample = domain.role in ("varying", "attribute")
+    per_sample = domain.role in ("varying", "attribute", "builtin")
     if domain.interpolated_vector:
         longest = min(max_length, domain.high) if math.isfinite(domain.high) else max_length
         lengths = np.exp(rng.uniform(math.log(1e-2), math.log(longest), size=(n, 1)))
