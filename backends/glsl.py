@@ -28,18 +28,16 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from dsl.passes.expand import expand_for
-from dsl.passes.rewrite import rewrite_program
-from dsl.trace import Value, names_of_program, not_equal, select
+from dsl.trace import names_of_program
 from dsl.domain import input_domain
-from dsl.ir import Node, Program, Stage, const
-from dsl.types import FLOAT, like
+from dsl.ir import Node, Program, Stage
 from dsl.passes.ranges import domain_range
 
 from . import clike
 from .common import (BORDERLESS, Emitted, StageCode, ValidationError, compile_spirv, emulate_border, glslang_errors,
                      program_mipmapped, sampler_state,
                      optimized_spirv_counts, run_tool, spirv_tool,
-                     std140_layout)
+                     std140_layout, std140_member)
 
 KEYWORDS = """
 attribute const uniform varying layout centroid flat smooth noperspective break continue do for while switch
@@ -79,12 +77,15 @@ DIALECT = clike.Dialect(
     name="glsl",
     types={"float": "float", "vec2": "vec2", "vec3": "vec3", "vec4": "vec4", "bool": "bool", "bvec2": "bvec2",
            "bvec3": "bvec3", "bvec4": "bvec4", "mat3": "mat3", "mat4": "mat4", "texture2d": "sampler2D",
+           "int": "int", "ivec2": "ivec2", "ivec3": "ivec3", "ivec4": "ivec4", "uint": "uint", "uvec2": "uvec2",
+           "uvec3": "uvec3", "uvec4": "uvec4",
            "texturecube": "samplerCube", "texture3d": "sampler3D", "texture2darray": "sampler2DArray",
            "texture2dshadow": "sampler2DShadow"},
     reserved=frozenset((KEYWORDS + BUILTINS).split()),
     declare="{type} {name} = {value};",
     splat="{type}({0})",
     vector_compare_key="glsl_vector",
+    conditional_widens=False,
     reserved_prefixes=("gl_",),
     reserved_infixes=("__",),
     texture_call=lambda call: texture_call(call),
@@ -182,7 +183,8 @@ def mediump_nodes(stage: Stage, temporaries: list[Node]) -> set[int]:
                                   for u in users.get(id(node), []))
     chosen = set()
     for node in temporaries:
-        if node.type.is_bool or node.type.is_matrix or magnifies[id(node)]:
+        # (floats only: a mediump int holds 16 bits, and the interval analysis bounds float values)
+        if not node.type.is_float or node.type.is_matrix or magnifies[id(node)]:
             continue
         low, high = domain_range(node, lambda n: input_domain(n).range(), memo)
         if -MEDIUMP_BOUND <= low and high <= MEDIUMP_BOUND:
@@ -231,20 +233,20 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 if profile.vulkan:
                     location = varying_locations[name]
                     decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                          f"location {location}", {"location": location}))
+                                                          f"location {location}", {"location": location}, t))
                 else:
                     decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                          f"in {final} (matched by name)"))
+                                                          f"in {final} (matched by name)", value_type=t))
             elif role == "attribute":
                 final = names.claim(DIALECT.mangle(name)) if profile.attributes_keep_names else names.user(name, role)
                 location = len(decls.inputs)
                 decls.inputs.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                      f"location {location}", {"location": location}))
+                                                      f"location {location}", {"location": location}, t))
             elif role == "uniform":
                 final = uniforms.get(name) or names.user(name, role)
                 uniforms.setdefault(name, names.claim(final))
                 decls.uniforms.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name,
-                                                        f"uniform {final}"))
+                                                        f"uniform {final}", _parts(t), t))
             elif role == "builtin":  # f.frag_coord, f.front_facing
                 final = BUILTIN_INPUTS[name]
                 decls.builtins.append(clike.Declaration(role, name, final, DIALECT.type_name(t), t.name, final))
@@ -271,10 +273,10 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 if profile.vulkan:
                     location = varying_locations[out.name]
                     decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
-                                                           f"location {location}", {"location": location}))
+                                                           f"location {location}", {"location": location}, t))
                 else:
                     decls.outputs.append(clike.Declaration(out.role, out.name, final, DIALECT.type_name(t), t.name,
-                                                           f"out {final} (matched by name)"))
+                                                           f"out {final} (matched by name)", value_type=t))
             else:
                 final = names.user(out.name, "output")
                 lvalues[out.name] = final
@@ -283,6 +285,15 @@ def _declarations(program: Program, profile: Profile) -> dict[str, _StageDeclara
                 color_location += 1
         per_stage[stage.kind] = decls
     return per_stage
+
+
+def _parts(t) -> dict:
+    """An array's `length` and `element`, a struct's `fields` (each with its type, and the offsets
+    std140 would give), which a host walks to set `lights[2].color` one by one."""
+    if not t.is_aggregate:
+        return {}
+    member = std140_member(t)
+    return {k: member[k] for k in ("length", "element", "fields", "array_stride") if k in member}
 
 
 def _texture(profile: Profile, names: clike.Names, name: str, final: str, t, unit: int,
@@ -311,7 +322,7 @@ def _uniform_block(kind: str, decls: _StageDeclarations) -> None:
     if not decls.uniforms:
         return
     block, binding = UNIFORM_BLOCKS[kind]
-    layout = std140_layout([d.dsl_type for d in decls.uniforms])
+    layout = std140_layout([d.value_type for d in decls.uniforms])
     for d, member in zip(decls.uniforms, layout.members):
         d.binding = f"set 0 binding {binding} offset {member['offset']}"
         d.details.update({"block": block, "set": 0, "binding": binding, **member})
@@ -319,7 +330,8 @@ def _uniform_block(kind: str, decls: _StageDeclarations) -> None:
                           "layout": "std140", "members": [d.final for d in decls.uniforms]})
 
 
-def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, mediump_count: int) -> list[str]:
+def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, mediump_count: int,
+                       structs: list = ()) -> list[str]:
     """The declarations between the header and main(), in the profile's spelling."""
     lines = []
     if profile.precision:
@@ -331,17 +343,20 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
             lines.append(f"// {mediump_count} temporaries are mediump: bounded values from which no division, "
                          f"root or comparison follows")
         lines.append("")
+    for t in structs:
+        lines += clike.c_struct_declaration(DIALECT, t)
     for d in decls.inputs:
         layout = f"layout(location = {d.details['location']}) " if "location" in d.details else ""
-        lines.append(f"{layout}in {d.type} {d.final};")
+        flat = "flat " if d.flat and d.role == "varying" else ""
+        lines.append(f"{layout}{flat}in {d.type} {d.final};")
     if profile.vulkan and decls.uniforms:
         buffer = decls.buffers[0]
         lines.append(f"layout(std140, set = 0, binding = {buffer['binding']}) uniform {buffer['name']}")
         lines.append("{")
-        lines += [f"    {d.type} {d.final};  // offset {d.details['offset']}" for d in decls.uniforms]
+        lines += [f"    {d.declarator};  // offset {d.details['offset']}" for d in decls.uniforms]
         lines.append("};")
     else:
-        lines += [f"uniform {d.type} {d.final};" for d in decls.uniforms]
+        lines += [f"uniform {d.declarator};" for d in decls.uniforms]
     for d in decls.textures:
         if not profile.vulkan:
             lines.append(f"uniform {d.type} {d.final};  // texture unit {d.details['unit']}")
@@ -354,23 +369,12 @@ def _declaration_lines(profile: Profile, kind: str, decls: _StageDeclarations, m
     for d in decls.outputs:
         if d.role == "position":
             continue
+        flat = "flat " if d.flat and d.role == "varying" else ""
         if "location" in d.details:
-            lines.append(f"layout(location = {d.details['location']}) out {d.type} {d.final};")
+            lines.append(f"layout(location = {d.details['location']}) {flat}out {d.type} {d.final};")
         else:
-            lines.append(f"out {d.type} {d.final};")
+            lines.append(f"{flat}out {d.type} {d.final};")
     return lines
-
-
-def _bool_select_through_floats(node: Node) -> Node | None:
-    """GLSL's mix() takes no bool operands without GL_EXT_shader_integer_mix, and ?: takes only a
-    scalar condition: a select of bools becomes a select of 0.0 and 1.0 compared with 0.0."""
-    if not node.type.is_bool:
-        return None
-    cond, if_true, if_false = (Value(a) for a in node.args)
-    size = node.type.size
-    one, zero = (Value(const((x,) * size, like(FLOAT, size))) for x in (1.0, 0.0))
-    with_floats = select(cond, select(if_true, one, zero), select(if_false, one, zero))
-    return not_equal(with_floats, zero).node
 
 
 class GLSLBackend:
@@ -388,10 +392,10 @@ class GLSLBackend:
         """Both stages; with spirv_counts (the default) the counts include the SPIR-V column, which
         runs glslangValidator and spirv-opt; without it, emitting runs no external tool."""
         program = expand_for(program, DIALECT.name)  # what GLSL lacks: abs and sign of a uint
-        program = rewrite_program(program, {"select": [_bool_select_through_floats]})
         profile = self.profile
         if profile.target in BORDERLESS:  # WebGL2 has no border colour: the shader reads it
             program = emulate_border(program, profile.target)
+        program = clike.lower(program, DIALECT.name)  # last: what the passes above made is lowered too
         stages: dict[str, StageCode] = {}
         files: dict[str, str] = {}
         for kind, decls in _declarations(program, profile).items():
@@ -403,7 +407,8 @@ class GLSLBackend:
             text = clike.template("glsl.j2").render(
                 version=profile.version,
                 header=clike.header_comment(DIALECT, program.name, program.scene, f"{profile.title} {kind} shader"),
-                declarations=_declaration_lines(profile, kind, decls, len(mediump)), body=body.statements,
+                declarations=_declaration_lines(profile, kind, decls, len(mediump),
+                                                clike.struct_types(clike.stage_types(stage))), body=body.statements,
                 functions=body.functions,
                 footer=clike.counts_comment(DIALECT, "main", body.counts),
             )
