@@ -100,7 +100,7 @@ def test_every_op_is_spelled_for_every_c_like_dialect():
 
     for dialect in (DIALECT, HLSL, WGSL):
         for name, row in OPS.items():
-            if name in LEAVES or name in clike.FREE_OPS:
+            if name in LEAVES or name in clike.FREE_OPS or name in clike.WRITER_OPS:
                 continue
             spelled = (name in TEXTURE_OPS and dialect.texture_call is not None or dialect.name in row.spell
                        or row.infix is not None or "c" in row.spell or name in lacking(dialect.name))  # else expanded

@@ -20,7 +20,13 @@ void main()
     bool so_and_10 = so_gt_2.z && so_lt_3.z;
     bool so_or_11 = so_and_10 || so_not_5.z;
     bool so_or_12 = ((so_sub_0 < 3) && enabled) || ((!(so_sub_0 > 7)) != (so_sub_0 == 4));
-    color = vec4(vec3(ivec3(so_or_6 ? so_sub_0 : so_neg_7.x, so_or_9 ? so_to_int_1 : so_neg_7.y, so_or_11 ? 2 : so_neg_7.z)) * 0.1 + vec3(so_or_12 ? bvec3(so_and_4, so_and_8, so_and_10) : bvec3(so_or_6, so_or_9, so_or_11)), mix(0.0, 1.0, so_or_12) + float(notEqual(bvec3(so_and_4, so_and_8, so_and_10), bvec3(so_or_6, so_or_9, so_or_11)).x));
+    bvec3 so_ne_13 = notEqual(bvec3(so_and_4, so_and_8, so_and_10), bvec3(so_or_6, so_or_9, so_or_11));
+    float so_add_14 = mix(0.0, 1.0, so_or_12) + float(so_ne_13.x);
+    int so_select_15 = so_or_9 ? so_to_int_1 : so_neg_7.y;
+    int so_select_16 = so_or_6 ? so_sub_0 : so_neg_7.x;
+    vec3 so_mul_17 = vec3(ivec3(so_select_16, so_select_15, so_or_11 ? 2 : so_neg_7.z)) * 0.1;
+    bvec3 so_construct_18 = bvec3(so_and_4, so_and_8, so_and_10);
+    color = vec4(so_mul_17 + vec3(so_or_12 ? so_construct_18 : bvec3(so_or_6, so_or_9, so_or_11)), so_add_14);
 }
 
-// main: approximately 35 instruction slots used (0 texture, 35 arithmetic), 13 temporaries
+// main: approximately 35 instruction slots used (0 texture, 35 arithmetic), 19 temporaries

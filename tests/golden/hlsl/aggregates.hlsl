@@ -55,14 +55,18 @@ so_FragmentOutput ps_main(so_Varyings so_in)
     int so_sub_0 = ((int)(so_in.quad_uv.x * 6.0)) - 1;
     int so_clamp_1 = clamp(so_sub_0, 0, 3);
     Light so_index_2 = lights[so_clamp_1];
-    float3 so_add_3 = ((bool3)so_index_2.on ? so_index_2.color : float3(0.0, 0.0, 0.0)) + so_index_2.position * gains[clamp(so_sub_0 + 1, 0, 3)] + key.color;
+    float3 so_select_7 = (bool3)so_index_2.on ? so_index_2.color : float3(0.0, 0.0, 0.0);
+    float3 so_add_3 = so_select_7 + so_index_2.position * gains[clamp(so_sub_0 + 1, 0, 3)] + key.color;
     int so_clamp_4 = clamp(so_sub_0, 0, 2);
     float so_make_array_5[4] = { so_in.quad_uv.x, so_in.quad_uv.y, 0.5, 0.25 };
     float so_set_index_6[4] = so_make_array_5;
     so_set_index_6[so_clamp_1] = 2.0;
-    so_out.color = float4(so_add_3.xy * so_in.quad_uv, so_add_3.z, (masks[so_clamp_4] ? so_set_index_6[clamp(so_sub_0 + 2, 0, 3)] : falloff.weights[so_clamp_4] + ((float)falloff.steps)) + offsets[clamp(so_sub_0, 0, 1)].y + so_set_index_6[so_clamp_1]);
+    float so_add_8 = falloff.weights[so_clamp_4] + ((float)falloff.steps);
+    float so_select_9 = masks[so_clamp_4] ? so_set_index_6[clamp(so_sub_0 + 2, 0, 3)] : so_add_8;
+    float so_add_10 = so_select_9 + offsets[clamp(so_sub_0, 0, 1)].y + so_set_index_6[so_clamp_1];
+    so_out.color = float4(so_add_3.xy * so_in.quad_uv, so_add_3.z, so_add_10);
     return so_out;
 }
 
 // vs_main: approximately 2 instruction slots used (0 texture, 2 arithmetic), 0 temporaries
-// ps_main: approximately 35 instruction slots used (0 texture, 35 arithmetic), 7 temporaries
+// ps_main: approximately 35 instruction slots used (0 texture, 35 arithmetic), 11 temporaries

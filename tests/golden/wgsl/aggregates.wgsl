@@ -60,14 +60,22 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     let so_sub_0 = i32(so_in.quad_uv.x * 6.0) - 1;
     let so_clamp_1 = clamp(so_sub_0, 0, 3);
     let so_index_2 = Light(so_fragment_uniforms.lights[so_clamp_1].position, so_fragment_uniforms.lights[so_clamp_1].color, (so_fragment_uniforms.lights[so_clamp_1].on != 0u));
-    let so_add_3 = select(vec3<f32>(0.0, 0.0, 0.0), so_index_2.color, vec3<bool>(so_index_2.on)) + so_index_2.position * so_fragment_uniforms.gains[clamp(so_sub_0 + 1, 0, 3)].x + so_fragment_uniforms.key.color;
+    let so_select_7 = select(vec3<f32>(0.0, 0.0, 0.0), so_index_2.color, vec3<bool>(so_index_2.on));
+    let so_mul_8 = so_index_2.position * so_fragment_uniforms.gains[clamp(so_sub_0 + 1, 0, 3)].x;
+    let so_add_3 = so_select_7 + so_mul_8 + so_fragment_uniforms.key.color;
     let so_clamp_4 = clamp(so_sub_0, 0, 2);
     var so_make_array_5 = array<f32, 4>(so_in.quad_uv.x, so_in.quad_uv.y, 0.5, 0.25);
     var so_set_index_6 = so_make_array_5;
     so_set_index_6[so_clamp_1] = 2.0;
-    so_out.color = vec4<f32>(so_add_3.xy * so_in.quad_uv, so_add_3.z, select(so_fragment_uniforms.falloff.weights[so_clamp_4].x + f32(so_fragment_uniforms.falloff.steps), so_set_index_6[clamp(so_sub_0 + 2, 0, 3)], so_fragment_uniforms.masks[so_clamp_4].x != 0u) + so_fragment_uniforms.offsets[clamp(so_sub_0, 0, 1)].xy.y + so_set_index_6[so_clamp_1]);
+    let so_index_9 = so_fragment_uniforms.offsets[clamp(so_sub_0, 0, 1)].xy;
+    let so_index_10 = so_fragment_uniforms.falloff.weights[so_clamp_4].x;
+    let so_add_11 = so_index_10 + f32(so_fragment_uniforms.falloff.steps);
+    let so_index_12 = so_fragment_uniforms.masks[so_clamp_4].x != 0u;
+    let so_select_13 = select(so_add_11, so_set_index_6[clamp(so_sub_0 + 2, 0, 3)], so_index_12);
+    let so_add_14 = so_select_13 + so_index_9.y + so_set_index_6[so_clamp_1];
+    so_out.color = vec4<f32>(so_add_3.xy * so_in.quad_uv, so_add_3.z, so_add_14);
     return so_out;
 }
 
 // vs_main: approximately 2 instruction slots used (0 texture, 2 arithmetic), 0 temporaries
-// fs_main: approximately 35 instruction slots used (0 texture, 35 arithmetic), 7 temporaries
+// fs_main: approximately 35 instruction slots used (0 texture, 35 arithmetic), 15 temporaries

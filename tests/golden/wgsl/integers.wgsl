@@ -35,11 +35,23 @@ fn fs_main(so_in: so_Varyings) -> so_FragmentOutput {
     let so_sub_1 = i32(so_in.quad_uv.y * 37.0) - 11;
     let so_to_uint_2 = vec2<u32>(abs(so_in.quad_uv) * 1000.0);
     let so_and_3 = so_fragment_uniforms.mask & 31u;
-    let so_add_4 = so_to_uint_2 / vec2<u32>(7u, 7u) + so_to_uint_2 % vec2<u32>(3u, 3u) + (so_to_uint_2 >> vec2<u32>(1u, 1u)) + (so_to_uint_2 << vec2<u32>(so_and_3, so_and_3)) + max(so_to_uint_2, vec2<u32>(so_fragment_uniforms.mask, so_fragment_uniforms.mask));
-    let so_add_5 = so_sub_0 / 7 + so_sub_0 % 5 + so_sub_1 % so_fragment_uniforms.count - (so_sub_0 << 2u) + (so_sub_1 >> 1u) + (so_sub_0 & so_sub_1) + (so_sub_0 | 3) + (so_sub_0 ^ so_sub_1) + ~so_sub_0;
-    so_out.color = vec4<f32>(vec3<f32>(abs(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count)) + min(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count), vec3<i32>(3, 3, 3)) + clamp(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count), vec3<i32>(-2), vec3<i32>(5)) + sign(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count))) * 0.01 + f32(so_add_4.x + so_add_4.y) * 0.001, f32(so_add_5) * 0.001 + f32(bool(so_add_5)));
+    let so_max_6 = max(so_to_uint_2, vec2<u32>(so_fragment_uniforms.mask, so_fragment_uniforms.mask));
+    let so_add_7 = so_to_uint_2 / vec2<u32>(7u, 7u) + so_to_uint_2 % vec2<u32>(3u, 3u);
+    let so_shl_8 = so_to_uint_2 << vec2<u32>(so_and_3, so_and_3);
+    let so_add_4 = so_add_7 + (so_to_uint_2 >> vec2<u32>(1u, 1u)) + so_shl_8 + so_max_6;
+    let so_add_9 = so_sub_0 / 7 + so_sub_0 % 5 + so_sub_1 % so_fragment_uniforms.count;
+    let so_add_10 = so_add_9 - (so_sub_0 << 2u) + (so_sub_1 >> 1u) + (so_sub_0 & so_sub_1);
+    let so_add_5 = so_add_10 + (so_sub_0 | 3) + (so_sub_0 ^ so_sub_1) + ~so_sub_0;
+    let so_min_11 = min(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count), vec3<i32>(3, 3, 3));
+    let so_add_12 = abs(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count)) + so_min_11;
+    let so_sign_13 = sign(vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count));
+    let so_add_14 = f32(so_add_5) * 0.001 + f32(bool(so_add_5));
+    let so_mul_15 = f32(so_add_4.x + so_add_4.y) * 0.001;
+    let so_construct_16 = vec3<i32>(so_sub_0, so_sub_1, so_fragment_uniforms.count);
+    let so_add_17 = so_add_12 + clamp(so_construct_16, vec3<i32>(-2), vec3<i32>(5)) + so_sign_13;
+    so_out.color = vec4<f32>(vec3<f32>(so_add_17) * 0.01 + so_mul_15, so_add_14);
     return so_out;
 }
 
 // vs_main: approximately 2 instruction slots used (0 texture, 2 arithmetic), 0 temporaries
-// fs_main: approximately 54 instruction slots used (0 texture, 54 arithmetic), 6 temporaries
+// fs_main: approximately 54 instruction slots used (0 texture, 54 arithmetic), 18 temporaries
