@@ -13,6 +13,7 @@ name, gets one; inputs, constants, swizzles and constructors are free and writte
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ from typing import Callable, Mapping
 
 import jinja2
 
+from dsl.interp import mipmapped_textures
 from dsl.ir import Function, Node, Output, Stage, const, format_number, regions
 from dsl.ops import OPS, TEXTURE_OPS
 from dsl.passes.rewrite import rewrite_program
@@ -305,6 +307,10 @@ class TextureCall:
     args: list[str]
     coord: tuple[str, int]
     refuse: Callable[[str], Exception]
+    # in the entry point's own block, outside every branch, loop and function: WGSL lets only
+    # such code take an implicit level of detail (its uniformity analysis)
+    uniform_flow: bool = True
+    mipmapped: bool = False  # the texture has levels below its base one (dsl.interp.mipmapped_textures)
 
     @property
     def offset(self) -> tuple[int, ...] | None:
@@ -561,7 +567,8 @@ class ExpressionWriter:
             tex, sampler = self.interface.textures[node.args[0].attr[1]]
             rest = [strip_parentheses(self.expr(a)[0]) for a in node.args[1:]]
             call = TextureCall(node, texture_kind(node.args[0].type), self.stage.kind, tex, sampler, rest,
-                               self.expr(node.args[1]), lambda what: self.refuse(node, what))
+                               self.expr(node.args[1]), lambda what: self.refuse(node, what),
+                               self.in_uniform_flow(node), node.args[0].attr[1] in self.mipmapped)
             return self.dialect.texture_call(call), PRIMARY
         if "{args}" in template:  # a constructor-like call (dsl.ops' matrix rows): type and operands
             parts = [strip_parentheses(self.operand(node, a, False)[0]) for a in node.args]
@@ -614,7 +621,17 @@ class ExpressionWriter:
         return StageBody(statements, count_scope(sched, self.stage, declared), self.temps, self.qualified,
                          self.function_lines)
 
+    def in_uniform_flow(self, node: Node) -> bool:
+        return not self.in_function and self.sched.block_of.get(node) is self.sched.top
+
+    in_function = False
+
+    @functools.cached_property
+    def mipmapped(self) -> set[str]:
+        return mipmapped_textures(self.stage)
+
     def start_scope(self, sched: Schedule, offset: int) -> None:
+        self.sched = sched
         chosen = scope_temporaries(sched)
         self.index = {id(n): i for i, n in enumerate(chosen)}
         self.chosen = {id(n) for n in chosen}
@@ -892,6 +909,7 @@ class ExpressionWriter:
         writer.shared = self.shared
         writer.function_names = self.function_names
         writer.function_variables = self.function_variables
+        writer.in_function = True
         writer.start_scope(sched, 0)
         params = []
         for p in f.body.params:

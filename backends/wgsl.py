@@ -103,6 +103,14 @@ def texture_call(call) -> str:
                    "sample_grad": ("textureSampleGrad", call.args[1:])}[op]
     if op == "sample" and call.stage == "vertex":  # textureSample needs derivatives, which only fragments have
         name, extra = "textureSampleLevel", ["0.0"]
+    elif op == "sample" and not call.uniform_flow:
+        # WGSL allows an implicit level of detail only in uniform control flow; a texture with no
+        # mipmaps is read at its base level either way, so level 0 is the same sample
+        if call.mipmapped:
+            raise call.refuse("an implicitly levelled sample of a mipmapped texture inside a branch, loop or "
+                              "function (WGSL takes implicit levels in uniform control flow only; use texture_lod "
+                              "or texture_grad)")
+        name, extra = "textureSampleLevel", ["0.0"]
     coord = [call.args[0]]
     if call.kind == "2d_array":
         coord = [call.coord_part("xy"), f"i32(floor({call.coord_part('z')} + 0.5))"]

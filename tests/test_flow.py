@@ -270,3 +270,36 @@ def test_output_is_deterministic(programs):
             a = get_backend(target).emit(program, spirv_counts=False).files
             b = get_backend(target).emit(build(EFFECTS[name], PLAIN), spirv_counts=False).files
             assert a == b
+
+
+def test_wgsl_samples_at_the_base_level_inside_a_branch_and_refuses_a_mipmapped_one():
+    """WGSL takes an implicit level of detail in uniform control flow only (Tint rejected the
+    parallax port's ray march): a texture with no mipmaps is read at level 0 inside a loop, which
+    is the same sample; a mipmapped one is refused in one line naming the line."""
+    import pytest
+    from backends import get_backend
+    from backends.common import BackendError
+    from dsl import Effect, fori_loop, texture, texture_lod, to_float, vec2, vec3, vec4
+    from dsl.pipeline import build
+    from dsl.scene import Scene
+
+    def vertex(v, scene):
+        p = v.attribute("position", vec3)
+        v.position(vec4(p, 1.0))
+        v.out("uv", p.xy)
+
+    def fragment_of(mipmapped):
+        def fragment(f, scene):
+            uv, t = f.varying("uv", vec2), f.texture("t")
+            # the coordinate depends on the counter: the sample cannot leave the loop
+            picked = fori_loop(0, 3, lambda i, acc: acc + texture(t, uv * to_float(i)), vec4(0.0))
+            extra = texture_lod(t, uv, 1.0) if mipmapped else vec4(0.0)
+            f.out("color", picked + extra)
+        return fragment
+
+    plain = get_backend("wgsl").emit(build(Effect("plain", vertex, fragment_of(False)), Scene()),
+                                     spirv_counts=False)
+    assert "textureSampleLevel(" in plain.files[".wgsl"] and "textureSample(" not in plain.files[".wgsl"]
+    with pytest.raises(BackendError, match="uniform control flow only") as err:
+        get_backend("wgsl").emit(build(Effect("levels", vertex, fragment_of(True)), Scene()), spirv_counts=False)
+    assert "test_flow.py:" in str(err.value) and "\n" not in str(err.value)

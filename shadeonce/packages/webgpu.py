@@ -18,8 +18,11 @@ from dsl import Program
 from . import PackageRefusal, defaults, js, js_table, template
 from ..hostcode import javascript_host_code
 
-FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4"}
-COMPONENTS = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4}
+# vertex formats by attribute type: floats, and ints and uints (bone ids) read as integers
+FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4",
+           "int": "sint32", "ivec2": "sint32x2", "ivec3": "sint32x3", "ivec4": "sint32x4",
+           "uint": "uint32", "uvec2": "uint32x2", "uvec3": "uint32x3", "uvec4": "uint32x4"}
+COMPONENTS = {name: int(fmt[-1]) if fmt[-2] == "x" else 1 for name, fmt in FORMATS.items()}
 _SIZE = {"float": 4, "vec2": 8, "vec3": 12, "vec4": 16, "mat3": 48, "mat4": 64}
 
 
