@@ -14,7 +14,7 @@ import pytest
 from backends import run_gl
 from backends.arb import ArbBackend, BACKEND, fill_locals
 from backends.common import BackendError
-from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, mat4, not_, or_, saturate,
+from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, log, mat4, mod, not_, or_,
                  select, struct, to_float, to_int, vec2, vec3, vec4, while_loop)
 from dsl.host import prepare_inputs
 from dsl.interp import evaluate
@@ -112,7 +112,8 @@ def _nested_fragment(f, scene):
         return cond(near > 0.5, lambda: (total + near, count + int_(1)), lambda: (total * 0.5, count))
 
     total, count = fori_loop(0, 3, step_, (0.0, int_(0)))
-    f.out("color", vec2(total, to_float(count)))
+    # builtins that arb_lower expands, in a stage that needed flattening (they were refused there)
+    f.out("color", vec2(log(1.0 + total), mod(to_float(count) + uv.x, 2.0)))
 
 
 NESTED = Effect("arb_nested", _vertex, _nested_fragment)
@@ -138,6 +139,7 @@ def _bool_fragment(f, scene):
     either = or_(not_(inside), uv.y > 0.5)
     picked = select(and_(either, flag), 1.0, 0.25)
     f.out("color", vec4(to_float(inside), to_float(either != flag), picked, to_float(not_(either))))
+    f.out("steps", vec2(to_float(uv.y >= 0.25), to_float(uv.x <= uv.y)))  # SGE each
 
 
 BOOL = Effect("arb_bool", _vertex, _bool_fragment)
@@ -173,7 +175,7 @@ def test_construct_runs_on_mesa_as_the_interpreter_says(effect, uniforms):
     assert_same(build(effect, BARE), uniforms)
 
 
-@pytest.mark.parametrize("b", [-3, 2, 7])
+@pytest.mark.parametrize("b", [-3, 0, 2, 7])  # x / 0 and x % 0 are 0, as the interpreter says
 def test_integer_division_and_remainder_follow_c_on_mesa(b):
     code = assert_same(build(INTEGER, BARE), {"b": b}, atol=0.0)
     assert "OPTION ARB_draw_buffers;" in code.text and "result.color[1]" in code.text
@@ -379,3 +381,19 @@ def test_the_text_reader_runs_skinning_through_relative_addressing():
     np.testing.assert_allclose(got["position"], want["position"], atol=1e-9)
     planted = code.text.replace("bones[A0.x + 3]", "bones[A0.x + 2]", 1)  # a wrong row must show
     assert not np.allclose(readback_arb.evaluate(planted, code.bindings, inputs, "fp64")["position"], want["position"])
+
+
+# ----- a fixed sweep of the fuzzer's language recipes (benchmarks/arb_language_fuzz.py runs thousands) ----
+
+def test_language_recipes_agree_or_are_refused_in_one_line():
+    from dsl import fuzz
+    from shadeonce.arb_fuzzing import check_arb_language
+
+    rng = np.random.default_rng(20261216)
+    outcomes = [check_arb_language(fuzz.random_recipe(rng, 3, 15, language=True), int(rng.integers(2 ** 31)),
+                                   validate=i % 10 == 0) for i in range(30)]
+    refused = [o for o in outcomes if o != "agrees"]
+    assert len(refused) < len(outcomes) // 2, refused
+    # a construct names the effect's line; a program past a limit names the program and the limit
+    assert all("\n" not in o and re.match(r"refused: (\S+:\d+: |arb fragment program of )", o)
+               for o in refused), refused
