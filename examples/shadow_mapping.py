@@ -9,14 +9,9 @@ casts a shadow), as the lesson sets it up. The interface is the original's: attr
 aNormal, aTexCoords; uniforms projection, view, model, lightSpaceMatrix, lightPos, viewPos;
 textures diffuseTexture, shadowMap; output FragColor. The interface block VS_OUT becomes its
 members as varyings (FragPos, Normal, TexCoords, FragPosLightSpace), which a host never binds.
-
-TODO(textures): until texture_size and sampler states are on main, the PCF's texel size is the
-uniform `texelSize` (1 / the shadow map's size; the original computes it with textureSize) and
-the shadow map uses the default sampler state. When they land, `texelSize` goes (the interface
-becomes exactly the original's) and shadowMap is declared nearest with a white border.
 """
 from dsl import (Effect, dot, fori_loop, function, inverse, mat3, mat4, max_, normalize, pow_, select, texture,
-                 to_float, transpose, vec2, vec3, vec4)
+                 texture_size, to_float, transpose, vec2, vec3, vec4)
 
 
 def vertex(v, scene):
@@ -43,8 +38,8 @@ def fragment(f, scene):
     frag_pos_light_space = f.varying("FragPosLightSpace", vec4, kind="position")
     light_pos = f.uniform("lightPos", vec3, kind="position")
     view_pos = f.uniform("viewPos", vec3, kind="position")
-    shadow_map = f.texture("shadowMap")
-    texel_size = f.uniform("texelSize", vec2, range=(2.0 ** -14, 1.0), typical=(1.0 / 1024.0, 1.0 / 4.0))
+    # as the lesson sets it up: nearest texels, and depth 1 (nothing in front) outside the map
+    shadow_map = f.texture("shadowMap", filter="nearest", wrap="border", border=(1.0, 1.0, 1.0, 1.0))
 
     @function(name="ShadowCalculation")
     def shadow_calculation(fragPosLightSpace, normal, lightDir):
@@ -52,6 +47,7 @@ def fragment(f, scene):
         proj_coords = fragPosLightSpace.xyz / fragPosLightSpace.w * 0.5 + 0.5
         current_depth = proj_coords.z
         bias = max_(0.05 * (1.0 - dot(normal, lightDir)), 0.005)
+        texel_size = 1.0 / to_float(texture_size(shadow_map, 0))
 
         def row(x, shadow):
             def texel(y, shadow):

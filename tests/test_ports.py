@@ -124,8 +124,7 @@ INTERFACES = {
 }
 
 # what a port adds to the original's interface, and why (said in the port's docstring)
-ADDED = {"shadow_mapping": {"texelSize"},  # TODO(textures): textureSize(shadowMap, 0) replaces it
-         "skinning": {"lightDir", "texture_diffuse1"}}  # the lit fragment stage the original lacks
+ADDED = {"skinning": {"lightDir", "texture_diffuse1"}}  # the lit fragment stage the original lacks
 
 
 @pytest.mark.parametrize("name", PORTS)
@@ -235,8 +234,8 @@ def parallax_vertex(i):
 
 # ----- shadow mapping: src/5.advanced_lighting/3.1.3.shadow_mapping/ ------------------------------
 
-# TODO(textures): nearest with a white border once the port declares its sampler state
-SHADOW_SAMPLER = dict(filter="linear", wrap="repeat")
+# the lesson's shadow map: GL_NEAREST, GL_CLAMP_TO_BORDER with a white border
+SHADOW_SAMPLER = dict(filter="nearest", wrap="border", border=(1.0, 1.0, 1.0, 1.0))
 
 
 def shadow_fragment(i):
@@ -246,7 +245,7 @@ def shadow_fragment(i):
     light_space = i["FragPosLightSpace"]
     proj = light_space[:, :3] / light_space[:, 3:] * 0.5 + 0.5
     bias = np.maximum(0.05 * (1 - dot(normal, light_dir)), 0.005)
-    texel = i["texelSize"]
+    texel = 1.0 / np.array(i["shadowMap"].shape[1::-1], dtype=np.float64)  # 1 / textureSize: (width, height)
     shadow = np.zeros(n)
     for x in (-1, 0, 1):
         for y in (-1, 0, 1):
@@ -358,6 +357,7 @@ def test_shadow_mapping_equals_the_originals_pcf(form):
     rng = np.random.default_rng(40)
     inputs["FragPosLightSpace"] = np.c_[rng.uniform(-1.2, 1.2, (N, 2)), rng.uniform(-1.0, 1.1, N), np.ones(N)] \
         * rng.uniform(0.5, 4.0, (N, 1))
+    inputs["shadowMap"] = rng.uniform(0.0, 1.0, (8, 16, 4))  # wider than high: textureSize is (width, height)
     want = shadow_fragment(inputs)
     close(run(program, "fragment", inputs)["FragColor"], want)
 
