@@ -196,6 +196,8 @@ class Flattener:
             if node.type.is_bool:
                 return self.as_bool(_make(op, *(self.as01(a, loc) for a in args), loc=loc, attr=node.attr), loc)
             return _make(op, *args, loc=loc, attr=node.attr)
+        if op in ("texture_size", "texel_fetch"):  # their int operands would turn float below
+            raise refuse(node, f"{op} (ARB has no texture size query and no integer texel fetch)")
         if any(isinstance(a, tuple) for a in args):
             raise refuse(node, f"{op} of an array or struct")
         # every other op is float arithmetic already: arb_lower lowers (or refuses) it
