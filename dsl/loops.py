@@ -9,7 +9,7 @@ per iteration; a loop nested in the body is reported on its own.
 """
 from __future__ import annotations
 
-from .interp import _param_dependence
+from .ir import param_dependence as _param_dependence
 from .ir import Stage, regions
 from .ops import TEXTURE_OPS
 
