@@ -8,6 +8,7 @@ agree to 1e-5. Every port also keeps the original's interface names and types.
 """
 from __future__ import annotations
 
+import json
 import runpy
 from pathlib import Path
 
@@ -427,3 +428,26 @@ def test_a_planted_bug_in_a_port_is_reported():
     with pytest.raises(AssertionError, match="Not equal to tolerance"):
         close(run(program, "fragment", inputs)["FragColor"], pbr_fragment(inputs))
 
+
+
+# ----- on a driver ----------------------------------------------------------------------------------
+# Only the ARB writer expresses a port on today's main (the tone map: a branch flattened into a
+# select); the C-like writers' control flow, integers and arrays have not landed, so the emission of
+# every target and the GLSL/HLSL/WGSL drivers are not tested here yet (see docs/ports.md).
+
+@pytest.mark.parametrize("scene", [None, "aces", "reinhard"])
+def test_the_tone_map_on_mesas_arb_driver_agrees_with_the_interpreter(scene, capsys):
+    from shadeonce.cli import main
+
+    args = ["check", str(EXAMPLES / "tonemap.py"), "--target", "arb", "--samples", "256", "--json"]
+    if scene:
+        args += ["--scene", str(EXAMPLES / "scenes" / "tonemap" / f"{scene}.toml")]
+    code = main(args)
+    out = capsys.readouterr().out
+    report = json.loads(out)
+    for column in ("text", "driver", "vertex"):
+        result = report["targets"]["arb"][column]
+        assert "unavailable" not in result, (column, result)
+        assert result["failed_samples"] == 0, (column, result)
+    assert "ARB_fragment_program" in report["targets"]["arb"]["driver"]["name"]
+    assert code == 0
