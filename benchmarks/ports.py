@@ -1,9 +1,9 @@
 """The five LearnOpenGL ports, measured: lines beside the originals', targets, and counts.
 
 Prints docs/ports.md: one table per port with the original's lines (vertex + fragment shader)
-beside the port's, and for every target what `shadeonce emit --target all` and `shadeonce count
---json --target all` say about it (emitted and validated, or the target's one-line refusal; the
-per-stage counts where count works). Every figure but the originals' lines is measured when it
+beside the port's, whether `shadeonce emit --target all` runs, and for every target what
+`shadeonce count --json --target T` says (the per-stage counts, or the target's one-line
+refusal or failure), ARB also under `--arb-limits native`, and each loop's per-iteration figures. Every figure but the originals' lines is measured when it
 runs, through the command line a user runs.
 
     .venv/bin/python benchmarks/ports.py > docs/ports.md
@@ -68,16 +68,29 @@ def last_line(text: str) -> str:
     return lines[-1].strip() if lines else ""
 
 
+TARGETS = ("glsl", "hlsl", "wgsl", "glsl_es", "glsl_vk", "arb")
+
+
 def measure(name: str, out_dir: Path) -> dict:
+    """emit --target all once (does it run, and which targets does it leave out), then count per
+    target, so a target that fails does not hide the others' figures."""
     effect = f"examples/{name}.py"
     code, _, err = shadeonce("emit", effect, "--target", "all", "--out", str(out_dir / name))
-    emit = {"ok": code == 0, "error": "" if code == 0 else last_line(err),
-            "refused": [line for line in err.splitlines() if " left out: " in line]}
-    code, out, err = shadeonce("count", effect, "--target", "all", "--json")
-    counts = json.loads(out) if code == 0 else {"error": last_line(err)}
-    code, out, err = shadeonce("count", effect, "--target", "arb", "--arb-limits", "native", "--json")
-    native = json.loads(out) if code == 0 else {"error": last_line(err)}
-    return {"emit": emit, "count": counts, "arb_native": native}
+    emit = {"ok": code == 0, "error": "" if code == 0 else last_line(err)}
+    rows, loops = [], {}
+    for target, extra in [(t, ()) for t in TARGETS] + [("arb", ("--arb-limits", "native"))]:
+        label = target + (", --arb-limits native" if extra else "")
+        code, out, err = shadeonce("count", effect, "--target", target, *extra, "--json")
+        if code != 0:
+            rows.append((label, None, last_line(err)))
+            continue
+        report = json.loads(out)
+        loops = report.get("loops", loops)
+        if target in report.get("refused", {}):
+            rows.append((label, None, report["refused"][target]))
+        else:
+            rows.append((label, report["targets"][target], ""))
+    return {"emit": emit, "rows": rows, "loops": loops}
 
 
 def cell(row: dict | None, key: str) -> str:
@@ -91,37 +104,21 @@ def table(name: str, measured: dict) -> str:
              f"Original: LearnOpenGL `{source}`; port: `examples/{name}.py`.", "",
              "| | all lines | code lines |", "| --- | ---: | ---: |",
              f"| original | {orig_all} | {orig_code} |", f"| port | {port_all} | {port_code} |", ""]
-    emit, counts = measured["emit"], measured["count"]
-    if not emit["ok"]:
-        lines += [f"`shadeonce emit --target all` fails: {emit['error']}", ""]
-    refused = {}
-    for line in emit["refused"]:
-        target = line.split(" left out: ")[0].rsplit(": ", 1)[-1]
-        refused[target] = line.split(" left out: ", 1)[1]
-    if "error" in counts:
-        lines += [f"`shadeonce count --target all` fails: {counts['error']}", ""]
-        return "\n".join(lines)
-    refused.update(counts.get("refused", {}))
-    rows = list(counts["targets"].items())
-    native = measured["arb_native"]
-    if "error" in native:
-        refused["arb, --arb-limits native"] = native["error"]
-    else:
-        refused.update({f"{t}, --arb-limits native": r for t, r in native.get("refused", {}).items()})
-        rows += [(f"{t}, --arb-limits native", stages) for t, stages in native["targets"].items()]
+    emit = measured["emit"]
+    lines += [f"`shadeonce emit --target all`: {'runs' if emit['ok'] else 'fails: ' + emit['error']}", ""]
     lines += ["| target | basis | vertex total | alu | tex | IR ops | fragment total | alu | tex | IR ops |",
               "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for target, stages in rows:
+    for target, stages, reason in measured["rows"]:
+        if stages is None:
+            lines.append(f"| {target} | {'refused' if 'cannot' in reason or 'exceed' in reason else 'fails'}: "
+                         f"{reason.replace('|', '/')} | | | | | | | | |")
+            continue
         v, f = stages.get("vertex"), stages.get("fragment")
         basis = (f or v or {}).get("basis", "-")
         lines.append(f"| {target} | {basis} | {cell(v, 'total')} | {cell(v, 'alu')} | {cell(v, 'tex')} | "
                      f"{cell(v, 'ir_total')} | {cell(f, 'total')} | {cell(f, 'alu')} | {cell(f, 'tex')} | "
                      f"{cell(f, 'ir_total')} |")
-    for target, reason in refused.items():
-        lines.append(f"| {target} | refused: {reason} | | | | | | | | |")
-    loops = counts.get("loops", {})
-    loops = [(stage, row) for stage, rows in loops.items() for row in rows] if isinstance(loops, dict) else \
-        [(row.get("stage", ""), row) for row in loops]
+    loops = [(stage, row) for stage, rows in measured["loops"].items() for row in rows]
     if loops:
         lines += ["", "| loop | stage | line | IR alu per iteration | IR tex per iteration | trip count |",
                   "| --- | --- | --- | ---: | ---: | --- |"]
@@ -140,7 +137,7 @@ def main() -> int:
     print("# The five LearnOpenGL ports\n")
     print("Written by `benchmarks/ports.py` (run it to measure again). Each port keeps the original's "
           "interface names and types; tests/test_ports.py compares it with a NumPy formula of the original. "
-          "Counts are `shadeonce count --json --target all` for the default scene (DESIGN.md's fields; "
+          "Counts are `shadeonce count --json --target T` for the default scene (DESIGN.md's fields; "
           "docs/counts.md says what each target counts). A target that refuses a construct says so in one "
           "line.\n")
     print("\n".join(sections))
