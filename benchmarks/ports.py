@@ -3,8 +3,9 @@
 Prints docs/ports.md: one table per port with the original's lines (vertex + fragment shader)
 beside the port's, whether `shadeonce emit --target all` runs, and for every target what
 `shadeonce count --json --target T` says (the per-stage counts, or the target's one-line
-refusal or failure), ARB also under `--arb-limits native`, and each loop's per-iteration figures. Every figure but the originals' lines is measured when it
-runs, through the command line a user runs.
+refusal or failure), ARB also under `--arb-limits native`, and each loop's per-iteration
+figures. Every figure but the originals' lines is measured when it runs, through the command
+line a user runs.
 
     .venv/bin/python benchmarks/ports.py > docs/ports.md
 
