@@ -431,20 +431,25 @@ def test_a_planted_bug_in_a_port_is_reported():
 
 
 # ----- on a driver ----------------------------------------------------------------------------------
-# Only the ARB writer expresses a port on today's main (the tone map: a branch flattened into a
-# select); the C-like writers' control flow, integers and arrays have not landed, so the emission of
-# every target and the GLSL/HLSL/WGSL drivers are not tested here yet (see docs/ports.md).
+# Only the ARB writer expresses ports on today's main (the tone map under ARBfp1.0's limits; PBR's
+# unrolled lights and skinning's 100 bones, through ARL, under Mesa's native limits); the C-like
+# writers' control flow, integers and arrays have not landed, so the emission of every target and
+# the GLSL/HLSL/WGSL drivers are not tested here yet (see docs/ports.md).
 
-@pytest.mark.parametrize("scene", [None, "aces", "reinhard"])
-def test_the_tone_map_on_mesas_arb_driver_agrees_with_the_interpreter(scene, capsys):
+ARB_RUNS = [("tonemap", None, "spec"), ("tonemap", "aces", "spec"), ("tonemap", "reinhard", "spec"),
+            ("pbr", None, "native"), ("skinning", None, "native")]
+
+
+@pytest.mark.parametrize("name, scene, limits", ARB_RUNS)
+def test_a_port_on_mesas_arb_driver_agrees_with_the_interpreter(name, scene, limits, capsys):
     from shadeonce.cli import main
 
-    args = ["check", str(EXAMPLES / "tonemap.py"), "--target", "arb", "--samples", "256", "--json"]
+    args = ["check", str(EXAMPLES / f"{name}.py"), "--target", "arb", "--arb-limits", limits, "--samples", "256",
+            "--json"]
     if scene:
-        args += ["--scene", str(EXAMPLES / "scenes" / "tonemap" / f"{scene}.toml")]
+        args += ["--scene", str(EXAMPLES / "scenes" / name / f"{scene}.toml")]
     code = main(args)
-    out = capsys.readouterr().out
-    report = json.loads(out)
+    report = json.loads(capsys.readouterr().out)
     for column in ("text", "driver", "vertex"):
         result = report["targets"]["arb"][column]
         assert "unavailable" not in result, (column, result)
