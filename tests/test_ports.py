@@ -8,6 +8,7 @@ agree to 1e-5. Every port also keeps the original's interface names and types.
 """
 from __future__ import annotations
 
+import json
 import runpy
 from pathlib import Path
 
@@ -124,8 +125,7 @@ INTERFACES = {
 }
 
 # what a port adds to the original's interface, and why (said in the port's docstring)
-ADDED = {"shadow_mapping": {"texelSize"},  # TODO(textures): textureSize(shadowMap, 0) replaces it
-         "skinning": {"lightDir", "texture_diffuse1"}}  # the lit fragment stage the original lacks
+ADDED = {"skinning": {"lightDir", "texture_diffuse1"}}  # the lit fragment stage the original lacks
 
 
 @pytest.mark.parametrize("name", PORTS)
@@ -235,8 +235,8 @@ def parallax_vertex(i):
 
 # ----- shadow mapping: src/5.advanced_lighting/3.1.3.shadow_mapping/ ------------------------------
 
-# TODO(textures): nearest with a white border once the port declares its sampler state
-SHADOW_SAMPLER = dict(filter="linear", wrap="repeat")
+# the lesson's shadow map: GL_NEAREST, GL_CLAMP_TO_BORDER with a white border
+SHADOW_SAMPLER = dict(filter="nearest", wrap="border", border=(1.0, 1.0, 1.0, 1.0))
 
 
 def shadow_fragment(i):
@@ -246,7 +246,7 @@ def shadow_fragment(i):
     light_space = i["FragPosLightSpace"]
     proj = light_space[:, :3] / light_space[:, 3:] * 0.5 + 0.5
     bias = np.maximum(0.05 * (1 - dot(normal, light_dir)), 0.005)
-    texel = i["texelSize"]
+    texel = 1.0 / np.array(i["shadowMap"].shape[1::-1], dtype=np.float64)  # 1 / textureSize: (width, height)
     shadow = np.zeros(n)
     for x in (-1, 0, 1):
         for y in (-1, 0, 1):
@@ -358,6 +358,7 @@ def test_shadow_mapping_equals_the_originals_pcf(form):
     rng = np.random.default_rng(40)
     inputs["FragPosLightSpace"] = np.c_[rng.uniform(-1.2, 1.2, (N, 2)), rng.uniform(-1.0, 1.1, N), np.ones(N)] \
         * rng.uniform(0.5, 4.0, (N, 1))
+    inputs["shadowMap"] = rng.uniform(0.0, 1.0, (8, 16, 4))  # wider than high: textureSize is (width, height)
     want = shadow_fragment(inputs)
     close(run(program, "fragment", inputs)["FragColor"], want)
 
@@ -427,3 +428,31 @@ def test_a_planted_bug_in_a_port_is_reported():
     with pytest.raises(AssertionError, match="Not equal to tolerance"):
         close(run(program, "fragment", inputs)["FragColor"], pbr_fragment(inputs))
 
+
+
+# ----- on a driver ----------------------------------------------------------------------------------
+# Only the ARB writer expresses ports on today's main (the tone map under ARBfp1.0's limits; PBR's
+# unrolled lights and skinning's 100 bones, through ARL, under Mesa's native limits); the C-like
+# writers' control flow, integers and arrays have not landed, so the emission of every target and
+# the GLSL/HLSL/WGSL drivers are not tested here yet (see docs/ports.md).
+
+ARB_RUNS = [("tonemap", None, "spec"), ("tonemap", "aces", "spec"), ("tonemap", "reinhard", "spec"),
+            ("pbr", None, "native"), ("skinning", None, "native")]
+
+
+@pytest.mark.parametrize("name, scene, limits", ARB_RUNS)
+def test_a_port_on_mesas_arb_driver_agrees_with_the_interpreter(name, scene, limits, capsys):
+    from shadeonce.cli import main
+
+    args = ["check", str(EXAMPLES / f"{name}.py"), "--target", "arb", "--arb-limits", limits, "--samples", "256",
+            "--json"]
+    if scene:
+        args += ["--scene", str(EXAMPLES / "scenes" / name / f"{scene}.toml")]
+    code = main(args)
+    report = json.loads(capsys.readouterr().out)
+    for column in ("text", "driver", "vertex"):
+        result = report["targets"]["arb"][column]
+        assert "unavailable" not in result, (column, result)
+        assert result["failed_samples"] == 0, (column, result)
+    assert "ARB_fragment_program" in report["targets"]["arb"]["driver"]["name"]
+    assert code == 0
