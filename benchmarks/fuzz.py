@@ -1,7 +1,7 @@
 """Differential fuzzing at scale: thousands of random programs (dsl/fuzz.py) through all four
 targets and the parsed-text evaluator, checked against the interpreter (shadeonce/fuzzing.py).
 
-    .venv/bin/python benchmarks/fuzz.py [--programs 5000] [--seed 0] [--validate-every 0]
+    .venv/bin/python benchmarks/fuzz.py [--programs 5000] [--seed 0] [--validate-every 0] [--language]
 
 Prints programs per second, how each target fared (agreed, refused by the ARB target) and every
 failure with its recipe and seed, which tests/test_fuzz.py can keep as an @example.
@@ -28,13 +28,15 @@ def main() -> int:
     parser.add_argument("--programs", type=int, default=5000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--validate-every", type=int, default=0, help="run the validators on every k-th program")
+    parser.add_argument("--language", action="store_true",
+                        help="programs of the grown language too: branches, loops, ints, local arrays, functions")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     outcomes: collections.Counter = collections.Counter()
     failures = []
     start = time.perf_counter()
     for i in range(args.programs):
-        recipe = fuzz.random_recipe(rng, 3, 31)
+        recipe = fuzz.random_recipe(rng, 3, 31, language=args.language)
         seed = int(rng.integers(2 ** 32))
         validate = bool(args.validate_every) and i % args.validate_every == 0
         try:

@@ -141,3 +141,23 @@ def test_planted_mismatch_is_reported_by_the_oracle(monkeypatch, target):
                         lambda t: _Planting(real(t), "0.25", PLANTS[t]) if t == target else real(t))
     with pytest.raises(AssertionError, match=f"^{target} text differs from the interpreter"):
         check_program(QUARTER, seed)
+
+
+# ----- the grown language: branches, loops, ints, local arrays, functions ---------------------------
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@given(recipe=fuzz.language_recipes, seed=st.integers(0, 2 ** 32 - 1))
+def test_random_language_programs_agree_on_every_target(recipe, seed):
+    """Programs with cond, fori_loop (constant and traced bounds), while_loop, int arithmetic and
+    bit operations, local arrays with dynamic indices and a user function, through every target's
+    text: the C-like texts to the bit, ARB within its tolerance or refused in one line."""
+    check_program(recipe, seed)
+
+
+def test_language_recipes_reach_every_language_op():
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(200):
+        program = fuzz.recipe_effect(fuzz.random_recipe(rng, 3, 12, language=True)).trace(SCENE)
+        seen |= {n.op for n in program.fragment.nodes()}
+    assert fuzz.REACHED_BY_LANGUAGE <= seen, sorted(fuzz.REACHED_BY_LANGUAGE - seen)
