@@ -294,7 +294,12 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
             fragment={"module": fragment_module, "entry_point": entry_point,
                       "targets": [{"format": f} for f in formats]})
     except Exception as err:
-        raise ValidationError(f"wgpu render pipeline: {' '.join(str(err).split())}") from None
+        words = " ".join(str(err).split())
+        if "incompatible with the shader Float32x3" in words:  # a vec3 output of SPIR-V (HLSL, Vulkan GLSL)
+            raise DriverUnavailable("WebGPU has no three-channel colour target, and this shader writes a vec3 "
+                                    "colour (the WGSL backend writes it as a vec4; SPIR-V from GLSL or HLSL "
+                                    "keeps it)") from None
+        raise ValidationError(f"wgpu render pipeline: {words}") from None
     columns = _columns(inputs, varyings, n)
     width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
     outs = [np.empty((n, 4)) for _ in formats]

@@ -145,8 +145,11 @@ def test_glsl_with_its_render_targets_swapped_fails_on_the_driver():
 # the targets on main that express each effect today (--target all: the others refuse it in their
 # column; a name list: the C-like writers do not yet write ints and arrays); the C-like targets join
 # as their writers learn control flow, ints and aggregates
-EXPRESSED = {"two_outputs": ("all", {"glsl", "hlsl", "wgsl", "arb"}), "branch": ("all", {"arb"}),
-             "counted_loop": ("all", {"arb"}), "int_uniforms": ("arb", {"arb"}), "bones": ("arb", {"arb"})}
+C_LIKE = {"glsl", "hlsl", "wgsl"}
+EXPRESSED = {"two_outputs": ("all", C_LIKE | {"arb"}), "branch": ("all", C_LIKE | {"arb"}),
+             "counted_loop": ("all", C_LIKE | {"arb"}), "int_uniforms": ("all", C_LIKE | {"arb"}),
+             "bones": ("all", C_LIKE | {"arb"}), "march": ("all", C_LIKE), "lights": ("all", C_LIKE),
+             "discarding": ("all", C_LIKE)}
 
 
 @pytest.mark.parametrize("name", sorted(EXPRESSED))
