@@ -453,7 +453,7 @@ class _Scopes:
     loop that only one side runs runs masked, on that side's lanes; nothing sinks into a loop or
     a function body, where it would be computed again on every iteration or call."""
 
-    def __init__(self, nodes: list[Node]):
+    def __init__(self, nodes: list[Node], outputs: frozenset = frozenset()):
         self.deps = param_dependence(nodes)
         holders = [n for n in nodes if n.op in REGION_OPS]
         own_scope: dict[int, tuple] = {}  # param id -> (scope key, region index)
@@ -484,7 +484,6 @@ class _Scopes:
             for w, r in enumerate(regions(holder)):
                 for res in r.results:
                     result_scopes.setdefault(id(res), []).append((scope_key(holder), w))
-        self.outputs: set[int] = set()
         for node in reversed(nodes):  # users before operands: a use's scope is final when asked
             key = id(node)
             if node.op == "param":
@@ -495,6 +494,8 @@ class _Scopes:
             if node.is_input or node.is_const:
                 continue  # the stage's inputs and constants are there from the start
             uses = [scope[u] for u in users.get(key, ()) if u in scope] + result_scopes.get(key, [])
+            if key in outputs:  # a stage output is read at the top level
+                uses.append(None)
             if not uses:
                 continue
             scope[key] = self._sunk(scope[key], uses, parent, by_id)
@@ -572,7 +573,8 @@ class _Plan:
         self.mipmapped = mipmapped_textures(stage)
         self.inputs = [(id(node), node) for node in stage.inputs]
         declared = {id(node) for node in stage.inputs}
-        self.scopes = _Scopes(all_nodes) if any(n.op in REGION_OPS for n in all_nodes) else None
+        self.scopes = (_Scopes(all_nodes, frozenset(id(o.node) for o in stage.outputs))
+                       if any(n.op in REGION_OPS for n in all_nodes) else None)
         nodes = self.scopes.top if self.scopes is not None else all_nodes
         self.steps = []  # (key, node, function or None for a constant, attr, operand keys)
         for node in nodes:

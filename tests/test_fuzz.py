@@ -161,3 +161,18 @@ def test_language_recipes_reach_every_language_op():
         program = fuzz.recipe_effect(fuzz.random_recipe(rng, 3, 12, language=True)).trace(SCENE)
         seen |= {n.op for n in program.fragment.nodes()}
     assert fuzz.REACHED_BY_LANGUAGE <= seen, sorted(fuzz.REACHED_BY_LANGUAGE - seen)
+
+
+# an output that a branch also reads was sunk into the branch by the interpreter, which then had no
+# value for it at the top level (KeyError); found by benchmarks/fuzz.py --language
+OUTPUT_READ_IN_A_BRANCH = [('length', 37447, 39413, 46425, 38353), ('call', 46231, 5680, 16050, 44048),
+                           ('construct', 61068, 47440, 47811, 29450), ('texture_grad', 62660, 3371, 34255, 55743),
+                           ('integer', 44231, 41276, 41864, 29550), ('cross', 55019, 54647, 46807, 33871),
+                           ('texture', 27784, 15466, 64230, 23897), ('integer', 1769, 43896, 9168, 53038),
+                           ('ternary', 60631, 835, 7817, 57091), ('branch', 3583, 16747, 28420, 34933),
+                           ('branch', 57113, 50273, 24497, 31136)]
+
+
+def test_an_output_a_branch_also_reads_stays_at_the_top_level():
+    outcome = check_program(OUTPUT_READ_IN_A_BRANCH, 1916392284)
+    assert {outcome[t] for t in ("glsl", "hlsl", "wgsl")} == {"agrees"}
