@@ -457,9 +457,9 @@ class _Scopes:
         self.deps = param_dependence(nodes)
         holders = [n for n in nodes if n.op in REGION_OPS]
         own_scope: dict[int, tuple] = {}  # param id -> (scope key, region index)
-        by_id: dict[int, Node] = {}  # scope key -> a holder (every call of a function shares its body)
+        holder_of: dict[int, Node] = {}  # scope key -> a holder (every call of a function shares its body)
         for holder in holders:
-            by_id[scope_key(holder)] = holder
+            holder_of[scope_key(holder)] = holder
             for w, r in enumerate(regions(holder)):
                 for p in r.params:
                     own_scope[id(p)] = (scope_key(holder), w)
@@ -470,11 +470,7 @@ class _Scopes:
         for node in reversed(nodes):  # users first: a holder is placed before its bodies' nodes
             if node.op == "param":
                 continue
-            d = self.deps[id(node)]
-            scope[id(node)] = self._innermost(d, own_scope, by_id)
-            if node.op in REGION_OPS:
-                for w in range(len(regions(node))):
-                    parent[(scope_key(node), w)] = None  # filled below, once the holder's scope is final
+            scope[id(node)] = self._innermost(self.deps[id(node)], own_scope, holder_of)
         users: dict[int, list] = {}
         for node in nodes:
             for a in node.args:
@@ -488,9 +484,9 @@ class _Scopes:
             key = id(node)
             if node.op == "param":
                 continue
-            if node.op in REGION_OPS and node.op != "call":  # a function's body is isolated: top
+            if node.op in REGION_OPS:  # its bodies sit in its scope; a function's body is isolated: top
                 for w in range(len(regions(node))):
-                    parent[(key, w)] = scope[key]
+                    parent[(scope_key(node), w)] = None if node.op == "call" else scope[key]
             if node.is_input or node.is_const:
                 continue  # the stage's inputs and constants are there from the start
             uses = [scope[u] for u in users.get(key, ()) if u in scope] + result_scopes.get(key, [])
@@ -498,7 +494,7 @@ class _Scopes:
                 uses.append(None)
             if not uses:
                 continue
-            scope[key] = self._sunk(scope[key], uses, parent, by_id)
+            scope[key] = self._sunk(scope[key], uses, parent, holder_of)
         self.scope = scope
         self.top = [n for n in nodes if n.op != "param" and scope[id(n)] is None]
         self.bodies: dict[int, tuple[list, ...]] = {scope_key(h): tuple([] for _ in regions(h)) for h in holders}
@@ -513,7 +509,7 @@ class _Scopes:
             if scope[id(holder)] is None:
                 self.captures[id(holder)] = tuple(self._top_reads(holder))
 
-    def _innermost(self, d: frozenset, own_scope: dict, by_id: dict):
+    def _innermost(self, d: frozenset, own_scope: dict, holder_of: dict):
         if not d:
             return None
         candidates = {own_scope[p] for p in d}
@@ -521,13 +517,13 @@ class _Scopes:
             return candidates.pop()
         # nested regions: an inner region's holder depends on the outer ones' parameters
         for c in candidates:
-            around = {own_scope[p] for p in self.deps[id(by_id[c[0]])]}
+            around = {own_scope[p] for p in self.deps[id(holder_of[c[0]])]}
             if candidates - {c} <= around:
                 return c
         raise InterpError("a value depends on the parameters of regions that are not nested")
 
     @staticmethod
-    def _sunk(current, uses: list, parent: dict, by_id: dict):
+    def _sunk(current, uses: list, parent: dict, holder_of: dict):
         """The innermost scope below `current`, entered through cond sides only, that holds
         every use (`current` itself when there is none)."""
         paths = []
@@ -542,7 +538,7 @@ class _Scopes:
         best = current
         for depth in range(min(len(p) for p in paths)):
             candidate = paths[0][depth]
-            if any(p[depth] != candidate for p in paths) or by_id[candidate[0]].op != "cond":
+            if any(p[depth] != candidate for p in paths) or holder_of[candidate[0]].op != "cond":
                 break
             best = candidate
         return best
