@@ -201,6 +201,9 @@ def downsample(level: np.ndarray) -> np.ndarray:
     return level
 
 
+TEXEL_REACH = 2.0 ** 24  # texels from the origin beyond which a texture coordinate addresses no texel (Context.sample)
+
+
 def _sampling_dtype(dtype):
     # texels are filtered in fp32 when shading in fp16, as texture units do; fp64 keeps fp64
     return np.float64 if dtype == np.float64 else np.float32
@@ -254,6 +257,26 @@ class Context:
         return hit
 
     def sample(self, tex: TextureData, uv, mode: str, level, offset=None):
+        """The texture's channels at `uv`. Where a coordinate, an explicit level or a bias is not
+        finite, no API defines the result (GL and Vulkan turn coordinates into texel indices that
+        do not exist; WGSL calls it indeterminate), and neither where a coordinate lies TEXEL_REACH
+        texels or more from the origin: fp32 no longer tells neighbouring texels apart there, and a
+        GPU's conversion to a texel index overflows (llvmpipe returns NaN). Both are NaN here: it
+        reaches the colour, and `check` finds no value there to compare a target with."""
+        rgba = self._sample_finite(tex, uv, mode, level, offset)
+        undefined = np.zeros(self.n, dtype=bool)
+        with np.errstate(invalid="ignore", over="ignore"):
+            for c in list(uv) + ([level] if mode in ("lod", "bias") else []):
+                if c is not None and np.issubdtype(np.asarray(c).dtype, np.floating):
+                    undefined |= ~np.isfinite(np.broadcast_to(np.asarray(c), (self.n,)))
+            if tex.kind != "cube":  # a cube's direction is divided by its major axis first
+                for c, size in zip(uv, Sampler(tex).size(0)):  # (x, y[, z]): a layer or a depth reference is not a position
+                    undefined |= np.abs(np.broadcast_to(np.asarray(c, dtype=np.float64), (self.n,))) * size >= TEXEL_REACH
+        if not undefined.any():
+            return rgba
+        return tuple(None if c is None else np.where(undefined, np.nan, c).astype(c.dtype, copy=False) for c in rgba)
+
+    def _sample_finite(self, tex: TextureData, uv, mode: str, level, offset=None):
         if not tex.plain or offset is not None or mode == "grad":
             return self._sample_general(tex, uv, mode, level, offset)
         u = np.broadcast_to(np.asarray(uv[0]), (self.n,))

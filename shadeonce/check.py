@@ -10,7 +10,8 @@ interpreter in fp64 on the same inputs (shadeonce/samples.py: random in-domain b
 extreme batch), run on the program as traced (Reference): before any pass, so without folding,
 simplification, guards or preshading, with the scene's [constants] given as the uniforms they fix.
 A bug in a pass, or a guard that changes a result, is then an error like any backend's. Where the
-traced program is not finite, or where the operand of a guard's clamp lies below fp32's smallest
+traced program is not finite (a texture read no API defines, at a coordinate that is not finite
+or out of fp32's reach of a texel, is NaN in the interpreter: dsl/interp.py, Context.sample), or where the operand of a guard's clamp lies below fp32's smallest
 normal (in the fp64 or fp32 run of the optimized program: a zero vector normalized, the degenerate
 case a guard exists for, or a length below fp32's normal range), there is no value to compare with: near it the guard normalizes rounding noise, whose
 direction each target's operation order decides. There a target must give a finite colour
@@ -490,6 +491,7 @@ class Report:
     samples: int
     targets: dict[str, dict[str, Column]]
     seconds: float = 0.0
+    without_value: int = 0  # samples the reference gives no value (references()): only finiteness asked
 
     @property
     def ok(self) -> bool:
@@ -501,7 +503,7 @@ class Report:
 
     def as_dict(self) -> dict:
         return {"ok": self.ok, "effect": self.effect, "scene": self.scene, "samples": self.samples,
-                "seconds": round(self.seconds, 2),
+                "samples_without_value": self.without_value, "seconds": round(self.seconds, 2),
                 "tolerance": f"ops * {PER_OP:g} * 2^-24 * (1 + |ref|) + {K:g} * |fp32 interpreter - fp64|",
                 "targets": {t: {k: c.as_dict() for k, c in cols.items()} for t, cols in self.targets.items()}}
 
@@ -560,6 +562,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
     for batch in batches:
         inputs = prepare_inputs(program, "fragment", batch.given)
         ref, fp32, valued, finite_required = references(reference, program, batch, inputs)
+        report.without_value += int((~valued).sum())
         near = near_threshold(reference.program.fragment if reference is not None else program.fragment,
                               reference.inputs(batch.given, batch.n) if reference is not None else inputs,
                               batch.n, ops, K, PER_OP, UNIT_ROUNDOFF) & valued
@@ -618,8 +621,10 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
 
 
 def table(report: Report) -> str:
-    lines = [f"{report.effect} ({report.scene}): {report.samples} samples, reference: the traced program in fp64, "
-             f"{report.seconds:.1f} s",
+    without = f" ({report.without_value} without a value to compare: only finiteness asked there)" \
+        if report.without_value else ""
+    lines = [f"{report.effect} ({report.scene}): {report.samples} samples{without}, reference: the traced program "
+             f"in fp64, {report.seconds:.1f} s",
              f"{'target':16} {'column':7} {'max |err|':>11} {'err/tol':>8} {'failed':>7}  driver"]
     for target, cols in report.targets.items():
         for kind, c in cols.items():
