@@ -220,6 +220,10 @@ class Value:
     def __le__(self, o): return apply("le", self, o)
     def __gt__(self, o): return apply("gt", self, o)
     def __ge__(self, o): return apply("ge", self, o)
+    # == and != compare per pixel like < (GLSL's == on vectors is all(equal(a, b)): write that), and a
+    # Value hashes by identity, so Python's containers still find the very object they hold
+    def __eq__(self, o): return apply("eq", self, o)
+    def __ne__(self, o): return apply("ne", self, o)
     __hash__ = object.__hash__
 
 

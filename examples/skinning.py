@@ -13,7 +13,7 @@ The fragment stage is not the original's (which only samples a texture): it ligh
 texture_diffuse1 with one directional light `lightDir`, so the vertex stage also writes the
 skinned normal `Normal` (the original computes each bone's mat3 * norm and drops it).
 """
-from dsl import (Effect, array, cond, dot, equal, fori_loop, int_, ivec4, mat3, mat4, max_, normalize, texture, vec2,
+from dsl import (Effect, array, cond, dot, fori_loop, int_, ivec4, mat3, mat4, max_, normalize, texture, vec2,
                  vec3, vec4)
 
 MAX_BONES = 100
@@ -55,7 +55,7 @@ def vertex(v, scene):
         def skipped():  # the -1 slot (continue), or any slot after the loop stopped (break)
             return total_position, total_normal, stopped
 
-        return cond(stopped | equal(bone, -1), skipped, used_slot)
+        return cond(stopped | (bone == -1), skipped, used_slot)
 
     total_position, total_normal, _ = fori_loop(0, MAX_BONE_INFLUENCE, influence,
                                                 (vec4(0.0), vec3(0.0), False))

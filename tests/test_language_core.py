@@ -357,3 +357,35 @@ def test_guarded_normalizes_feeding_each_other_through_a_branch_are_not_packed_t
     program = build(fuzz.recipe_effect(recipe), Scene(name="random", constants=()))
     ir.validate(program)
     assert [n for n in program.fragment.nodes() if n.op == "cond"]
+
+
+def test_python_equality_on_traced_values_compares_per_component():
+    from dsl import select, vec4
+
+    def fragment(f, scene):
+        ids = f.uniform("ids", ivec4)
+        hit = ids == -1
+        miss = ids != 2
+        f.out("color", select(hit, vec4(1.0), vec4(0.0)) + select(miss, vec4(0.0), vec4(10.0)))
+
+    program = _fragment_effect(fragment, "eq_probe").trace()
+    nodes = {n.op for n in program.fragment.nodes()}
+    assert {"eq", "ne"} <= nodes
+    got = evaluate(program.fragment, {"ids": np.array([-1, 2, 3, -1], dtype=np.int32)}, "fp64", n=1)["color"]
+    np.testing.assert_array_equal(got[0], [1.0, 10.0, 0.0, 1.0])
+
+
+def test_a_traced_value_is_still_found_in_dicts_and_sets_and_a_list_search_says_why_not():
+    from dsl import vec4
+
+    seen = {}
+
+    def fragment(f, scene):
+        a, b = f.uniform("a", float), f.uniform("b", float)
+        seen["found"] = ({a: "a", b: "b"}[b], b in {a, b}, a in {b})
+        with pytest.raises(DSLError, match="no Python truth value"):
+            b in [a, b]  # list search asks a == b, which is a per-pixel bool
+        f.out("color", vec4(a + b))
+
+    _fragment_effect(fragment, "container_probe").trace()
+    assert seen["found"] == ("b", True, False)
