@@ -502,6 +502,14 @@ def _from_rows(ctx, attr, *rows):
     return tuple(rows[r][c] for c in range(n) for r in range(n))
 
 
+def _atan2(y, x):
+    # GLSL leaves atan(y, x) undefined where both are 0 (ARB's polynomial gives NaN there, llvmpipe
+    # an angle): NaN, as the interpreter gives every undefined result, so `check` asks nothing there
+    with np.errstate(invalid="ignore"):
+        angle = np.arctan2(y, x)
+    return np.where((y == 0) & (x == 0), np.nan, angle).astype(angle.dtype)
+
+
 def _mod(x, y):
     # GLSL's definition, floor semantics: the result takes y's sign (C's fmod truncates)
     return x - y * np.floor(x / y)
@@ -608,8 +616,8 @@ _row(Op("tan", 1, _float_rule, elementwise(np.tan), spell={C: "tan({0})"}, doc="
 _row(Op("asin", 1, _float_rule, elementwise(np.arcsin), spell={C: "asin({0})"}, doc="ARB: refused"))
 _row(Op("acos", 1, _float_rule, elementwise(np.arccos), spell={C: "acos({0})"}, doc="ARB: refused"))
 _row(Op("atan", 1, _float_rule, elementwise(np.arctan), spell={C: "atan({0})"}, doc="ARB: refused"))
-_row(Op("atan2", 2, _float_rule, elementwise(np.arctan2), spell={C: "atan2({0}, {1})", "glsl": "atan({0}, {1})"},
-        doc="atan2(y, x), the angle of (x, y) in [-pi, pi]; ARB: refused"))
+_row(Op("atan2", 2, _float_rule, elementwise(_atan2), spell={C: "atan2({0}, {1})", "glsl": "atan({0}, {1})"},
+        doc="atan2(y, x), the angle of (x, y) in [-pi, pi], undefined (NaN) at (0, 0); ARB: a polynomial"))
 _row(Op("mod", 2, _float_rule, elementwise(_mod), spell={"glsl": "mod({0}, {1})"},
         doc="x - y * floor(x / y) (GLSL's); HLSL's fmod and WGSL's % truncate, so they get the expansion"))
 _row(Op("fma", 3, _float_rule, elementwise(lambda a, b, c: a * b + c),

@@ -69,6 +69,18 @@ def test_interpreter_agrees_with_an_independent_formula(op):
     np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * 1e-3)
 
 
+def test_atan2_is_undefined_only_where_both_operands_are_zero():
+    # GLSL leaves atan(0, 0) undefined (ARB's polynomial gives NaN, llvmpipe an angle): NaN in the
+    # interpreter, so check compares nothing there; a zero on one side only keeps its angle
+    y = np.array([0.0, -0.0, 0.0, -0.0, 0.0, 1.0, -0.0, 0.0])
+    x = np.array([0.0, -0.0, -0.0, 0.0, -2.0, 0.0, -3.0, 5.0])
+    stage = _stage(lambda a, b: [dsl.atan2(a, b)], [("y", float), ("x", float)])
+    for precision in ("fp64", "fp32", "fp16"):
+        got = evaluate(stage, {"y": y, "x": x}, precision)["out0"][:, 0].astype(np.float64)
+        assert np.isnan(got[:4]).all(), precision
+        np.testing.assert_allclose(got[4:], np.arctan2(y[4:], x[4:]), rtol=1e-3)
+
+
 def test_round_takes_halves_to_even_and_trunc_ceil_mod_their_signs():
     x = np.array([0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 2.4999, -2.5001, 3.7, -3.7])
     stage = _stage(lambda v: [dsl.round_(v), dsl.trunc(v), dsl.ceil(v), dsl.mod(v, -2.0), dsl.mod(v, 2.0)],
