@@ -16,7 +16,7 @@ from .trace import (DSLError, Value, abs_, clamp, cos, cross, dFdx, dFdy, dot, e
                     texture_size, texel_fetch, vec2, vec3, vec4)
 from .trace import (acos, asin, atan, atan2, ceil, determinant, exp, fma, inverse, log, mod, outer, round_, tan,
                     transpose, trunc)
-from .trace import (and_, array, bvec2, bvec3, bvec4, cond, fori_loop, function, int_, ivec2, ivec3, ivec4, not_,
+from .trace import (all_, and_, any_, array, bvec2, bvec3, bvec4, cond, fori_loop, function, int_, ivec2, ivec3, ivec4, not_,
                     or_, struct, to_bool, to_float, to_int, to_uint, uint, uvec2, uvec3, uvec4, while_loop)
 
 __all__ = [
@@ -31,6 +31,6 @@ __all__ = [
     "acos", "asin", "atan", "atan2", "ceil", "determinant", "exp", "fma", "inverse", "log", "mod", "outer", "round_",
     "tan", "transpose", "trunc",
     "int_", "uint", "ivec2", "ivec3", "ivec4", "uvec2", "uvec3", "uvec4", "bvec2", "bvec3", "bvec4",
-    "to_float", "to_int", "to_uint", "to_bool", "and_", "or_", "not_", "array", "struct",
+    "to_float", "to_int", "to_uint", "to_bool", "and_", "or_", "not_", "all_", "any_", "array", "struct",
     "cond", "fori_loop", "while_loop", "function",
 ]

@@ -409,6 +409,28 @@ def equal(a, b):
     return apply("eq", a, b)
 
 
+def _reduce_bools(name: str, v, op: str) -> Value:
+    v = lift(v)
+    if v.type.scalar != "bool" or not (v.type.is_scalar or v.type.is_vector):
+        raise fail(f"{name}() takes a bool or a bvec, got a {v.type.name}")
+    if v.type.is_scalar:
+        return v
+    total = v[0]
+    for i in range(1, v.type.size):
+        total = apply(op, total, v[i])
+    return total
+
+
+def all_(v) -> Value:
+    """GLSL's all(bvec): every component holds (GLSL's a == b of two vectors is all_(a == b))."""
+    return _reduce_bools("all_", v, "and")
+
+
+def any_(v) -> Value:
+    """GLSL's any(bvec): some component holds."""
+    return _reduce_bools("any_", v, "or")
+
+
 def not_equal(a, b):
     return apply("ne", a, b)
 

@@ -389,3 +389,21 @@ def test_a_traced_value_is_still_found_in_dicts_and_sets_and_a_list_search_says_
 
     _fragment_effect(fragment, "container_probe").trace()
     assert seen["found"] == ("b", True, False)
+
+
+def test_all_and_any_reduce_a_comparison_of_vectors_to_one_bool():
+    from dsl import all_, any_, select, vec3, vec4
+
+    def fragment(f, scene):
+        a, b = f.uniform("a", vec3), f.uniform("b", vec3)
+        f.out("color", vec4(select(all_(a == b), 1.0, 0.0), select(any_(a == b), 1.0, 0.0),
+                            select(all_(a != b), 1.0, 0.0), 1.0))
+
+    program = _fragment_effect(fragment, "reduce_probe").trace()
+    for a, b, want in [((1, 2, 3), (1, 2, 3), (1, 1, 0)), ((1, 2, 3), (1, 5, 3), (0, 1, 0)),
+                       ((1, 2, 3), (4, 5, 6), (0, 0, 1))]:
+        got = evaluate(program.fragment, {"a": np.array(a, float), "b": np.array(b, float)}, "fp64", n=1)["color"]
+        np.testing.assert_array_equal(got[0, :3], want)
+    with pytest.raises(DSLError, match="all_\\(\\) takes a bool or a bvec, got a vec3"):
+        _fragment_effect(lambda f, s: f.out("color", vec4(select(all_(f.uniform("a", vec3)), 1.0, 0.0))),
+                         "bad_reduce").trace()
