@@ -239,7 +239,7 @@ def lower_round(node: Node) -> Node | None:
 def product_to_vector(node: Node) -> Node | None:
     """(A * B) * v = A * (B * v): ARB multiplies a vector by a uniform matrix only; a matrix
     built from columns times v is the columns weighted by v's components (MUL, MAD); one built
-    from rows is a dot product per row."""
+    from rows is a dot product per row, and so is the transpose of one built from columns."""
     m, v = node.args
     if not v.type.is_vector:
         return None
@@ -254,6 +254,9 @@ def product_to_vector(node: Node) -> Node | None:
         return total
     if m.op == "rows":
         return _make("construct", *(_make("dot", r, v, loc=node.loc) for r in m.args), loc=node.loc)
+    if m.op == "transpose" and m.args[0].op in ("columns", "rows"):  # a TBN matrix's transpose: its rows
+        flipped = "rows" if m.args[0].op == "columns" else "columns"
+        return product_to_vector(_make("matmul", _make(flipped, *m.args[0].args, loc=m.loc), v, loc=node.loc))
     return None
 
 

@@ -14,8 +14,8 @@ import pytest
 from backends import run_gl
 from backends.arb import ArbBackend, BACKEND, fill_locals
 from backends.common import BackendError
-from dsl import (Effect, and_, array, cond, dot, fori_loop, function, int_, ivec4, log, mat4, mod, not_, or_,
-                 select, struct, to_float, to_int, vec2, vec3, vec4, while_loop)
+from dsl import (Effect, and_, array, cond, cross, dot, fori_loop, function, int_, ivec4, log, mat3, mat4, mod, normalize,
+                 not_, or_, select, struct, to_float, to_int, transpose, vec2, vec3, vec4, while_loop)
 from dsl.host import prepare_inputs
 from dsl.interp import evaluate
 from dsl.pipeline import build
@@ -397,3 +397,19 @@ def test_language_recipes_agree_or_are_refused_in_one_line():
     # a construct names the effect's line; a program past a limit names the program and the limit
     assert all("\n" not in o and re.match(r"refused: (\S+:\d+: |arb fragment program of )", o)
                for o in refused), refused
+
+
+def _tangent_frame_fragment(f, scene):
+    # the parallax port's TBN: world to tangent space is the transpose of the frame's columns
+    uv = f.varying("uv", vec2)
+    t = normalize(vec3(uv, 1.0))
+    b = normalize(vec3(-uv.y, uv.x, 0.5))
+    n = cross(t, b)
+    light = f.uniform("light", vec3)
+    f.out("color", vec4(transpose(mat3(t, b, n)) * light, 1.0) + vec4(mat3(t, b, n) * light * 0.5, 0.0))
+
+
+def test_a_frame_built_from_columns_and_its_transpose_multiply_on_mesa():
+    program = build(Effect("arb_tangent_frame", _vertex, _tangent_frame_fragment), BARE)
+    code = assert_same(program, {"light": np.array([0.3, -0.8, 2.0])}, atol=2e-5)
+    assert len(re.findall(r"^DP3 ", code.text, re.M)) >= 3  # the transpose: a dot product per row

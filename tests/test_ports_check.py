@@ -21,7 +21,7 @@ C_LIKE = ("glsl", "glsl_es", "glsl_vk", "hlsl", "wgsl")
 
 # the targets that refuse a port, and the words their one line must hold
 REFUSED = {
-    "parallax_occlusion": {"arb": "columns of a mat3 cannot be written for the arb target"},
+    "parallax_occlusion": {"arb": "a while_loop (a data-dependent loop: ARB has no branches) cannot be written"},
     "shadow_mapping": {"arb": "texture_size (ARB has no texture size query"},
 }
 # (target, column) that cannot run here, with the words of the reason the report gives
