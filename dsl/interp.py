@@ -626,6 +626,10 @@ class _Plan:
         for node in all_nodes:
             for a in node.args:
                 users.setdefault(id(a), []).append(node)
+            if node.op in REGION_OPS:  # a region's result is read whole, by the region's node
+                for r in regions(node):
+                    for res in r.results:
+                        users.setdefault(id(res), []).append(node)
         self.channels: dict[int, frozenset[int]] = {}
         for i, (key, node, _fn, _attr, _args) in enumerate(self.steps):
             readers = users.get(key, [])

@@ -145,8 +145,21 @@ def test_planted_mismatch_is_reported_by_the_oracle(monkeypatch, target):
 
 # ----- the grown language: branches, loops, ints, local arrays, functions ---------------------------
 
+# the interpreter fetched only the channels a sample's swizzles read (here .w), not counting a
+# branch that returns the whole sample, so that branch's lanes got NaN in x, y and z; the GLSL
+# text reader, which has no such pruning, was right (benchmarks/fuzz.py --language, 5,000 programs)
+BRANCH_RETURNS_SAMPLE = [('swizzle', 21160, 49844, 29343, 38423), ('texture', 18046, 55633, 42563, 29691),
+                         ('branch', 8976, 39110, 5853, 47559)]
+BRANCH_RETURNS_SAMPLE_SEED = 3347980944
+# the same, in a longer program (a traced loop, a local array, a call, a gradient sample)
+CALL_RETURNS_SAMPLE = [('integer', 3734, 18663, 58926, 52971), ('traced_loop', 22023, 2102, 53680, 54385), ('local_array', 35835, 26971, 33875, 1338), ('dot', 9598, 58388, 15334, 26292), ('texture_grad', 47440, 54931, 507, 37266), ('construct', 37462, 22407, 4954, 42566), ('call', 59383, 48254, 17822, 35923), ('matrix', 58729, 37640, 3703, 52586), ('construct', 8581, 22509, 53946, 62987), ('bool_logic', 16540, 7436, 49342, 54467), ('march', 56136, 12879, 10993, 64279), ('derivative', 27403, 12342, 3373, 18990), ('call', 25275, 31361, 17317, 46092), ('branch', 60044, 56925, 60147, 56246), ('ternary', 38743, 47928, 45313, 63292), ('loop', 48378, 49650, 10058, 9902), ('compare', 32054, 2845, 4739, 19989), ('construct', 37408, 28638, 64219, 37259), ('binary', 11576, 22638, 11687, 25874), ('branch', 39353, 26068, 37149, 37435), ('integer', 48825, 43217, 46775, 45577), ('swizzle', 19034, 52638, 52400, 29514)]
+CALL_RETURNS_SAMPLE_SEED = 3888781757
+
+
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(recipe=fuzz.language_recipes, seed=st.integers(0, 2 ** 32 - 1))
+@example(recipe=BRANCH_RETURNS_SAMPLE, seed=BRANCH_RETURNS_SAMPLE_SEED)
+@example(recipe=CALL_RETURNS_SAMPLE, seed=CALL_RETURNS_SAMPLE_SEED)
 def test_random_language_programs_agree_on_every_target(recipe, seed):
     """Programs with cond, fori_loop (constant and traced bounds), while_loop, int arithmetic and
     bit operations, local arrays with dynamic indices and a user function, through every target's
