@@ -14,13 +14,16 @@ SUB R0.z, so_const[0].y, R0.w;
 SUB R0.y, so_const[0].z, uv.y;
 CMP R0.y, R0.y, so_const[0].y, so_const[0].x;
 MAX R0.z, R0.z, R0.y;
+SUB R0.y, R0.z, flag.x;
+ABS R0.y, R0.y;
+SUB R0.y, so_const[0].x, R0.y;
+CMP result.color[0].y, R0.y, so_const[0].y, so_const[0].x;
 MAD R0.y, -R0.z, flag.x, so_const[0].x;
 CMP result.color[0].z, R0.y, so_const[0].y, so_const[0].w;
 SUB result.color[0].w, so_const[0].y, R0.z;
 SGE result.color[1].x, uv.y, so_const[0].w;
 SGE result.color[1].y, uv.y, uv.x;
 MOV result.color[0].x, R0.w;
-MOV result.color[0].y, so_const[0].y;
 MOV result.color[1].zw, so_const[0].xxxy;
 END
-# 17 instructions, 1 R-regs (17 ALU, 0 TEX, 0 texture indirections)
+# 20 instructions, 1 R-regs (20 ALU, 0 TEX, 0 texture indirections)
