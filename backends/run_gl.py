@@ -9,7 +9,9 @@ single vertex, so every attribute reaches the fragment unchanged (the rasterizer
 equations have zero slopes). Uniforms are set by the names the reflection gives, textures are
 uploaded as GL_RGBA32F with the interpreter's rules: GL_LINEAR, GL_REPEAT, row i of the array is
 texel row i (glTexImage2D's first row is v = 0), and GL_LINEAR_MIPMAP_LINEAR over the levels of
-dsl.interp.TextureData when the stage samples with a bias or an explicit level.
+dsl.interp.TextureData when the stage samples with a bias or an explicit level. Asked for the
+discard mask (discard=True, for a stage that can discard), a run also attaches a stencil that
+every fragment the shader keeps sets to 1, and returns which samples' pixels stayed 0.
 
 `render_glsl` draws both emitted stages on triangles instead (the full pipeline), for the plane
 test of tests/test_drivers.py.
@@ -112,9 +114,11 @@ def batches(n: int, per_draw: int):
 
 class _Target:
     """An RGBA32F framebuffer object of width x height (with `attachments` colour targets), bound
-    while alive."""
+    while alive. With `stencil`, an 8-bit stencil attachment too, cleared to 0 with every colour
+    clear, into which each fragment that survives its shader writes 1 (stencil test always
+    passing, REPLACE): `kept()` reads back exactly which pixels a fragment reached."""
 
-    def __init__(self, GL, width: int, height: int, attachments: int = 1):
+    def __init__(self, GL, width: int, height: int, attachments: int = 1, stencil: bool = False):
         self.GL = GL
         self.width, self.height = width, height
         self.background = (0.0, 0.0, 0.0, 0.0)
@@ -128,17 +132,44 @@ class _Target:
             GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0 + k, GL.GL_RENDERBUFFER, colour)
         if attachments > 1:
             GL.glDrawBuffers(attachments, [GL.GL_COLOR_ATTACHMENT0 + k for k in range(attachments)])
+        self.stencil = GL.glGenRenderbuffers(1) if stencil else None
+        if stencil:
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self.stencil)
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_STENCIL_INDEX8, width, height)
+            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_STENCIL_ATTACHMENT, GL.GL_RENDERBUFFER,
+                                         self.stencil)
         if GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) != GL.GL_FRAMEBUFFER_COMPLETE:
-            raise ValidationError("Mesa: the RGBA32F framebuffer is incomplete")
+            raise ValidationError("Mesa: the RGBA32F framebuffer" + (" with its stencil" if stencil else "")
+                                  + " is incomplete")
         GL.glViewport(0, 0, width, height)
         GL.glDisable(GL.GL_DEPTH_TEST)
         GL.glDisable(GL.GL_BLEND)
         GL.glDisable(GL.GL_DITHER)
+        if stencil:  # the depth test is off, so a fragment that reaches the tests takes the zpass op
+            GL.glEnable(GL.GL_STENCIL_TEST)
+            GL.glStencilFunc(GL.GL_ALWAYS, 1, 0xFF)
+            GL.glStencilOp(GL.GL_KEEP, GL.GL_KEEP, GL.GL_REPLACE)
+        else:
+            GL.glDisable(GL.GL_STENCIL_TEST)
 
     def clear(self) -> None:
         GL = self.GL
         GL.glClearColor(*self.background)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+        if self.stencil is None:
+            GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+            return
+        GL.glClearStencil(0)
+        GL.glStencilMask(0xFF)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_STENCIL_BUFFER_BIT)
+
+    def kept(self) -> np.ndarray:
+        """(height * width,) bool, row 0 first: the pixels a fragment was written to since the last
+        clear (the stencil's 1s), as opposed to those whose fragment was discarded."""
+        GL = self.GL
+        GL.glFinish()
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        stencil = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_STENCIL_INDEX, GL.GL_UNSIGNED_BYTE)
+        return np.frombuffer(stencil, dtype=np.uint8).reshape(-1) != 0
 
     def read(self, attachment: int = 0) -> np.ndarray:
         """The target as (height * width, 4) float64, row 0 first (the bottom row in GL terms)."""
@@ -154,26 +185,34 @@ class _Target:
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
         GL.glDeleteFramebuffers(1, [self.fbo])
         GL.glDeleteRenderbuffers(len(self.colours), self.colours)
+        if self.stencil is not None:  # the context is shared: the next draw tests no stencil
+            GL.glDisable(GL.GL_STENCIL_TEST)
+            GL.glDeleteRenderbuffers(1, [self.stencil])
 
 
-def points_target(GL, n: int) -> _Target:
+def points_target(GL, n: int, attachments: int = 1, stencil: bool = False) -> _Target:
     """A target with a pixel for each of n samples, up to POINTS_WIDTH x POINTS_HEIGHT per draw."""
-    return _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)))
+    return _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)), attachments, stencil)
 
 
 def draw_points(GL, target: _Target, n: int, bind_batch):
     """The n samples as 1-pixel points, as many per draw as the target has pixels;
     bind_batch(start, stop) binds one batch's vertex data. Returns the (n, 4) colours, or with
-    several colour targets a (targets, n, 4) array."""
+    several colour targets a (targets, n, 4) array; on a target with a stencil, (those colours,
+    the (n,) bool mask of the samples whose fragment was discarded)."""
     count = len(target.colours)
     out = np.empty((count, n, 4))
+    discarded = np.zeros(n, dtype=bool)
     for start, stop in batches(n, target.width * target.height):
         bind_batch(start, stop)
         target.clear()
         GL.glDrawArrays(GL.GL_POINTS, 0, stop - start)
         for k in range(count):
             out[k, start:stop] = target.read(k)[:stop - start]
-    return out[0] if count == 1 else out
+        if target.stencil is not None:
+            discarded[start:stop] = ~target.kept()[:stop - start]
+    colours = out[0] if count == 1 else out
+    return colours if target.stencil is None else (colours, discarded)
 
 
 def outputs_by_name(outputs: Sequence[Mapping], images) -> dict[str, np.ndarray]:
@@ -419,10 +458,12 @@ def _attribute_buffer(GL, location: int, data: np.ndarray, integer: bool = False
 
 def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
                       mipmapped: set[str] = frozenset(), output: str = "color",
-                      filename: str = "shader.frag", every_output: bool = False):
+                      filename: str = "shader.frag", every_output: bool = False, discard: bool = False):
     """Run an emitted GLSL fragment shader on n samples: `inputs` are the stage's exact inputs
     (as dsl.interp.evaluate takes them), `bindings` its reflection. Returns (n, 4) float64 of
-    the target at location 0; with every_output, {output name: (n, size)} of every render target."""
+    the target at location 0; with every_output, {output name: (n, size)} of every render target.
+    With discard, (that result, the (n,) bool mask of the samples the shader discarded), read
+    from a stencil that every surviving fragment writes (_Target)."""
     ctx = core_context()
     GL = ctx.GL
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
@@ -430,7 +471,7 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
     program = link(GL, passthrough_vertex_glsl(varyings, version), fragment_text,
                    filenames=("passthrough.vert", filename))
     colours = [o for o in bindings["outputs"] if o["role"] == "color"]
-    target = _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)), len(colours))
+    target = points_target(GL, n, len(colours), discard)
     columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]], _kind(v["type"])) for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)
     textures = []
@@ -439,9 +480,12 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
         set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
         textures = _textures(GL, program, bindings["textures"], inputs, mipmapped)
         images = draw_points(GL, target, n, attributes.bind)
+        images, discarded = images if discard else (images, None)
         if every_output:
-            return outputs_by_name(colours, images if len(colours) > 1 else [images])
-        return images if len(colours) == 1 else images[0]
+            result = outputs_by_name(colours, images if len(colours) > 1 else [images])
+        else:
+            result = images if len(colours) == 1 else images[0]
+        return (result, discarded) if discard else result
     finally:
         attributes.close()
         if textures:
@@ -556,17 +600,18 @@ def render_glsl(vertex_text: str, fragment_text: str, vertex_bindings: Mapping, 
 
 def run_arb_fragment(text: str, texcoords: Mapping[int, np.ndarray], locals_: Mapping[int, Sequence[float]],
                      textures: Mapping[int, TextureData], n: int, filename: str = "shader.fp",
-                     colours: int = 1, background: Sequence[float] = (0.0, 0.0, 0.0, 0.0)) -> np.ndarray:
+                     colours: int = 1, background: Sequence[float] = (0.0, 0.0, 0.0, 0.0), discard: bool = False):
     """An ARB fragment program on n samples, through backends/mesa.py's context and assembler:
     fragment.texcoord[unit] from `texcoords` ((n, k) arrays), program.local[i] from `locals_`,
     texture[unit] from `textures`. The points go in vertex arrays, batched, so 100,000 samples
     take a fraction of a second. Returns (n, 4) float64; a program writing `colours` > 1
     result.color[k] (ARB_draw_buffers) gives (colours, n, 4). A discarded sample keeps
-    `background`."""
+    `background`; with discard, (those colours, the (n,) bool mask of the samples KIL killed),
+    read from the target's stencil (the framebuffer object's: the context's own buffer has none)."""
     ctx = mesa.context()
     GL, fp = ctx.GL, ctx.fp
     program, _info = mesa.assemble(text, filename)
-    target = _Target(GL, POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH)), colours)
+    target = points_target(GL, n, colours, discard)
     target.background = tuple(float(c) for c in background)
     names = []
     try:
@@ -779,16 +824,17 @@ def _spirv_shader(GL, kind, spirv: bytes, entry: str, filename: str) -> int:
 
 def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dict],
                        uniform_blocks: Mapping[int, bytes], textures: Mapping[int, TextureData],
-                       inputs: Mapping[str, object], n: int, filename: str = "shader.hlsl") -> np.ndarray:
+                       inputs: Mapping[str, object], n: int, filename: str = "shader.hlsl", discard: bool = False):
     """A SPIR-V fragment entry point on n samples through GL_ARB_gl_spirv: `varyings`
-    [{"name", "type", "location"}], uniform buffers by binding, textures by unit. (n, 4) float64."""
+    [{"name", "type", "location"}], uniform buffers by binding, textures by unit. (n, 4) float64;
+    with discard, (those colours, the (n,) bool mask of the discarded samples, from a stencil)."""
     ctx = core_context()
     GL = ctx.GL
     vertex_spirv = compile_glsl_spirv(passthrough_vertex_spirv_source(varyings), "passthrough.vert")
     vs = _spirv_shader(GL, GL.GL_VERTEX_SHADER, vertex_spirv, "main", "passthrough.vert")
     fs = _spirv_shader(GL, GL.GL_FRAGMENT_SHADER, fragment_spirv, entry, filename)
     program = _link_shaders(GL, vs, fs, f"passthrough.vert + {filename}", "SPIR-V")
-    target = points_target(GL, n)
+    target = points_target(GL, n, stencil=discard)
     columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)
     names, ubos = [], []

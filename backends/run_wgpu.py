@@ -8,7 +8,8 @@ unchanged). Uniforms are written into one uniform buffer at the reflection's byt
 (matrices column by column, each column padded to 16 bytes as WGSL and HLSL lay them out);
 textures are rgba32float (the device asks for `float32-filterable`) with a linear, repeating
 sampler, and mip levels from dsl.interp.TextureData with a linear mipmap filter when the stage
-samples with a bias or an explicit level.
+samples with a bias or an explicit level. Asked for the discard mask (discard=True), a run
+also writes a stencil8 attachment wherever a fragment survives and reads its stencil aspect back.
 
 naga holds SPIR-V to WGSL's uniform layout rules: a vec3 member must start at a multiple of 16
 bytes. HLSL's tight "d3d" packing puts a float3 right after a float (packoffset c0.y), which D3D
@@ -216,10 +217,21 @@ class Resources:
         return sorted(entries, key=lambda e: e["binding"]), keep
 
 
+# the discard mask: a pipeline that can discard also writes STENCIL_KEPT into a stencil8 attachment
+# cleared to 0, wherever a fragment survives its shader (WebGPU copies the stencil aspect of
+# stencil8 out; of depth24plus-stencil8 wgpu refuses it)
+STENCIL_KEPT = 1
+STENCIL_STATE = {"format": "stencil8", "depth_write_enabled": False, "depth_compare": "always",
+                 **{face: {"compare": "always", "pass_op": "replace"} for face in ("stencil_front", "stencil_back")}}
+
+
 def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray], count: int, width: int,
-            height: int, index: np.ndarray | None = None, formats: Sequence[str] = ("rgba32float",)):
+            height: int, index: np.ndarray | None = None, formats: Sequence[str] = ("rgba32float",),
+            stencil: bool = False):
     """The draw's colour target as (height, width, 4), row 0 at window y = 0; with several
-    `formats`, a list of them, one per render target (missing channels 0)."""
+    `formats`, a list of them, one per render target (missing channels 0). With `stencil` (a
+    pipeline of STENCIL_STATE), (those images, the (height, width) bool of the pixels a fragment
+    was written to, rows in the same order)."""
     import wgpu
 
     targets = [dev.create_texture(size=(width, height, 1), format=f,
@@ -227,10 +239,18 @@ def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray
                for f in formats]
     entries, _keep = resources.entries(dev)
     encoder = dev.create_command_encoder()
+    extra = {}
+    if stencil:
+        mask = dev.create_texture(size=(width, height, 1), format="stencil8",
+                                  usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+        extra["depth_stencil_attachment"] = {"view": mask.create_view(), "stencil_load_op": "clear",
+                                             "stencil_store_op": "store", "stencil_clear_value": 0}
     rpass = encoder.begin_render_pass(color_attachments=[{
         "view": target.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}
-        for target in targets])
+        for target in targets], **extra)
     rpass.set_pipeline(pipeline)
+    if stencil:
+        rpass.set_stencil_reference(STENCIL_KEPT)
     if entries:
         rpass.set_bind_group(0, dev.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=entries))
     buffers = []
@@ -258,7 +278,12 @@ def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray
         # WebGPU's framebuffer row 0 is the top; flip so row 0 is window y = 0 as in GL
         texels = np.frombuffer(data, dtype=np.float32).reshape(height, width, channels)[::-1].astype(np.float64)
         images.append(np.concatenate([texels, np.zeros((height, width, 4 - channels))], axis=2))
-    return images[0] if len(formats) == 1 and tuple(formats) == ("rgba32float",) else images
+    images = images[0] if len(formats) == 1 and tuple(formats) == ("rgba32float",) else images
+    if not stencil:
+        return images
+    data = dev.queue.read_texture({"texture": mask, "mip_level": 0, "origin": (0, 0, 0), "aspect": "stencil-only"},
+                                  {"offset": 0, "bytes_per_row": width, "rows_per_image": height}, (width, height, 1))
+    return images, np.frombuffer(data, dtype=np.uint8).reshape(height, width)[::-1] == STENCIL_KEPT
 
 
 def _buffer_layout(location: int, t: str) -> dict:
@@ -277,11 +302,13 @@ def _columns(inputs: Mapping[str, object], varyings: Sequence[dict], n: int) -> 
 
 
 def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], resources: Resources,
-                 inputs: Mapping[str, object], n: int, outputs: Sequence[Mapping] | None = None):
+                 inputs: Mapping[str, object], n: int, outputs: Sequence[Mapping] | None = None,
+                 discard: bool = False):
     """Run a fragment entry point on n samples. `varyings`: [{"name", "type", "location"}] as the
     fragment stage reads them; `inputs[name]` their (n, k) values. Returns (n, 4) float64 of
     the one target; with `outputs` (the reflection's colour outputs, in location order), a
-    render target for each and {output name: (n, size)}."""
+    render target for each and {output name: (n, size)}. With discard, (that result, the (n,)
+    bool mask of the samples the shader discarded), from a stencil each kept fragment writes."""
     dev = device()
     vertex_module = load_module(passthrough_vertex_wgsl(varyings), "passthrough.wgsl")
     layouts = [_buffer_layout(0, "vec2")] + [_buffer_layout(i + 1, v["type"]) for i, v in enumerate(varyings)]
@@ -291,6 +318,7 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
             layout="auto",
             vertex={"module": vertex_module, "entry_point": "vs_main", "buffers": layouts},
             primitive={"topology": "point-list"},
+            **({"depth_stencil": STENCIL_STATE} if discard else {}),
             fragment={"module": fragment_module, "entry_point": entry_point,
                       "targets": [{"format": f} for f in formats]})
     except Exception as err:
@@ -303,6 +331,7 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
     columns = _columns(inputs, varyings, n)
     width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
     outs = [np.empty((n, 4)) for _ in formats]
+    discarded = np.zeros(n, dtype=bool)
     for start in range(0, n, width * height):
         stop = min(n, start + width * height)
         i = np.arange(stop - start)
@@ -313,12 +342,14 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
         y = 1.0 - ((i // width) + 0.5) / height * 2.0
         pixels = np.stack([x, y], axis=1)
         images = _render(dev, pipeline, resources, [pixels] + [c[start:stop] for c in columns], stop - start,
-                         width, height, formats=formats)
+                         width, height, formats=formats, stencil=discard)
+        if discard:
+            images, kept = images
+            discarded[start:stop] = ~kept[::-1].reshape(-1)[:stop - start]
         for out, image in zip(outs, images if isinstance(images, list) else [images]):
             out[start:stop] = image[::-1].reshape(-1, 4)[:stop - start]
-    if outputs is None:
-        return outs[0]
-    return {o["name"]: out[:, :_SIZES[o["type"]]] for o, out in zip(outputs, outs)}
+    result = outs[0] if outputs is None else {o["name"]: out[:, :_SIZES[o["type"]]] for o, out in zip(outputs, outs)}
+    return (result, discarded) if discard else result
 
 
 def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mipmapped: set[str]) -> Resources:
@@ -336,9 +367,11 @@ def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mi
 
 
 def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
-                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl", every_output: bool = False):
+                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl", every_output: bool = False,
+                      discard: bool = False):
     """The emitted WGSL's fs_main on n samples (inputs as dsl.interp.evaluate takes them): (n, 4)
-    of the target at location 0, or with every_output {output name: (n, size)} of every target."""
+    of the target at location 0, or with every_output {output name: (n, size)} of every target;
+    with discard, (that result, the (n,) bool mask of the discarded samples: run_fragment)."""
     module = load_module(text, filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     colours = [o for o in bindings["outputs"] if o["role"] == "color"]
@@ -349,8 +382,10 @@ def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object]
     unused = {t["sampler_binding"] for t in bindings["textures"] if text.count(t["sampler"]) == 1}
     resources.textures = [(b, None if s in unused else s, d) for b, s, d in resources.textures]
     result = run_fragment(module, bindings.get("entry_point", "fs_main"), varyings, resources, inputs, n,
-                          None if plain else colours)
-    return result if plain or every_output else _first(result, colours)
+                          None if plain else colours, discard)
+    result, discarded = result if discard else (result, None)
+    result = result if plain or every_output else _first(result, colours)
+    return (result, discarded) if discard else result
 
 
 def _first(result, colours) -> np.ndarray:
@@ -434,11 +469,13 @@ def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], 
 
 
 def run_vulkan_fragment(spirv: bytes, bindings: Mapping, inputs: Mapping[str, object], n: int,
-                        mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag") -> np.ndarray:
-    """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through wgpu."""
+                        mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag", discard: bool = False):
+    """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through wgpu:
+    (n, 4), or with discard (those colours, the (n,) bool mask of the discarded samples)."""
     module = load_module(split_combined_samplers(spirv, filename), filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
-    return run_fragment(module, "main", varyings, vulkan_resources([bindings], inputs, mipmapped), inputs, n)
+    return run_fragment(module, "main", varyings, vulkan_resources([bindings], inputs, mipmapped), inputs, n,
+                        discard=discard)
 
 
 def render_vulkan(vertex_spirv: bytes, fragment_spirv: bytes, vertex_bindings: Mapping, fragment_bindings: Mapping,
