@@ -46,9 +46,11 @@ Every colour output is compared (any name, float to vec4, render targets in orde
 in one matrix (shadeonce/stage_values.py: Layout), and each is reported by name where there are
 several. A stage that discards is compared on its mask both ways: a sample the reference discards
 must be discarded by the target, one it keeps must be kept, except where the reference's own fp32
-run decides otherwise or the condition lies near its threshold; colours are compared only where
-the reference keeps the sample. A harness that reads back render target 0 only, or reports no
-discard mask, leaves the rest uncompared and says so in its column's note.
+run decides otherwise, the condition lies near its threshold or the sample has no value; colours
+are compared only where the reference keeps the sample. The driver harnesses read the mask from
+a stencil that every fragment they keep writes (backends/run_gl.py, backends/run_wgpu.py). A
+harness that reads back render target 0 only, or reports no discard mask, leaves the rest
+uncompared and says so in its column's note.
 """
 from __future__ import annotations
 
@@ -107,33 +109,39 @@ def _textures_of(bindings, inputs, mipmapped, key) -> dict[int, TextureData]:
 def reads_every_output(run: Callable) -> bool:
     """Does this harness (or runner) take every_output=True, to give {output name: (n, size)} for
     every render target instead of target 0 as one (n, 4) array?"""
+    return _takes(run, "every_output")
+
+
+def _takes(run: Callable, keyword: str) -> bool:
     try:
-        return "every_output" in inspect.signature(run).parameters
+        return keyword in inspect.signature(run).parameters
     except (TypeError, ValueError):
         return False
 
 
-def _every_output(run: Callable, *args, every_output: bool = False):
-    """run(*args), asking it for every render target where the caller wants them and it can."""
-    return run(*args, every_output=True) if every_output and reads_every_output(run) else run(*args)
+def _every_output(run: Callable, *args, every_output: bool = False, discard: bool = False):
+    """run(*args), asking it for every render target, and for the discard mask of a stage that can
+    discard (a harness then gives (its result, the mask)), where the caller wants them and it can."""
+    asked = {"every_output": every_output and reads_every_output(run), "discard": discard and _takes(run, "discard")}
+    return run(*args, **{key: True for key, wanted in asked.items() if wanted})
 
 
-def _run_glsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
+def _run_glsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False, discard: bool = False):
     from backends import run_gl
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_gl.driver_name())
     return _every_output(run_gl.run_glsl_fragment, code.text, code.bindings, inputs, n, mipmapped,
-                         every_output=every_output)
+                         every_output=every_output, discard=discard)
 
 
-def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
+def _run_wgsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False, discard: bool = False):
     from backends import run_wgpu
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_wgpu.driver_name())
     return _every_output(run_wgpu.run_wgsl_fragment, code.text, code.bindings, inputs, n, mipmapped,
-                         every_output=every_output)
+                         every_output=every_output, discard=discard)
 
 
 def hlsl_varyings(inputs: list[dict]) -> list[dict]:
@@ -157,7 +165,7 @@ def _once(notes: dict, key: str, make: Callable):
     return notes[key]
 
 
-def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
+def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False, discard: bool = False):
     from backends import run_gl, run_wgpu
     from backends.hlsl import BACKEND as HLSL
 
@@ -179,7 +187,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool 
                                            texture_for(t, inputs[t["name"]], t["name"] in mipmapped)))
             notes.setdefault("name", run_wgpu.driver_name() + ", HLSL through glslang SPIR-V")
             return _every_output(run_wgpu.run_fragment, module, entry, varyings, resources, inputs, n,
-                                 every_output=every_output)
+                                 every_output=every_output, discard=discard)
         except run_wgpu.DriverUnavailable as err:
             notes["wgpu_refused"] = str(err)
             notes.pop("name", None)  # it runs on GL instead (a border colour, say, which WebGPU lacks)
@@ -189,7 +197,7 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool 
     blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
     textures = _textures_of(b, inputs, mipmapped, lambda t: int(t["register"][1:]))
     return _every_output(run_gl.run_spirv_fragment, spirv, entry, varyings, blocks, textures, inputs, n,
-                         every_output=every_output)
+                         every_output=every_output, discard=discard)
 
 
 def arb_stage_inputs(bindings, inputs, mipmapped, per_sample: bool = True):
@@ -203,23 +211,24 @@ def arb_stage_inputs(bindings, inputs, mipmapped, per_sample: bool = True):
     return by_index, fill_locals(bindings, inputs), textures
 
 
-def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
+def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False, discard: bool = False):
     from backends import run_gl
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "ARB_fragment_program"))
     texcoords, locals_, textures = arb_stage_inputs(code.bindings, inputs, mipmapped)
-    return _every_output(run_gl.run_arb_fragment, code.text, texcoords, locals_, textures, n, every_output=every_output)
+    return _every_output(run_gl.run_arb_fragment, code.text, texcoords, locals_, textures, n, every_output=every_output,
+                         discard=discard)
 
 
-def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
+def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False, discard: bool = False):
     from backends import get_backend, run_wgpu
 
     code = emitted.stages["fragment"]
     notes.setdefault("name", run_wgpu.driver_name() + ", Vulkan GLSL through glslang SPIR-V")
     spirv = _once(notes, "spirv", lambda: get_backend(emitted.target).compile(code.text, "fragment"))
     return _every_output(run_wgpu.run_vulkan_fragment, spirv, code.bindings, inputs, n, mipmapped,
-                         every_output=every_output)
+                         every_output=every_output, discard=discard)
 
 
 # glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
@@ -510,7 +519,11 @@ class Report:
 
 def driver_outputs(got, layout: Layout, n: int) -> dict:
     """A harness's result as {output name: (n, k) array}, with "discard" ((n,) bool) where it
-    reports one. A harness that returns one (n, 4) array gives render target 0: the first output."""
+    reports one. A harness that returns one (n, 4) array gives render target 0: the first output;
+    one asked for the discard mask returns (that result, the mask)."""
+    if isinstance(got, tuple):
+        result, mask = got
+        return {**driver_outputs(result, layout, n), "discard": np.asarray(mask, dtype=bool).reshape(n)}
     if isinstance(got, Mapping):
         return dict(got)
     return {layout.names[0]: np.asarray(got, dtype=np.float64).reshape(n, -1)}
@@ -573,7 +586,9 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
         tol[~finite_required & np.isinf(tol).any(axis=1)] = np.nan  # not even finiteness asked
         gone, unsure = discard_references(reference, program, batch, inputs) if layout.discard else (None, None)
         if unsure is not None:
-            unsure = unsure | near  # a condition within rounding of its threshold: either side is right
+            # a condition within rounding of its threshold: either side is right; a sample without
+            # a value (a texture read no API defines): its condition compares NaN, nothing is asked
+            unsure = unsure | near | ~valued
 
         def judge(col: Column, target: str, kind: str, outputs: Mapping, tol: np.ndarray) -> None:
             _judge(col, target, kind, outputs, ref, tol, gone, unsure, layout, batch, inputs, offset, program, near)
@@ -599,7 +614,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 try:
                     run = (drivers or DRIVERS)[target]
                     got = _every_output(run, code, inputs, batch.n, mipmapped, notes[target],
-                                        every_output=not layout.plain)
+                                        every_output=not layout.plain, discard=layout.discard)
                 except ToolMissing:
                     raise
                 except ValidationError as err:
@@ -634,7 +649,7 @@ def table(report: Report) -> str:
             lines.append(f"{target:16} {kind:7} {c.max_abs_err:11.3g} {c.worst_ratio:8.3f} {c.failed:7d}  {c.name}")
             for name, o in sorted(c.outputs.items(), key=lambda item: item[0] == "discard"):
                 if name == "discard":
-                    unsure = f" ({c.discard_unsure} within rounding of the condition, not compared)" \
+                    unsure = f" ({c.discard_unsure} within rounding of the condition or without a value, not compared)" \
                         if c.discard_unsure else ""
                     lines.append(f"{'':16} {'discard':7} {'':11} {'':8} {c.discard_failed:7d}  mask{unsure}")
                 elif not o.compared:
