@@ -11,6 +11,12 @@ Texture2D with its SamplerState, registers t0.. and s0.. in declaration order (v
 first). Matrices are declared `column_major`: a matrix uploaded column by column, as the DSL
 stores it and as OpenGL takes it, is the M of `mul(M, v)`, so `mul(M, v)` computes the DSL's M * v.
 
+HLSL asks a texture's size with GetDimensions, a method whose results are out-parameters, so a
+statement; texture_size becomes a call of a small function written once per texture kind the
+program asks (so_texture_size_2d, _2d_shadow, _cube, _3d, _2d_array: TEXTURE_SIZE_HELPERS), which
+returns what the IR's texture_size gives: a level's width and height as int2, with the depth or
+the array's layers as int3. The names are reserved, so no user's or writer's name takes them.
+
 Validation is glslangValidator's HLSL front end to SPIR-V (with textures, samplers and buffers
 shifted to distinct bindings), then spirv-val; the SPIR-V after `spirv-opt -O` gives the counts'
 SPIR-V column.
@@ -20,6 +26,7 @@ from __future__ import annotations
 from dsl.passes.expand import expand_for
 from dsl.trace import names_of_program
 from dsl.ir import Program
+from dsl.types import texture_kind
 
 from . import clike
 from .common import (Emitted, StageCode, compile_spirv, optimized_spirv_counts, program_mipmapped, sampler_state,
@@ -54,6 +61,15 @@ ldexp length lerp lit log log10 log2 mad max min modf msad4 mul noise normalize 
 refract reversebits round rsqrt saturate sign sin sincos sinh smoothstep sqrt step tan tanh tex1D tex2D tex3D
 texCUBE transpose trunc main vs_main ps_main
 """
+# texture_size of each texture kind: (the helper's name, HLSL's texture type, GetDimensions'
+# out-parameters after the level, before NumberOfLevels, which texture_size does not give)
+TEXTURE_SIZE_HELPERS = {
+    "2d": ("so_texture_size_2d", "Texture2D", ("width", "height")),
+    "2d_shadow": ("so_texture_size_2d_shadow", "Texture2D<float>", ("width", "height")),
+    "cube": ("so_texture_size_cube", "TextureCube", ("width", "height")),
+    "3d": ("so_texture_size_3d", "Texture3D", ("width", "height", "depth")),
+    "2d_array": ("so_texture_size_2d_array", "Texture2DArray", ("width", "height", "layers")),
+}
 
 DIALECT = clike.Dialect(
     name="hlsl",
@@ -63,7 +79,7 @@ DIALECT = clike.Dialect(
            "uvec3": "uint3", "uvec4": "uint4",
            "texturecube": "TextureCube", "texture3d": "Texture3D", "texture2darray": "Texture2DArray",
            "texture2dshadow": "Texture2D<float>"},
-    reserved=frozenset((KEYWORDS + INTRINSICS).split()),
+    reserved=frozenset((KEYWORDS + INTRINSICS).split()) | {h[0] for h in TEXTURE_SIZE_HELPERS.values()},
     declare="{type} {name} = {value};",
     splat="(({type}){0})",  # HLSL constructors take every component; a cast widens a scalar
     matrix_constructor_by_rows=True,
@@ -78,8 +94,8 @@ def texture_call(call) -> str:
     """HLSL's texture methods; a depth comparison is SampleCmp (SampleCmpLevelZero in a vertex
     shader) with the reference apart from the coordinate, and has no other form."""
     op = call.node.op
-    if op == "texture_size":  # GetDimensions writes out-parameters: a statement, not an expression
-        raise call.refuse("texture_size (HLSL has GetDimensions, a statement with out-parameters, only)")
+    if op == "texture_size":  # GetDimensions writes out-parameters: a statement, so a helper returns them
+        return f"{TEXTURE_SIZE_HELPERS[call.kind][0]}({call.tex}, {call.args[0]})"
     if op == "texel_fetch":  # Load takes the level as the coordinate's last component
         coord, level = call.args
         return f"{call.tex}.Load(int{3 if call.kind == '2d' else 4}({coord}, {level}))"
@@ -94,6 +110,23 @@ def texture_call(call) -> str:
     if op == "sample" and call.stage == "vertex":  # no derivatives, so no implicit level: read level 0
         method, extra = "SampleLevel", ["0.0"]
     return f"{call.tex}.{method}({', '.join([call.sampler, clike.array_layer_rounded(call, 'float3')] + extra + offset)})"
+
+def texture_size_helpers(program: Program) -> list[str]:
+    """The functions texture_size calls, one per texture kind either stage asks the size of, in
+    TEXTURE_SIZE_HELPERS' order (the same program, the same text)."""
+    asked = {texture_kind(n.args[0].type) for stage in program.stages for n in stage.nodes() if n.op == "texture_size"}
+    lines = []
+    for kind, (name, texture_type, sizes) in TEXTURE_SIZE_HELPERS.items():
+        if kind not in asked:
+            continue
+        outs = [f"so_{size}" for size in sizes]
+        result = f"int{len(outs)}"
+        lines += [f"{result} {name}({texture_type} so_texture, int so_level)", "{",
+                  *(f"    uint {out};" for out in [*outs, "so_levels"]),
+                  f"    so_texture.GetDimensions((uint)so_level, {', '.join(outs)}, so_levels);",
+                  f"    return {result}(u{result}({', '.join(outs)}));", "}", ""]
+    return lines
+
 
 SUFFIX = ".hlsl"
 ENTRY = {"vertex": ("vs_main", "vert"), "fragment": ("ps_main", "frag")}
@@ -264,7 +297,7 @@ class HLSLBackend:
             vertex=layout["stages"]["vertex"], fragment=layout["stages"]["fragment"], textures=layout["textures"],
             varyings=layout["varyings"], vertex_body=bodies["vertex"].statements,
             fragment_body=bodies["fragment"].statements, footer=footer,
-            functions=bodies["vertex"].functions + bodies["fragment"].functions,
+            functions=texture_size_helpers(program) + bodies["vertex"].functions + bodies["fragment"].functions,
         )
         stages = {}
         for kind, body in bodies.items():

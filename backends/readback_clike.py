@@ -80,6 +80,13 @@ class ReaderDialect:
     # how the dialect spells a constant texel offset's int vector (GLSL ivec2(1, -2)); a call with
     # one is read as the call without it (GLSL's ...Offset names lose the suffix), with the offset
     offset_vectors: frozenset = frozenset()
+    # texture size queries, each computed by the texture_size row: (call name, argument count) ->
+    # (index of the level argument, or None for level 0; which of texture_size's components the
+    # call gives: "size" every one, "dimensions" all but a 2D array's layers, "layers" only those;
+    # the scalar kind it gives them in)
+    size_queries: Mapping[tuple[str, int], tuple[int | None, str, str]] = field(default_factory=dict)
+    # the texture method that writes its size to out-parameters, as a statement (HLSL's GetDimensions)
+    size_method: str | None = None
     matrix_constructor_by_rows: bool = False  # HLSL fills float3x3(...) row by row
     aggregate_equality: bool = False  # GLSL: `==` of two vectors is one bool (all components equal)
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
@@ -104,6 +111,7 @@ GLSL = ReaderDialect(
                    ("textureLod", 3): ("sample_lod", 0, 1, (2,), None),
                    ("textureGrad", 4): ("sample_grad", 0, 1, (2, 3), None)},
     offset_vectors=frozenset({"ivec2", "ivec3"}),
+    size_queries={("textureSize", 2): (1, "size", "int")},
     aggregate_equality=True,
 )
 
@@ -123,6 +131,7 @@ HLSL = ReaderDialect(
                    ("SampleGrad", 4): ("sample_grad", None, 2, (3, 4), None),
                    ("SampleCmp", 3): ("sample", None, 2, (), 3), ("SampleCmpLevelZero", 3): ("sample", None, 2, (), 3)},
     offset_vectors=frozenset({"int2", "int3"}),
+    size_method="GetDimensions",
     matrix_constructor_by_rows=True, implicit_truncation=True, cast_widens=True, index_reads_rows=True,
 )
 
@@ -148,6 +157,10 @@ WGSL = ReaderDialect(
                    ("textureSampleLevel", 5): ("sample_lod", 0, 2, (4,), 3),
                    ("textureSampleGrad", 6): ("sample_grad", 0, 2, (4, 5), 3)},
     offset_vectors=frozenset({"vec2<i32>", "vec3<i32>"}),
+    # unsigned; a sampled texture's level is optional (level 0), and an array's layers are asked apart
+    size_queries={("textureDimensions", 1): (None, "dimensions", "uint"),
+                  ("textureDimensions", 2): (1, "dimensions", "uint"),
+                  ("textureNumLayers", 1): (None, "layers", "uint")},
 )
 
 DIALECTS = {d.name: d for d in (GLSL, HLSL, WGSL)}
@@ -570,6 +583,10 @@ class Runner:
             return self.make_struct(tree, self.type_of(tree, name), args)
         if name.startswith("array<"):
             return self.make_array(tree, self.type_of(tree, name), args)
+        query = self.d.size_queries.get((name, len(args)))
+        if query is not None and offset is None:
+            level, components, scalar = query
+            return self.size_query(tree, name, args[0], None if level is None else args[level], components, scalar)
         texture = self.d.texture_calls.get((name, len(args)))
         if texture is not None and texture[1] is not None:
             return self.sample(tree, texture, args, args[texture[1]], offset)
@@ -600,6 +617,58 @@ class Runner:
         if spec is None or spec[1] is not None:
             raise self.fail(tree, f"method `{name}` with {len(args)} arguments is not a texture call the reader knows")
         return self.sample(tree, spec, [texture, *args], texture, offset)
+
+    def texture_size(self, tree, texture: Value, level: Value | None) -> Value:
+        """The texture_size row's value for a query of the text: level 0 where it names none, an
+        unsigned level (HLSL's MipLevel, WGSL's u32) as the row's int."""
+        if not texture.type.is_texture:
+            raise self.fail(tree, f"a texture size query of a {texture.type}, not a texture")
+        if level is None:
+            level = Value(INT, (np.int32(0),))
+        elif level.type == UINT:
+            level = self.apply(tree, "to_int", [level])
+        return self.apply(tree, "texture_size", [texture, level])
+
+    def size_query(self, tree, name: str, texture: Value, level: Value | None, components: str,
+                   scalar: str) -> Value:
+        size = self.texture_size(tree, texture, level)
+        array = texture.type == TEXTURE2D_ARRAY
+        if components == "layers" and not array:
+            raise self.fail(tree, f"`{name}` asks an array's layers, and {texture.type} has none")
+        picks = {"size": range(size.type.size), "dimensions": range(2 if array else size.type.size),
+                 "layers": (2,)}[components]
+        value = size if len(picks) == size.type.size else self.apply(tree, "swizzle", [size], tuple(picks))
+        return value if value.type.scalar == scalar else self.apply(tree, f"to_{scalar}", [value])
+
+    def out_call(self, stmt, call, env: dict) -> None:
+        """A call whose results are its out-parameters, HLSL's
+        `texture.GetDimensions([level,] width, height[, depth or layers][, levels])`: the level's
+        sizes go to uint variables; NumberOfLevels is no value of texture_size, so its variable is
+        dropped, and a read of it fails."""
+        if _kind(call) != "method" or str(call.children[1]) != self.d.size_method:
+            raise self.fail(stmt, f"a call as a statement is {self.d.size_method or 'none'} here")
+        receiver, name, args_tree = call.children
+        texture = self.expr(receiver, env)
+        outs = [] if args_tree is None or args_tree.children == [None] else list(args_tree.children)
+        if not texture.type.is_texture:
+            raise self.fail(stmt, f"`{name}` of a {texture.type}, not a texture")
+        k = infer("texture_size", (texture.type, INT)).size
+        level = levels = None
+        if len(outs) == k + 2:
+            level, outs, levels = self.expr(outs[0], env), outs[1:k + 1], outs[k + 1]
+        elif len(outs) != k:
+            raise self.fail(stmt, f"`{name}` of a {texture.type} takes {k} out-parameters, or a level, {k} and "
+                                  f"the number of levels; got {len(outs)} arguments")
+        size = self.texture_size(stmt, texture, level)
+        for i, target in enumerate([*outs, *([levels] if levels is not None else [])]):
+            if _kind(target) != "name" or not isinstance(env.get(str(target.children[0])), Value) \
+                    or env[str(target.children[0])].type != UINT:
+                raise self.fail(stmt, f"`{name}` writes to uint variables here")
+            if i < k:
+                self.store(stmt, target, self.apply(stmt, "to_uint", [self.apply(stmt, "swizzle", [size], (i,))]),
+                           env)
+            else:
+                del env[str(target.children[0])]
 
     @staticmethod
     def literal_parts(args_tree) -> bool:
@@ -755,6 +824,8 @@ class Runner:
                 env[name] = Struct(_struct_type=struct)
             elif kind == "assign":
                 self.store(stmt, stmt.children[0], self.expr(stmt.children[1], env), env)
+            elif kind == "call_statement":
+                self.out_call(stmt, stmt.children[0], env)
             elif kind == "return":
                 return self.expr(stmt.children[0], env)
             else:
@@ -1211,7 +1282,7 @@ def counts(dialect_name: str, text: str, bindings: Mapping, filename: str = "<te
                     argv = [] if args is None or args.children == [None] else args.children
                     if name in dialect.types:
                         continue
-                    if (name, len(argv)) in dialect.texture_calls:
+                    if (name, len(argv)) in dialect.texture_calls or (name, len(argv)) in dialect.size_queries:
                         tex += 1
                     else:
                         alu += 1

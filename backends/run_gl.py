@@ -814,6 +814,33 @@ def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dic
         target.close()
 
 
+def takes_vulkan_spirv(bindings: Mapping) -> bool:
+    """Can run_vulkan_spirv_fragment run this Vulkan GLSL stage? GL's SPIR-V samples combined
+    image samplers only (a sampler2D at one binding, which is its texture unit), so a stage with
+    separate textures and samplers (glsl_vk_separate) cannot run here."""
+    return all(t.get("sampler_binding", t["binding"]) == t["binding"] for t in bindings["textures"])
+
+
+def run_vulkan_spirv_fragment(spirv: bytes, bindings: Mapping, inputs: Mapping[str, object], n: int,
+                              mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag") -> np.ndarray:
+    """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through
+    GL_ARB_gl_spirv, for what wgpu cannot run (a border colour: WebGPU has none, GL has). Mesa
+    takes the module as glslang wrote it for Vulkan: its set-0 bindings are GL's, a uniform
+    block's binding its uniform buffer binding and a sampler's its texture unit. (n, 4) float64."""
+    from .common import block_layout, uniform_block_bytes
+
+    if not takes_vulkan_spirv(bindings):
+        raise ValueError(f"{filename}: separate textures and samplers: GL's SPIR-V takes combined ones only")
+    blocks = {}
+    for buffer in bindings.get("uniform_buffers", []):
+        members = [(block_layout(u), u["offset"], inputs[u["name"]]) for u in bindings["uniforms"]
+                   if u["binding"] == buffer["binding"]]
+        blocks[buffer["binding"]] = uniform_block_bytes(members)
+    textures = {t["binding"]: texture_for(t, inputs[t["name"]], t["name"] in mipmapped) for t in bindings["textures"]}
+    varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
+    return run_spirv_fragment(spirv, "main", varyings, blocks, textures, inputs, n, filename)
+
+
 # ----- timing: programs linked once, drawn as one triangle covering the target ----------------------
 
 # clip-space corners of one triangle that covers [-1, 1]^2: every pixel of the target is shaded

@@ -212,13 +212,23 @@ def _run_arb(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool =
 
 
 def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool = False):
-    from backends import get_backend, run_wgpu
+    from backends import get_backend, run_gl, run_wgpu
 
     code = emitted.stages["fragment"]
-    notes.setdefault("name", run_wgpu.driver_name() + ", Vulkan GLSL through glslang SPIR-V")
     spirv = _once(notes, "spirv", lambda: get_backend(emitted.target).compile(code.text, "fragment"))
-    return _every_output(run_wgpu.run_vulkan_fragment, spirv, code.bindings, inputs, n, mipmapped,
-                         every_output=every_output)
+    if "wgpu_refused" not in notes:
+        try:
+            notes.setdefault("name", run_wgpu.driver_name() + ", Vulkan GLSL through glslang SPIR-V")
+            return _every_output(run_wgpu.run_vulkan_fragment, spirv, code.bindings, inputs, n, mipmapped,
+                                 every_output=every_output)
+        except run_wgpu.DriverUnavailable as err:
+            if not run_gl.takes_vulkan_spirv(code.bindings):
+                raise
+            notes["wgpu_refused"] = str(err)  # it runs on GL instead: a border colour, say, which WebGPU lacks
+            notes.pop("name", None)
+    notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
+                     + ", Vulkan GLSL through glslang SPIR-V")
+    return run_gl.run_vulkan_spirv_fragment(spirv, code.bindings, inputs, n, mipmapped)
 
 
 # glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
