@@ -20,6 +20,7 @@ image samplers.
 """
 from __future__ import annotations
 
+import re
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -335,6 +336,13 @@ def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mi
     return resources
 
 
+def never_sampled(text: str, sampler: str) -> bool:
+    """Is the sampler named only where it is declared? A layout="auto" pipeline leaves out a sampler
+    the code never uses (a texture read with texel fetches and size queries only), so the draw may
+    bind none for it either."""
+    return len(re.findall(rf"\b{re.escape(sampler)}\b", text)) == 1
+
+
 def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
                       mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl", every_output: bool = False):
     """The emitted WGSL's fs_main on n samples (inputs as dsl.interp.evaluate takes them): (n, 4)
@@ -344,9 +352,7 @@ def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object]
     colours = [o for o in bindings["outputs"] if o["role"] == "color"]
     plain = not every_output and len(colours) == 1 and colours[0]["type"] == "vec4"  # one RGBA32F target
     resources = wgsl_resources([bindings], inputs, mipmapped)
-    # a layout="auto" pipeline leaves out a sampler the code declares and never uses (a texture
-    # read with textureLoad and textureDimensions only), so the draw binds none for it either
-    unused = {t["sampler_binding"] for t in bindings["textures"] if text.count(t["sampler"]) == 1}
+    unused = {t["sampler_binding"] for t in bindings["textures"] if never_sampled(text, t["sampler"])}
     resources.textures = [(b, None if s in unused else s, d) for b, s, d in resources.textures]
     result = run_fragment(module, bindings.get("entry_point", "fs_main"), varyings, resources, inputs, n,
                           None if plain else colours)
@@ -433,12 +439,35 @@ def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], 
     return resources
 
 
+def sampling_bindings(spirv: bytes, filename: str) -> set[int]:
+    """The bindings of the samplers the module samples with. A sampler combined with an image only
+    for OpImage to take the image back out (a size query or a texel fetch of a sampler2D, after the
+    split) samples nothing, and a layout="auto" pipeline leaves it out (never_sampled, for SPIR-V)."""
+    from .common import spirv_tool
+
+    text = spirv_tool("spirv-dis", spirv, ["--raw-id"], filename).stdout.decode()
+    lines = [line.split() for line in text.splitlines() if line.strip()]
+    binding = {w[1]: int(w[3]) for w in lines if len(w) >= 4 and w[0] == "OpDecorate" and w[2] == "Binding"}
+    loaded = {w[0]: w[4] for w in lines if len(w) >= 5 and w[1] == "=" and w[2] == "OpLoad"}
+    combined = {w[0]: loaded.get(w[5]) for w in lines if len(w) >= 6 and w[1] == "=" and w[2] == "OpSampledImage"}
+    sampling = set()
+    for w in lines:
+        op, operands = (w[2], w[3:]) if len(w) > 2 and w[1] == "=" else (w[0], w[1:])
+        if op != "OpImage":
+            sampling.update(combined[x] for x in operands if x in combined)
+    return {binding[v] for v in sampling if v in binding}
+
+
 def run_vulkan_fragment(spirv: bytes, bindings: Mapping, inputs: Mapping[str, object], n: int,
                         mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag") -> np.ndarray:
     """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through wgpu."""
-    module = load_module(split_combined_samplers(spirv, filename), filename)
+    split = split_combined_samplers(spirv, filename)
+    module = load_module(split, filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
-    return run_fragment(module, "main", varyings, vulkan_resources([bindings], inputs, mipmapped), inputs, n)
+    resources = vulkan_resources([bindings], inputs, mipmapped)
+    sampling = sampling_bindings(split, filename)
+    resources.textures = [(b, s if s in sampling else None, d) for b, s, d in resources.textures]
+    return run_fragment(module, "main", varyings, resources, inputs, n)
 
 
 def render_vulkan(vertex_spirv: bytes, fragment_spirv: bytes, vertex_bindings: Mapping, fragment_bindings: Mapping,

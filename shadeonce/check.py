@@ -174,8 +174,8 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool 
                 resources.uniforms.append((32 + int(b["uniforms"][0]["register"][1:]), uniform_block_bytes(members)))
             for t in b["textures"]:
                 i = int(t["register"][1:])
-                resources.textures.append((i, 16 + int(t["sampler_register"][1:]),
-                                           texture_for(t, inputs[t["name"]], t["name"] in mipmapped)))
+                s = None if run_wgpu.never_sampled(code.text, t["sampler"]) else 16 + int(t["sampler_register"][1:])
+                resources.textures.append((i, s, texture_for(t, inputs[t["name"]], t["name"] in mipmapped)))
             notes.setdefault("name", run_wgpu.driver_name() + ", HLSL through glslang SPIR-V")
             return _every_output(run_wgpu.run_fragment, module, entry, varyings, resources, inputs, n,
                                  every_output=every_output)

@@ -117,10 +117,6 @@ def strict_readers_refusal(text: str, kind: str) -> str | None:
 
 @pytest.mark.parametrize("effect,scene", CASES, ids=IDS)
 def test_strict_readers_take_every_example(effect, scene):
-    if effect.stem == "shadow_mapping":  # its textureSize is a statement in HLSL, which is not written yet
-        with pytest.raises(BackendError, match="texture_size .HLSL has GetDimensions"):
-            BACKEND.emit(example_program(effect, scene), spirv_counts=False)
-        return
     emitted = BACKEND.emit(example_program(effect, scene), spirv_counts=False)
     BACKEND.validate(emitted, "example")
     for kind in ("vertex", "fragment"):

@@ -51,12 +51,12 @@ def test_every_reflection_file_passes_the_schema(emitted_dir):
         data = json.loads(path.read_text())
         jsonschema.validate(data, SCHEMA)
         refused = set(data.get("refused", {}))  # --target all: a target that cannot express the effect
-        # GGX's 65 ALU instructions exceed ARBfp1.0's 48; HLSL has texture_size only as a statement
-        # (GetDimensions), which its writer does not write yet: the shadow-mapping port's textureSize
-        allowed = {"arb", "hlsl"} if path.stem == "shadow_mapping" else {"arb"}
-        assert refused <= allowed, data.get("refused")
-        if "hlsl" in refused:
-            assert "texture_size" in data["refused"]["hlsl"] and "\n" not in data["refused"]["hlsl"]
+        # GGX's 65 ALU instructions exceed ARBfp1.0's 48, and ARB has no texture size query (the
+        # shadow-mapping port's textureSize); HLSL writes that query as a helper around GetDimensions
+        assert refused <= {"arb"}, data.get("refused")
+        if path.stem == "shadow_mapping":
+            assert "texture_size" in data["refused"]["arb"] and "\n" not in data["refused"]["arb"]
+            assert "so_texture_size_2d(" in (emitted_dir / "shadow_mapping.hlsl").read_text()
         assert set(data["targets"]) | refused == set(compiler.available_targets()) | {"glsl_es_highp",
                                                                                      "glsl_vk_separate"}
         for name in data["host_code"].values():

@@ -177,10 +177,9 @@ def test_driver_samples_as_the_interpreter_does(case, target):
         assert "\n" not in str(err.value) and "texture_effects.py:" in str(err.value)
         return
     column = _driver_column(program, target)
-    if target == "glsl_vk" and wrap == "border" and kind != "cube":
-        # Vulkan has border colours, but the only Vulkan driver here is wgpu's, and WebGPU has none
-        assert "no border colour" in column.unavailable
-        return
+    if target in ("glsl_vk", "hlsl") and wrap == "border" and kind != "cube":
+        # WebGPU has no border colour, so their SPIR-V runs on llvmpipe through GL_ARB_gl_spirv instead
+        assert "GL_ARB_gl_spirv" in column.name and "no border colour" in column.note, (column.name, column.note)
     assert not column.unavailable, column.unavailable
     assert column.failed == 0, column.failures[:2]
 
