@@ -111,6 +111,7 @@ def texture_call(call) -> str:
         method, extra = "SampleLevel", ["0.0"]
     return f"{call.tex}.{method}({', '.join([call.sampler, clike.array_layer_rounded(call, 'float3')] + extra + offset)})"
 
+
 def texture_size_helpers(program: Program) -> list[str]:
     """The functions texture_size calls, one per texture kind either stage asks the size of, in
     TEXTURE_SIZE_HELPERS' order (the same program, the same text)."""

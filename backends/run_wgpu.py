@@ -172,7 +172,8 @@ def _texture(dev, texture: TextureData):
     kind = texture.kind
     if texture.sampler.wrap == "border" and kind != "cube":  # a cube filters across faces: wrap is unused
         raise DriverUnavailable(f"texture {texture.name}: WebGPU has no border colour, so wgpu cannot sample "
-                                f"with clamp to border (the WGSL backend emulates it in the shader; SPIR-V cannot run on wgpu)")
+                                f"with clamp to border (the WGSL backend emulates it in the shader; SPIR-V "
+                                f"cannot run on wgpu)")
     if kind == "2d_shadow":
         tex = _depth_texture(dev, texture)
     else:

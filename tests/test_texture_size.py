@@ -175,8 +175,7 @@ def test_the_readers_read_each_form_of_the_query():
 
 @pytest.mark.parametrize("target,old,new,words", [
     ("wgsl", "textureNumLayers(probe)", "textureNumLayers(probe) + textureNumLayers(probe)", None),
-    ("hlsl", "return int3(uint3(so_width, so_height, so_layers));", "return int3(uint3(so_width, so_height, so_levels));",
-     "so_levels"),
+    ("hlsl", "uint3(so_width, so_height, so_layers)", "uint3(so_width, so_height, so_levels)", "so_levels"),
     ("hlsl", "uint so_height;", "float so_height;", "uint variables"),
 ])
 def test_the_readers_refuse_or_differ_on_what_the_query_does_not_give(target, old, new, words):
