@@ -28,12 +28,8 @@ REFUSED = {
 UNAVAILABLE = {("wgsl", "vertex"): "WebGPU has no transform feedback",
                ("glsl_es", "text"): "no text reader for glsl_es",
                ("glsl_vk", "text"): "no text reader for glsl_vk"}
-UNAVAILABLE_FOR = {
-    "shadow_mapping": {("glsl_vk", "driver"): "WebGPU has no border colour",
-                       ("glsl", "text"): "`textureSize` is not a builtin the glsl reader knows",
-                       ("wgsl", "text"): "`textureDimensions` is not a builtin the wgsl reader knows"},
-}
-REFUSED_IN_TEXT = {"shadow_mapping": {"hlsl": "texture_size (HLSL has GetDimensions"}}
+UNAVAILABLE_FOR: dict = {}  # port -> {(target, column): reason}, beyond UNAVAILABLE
+REFUSED_IN_TEXT: dict = {}  # port -> {target: words}: refused where the text is written
 
 
 @pytest.fixture(scope="module", params=["pbr", "parallax_occlusion", "shadow_mapping", "skinning", "tonemap"])
