@@ -20,6 +20,7 @@ image samplers.
 """
 from __future__ import annotations
 
+import re
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -619,3 +620,148 @@ def timed_wgsl(dev, text: str, bindings: Mapping, inputs: Mapping[str, object], 
 def timed_wgsl_constant(dev, width: int, height: int) -> TimedPass:
     return timed_wgsl(dev, CONSTANT_WGSL, {"inputs": [], "uniforms": [], "textures": []}, {}, width, height,
                       filename="constant.wgsl")
+
+
+# ----- a WGSL vertex stage, called from a compute entry point -------------------------------------
+# WebGPU has no transform feedback, and a vertex entry point may not write storage buffers. A
+# compute entry point may call any function of the module, so the harness appends one (below the
+# emitted text, which is kept as written) that reads each vertex's attributes from a storage
+# buffer, calls the emitted vertex function and stores every field of its result. Only the
+# `@vertex` attribute is removed: the function becomes an ordinary one, its body the emitted code.
+# The WGSL spec (#builtin-attr, #location-attr) allows @builtin and @location on an entry point's
+# parameters and result and on members of a structure, so the input and output structs keep theirs
+# (they are no compute stage input: the compute entry point takes only its invocation id). On an
+# ordinary function's parameter they are a shader-creation error (naga: "Functions that are not
+# entry points cannot have `@location` or `@builtin` attributes on their arguments"), so a builtin
+# parameter (vertex_index, instance_index; backends/wgsl.py writes none today) loses its attribute
+# and the harness passes the value: the vertex's number, instance 0. The harness's buffers are in
+# @group(1), which the emitted code never uses (backends/wgsl.py binds everything in group 0).
+
+WGSL_VERTEX_ROUTE = "WGSL vertex function called from a compute entry point"
+_VERTEX_SIGNATURE = re.compile(r"@vertex\s+fn\s+(\w+)\s*\(((?:[^()]|\([^()]*\))*)\)\s*->\s*(\w+)")
+_BITCAST_FROM_WORD = {"f32": "bitcast<f32>({})", "i32": "bitcast<i32>({})", "u32": "{}"}
+_WORD_DTYPES = {"f32": np.float32, "i32": np.int32, "u32": np.uint32}
+
+
+def _scalar_of(t: str) -> str:
+    return {"i": "i32", "u": "u32"}.get(t[0], "f32") if t not in ("int", "uint") else {"int": "i32", "uint": "u32"}[t]
+
+
+def _vertex_function(text: str, entry_point: str) -> tuple[str, list[tuple[str, str, str]], str]:
+    """The module with `entry_point` made an ordinary function: (text, its parameters as
+    (name, type, builtin or ""), the name of its result struct)."""
+    found = next((m for m in _VERTEX_SIGNATURE.finditer(text) if m.group(1) == entry_point), None)
+    if found is None:
+        raise ValidationError(f"shader.wgsl: no `@vertex fn {entry_point}(...) -> Struct` to call")
+    parameters = []
+    for part in (p.strip() for p in found.group(2).split(",") if p.strip()):
+        builtin = re.match(r"@builtin\((\w+)\)\s*", part)
+        if part.startswith("@") and builtin is None:
+            raise ValidationError(f"shader.wgsl: {entry_point}'s parameter `{part}`: the harness fills only "
+                                  f"the attributes' struct and builtin parameters")
+        name, _, type_ = part[builtin.end() if builtin else 0:].partition(":")
+        parameters.append((name.strip(), type_.strip(), builtin.group(1) if builtin else ""))
+    plain = ", ".join(f"{n}: {t}" for n, t, _ in parameters)
+    signature = f"fn {entry_point}({plain}) -> {found.group(3)}"
+    return text[:found.start()] + signature + text[found.end():], parameters, found.group(3)
+
+
+def vertex_compute_wgsl(text: str, bindings: Mapping, n: int) -> str:
+    """The emitted module with its vertex entry point called, vertex by vertex, from a compute
+    entry point `so_check_vertices`: attributes read from @group(1) @binding(0) (32-bit words, each
+    vertex's attributes one after another in the reflection's order), every output written to
+    @group(1) @binding(1) in the reflection's order, the clip position first."""
+    entry_point = bindings.get("entry_point", "vs_main")
+    module, parameters, _ = _vertex_function(text, entry_point)
+    attributes = bindings["inputs"]
+    stride_in = sum(_SIZES[a["type"]] for a in attributes)
+    stride_out = sum(_SIZES[o["type"]] for o in bindings["outputs"])
+    lines = ["", "// shadeonce check: the vertex function above on each vertex, outputs to a storage buffer"]
+    if attributes:
+        lines.append("@group(1) @binding(0) var<storage, read> so_check_attributes: array<u32>;")
+    lines += ["@group(1) @binding(1) var<storage, read_write> so_check_outputs: array<u32>;",
+              "", "@compute @workgroup_size(64)",
+              "fn so_check_vertices(@builtin(global_invocation_id) so_check_id: vec3<u32>) {",
+              "    let so_check_vertex = so_check_id.x;",
+              f"    if (so_check_vertex >= {n}u) {{", "        return;", "    }"]
+    arguments = []
+    for name, type_, builtin in parameters:
+        if builtin == "vertex_index":
+            arguments.append("so_check_vertex")
+        elif builtin == "instance_index":
+            arguments.append("0u")
+        elif builtin:
+            raise ValidationError(f"shader.wgsl: the vertex function's @builtin({builtin}) parameter has no "
+                                  f"value in a compute entry point")
+        else:  # the attributes' struct
+            lines.append(f"    var so_check_in: {type_};")
+            word = 0
+            for a in attributes:
+                scalar, size = _scalar_of(a["type"]), _SIZES[a["type"]]
+                words = [_BITCAST_FROM_WORD[scalar].format(f"so_check_attributes[so_check_vertex * {stride_in}u + "
+                                                           f"{word + c}u]") for c in range(size)]
+                value = words[0] if size == 1 else f"vec{size}<{scalar}>({', '.join(words)})"
+                lines.append(f"    so_check_in.{a['final_name']} = {value};")
+                word += size
+            arguments.append("so_check_in")
+    lines.append(f"    let so_check_out = {entry_point}({', '.join(arguments)});")
+    word = 0
+    for o in bindings["outputs"]:
+        scalar, size = _scalar_of(o["type"]), _SIZES[o["type"]]
+        for c in range(size):
+            field = f"so_check_out.{o['final_name']}" + (f"[{c}]" if size > 1 else "")
+            value = field if scalar == "u32" else f"bitcast<u32>({field})"
+            lines.append(f"    so_check_outputs[so_check_vertex * {stride_out}u + {word + c}u] = {value};")
+        word += size
+    lines += ["}", ""]
+    return module + "\n".join(lines)
+
+
+def run_wgsl_vertex(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
+                    mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl") -> dict[str, np.ndarray]:
+    """The emitted WGSL's vertex function on n vertices, through a compute entry point on lavapipe
+    (vertex_compute_wgsl): {output name: (n, size) float64}, the clip position under "position";
+    int outputs as their integer values. Uniforms and textures bind as the fragment harness binds them."""
+    import wgpu
+
+    dev = device()
+    module = load_module(vertex_compute_wgsl(text, bindings, n), filename + " (vertex function, compute)")
+    try:
+        pipeline = dev.create_compute_pipeline(layout="auto",
+                                               compute={"module": module, "entry_point": "so_check_vertices"})
+    except Exception as err:
+        raise ValidationError(f"wgpu compute pipeline: {' '.join(str(err).split())}") from None
+    columns = []
+    for a in bindings["inputs"]:
+        dtype = _WORD_DTYPES[_scalar_of(a["type"])]
+        raw = np.asarray(inputs[a["name"]]).reshape(n, _SIZES[a["type"]])
+        columns.append((raw.astype(np.int64) if dtype != np.float32 else raw.astype(np.float64)).astype(dtype)
+                       .view(np.uint32))
+    stride_out = sum(_SIZES[o["type"]] for o in bindings["outputs"])
+    outputs = dev.create_buffer(size=4 * n * stride_out, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+    harness = [{"binding": 1, "resource": {"buffer": outputs, "offset": 0, "size": 4 * n * stride_out}}]
+    if columns:
+        words = np.ascontiguousarray(np.concatenate(columns, axis=1), dtype=np.uint32)
+        attributes = dev.create_buffer_with_data(data=words.tobytes(), usage=wgpu.BufferUsage.STORAGE)
+        harness.append({"binding": 0, "resource": {"buffer": attributes, "offset": 0, "size": words.nbytes}})
+    entries, _keep = wgsl_resources([bindings], inputs, mipmapped).entries(dev)
+    encoder = dev.create_command_encoder()
+    cpass = encoder.begin_compute_pass()
+    cpass.set_pipeline(pipeline)
+    cpass.set_bind_group(0, dev.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=entries))
+    cpass.set_bind_group(1, dev.create_bind_group(layout=pipeline.get_bind_group_layout(1),
+                                                  entries=sorted(harness, key=lambda e: e["binding"])))
+    cpass.dispatch_workgroups(-(-n // 64))
+    cpass.end()
+    dev.queue.submit([encoder.finish()])
+    words = np.frombuffer(dev.queue.read_buffer(outputs), dtype=np.uint32).reshape(n, stride_out)
+    got, start = {}, 0
+    for o in bindings["outputs"]:
+        size = _SIZES[o["type"]]
+        got[o["name"]] = words[:, start:start + size].view(_WORD_DTYPES[_scalar_of(o["type"])]).astype(np.float64)
+        start += size
+    return got
+
+
+def wgsl_vertex_driver_name() -> str:
+    return f"{WGSL_VERTEX_ROUTE}, {driver_name()}"

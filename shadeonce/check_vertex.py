@@ -5,8 +5,10 @@ The vertex stage has no pixels to read back, so its outputs are captured with tr
 on Mesa llvmpipe (GL 3.3 core, rasterization discarded): every output, the clip position
 included, for every sample. GLSL and GLSL ES run as emitted. HLSL and Vulkan GLSL are compiled
 by glslang to SPIR-V and translated back to GLSL 330 by SPIRV-Cross (Debian `spirv-cross`), which
-keeps their arithmetic as written; the outputs are matched by location. WGSL (WebGPU has no
-transform feedback, and a vertex stage may not write storage buffers) says so in its column. An
+keeps their arithmetic as written; the outputs are matched by location. WebGPU has no transform
+feedback, and a vertex stage may not write storage buffers, so WGSL's vertex entry point runs as an
+ordinary function called by a compute entry point that the harness appends to the emitted module
+on lavapipe (run_wgpu.run_wgsl_vertex): the function's body is the emitted code. An
 ARB vertex program has no varyings for transform feedback to name: each vertex is drawn as a point
 on a pixel of its own and each result register read back as its colour (run_gl.run_arb_vertex).
 
@@ -36,9 +38,7 @@ from dsl.trace import in_trace_of
 from .check import Column, MAX_REPORTED, tolerance
 
 DEFAULT_VERTICES = 4096
-UNAVAILABLE = {
-    "wgsl": "WebGPU has no transform feedback, and its vertex stage may not write storage buffers",
-}
+UNAVAILABLE: dict[str, str] = {}  # target -> why its vertex stage cannot run here (every target runs today)
 
 
 def vertex_inputs(program: Program, n: int, seed: int) -> dict:
@@ -111,6 +111,13 @@ def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, 
                   for binding, members in layouts.items()}
         return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks),
                 run_gl.driver_name() + ", glslang SPIR-V through SPIRV-Cross, transform feedback")
+    if target == "wgsl":
+        from backends import run_wgpu
+
+        try:
+            return run_wgpu.run_wgsl_vertex(code.text, code.bindings, inputs, n), run_wgpu.wgsl_vertex_driver_name()
+        except run_wgpu.DriverUnavailable as err:
+            raise ValidationError(str(err)) from None
     if target == "arb":
         from .check import arb_stage_inputs
 

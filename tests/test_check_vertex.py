@@ -33,7 +33,8 @@ def test_every_vertex_output_agrees_on_the_driver(flagship, scene_name):
             continue
         assert not column.unavailable, (target, column.unavailable)
         assert column.failed == 0 and column.worst_ratio < 0.5, (target, column.failures[:2])
-        assert "transform feedback" in column.name or target == "arb" and "drawn as points" in column.name
+        assert ("transform feedback" in column.name or target == "arb" and "drawn as points" in column.name
+                or target == "wgsl" and "called from a compute entry point" in column.name)
 
 
 def plant(emitted, old: str, new: str):

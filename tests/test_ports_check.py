@@ -25,8 +25,7 @@ REFUSED = {
     "shadow_mapping": {"arb": "texture_size (ARB has no texture size query"},
 }
 # (target, column) that cannot run here, with the words of the reason the report gives
-UNAVAILABLE = {("wgsl", "vertex"): "WebGPU has no transform feedback",
-               ("glsl_es", "text"): "no text reader for glsl_es",
+UNAVAILABLE = {("glsl_es", "text"): "no text reader for glsl_es",
                ("glsl_vk", "text"): "no text reader for glsl_vk"}
 UNAVAILABLE_FOR = {
     "shadow_mapping": {("glsl_vk", "driver"): "WebGPU has no border colour",
