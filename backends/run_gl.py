@@ -496,11 +496,13 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
 
 
 def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
-                    filename: str = "shader.vert", blocks: Mapping[int, bytes] = ()) -> dict[str, np.ndarray]:
+                    filename: str = "shader.vert", blocks: Mapping[int, bytes] = (),
+                    mipmapped: set[str] = frozenset()) -> dict[str, np.ndarray]:
     """Run an emitted GLSL vertex shader on n vertices and capture every output with transform
     feedback (rasterization discarded): {output name: (n, size) float64}, the clip position under
     its IR name "position". `inputs` are the stage's exact inputs, `bindings` its reflection
-    (attributes found by name, loose uniforms set by name); `blocks` fills uniform buffers by binding."""
+    (attributes found by name, loose uniforms set by name, textures on their units); `blocks`
+    fills uniform buffers by binding."""
     ctx = core_context()
     GL = ctx.GL
     outputs = list(bindings["outputs"])
@@ -515,11 +517,12 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
                             "GLSL (transform feedback)", capture)
     sizes = [_SIZES[o["type"]] for o in outputs]
     stride = sum(sizes)
-    buffers = []
+    buffers, textures = [], []
     captured = GL.glGenBuffers(1)
     try:
         GL.glUseProgram(program)
         set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
+        textures = _textures(GL, program, bindings.get("textures", []), inputs, mipmapped)
         for binding, data in dict(blocks).items():
             block = GL.glGenBuffers(1)
             buffers.append(block)
@@ -548,6 +551,8 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
         for location in range(len(bindings["inputs"]) + 1):
             GL.glDisableVertexAttribArray(location)
         GL.glDeleteBuffers(len(buffers) + 1, [*buffers, captured])
+        if textures:
+            GL.glDeleteTextures(textures)
         GL.glUseProgram(0)
         GL.glDeleteProgram(program)
     got, start = {}, 0

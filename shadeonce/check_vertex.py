@@ -31,7 +31,7 @@ import numpy as np
 from backends.common import Emitted, ToolMissing, ValidationError, block_layout, uniform_block_bytes
 from dsl.domain import input_domain, random_value
 from dsl.host import prepare_inputs, user_inputs
-from dsl.interp import evaluate
+from dsl.interp import evaluate, mipmapped_textures
 from dsl.ir import Program
 from dsl.trace import in_trace_of
 
@@ -90,15 +90,21 @@ def _translated(code, spirv: bytes) -> tuple[str, dict, dict[int, bytes]]:
     if found is not None and b["uniforms"]:
         members = [(u["type"], u["offset"], None) for u in b["uniforms"]]
         blocks[int(found.group(1))] = members
-    return text, {"inputs": inputs, "outputs": outputs, "uniforms": []}, blocks
+    textures = []  # SPIRV-Cross names an HLSL texture and its sampler as one combined sampler
+    for unit, t in enumerate(b.get("textures", [])):
+        combined = f"SPIRV_Cross_Combined{t['final_name']}{t.get('sampler', '')}"
+        textures.append(dict(t, unit=unit, final_name=combined if re.search(rf"\b{combined}\b", text)
+                             else t["final_name"]))
+    return text, {"inputs": inputs, "outputs": outputs, "uniforms": [], "textures": textures}, blocks
 
 
-def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, str]:
+def _run(target: str, emitted: Emitted, inputs: Mapping, n: int, mipmapped: set[str] = frozenset()) -> tuple[dict, str]:
     from backends import run_gl
 
     code = emitted.stages["vertex"]
     if target in ("glsl", "glsl_es", "glsl_es_highp"):
-        return run_gl.run_glsl_vertex(code.text, code.bindings, inputs, n), run_gl.driver_name() + ", transform feedback"
+        return (run_gl.run_glsl_vertex(code.text, code.bindings, inputs, n, mipmapped=mipmapped),
+                run_gl.driver_name() + ", transform feedback")
     if target in ("hlsl", "glsl_vk", "glsl_vk_separate"):
         from backends import get_backend
 
@@ -109,13 +115,14 @@ def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, 
                                                   inputs[u["name"]]) for (t, offset, _), u
                                                  in zip(members, code.bindings["uniforms"])])
                   for binding, members in layouts.items()}
-        return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks),
+        return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks, mipmapped=mipmapped),
                 run_gl.driver_name() + ", glslang SPIR-V through SPIRV-Cross, transform feedback")
     if target == "wgsl":
         from backends import run_wgpu
 
         try:
-            return run_wgpu.run_wgsl_vertex(code.text, code.bindings, inputs, n), run_wgpu.wgsl_vertex_driver_name()
+            return (run_wgpu.run_wgsl_vertex(code.text, code.bindings, inputs, n, mipmapped=mipmapped),
+                    run_wgpu.wgsl_vertex_driver_name())
         except run_wgpu.DriverUnavailable as err:
             raise ValidationError(str(err)) from None
     if target == "arb":
@@ -145,7 +152,7 @@ def compare_vertex(program: Program, reference: Program, emitted: Mapping[str, E
             column.unavailable = UNAVAILABLE[target]
             continue
         try:
-            got, column.name = _run(target, result, inputs, vertices)
+            got, column.name = _run(target, result, inputs, vertices, mipmapped_textures(program.vertex))
         except ToolMissing as err:
             column.unavailable = str(err)
             continue

@@ -60,3 +60,31 @@ def test_a_planted_bug_in_the_vertex_text_is_reported(flagship, target, old, new
     column = compare_vertex(program, specialize(flagship.trace(flagship.default_scene), flagship.default_scene),
                             broken, 512)[target]
     assert column.failed > 0 and column.failures and f"{target} vertex:" in column.failures[0]
+
+
+def _displacing_vertex(level: float):
+    from dsl import Effect, texture_lod, vec2, vec3, vec4
+
+    def vertex(v, scene):
+        p = v.attribute("position", vec3, kind="position")
+        height = texture_lod(v.texture("height_map"), v.attribute("uv", vec2, kind="texcoord"), level)
+        v.position(vec4(p + vec3(0.0, 0.0, height.x), 1.0))
+        v.out("shade", height.yzw)
+
+    def fragment(f, scene):
+        f.out("color", vec4(f.varying("shade", vec3, range=(0.0, 1.0)), 1.0))
+
+    return Effect(f"displace_lod_{level:g}".replace(".", "_"), vertex, fragment)
+
+
+@pytest.mark.parametrize("level", [0.0, 1.5])
+def test_a_texture_the_vertex_stage_reads_is_bound_on_every_route(level):
+    # a height map read by level (a vertex stage has no derivatives): the GL harness bound no
+    # texture, so every vertex read zero, and the WGSL one bound the base level only
+    effect = _displacing_vertex(level)
+    program = build(effect)
+    targets = ("glsl", "glsl_es", "hlsl", "glsl_vk", "wgsl")
+    columns = compare_vertex(program, effect.trace(), emitted_for(program, targets), 512)
+    for target, column in columns.items():
+        assert not column.unavailable, (target, column.unavailable)
+        assert column.failed == 0, (target, column.failures[:2])
