@@ -35,7 +35,7 @@ from ..ir import Node, Program, Region, Stage, const, param_dependence, regions,
 from ..ops import REGION_OPS
 from ..trace import give_name, in_program_scope, name_of
 from ..types import FLOAT
-from .ranges import domain_range, is_guarded_normalize, square_sum_range
+from .ranges import domain_range, is_guarded_normalize, param_holders, square_sum_range
 
 SAFE = 2.0 ** -14
 FLOOR = float(np.finfo(np.float32).tiny)
@@ -75,6 +75,7 @@ class _Analysis:
     def __init__(self, program: Program):
         self.derived = dict(getattr(program, "derived", ()))
         self.memo: dict = {}
+        self.holders = param_holders([*program.vertex.nodes(), *program.fragment.nodes()])
 
     def input_range(self, node: Node) -> tuple[float, float]:
         name = node.attr[1]
@@ -83,7 +84,7 @@ class _Analysis:
         return input_domain(node).range()
 
     def range(self, node: Node) -> tuple[float, float]:
-        return domain_range(node, self.input_range, self.memo)
+        return domain_range(node, self.input_range, self.memo, self.holders)
 
     def nonzero(self, node: Node) -> bool:
         """True when the vector (or scalar) stays away from zero everywhere in the domain: every

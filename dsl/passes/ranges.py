@@ -11,7 +11,8 @@ import math
 import weakref
 from typing import Callable
 
-from ..ir import Node
+from ..ir import Node, regions
+from ..ops import REGION_OPS
 
 INF = math.inf
 UNKNOWN = (-INF, INF)
@@ -38,24 +39,181 @@ def value_range(node: Node) -> tuple[float, float]:
     return hit
 
 
-def domain_range(node: Node, input_range: Callable[[Node], tuple[float, float]],
-                 memo: dict | None = None) -> tuple[float, float]:
-    """value_range with bounds on the inputs (from dsl.domain) and a few rules that only pay off
-    with them: dot(x, x) >= 0, cos and sin on a bounded argument, the guarded normalize. Kept apart
-    from value_range so the simplifier's results do not change."""
-    memo = {} if memo is None else memo
+def param_holders(nodes) -> dict:
+    """parameter id -> (the region nodes that bind it, its position among the region's
+    parameters): every call of a function binds its body's parameters, a loop its own."""
+    holders: dict = {}
+    for n in nodes:
+        for body in regions(n):
+            for position, p in enumerate(body.params):
+                holders.setdefault(id(p), ([], position))[0].append(n)
+    return holders
 
-    def rec(n: Node) -> tuple[float, float]:
-        hit = memo.get(id(n))
-        if hit is None:
-            if n.op == "input" and not (n.type.is_bool or n.type.is_texture):
-                hit = input_range(n)
+
+def domain_range(node: Node, input_range: Callable[[Node], tuple[float, float]],
+                 memo: dict | None = None, holders: dict | None = None) -> tuple[float, float]:
+    """value_range with bounds on the inputs (from dsl.domain) and a few rules that only pay off
+    with them: dot(x, x) >= 0, cos and sin on a bounded argument, the guarded normalize, a
+    quotient whose divisor excludes 0, and control flow (_Ranges). Kept apart from value_range
+    so the simplifier's results do not change. `holders` (param_holders) lets a node inside a
+    region be asked about on its own: its parameters then range over every binding they get."""
+    top = _Ranges(input_range, {} if memo is None else memo)
+    top.holders = holders or {}
+    return top(node)
+
+
+LOOP_STEPS = 8  # iterations of a loop's interval function before its bounds are widened
+
+
+def _join(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    return (min(a[0], b[0]), max(a[1], b[1]))
+
+
+class _Ranges:
+    """domain_range's recursion, through regions too. A branch's result lies in the join of its
+    sides'; a function's in its body's with the parameters bound to the arguments' ranges; a
+    loop's in the join over every number of iterations: the body's interval function applied
+    from the initial values until the carried bounds stop growing (LOOP_STEPS times, then a bound
+    still moving goes to infinity and the iteration runs on to a fixed point, or gives up). A
+    node read outside the region that binds a parameter it depends on (the guard pass asks about
+    a loop body's nodes one by one) has the parameter range over all its bindings (_unbound), or
+    over everything without `holders`: its range is then sound but loose, and is not kept, so a
+    region's own analysis, which binds the parameter, never reuses it."""
+
+    def __init__(self, input_range, memo: dict, parent: "_Ranges | None" = None, binding: dict | None = None,
+                 taint: list | None = None):
+        self.input_range, self.memo, self.parent = input_range, memo, parent
+        self.binding = binding or {}
+        self.taint = taint if taint is not None else [False]  # shared: a parameter no context binds was read
+
+    def _lookup(self, key):
+        ctx = self
+        while ctx is not None:
+            if key in ctx.memo:
+                return ctx.memo[key]
+            ctx = ctx.parent
+        return None
+
+    def _param(self, n: Node) -> tuple[float, float]:
+        ctx = self
+        while ctx is not None:
+            if id(n) in ctx.binding:
+                return ctx.binding[id(n)]
+            ctx = ctx.parent
+        self.taint[0] = True  # what depends on it is not kept: a binding may narrow it
+        hit = self._unbound(n)
+        return UNKNOWN if hit is None else hit
+
+    def child(self, binding: dict, actual: dict | None = None) -> "_Ranges":
+        inside = _Ranges(self.input_range, {}, self, binding, self.taint)
+        inside.actual = actual or {}
+        return inside
+
+    actual: dict = {}  # a function's parameter id -> the argument node it stands for
+    holders: dict = {}  # on the outermost context: param_holders of the stage, for unbound parameters
+
+    def _unbound(self, n: Node) -> tuple[float, float] | None:
+        """A parameter no enclosing context binds, over every binding it gets: the join over a
+        function's calls of the argument's range; a loop's counter's bounds; a carried value's
+        join over every iteration, which is what the loop's results are."""
+        root = self
+        while root.parent is not None:
+            root = root.parent
+        found = root.holders.get(id(n))
+        if found is None:
+            return None
+        key = ("param", id(n))
+        if key in root.memo:
+            return root.memo[key]
+        root.memo[key] = UNKNOWN  # while it is being worked out (no shader recursion reaches here)
+        nodes, position = found
+        ranges = []
+        for h in nodes:
+            if h.op == "call":
+                ranges.append(root(h.args[position]))
+            elif h.op == "for" and position == 0:
+                ranges.append((root(h.args[0])[0], root(h.args[1])[1] - 1.0))
             else:
-                hit = _domain_rules(n, rec) or _range(n, rec)
-            memo[id(n)] = hit
+                ranges.append(root.holder(h)[position - (h.op == "for")])
+        hit = ranges[0]
+        for r in ranges[1:]:
+            hit = _join(hit, r)
+        root.memo[key] = hit
         return hit
 
-    return rec(node)
+    def resolve(self, n: Node) -> Node:
+        """The node a function's parameter stands for at this call (n itself otherwise)."""
+        ctx = self
+        while n.op == "param" and ctx is not None:
+            n = ctx.actual.get(id(n), n)
+            ctx = ctx.parent
+        return n
+
+    def __call__(self, n: Node) -> tuple[float, float]:
+        if n.op == "param":
+            return self._param(n)
+        hit = self._lookup(id(n))
+        if hit is not None:
+            return hit
+        outer, self.taint[0] = self.taint[0], False
+        if n.op == "input" and not (n.type.is_bool or n.type.is_texture):
+            hit = self.input_range(n)
+        elif n.op == "get" and n.args[0].op in REGION_OPS:
+            hit = self.holder(n.args[0])[n.attr]
+        elif n.op == "call":  # a function's value is its one result
+            hit = self.holder(n)[0]
+        else:
+            hit = _domain_rules(n, self) or _range(n, self)
+        if not self.taint[0]:
+            self.memo[id(n)] = hit
+        self.taint[0] = self.taint[0] or outer
+        return hit
+
+    def holder(self, h: Node) -> list:
+        """The ranges of a region node's results, in order."""
+        key = ("results", id(h))
+        hit = self._lookup(key)
+        if hit is not None:
+            return hit
+        outer, self.taint[0] = self.taint[0], False
+        bodies = regions(h)
+        if h.op == "cond":
+            sides = []
+            for body in bodies:
+                inside = self.child({})
+                sides.append([inside(r) for r in body.results])
+            hit = [_join(a, b) for a, b in zip(*sides)]
+        elif h.op == "call":
+            body = bodies[0]
+            inside = self.child({id(p): self(a) for p, a in zip(body.params, h.args)},
+                                {id(p): a for p, a in zip(body.params, h.args)})
+            hit = [inside(r) for r in body.results]
+        else:  # for: params (i, *carried); while: its body's params are the carried values
+            body = bodies[-1]
+            if h.op == "for":
+                low, high, *init = h.args
+                counter = [(self(low)[0], self(high)[1] - 1.0)]
+            else:
+                init, counter = h.args, []
+            hit = self.loop(body, counter, [self(a) for a in init])
+        if not self.taint[0]:
+            self.memo[key] = hit
+        self.taint[0] = self.taint[0] or outer
+        return hit
+
+    def loop(self, body, counter: list, carried: list) -> list:
+        def step(values):
+            inside = self.child({id(p): v for p, v in zip(body.params, counter + values)})
+            return [_join(v, inside(r)) for v, r in zip(values, body.results)]
+
+        for k in range(3 * LOOP_STEPS):
+            new = step(carried)
+            if new == carried:
+                return carried
+            if k >= LOOP_STEPS:  # still growing: what keeps moving goes to infinity
+                new = [(a[0] if b[0] >= a[0] else -INF, a[1] if b[1] <= a[1] else INF) for a, b in zip(carried, new)]
+            carried = new
+        return [UNKNOWN] * len(carried)
 
 
 def square_sum_range(x: Node, rec) -> tuple[float, float]:
@@ -104,6 +262,35 @@ def _domain_rules(node: Node, rec) -> tuple[float, float] | None:
         return (-1.0, 1.0)
     if is_guarded_normalize(node):
         return (-1.0, 1.0)
+    if op == "dot" and all(_is_unit(getattr(rec, "resolve", lambda x: x)(a)) for a in args):
+        return (-1.0, 1.0)  # normalized vectors, perhaps passed to a function as its parameters
+    if op == "add":  # x + (c - x) * t with t in [0, 1] is a blend of x and c (Schlick's Fresnel)
+        for x, other in ((args[0], args[1]), (args[1], args[0])):
+            if other.op == "mul":
+                for d, t in ((other.args[0], other.args[1]), (other.args[1], other.args[0])):
+                    if d.op == "sub" and d.args[1] is x and 0.0 <= rec(t)[0] and rec(t)[1] <= 1.0:
+                        return _join(rec(x), rec(d.args[0]))
+    if op == "mul" and args[0] is args[1]:  # a square
+        lo, hi = rec(args[0])
+        return (0.0 if lo <= 0.0 <= hi else min(lo * lo, hi * hi), max(lo * lo, hi * hi))
+    if op == "div" and node.type.scalar == "float":
+        lo, hi = rec(args[1])
+        if lo > 0.0 or hi < 0.0:  # a divisor that excludes 0: a times its reciprocal's bounds
+            return _mul(rec(args[0]), (1.0 / hi if abs(hi) < INF else 0.0, 1.0 / lo if abs(lo) < INF else 0.0))
+        n_lo, n_hi = rec(args[0])
+        if lo >= 0.0 or hi <= 0.0:  # a divisor of one sign, 0 included: the quotient's sign at least
+            positive = (n_lo >= 0.0) == (lo >= 0.0) if (n_lo >= 0.0 or n_hi <= 0.0) else None
+            return UNKNOWN if positive is None else ((0.0, INF) if positive else (-INF, 0.0))
+        return UNKNOWN
+    if op == "pow":  # of a base that is not negative (a negative base is undefined)
+        (b_lo, b_hi), (e_lo, _) = rec(args[0]), rec(args[1])
+        if b_lo >= 0.0:
+            return (0.0, 1.0) if b_hi <= 1.0 and e_lo >= 0.0 else (0.0, INF)
+        return UNKNOWN
+    if op in ("to_float", "index"):  # an int's bounds as a float; an array's element lies in the array's
+        return rec(args[0])
+    if op == "make_array":
+        return (min(rec(a)[0] for a in args), max(rec(a)[1] for a in args))
     if op in ("rsqrt", "rcp"):
         lo, hi = rec(args[0])
         if lo > 0.0:
