@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import weakref
 from collections import OrderedDict
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -412,9 +412,14 @@ def evaluate(stage: Stage, inputs: Mapping[str, object], precision: str = "fp32"
 
 
 def evaluate_node_values(stage: Stage, inputs: Mapping[str, object], precision: str = "fp32",
-                         n: int | None = None) -> dict[int, tuple]:
-    """Every node's components by id(node), for per-op error attribution."""
-    return _run(stage, inputs, precision, n)[0]
+                         n: int | None = None, visit: Callable | None = None) -> dict[int, tuple]:
+    """Every node's components by id(node), for per-op error attribution. A node inside a region
+    has a value each time its body runs, not one: `visit(path, node, value, operands, active)`
+    sees every value an op computes, at the top level and in bodies, and returns the value to go
+    on with (`shadeonce stability` decides comparisons as another run did). `path` names where it
+    ran: () at the top level, else one (id(region node), region index, iteration) per enclosing
+    region, outermost first; `active` is the lanes the body runs on (None: all)."""
+    return _run(stage, inputs, precision, n, visit=visit)[0]
 
 
 def check_inputs(stage: Stage, inputs: Mapping[str, object]) -> None:
@@ -717,7 +722,8 @@ def _plan(stage: Stage) -> _Plan:
     return plan
 
 
-def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | None, keep_all: bool = True):
+def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | None, keep_all: bool = True,
+         visit: Callable | None = None):
     if precision not in DTYPES:
         raise InterpError(f"precision {precision!r}: accepted are fp16, fp32 and fp64")
     dtype = DTYPES[precision]
@@ -741,12 +747,14 @@ def _run(stage: Stage, inputs: Mapping[str, object], precision: str, n: int | No
                 values[key] = constants[key]
             elif _node.op in REGION_OPS:
                 ctx.channels = None
-                values[key] = _Region(plan, ctx, constants).run(_node, values, None)
+                values[key] = _Region(plan, ctx, constants, visit).run(_node, values, None)
             elif i in reuse:
                 values[key] = _in_place(fn.per_component, [values[a] for a in args], reuse[i], n)
             else:
                 ctx.channels = channels.get(i)
                 values[key] = fn(ctx, attr, *[values[a] for a in args])
+                if visit is not None:
+                    values[key] = visit((), _node, values[key], [values[a] for a in args], None)
             if not keep_all:
                 for dead in frees:
                     del values[dead]
@@ -761,8 +769,9 @@ class _Region:
     divergent branch are taken across the whole quad, as if its helper lanes ran it (GLSL leaves
     them undefined there)."""
 
-    def __init__(self, plan: _Plan, ctx: Context, constants: dict):
+    def __init__(self, plan: _Plan, ctx: Context, constants: dict, visit: Callable | None = None):
         self.plan, self.ctx, self.constants = plan, ctx, constants
+        self.visit, self.path = visit, ()  # evaluate_node_values' visit, and where the body runs
 
     def body(self, holder: Node, which: int, env: dict, active) -> dict:
         env = dict(env)
@@ -773,14 +782,21 @@ class _Region:
                 env[key] = self.run(node, env, active)
             else:
                 env[key] = fn(self.ctx, attr, *[env[a] for a in args])
+                if self.visit is not None:
+                    env[key] = self.visit(self.path, node, env[key], [env[a] for a in args], active)
         return env
 
-    def results(self, holder: Node, which: int, env: dict, active, bound: tuple = ()) -> tuple:
+    def results(self, holder: Node, which: int, env: dict, active, bound: tuple = (), iteration: int = 0) -> tuple:
         region = regions(holder)[which]
         env = dict(env)
         for p, value in zip(region.params, bound):
             env[id(p)] = value
-        env = self.body(holder, which, env, active)
+        outer = self.path
+        self.path = outer + ((id(holder), which, iteration),)
+        try:
+            env = self.body(holder, which, env, active)
+        finally:
+            self.path = outer
         return tuple(env[id(r)] for r in region.results)
 
     def run(self, node: Node, env: dict, active):
@@ -802,24 +818,24 @@ class _Region:
             (low,), (high,), carried = args[0], args[1], tuple(args[2:])
             i = np.asarray(low, dtype=np.int32)
             high = np.asarray(high, dtype=np.int32)
-            for _ in range(MAX_ITERATIONS):
+            for k in range(MAX_ITERATIONS):
                 live = i < high if active is None else (i < high) & active
                 if not np.any(live):
                     return carried
-                new = self.results(node, 0, env, live, ((i,), *carried))
+                new = self.results(node, 0, env, live, ((i,), *carried), k)
                 carried = new if np.all(live) else where(live, new, carried)
                 i = (i + 1).astype(np.int32)
             raise InterpError(f"a counted loop made at {node.loc} ran {MAX_ITERATIONS} times on some sample")
         if node.op == "while":
             carried = tuple(args)
             live = active
-            for _ in range(MAX_ITERATIONS):
-                (test,) = self.results(node, 0, env, live, carried)
+            for k in range(MAX_ITERATIONS):
+                (test,) = self.results(node, 0, env, live, carried, k)
                 test = np.asarray(test[0])
                 live = test if live is None else test & live
                 if not np.any(live):
                     return carried
-                new = self.results(node, 1, env, live, carried)
+                new = self.results(node, 1, env, live, carried, k)
                 carried = new if np.all(live) else where(live, new, carried)
             raise InterpError(f"the while loop made at {node.loc} ran {MAX_ITERATIONS} times on some sample: "
                               f"its condition never fails there")

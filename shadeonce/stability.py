@@ -8,6 +8,15 @@ the error measured is the arithmetic's, not the inputs' representation. Each res
 with the effect's file and line, where the first NaN or Inf appears or where the error grows most
 (each node's relative error against its operands'). The report shows all of it with and without
 the guard pass (dsl/passes/guards.py), and each guard's cost in every target's instruction count.
+
+A sample whose colour error passes the bound because one of the stage's comparisons or steps (a
+`<`, a step, a select's condition, a loop's test, sign, floor, fract) lies within the precision's
+rounding of its threshold (shadeonce/thresholds.py, with that precision's unit roundoff) and took
+the other side than in fp64 is counted apart, "near a threshold", not as a violation: the jump is
+the comparison's and no arithmetic of that precision avoids it. It must err within the bound once
+every comparison is decided as fp64 decides it, so an error of the arithmetic beside the jump
+stays a violation; a NaN or Inf where fp64 is finite is never set apart. Comparisons inside loops,
+branches and function bodies are looked at on each run of their body (evaluate_node_values' visit).
 """
 from __future__ import annotations
 
@@ -31,13 +40,16 @@ from dsl.passes import optimize, specialize
 from dsl.trace import in_program_scope, in_trace_of
 from dsl.passes.guards import Guard, clamped_samples
 
+from .check import K, PER_OP, stage_ops
 from .stage_values import PER_SAMPLE, float_leaves, map_floats
+from .thresholds import COMPARISONS, STEPS, near_threshold
 
 LOW_PRECISIONS = ("fp16", "fp32")
 SAMPLES = 64
 FP32_TARGET = 1e-5  # the issue's bound on fp32 colour error, in-domain
 FP16_EXPLAIN = 1e-2  # fp16 errors above this get an explanation
 FP16_MAX_ERR = 0.1  # `--max-err-fp16`'s default: the flagship's worst well-conditioned fp16 error found is 0.013
+MAX_ERR = {"fp32": FP32_TARGET, "fp16": FP16_MAX_ERR}  # the bounds the command judges by default
 
 
 # ----- building programs with chosen guards ---------------------------------------------------------
@@ -263,12 +275,14 @@ class CaseResult:
     explanation: str = ""
     ill_conditioned: int = 0  # samples no arithmetic of this precision can get right (see ill_conditioned)
     conditioned_err: float = 0.0  # the largest colour error among the other samples
+    near_threshold: int = 0  # of the other samples, those beyond the bound set apart by threshold_jumps
 
     def as_dict(self) -> dict:
         return {"name": self.name, "precision": self.precision, "nan": self.nan, "inf": self.inf,
                 "max_abs_err": self.max_abs_err, "max_rel_err": self.max_rel_err, "worst_op": self.worst_op,
                 "amplification": self.amplification, "in_domain": self.in_domain, "explanation": self.explanation,
-                "ill_conditioned": self.ill_conditioned, "conditioned_err": self.conditioned_err}
+                "ill_conditioned": self.ill_conditioned, "conditioned_err": self.conditioned_err,
+                "near_threshold": self.near_threshold}
 
 
 def _every_rounding_moved(stage: Stage, rng: np.random.Generator, u: float) -> Stage:
@@ -338,14 +352,21 @@ def output_errors(stage: Stage, low, ref, n: int, precision: str):
         rf = _per_sample(ref[id(out.node)], n)
         nan += int(np.isnan(lo).sum())
         inf += int(np.isinf(lo).sum())
-        ok = np.isfinite(lo) & np.isfinite(rf)
-        with np.errstate(invalid="ignore", over="ignore"):
-            err = np.where(ok, np.abs(lo - rf), 0.0)
+        err, worst = _errors(lo, rf)
         abs_err = max(abs_err, float(err.max(initial=0.0)))
-        rel_err = max(rel_err, float((err / np.maximum(np.abs(rf), floor)).max(initial=0.0)))
-        bad = ~np.isfinite(lo) & np.isfinite(rf)
-        per_sample = np.maximum(per_sample, np.where(bad.any(axis=1), np.inf, err.max(axis=1)))
+        with np.errstate(invalid="ignore", over="ignore"):
+            rel_err = max(rel_err, float((err / np.maximum(np.abs(rf), floor)).max(initial=0.0)))
+        per_sample = np.maximum(per_sample, worst)
     return nan, inf, abs_err, rel_err, per_sample
+
+
+def _errors(lo: np.ndarray, rf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, k) low-precision outputs against fp64: each component's error where both are finite
+    (else 0), and (n,) each sample's largest, inf where the low precision is not finite and fp64 is."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        err = np.where(np.isfinite(lo) & np.isfinite(rf), np.abs(lo - rf), 0.0)
+    bad = ~np.isfinite(lo) & np.isfinite(rf)
+    return err, np.where(bad.any(axis=1), np.inf, err.max(axis=1, initial=0.0))
 
 
 def where(node: Node) -> str:
@@ -410,16 +431,111 @@ def degenerate_samples(program: Program, inputs, precision: str, low, ref, n: in
     return noisy | clamped_samples(program.fragment, low, n, tiny) | clamped_samples(program.fragment, ref, n, tiny)
 
 
-def evaluate(program: Program, case: Case, precision: str) -> CaseResult:
+@dataclass
+class _Decision:
+    """One comparison or step on floats as it ran once (at the top level, or in one iteration of a
+    loop, one side of a branch, one call): its operands' values and its own, (n, k), and the lanes
+    it ran on."""
+
+    node: Node
+    operands: list[np.ndarray]
+    value: np.ndarray
+    lanes: np.ndarray
+
+
+def _decides(node: Node) -> bool:
+    return (node.op in COMPARISONS or node.op in STEPS) and node.args[0].type.is_float  # ints compare exactly
+
+
+def _decisions(stage: Stage, inputs: Mapping[str, object], precision: str, n: int,
+               decide: Mapping[tuple, _Decision] | None = None) -> tuple[dict, dict[tuple, _Decision]]:
+    """The stage run in `precision`: its node values, and every comparison or step it decided by
+    (path, id(node)) (dsl.interp.evaluate_node_values' visit). With `decide` (another run's), each
+    is decided as there, on the lanes that ran it in both: a comparison takes that run's bools, a
+    step its value, a fract its operand here minus the floor there."""
+    seen: dict[tuple, _Decision] = {}
+
+    def visit(path, node, value, operands, active):
+        if not _decides(node):
+            return value
+        lanes = np.ones(n, dtype=bool) if active is None else np.broadcast_to(np.asarray(active), (n,))
+        mine = seen[(path, id(node))] = _Decision(node, [_per_sample(o, n) for o in operands],
+                                                  _per_sample(value, n), lanes)
+        there = None if decide is None else decide.get((path, id(node)))
+        if there is None:
+            return value
+        wanted = there.value if node.op != "fract" else mine.operands[0] - (there.operands[0] - there.value)
+        both = lanes & there.lanes
+        return tuple(np.where(both, w > 0.5 if node.type.is_bool else w.astype(np.asarray(c).dtype), c)
+                     for w, c in zip(wanted.T, value))
+
+    return evaluate_node_values(stage, inputs, precision, n=n, visit=visit), seen
+
+
+def _near(program: Program, precision: str, n: int, ref, low, ref_seen: Mapping, low_seen: Mapping) -> np.ndarray:
+    """thresholds.near_threshold on the top-level values, and on each body's run alike: the
+    operands both runs had at one path, on the lanes that ran it in both."""
+    ops, u = stage_ops(program), PRECISIONS[precision].unit_roundoff
+    near = near_threshold(program.fragment, {}, n, ops, K, PER_OP, u, precision, {"fp64": ref, precision: low})
+    by_path: dict[tuple, tuple[dict, dict]] = {}
+    for (path, key), there in ref_seen.items():
+        here = low_seen.get((path, key))
+        if not path or here is None:
+            continue
+        both = (there.lanes & here.lanes)[:, None]
+        runs = by_path.setdefault(path, ({}, {}))
+        for arg, a64, a in zip(there.node.args, there.operands, here.operands):
+            runs[0][id(arg)] = tuple(np.where(both, a64, np.nan).T)  # a lane that ran in one run only: never near
+            runs[1][id(arg)] = tuple(np.where(both, a, np.nan).T)
+    for ref_path, low_path in by_path.values():
+        near |= near_threshold(program.fragment, {}, n, ops, K, PER_OP, u, precision,
+                               {"fp64": ref_path, precision: low_path})
+    return near
+
+
+def threshold_jumps(program: Program, inputs: Mapping[str, object], precision: str, n: int,
+                    per_sample: np.ndarray, limit: float) -> np.ndarray:
+    """(n,) bool: the samples to set apart, "near a threshold": a finite colour error above `limit`
+    where a comparison or step lies within `precision`'s rounding of its threshold
+    (thresholds.near_threshold, with check's K and per-operation floor and this precision's unit
+    roundoff), in a body's run too, and whose error falls within `limit` once every comparison and
+    step is decided as fp64 decides it (_decisions): the jump was all of it. An error of the
+    arithmetic beside the jump (a cancellation) keeps the sample a violation, and so does a NaN or
+    Inf where fp64 is finite (its error is not finite)."""
+    beyond = np.isfinite(per_sample) & (per_sample > limit)
+    if not beyond.any() or not any(_decides(node) for node in program.fragment.nodes()):
+        return beyond & False
+    prepared = prepare_inputs(program, "fragment", _rounded(inputs, precision))
+    ref, ref_seen = _decisions(program.fragment, prepared, "fp64", n)
+    low, low_seen = _decisions(program.fragment, prepared, precision, n)
+    with np.errstate(invalid="ignore", over="ignore"):  # operands that overflowed: never near, see below
+        near = beyond & _near(program, precision, n, ref, low, ref_seen, low_seen)
+    if not near.any():
+        return near
+    forced, _ = _decisions(program.fragment, prepared, precision, n, decide=ref_seen)
+    errors = np.zeros(n)
+    for out in program.fragment.outputs:
+        if out.node.type.is_float:
+            errors = np.maximum(errors, _errors(_per_sample(forced[id(out.node)], n),
+                                                _per_sample(ref[id(out.node)], n))[1])
+    return near & (errors <= limit)
+
+
+def evaluate(program: Program, case: Case, precision: str, limit: float | None = None) -> CaseResult:
+    """One case in one precision; `limit` (default MAX_ERR's) is the bound beyond which a sample
+    near a threshold is set apart (threshold_jumps)."""
+    limit = MAX_ERR[precision] if limit is None else limit
     low, ref, n = run_case(program, case.inputs, precision)
     nan, inf, abs_err, rel_err, per_sample = output_errors(program.fragment, low, ref, n, precision)
     worst = int(np.argmax(per_sample)) if n else 0
     op, amp = attribute(program.fragment, low, ref, n, precision, worst)
     in_domain = precision not in case.out_of_domain
     noisy = degenerate_samples(program, case.inputs, precision, low, ref, n)
-    conditioned = float(per_sample[~noisy].max(initial=0.0))
+    apart = threshold_jumps(program, case.inputs, precision, n, per_sample, limit) & ~noisy
+    conditioned = float(per_sample[~noisy & ~apart].max(initial=0.0))
     result = CaseResult(case.name, precision, nan, inf, abs_err, rel_err, op, amp, in_domain, case.note,
-                        ill_conditioned=int(noisy.sum()), conditioned_err=conditioned)
+                        ill_conditioned=int(noisy.sum()), conditioned_err=conditioned,
+                        near_threshold=int(apart.sum()))
     result.explanation = explain(result, case)
     return result
 
@@ -437,6 +553,9 @@ def explain(result: CaseResult, case: Case) -> str:
         parts.append(f"{result.ill_conditioned} samples degenerate or ill-conditioned (a guard clamps, or their fp64 "
                      f"colour moves by more than {limit:g} when inputs and ops move by two {result.precision} roundings); "
                      f"the others err at most {result.conditioned_err:.3g}")
+    if result.near_threshold:
+        parts.append(f"{result.near_threshold} samples near a threshold (a comparison within {result.precision} "
+                     f"rounding of it took the other side), set apart")
     if math.isinf(result.amplification):
         parts.append(result.worst_op)
     else:
@@ -455,18 +574,23 @@ class SearchResult:
     inputs: dict[str, list]
     worst_op: str
     evaluations: int
+    near_threshold: int = 0  # inputs tried that were set apart, near a threshold (threshold_jumps)
+    input_near_threshold: bool = False  # the input shown is one of them: not a violation
 
     def as_dict(self) -> dict:
         return {"precision": self.precision, "max_abs_err": None if math.isinf(self.score) else self.score,
                 "nan_or_inf": math.isinf(self.score), "worst_op": self.worst_op, "input": self.inputs,
-                "evaluations": self.evaluations}
+                "evaluations": self.evaluations, "near_threshold": self.near_threshold,
+                "input_near_threshold": self.input_near_threshold}
 
 
 class _Space:
     """The search's parameter space for a fragment stage's user inputs: per-sample parameters
     (varyings, and each candidate's own texel through a 1-row texture) and per-batch uniforms."""
 
-    def __init__(self, program: Program, precision: str):
+    def __init__(self, program: Program, precision: str, limit: float):
+        self.limit = limit
+        self.near_threshold = 0  # candidates set apart by threshold_jumps
         with in_trace_of(program):  # the domains the effect declared
             self._declare_space(program, precision)
 
@@ -568,18 +692,22 @@ class _Space:
 
     def scores(self, inputs) -> np.ndarray:
         """Each candidate's colour error (inf: NaN or Inf); 0 where the sample is degenerate or
-        ill-conditioned, so the search looks for error the arithmetic could have avoided."""
+        ill-conditioned, or beyond the bound near a threshold, so the search looks for error the
+        arithmetic could have avoided."""
         low, ref, n = run_case(self.program, inputs, self.precision)
         errors = output_errors(self.program.fragment, low, ref, n, self.precision)[4]
         noisy = degenerate_samples(self.program, inputs, self.precision, low, ref, n)
-        return np.where(noisy & np.isfinite(errors), 0.0, errors)
+        apart = threshold_jumps(self.program, inputs, self.precision, n, errors, self.limit) & ~noisy
+        self.near_threshold += int(apart.sum())
+        return np.where((noisy | apart) & np.isfinite(errors), 0.0, errors)
 
 
 def search(program: Program, precision: str, seed: int = 0, restarts: int = 6, steps: int = 12,
-           batch: int = 32) -> SearchResult:
+           batch: int = 32, limit: float | None = None) -> SearchResult:
     """Random restarts with local refinement (a shrinking Gaussian step around the best candidate),
-    maximizing the colour error against fp64, or finding a NaN/Inf; deterministic for a seed."""
-    space = _Space(program, precision)
+    maximizing the colour error against fp64, or finding a NaN/Inf; deterministic for a seed.
+    `limit` (default MAX_ERR's): beyond it a candidate near a threshold scores 0 (threshold_jumps)."""
+    space = _Space(program, precision, MAX_ERR[precision] if limit is None else limit)
     rng = np.random.default_rng([seed, 7, LOW_PRECISIONS.index(precision)])
     best_score, best_inputs, evaluations = -1.0, None, 0
     for _ in range(restarts):
@@ -611,10 +739,13 @@ def search(program: Program, precision: str, seed: int = 0, restarts: int = 6, s
     # the input alone, as reported: one 2x2 quad of it, so implicit texture levels are defined
     best_inputs = {k: (np.repeat(v, 4, axis=0) if k in space.per_sample_names else v) for k, v in best_inputs.items()}
     low, ref, n = run_case(program, best_inputs, precision)
-    best_score = float(output_errors(program.fragment, low, ref, n, precision)[4][0])
+    errors = output_errors(program.fragment, low, ref, n, precision)[4]
+    best_score = float(errors[0])
+    # every candidate scored 0 (degenerate or near a threshold): the input shown may be one set apart
+    shown_near = bool(threshold_jumps(program, best_inputs, precision, n, errors, space.limit)[0])
     op, _ = attribute(program.fragment, low, ref, n, precision, 0)
     shown = {k: _shown(v, k in space.per_sample_names) for k, v in best_inputs.items()}
-    return SearchResult(precision, best_score, shown, op, evaluations)
+    return SearchResult(precision, best_score, shown, op, evaluations, space.near_threshold, shown_near)
 
 
 def _shown(value, per_sample: bool):
@@ -709,7 +840,10 @@ def _round(x: float) -> float:
     return float(f"{x:.6g}")
 
 
-def stability_report(effect, scene: Scene, seed: int = 0, search_restarts: int = 6, costs: bool = True) -> dict:
+def stability_report(effect, scene: Scene, seed: int = 0, search_restarts: int = 6, costs: bool = True,
+                     max_err: Mapping[str, float] = MAX_ERR) -> dict:
+    """The whole report; `max_err` per precision is the bound beyond which a sample near a threshold
+    is set apart (the command passes its --max-err and --max-err-fp16)."""
     guarded = build_with_guards(effect, scene)
     unguarded = build_with_guards(effect, scene, lambda found: [])
     cases = fixed_cases(unguarded, seed)
@@ -720,13 +854,13 @@ def stability_report(effect, scene: Scene, seed: int = 0, search_restarts: int =
             rows = []
             for case in cases:
                 for precision in LOW_PRECISIONS:
-                    row = evaluate(program, case, precision).as_dict()
+                    row = evaluate(program, case, precision, max_err[precision]).as_dict()
                     for k in ("max_abs_err", "max_rel_err", "amplification", "conditioned_err"):
                         row[k] = None if math.isinf(row[k]) else _round(row[k])
                     rows.append(row)
             report[name + "cases"] = rows
-            searches[name + "search"] = [search(program, p, seed, restarts=search_restarts).as_dict()
-                                         for p in LOW_PRECISIONS]
+            searches[name + "search"] = [search(program, p, seed, restarts=search_restarts,
+                                                limit=max_err[p]).as_dict() for p in LOW_PRECISIONS]
     for key, found in searches.items():
         for row in found:
             if row["max_abs_err"] is not None:
@@ -747,7 +881,8 @@ def summary(report: dict) -> dict:
         inside = [r for r in mine if r["in_domain"]]
         return {"nan": sum(r["nan"] for r in mine), "inf": sum(r["inf"] for r in mine),
                 "in_domain_nan": sum(r["nan"] for r in inside), "in_domain_inf": sum(r["inf"] for r in inside),
-                "in_domain_max_abs_err": max((r["max_abs_err"] or 0.0 for r in inside), default=0.0)}
+                "in_domain_max_abs_err": max((r["max_abs_err"] or 0.0 for r in inside), default=0.0),
+                "in_domain_near_threshold": sum(r["near_threshold"] for r in inside)}
     return {key: {p: totals(report[key], p) for p in LOW_PRECISIONS} for key in ("cases", "unguarded_cases")}
 
 
@@ -756,11 +891,12 @@ def table_text(report: dict) -> str:
              f"colour errors against fp64 on the same rounded inputs"]
     for key, title in (("unguarded_cases", "without guards"), ("cases", "with guards (default)")):
         lines += ["", f"{title}:"]
-        header = ("case", "prec", "nan", "inf", "max_abs", "max_rel", "domain", "worst op")
+        header = ("case", "prec", "nan", "inf", "max_abs", "max_rel", "domain", "near", "worst op")
         rows = [header]
         for r in report[key]:
             rows.append((r["name"], r["precision"], str(r["nan"]), str(r["inf"]), _num(r["max_abs_err"]),
-                         _num(r["max_rel_err"]), "in" if r["in_domain"] else "out", r["worst_op"]))
+                         _num(r["max_rel_err"]), "in" if r["in_domain"] else "out", str(r["near_threshold"]),
+                         r["worst_op"]))
         widths = [max(len(row[i]) for row in rows) for i in range(len(header) - 1)]
         for row in rows:
             lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(row, widths)) + "  " + row[-1])
@@ -768,11 +904,20 @@ def table_text(report: dict) -> str:
         if explained and key == "cases":
             lines += ["", "explained:"]
             lines += [f"  {r['name']} ({r['precision']}): {r['explanation']}" for r in explained]
+        near = [r for r in report[key] if r["near_threshold"]]
+        if near:
+            lines += ["", f"near a threshold ({title}): samples beyond the bound where a comparison or step lies "
+                          f"within the precision's rounding of its threshold and took the other side than fp64, "
+                          f"and erred within the bound once decided as fp64 decides; set apart, not violations:"]
+            lines += [f"  {r['name']} ({r['precision']}): {r['near_threshold']} samples" for r in near]
     for key, title in (("unguarded_search", "search without guards"), ("search", "search with guards")):
         lines += ["", f"{title}:"]
         for r in report[key]:
             found = "NaN/Inf" if r["nan_or_inf"] else f"max abs err {_num(r['max_abs_err'])}"
-            lines.append(f"  {r['precision']}: {found} after {r['evaluations']} inputs; {r['worst_op']}")
+            if r["input_near_threshold"]:
+                found += " (near a threshold: set apart)"
+            near = f", {r['near_threshold']} set apart near a threshold" if r["near_threshold"] else ""
+            lines.append(f"  {r['precision']}: {found} after {r['evaluations']} inputs{near}; {r['worst_op']}")
             lines.append(f"    input: {json.dumps(r['input'], sort_keys=True)}")
     lines += ["", "guards:"]
     for g in report["guards"]:
@@ -815,7 +960,8 @@ def add_arguments(parser) -> None:
 def violations(report: dict, max_err: Mapping[str, float], guards: bool = True) -> list[str]:
     """Why the report fails: an in-domain case or search result of the program as built (guards on,
     or off where the scene says `guards = false`) with NaN or Inf, or a colour error above
-    max_err[precision] on a sample that is neither degenerate nor ill-conditioned; one line each."""
+    max_err[precision] on a sample that is neither degenerate, ill-conditioned nor near a threshold
+    (threshold_jumps, judged at the bounds the report was made with); one line each."""
     found = []
     prefix = "" if guards else "unguarded_"
     for r in report[prefix + "cases"]:
@@ -834,7 +980,7 @@ def violations(report: dict, max_err: Mapping[str, float], guards: bool = True) 
         if r["nan_or_inf"]:
             found.append(f"{r['precision']} search: NaN or Inf at {json.dumps(r['input'], sort_keys=True)}; "
                          f"{r['worst_op']}")
-        elif r["max_abs_err"] > limit:
+        elif r["max_abs_err"] > limit and not r.get("input_near_threshold"):
             found.append(f"{r['precision']} search: colour error {r['max_abs_err']:.3g} > {limit:g} at "
                          f"{json.dumps(r['input'], sort_keys=True)}; {r['worst_op']}")
     return found
@@ -847,19 +993,19 @@ def run(args) -> int:
     for name, limit in (("--max-err", args.max_err), ("--max-err-fp16", args.max_err_fp16)):
         if not limit > 0 or not math.isfinite(limit):
             raise compiler.UserError(f"{name} {limit:g}: accepted is a positive finite number")
+    limits = {"fp32": args.max_err, "fp16": args.max_err_fp16}
     effect = compiler.load_effect(args.effect)
     scene = compiler.load_scene_arg(args.scene, effect)
     try:
-        report = stability_report(effect, scene, seed=args.seed)
+        report = stability_report(effect, scene, seed=args.seed, max_err=limits)
         if args.drivers:
             from backends import TARGETS
             program = build_with_guards(effect, scene)
             report["drivers"] = run_cases_on_drivers(program, fixed_cases(program, args.seed), TARGETS)
     except DSLError as err:
         raise compiler.UserError(str(err)) from None
-    failed = violations(report, {"fp32": args.max_err, "fp16": args.max_err_fp16}, scene.guards)
-    report["verdict"] = {"ok": not failed, "max_err": {"fp32": args.max_err, "fp16": args.max_err_fp16},
-                         "violations": failed}
+    failed = violations(report, limits, scene.guards)
+    report["verdict"] = {"ok": not failed, "max_err": limits, "violations": failed}
     if args.json:
         print(json.dumps(report, indent=2, allow_nan=False))
     else:

@@ -36,10 +36,13 @@ def _components(values: Mapping[int, tuple], node, n: int) -> np.ndarray | None:
 
 
 def near_threshold(stage: Stage, inputs: Mapping[str, object], n: int, ops: int, k: float, per_op: float,
-                   unit_roundoff: float) -> np.ndarray:
+                   unit_roundoff: float, precision: str = "fp32",
+                   runs: Mapping[str, Mapping] | None = None) -> np.ndarray:
     """(n,) bool: the samples where one of the stage's comparisons or steps lies within fp32
-    rounding of its threshold (module docstring), from the stage run in fp64 and in fp32."""
-    runs = {p: evaluate_node_values(stage, inputs, p, n=n) for p in ("fp64", "fp32")}
+    rounding of its threshold (module docstring), from the stage run in fp64 and in fp32.
+    `precision` (with its unit_roundoff) replaces fp32 (`shadeonce stability` asks for fp16 too);
+    `runs`: {"fp64": ..., precision: ...}, the node values of the two runs where the caller has them."""
+    runs = runs or {p: evaluate_node_values(stage, inputs, p, n=n) for p in ("fp64", precision)}
     near = np.zeros(n, dtype=bool)
     floor = ops * per_op * unit_roundoff
     for node in stage.nodes():
@@ -47,7 +50,7 @@ def near_threshold(stage: Stage, inputs: Mapping[str, object], n: int, ops: int,
             if not node.args[0].type.name.startswith(("float", "vec", "mat")):
                 continue  # integers and bools compare exactly in every target
         if node.op in COMPARISONS:
-            pairs = [(_components(runs[p], a, n) for a in node.args[:2]) for p in ("fp64", "fp32")]
+            pairs = [(_components(runs[p], a, n) for a in node.args[:2]) for p in ("fp64", precision)]
             (a64, b64), (a32, b32) = [tuple(x) for x in pairs]
             if any(v is None for v in (a64, b64, a32, b32)):
                 continue
@@ -55,7 +58,7 @@ def near_threshold(stage: Stage, inputs: Mapping[str, object], n: int, ops: int,
             distance = np.abs(a64 - b64)
             slack = k * (np.abs(a32 - a64) + np.abs(b32 - b64)) + floor * (np.abs(a64) + np.abs(b64))
         elif node.op in STEPS:
-            x64, x32 = (_components(runs[p], node.args[0], n) for p in ("fp64", "fp32"))
+            x64, x32 = (_components(runs[p], node.args[0], n) for p in ("fp64", precision))
             if x64 is None or x32 is None:
                 continue
             threshold = np.zeros_like(x64) if node.op == "sign" else np.round(x64)
