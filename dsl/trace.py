@@ -220,6 +220,10 @@ class Value:
     def __le__(self, o): return apply("le", self, o)
     def __gt__(self, o): return apply("gt", self, o)
     def __ge__(self, o): return apply("ge", self, o)
+    # == and != compare per pixel like < (GLSL's == on vectors is all(equal(a, b)): write that), and a
+    # Value hashes by identity, so Python's containers still find the very object they hold
+    def __eq__(self, o): return apply("eq", self, o)
+    def __ne__(self, o): return apply("ne", self, o)
     __hash__ = object.__hash__
 
 
@@ -403,6 +407,28 @@ def texel_fetch(tex: Value, coord, level=0) -> Value:
 
 def equal(a, b):
     return apply("eq", a, b)
+
+
+def _reduce_bools(name: str, v, op: str) -> Value:
+    v = lift(v)
+    if v.type.scalar != "bool" or not (v.type.is_scalar or v.type.is_vector):
+        raise fail(f"{name}() takes a bool or a bvec, got a {v.type.name}")
+    if v.type.is_scalar:
+        return v
+    total = v[0]
+    for i in range(1, v.type.size):
+        total = apply(op, total, v[i])
+    return total
+
+
+def all_(v) -> Value:
+    """GLSL's all(bvec): every component holds (GLSL's a == b of two vectors is all_(a == b))."""
+    return _reduce_bools("all_", v, "and")
+
+
+def any_(v) -> Value:
+    """GLSL's any(bvec): some component holds."""
+    return _reduce_bools("any_", v, "or")
 
 
 def not_equal(a, b):
