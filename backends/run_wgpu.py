@@ -8,7 +8,8 @@ unchanged). Uniforms are written into one uniform buffer at the reflection's byt
 (matrices column by column, each column padded to 16 bytes as WGSL and HLSL lay them out);
 textures are rgba32float (the device asks for `float32-filterable`) with a linear, repeating
 sampler, and mip levels from dsl.interp.TextureData with a linear mipmap filter when the stage
-samples with a bias or an explicit level.
+samples with a bias or an explicit level. Asked for the discard mask (discard=True), a run
+also writes a stencil8 attachment wherever a fragment survives and reads its stencil aspect back.
 
 naga holds SPIR-V to WGSL's uniform layout rules: a vec3 member must start at a multiple of 16
 bytes. HLSL's tight "d3d" packing puts a float3 right after a float (packoffset c0.y), which D3D
@@ -20,6 +21,7 @@ image samplers.
 """
 from __future__ import annotations
 
+import re
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -171,7 +173,8 @@ def _texture(dev, texture: TextureData):
     kind = texture.kind
     if texture.sampler.wrap == "border" and kind != "cube":  # a cube filters across faces: wrap is unused
         raise DriverUnavailable(f"texture {texture.name}: WebGPU has no border colour, so wgpu cannot sample "
-                                f"with clamp to border (the WGSL backend emulates it; SPIR-V cannot run here)")
+                                f"with clamp to border (the WGSL backend emulates it in the shader; SPIR-V "
+                                f"cannot run on wgpu)")
     if kind == "2d_shadow":
         tex = _depth_texture(dev, texture)
     else:
@@ -216,10 +219,21 @@ class Resources:
         return sorted(entries, key=lambda e: e["binding"]), keep
 
 
+# the discard mask: a pipeline that can discard also writes STENCIL_KEPT into a stencil8 attachment
+# cleared to 0, wherever a fragment survives its shader (WebGPU copies the stencil aspect of
+# stencil8 out; of depth24plus-stencil8 wgpu refuses it)
+STENCIL_KEPT = 1
+STENCIL_STATE = {"format": "stencil8", "depth_write_enabled": False, "depth_compare": "always",
+                 **{face: {"compare": "always", "pass_op": "replace"} for face in ("stencil_front", "stencil_back")}}
+
+
 def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray], count: int, width: int,
-            height: int, index: np.ndarray | None = None, formats: Sequence[str] = ("rgba32float",)):
+            height: int, index: np.ndarray | None = None, formats: Sequence[str] = ("rgba32float",),
+            stencil: bool = False):
     """The draw's colour target as (height, width, 4), row 0 at window y = 0; with several
-    `formats`, a list of them, one per render target (missing channels 0)."""
+    `formats`, a list of them, one per render target (missing channels 0). With `stencil` (a
+    pipeline of STENCIL_STATE), (those images, the (height, width) bool of the pixels a fragment
+    was written to, rows in the same order)."""
     import wgpu
 
     targets = [dev.create_texture(size=(width, height, 1), format=f,
@@ -227,10 +241,18 @@ def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray
                for f in formats]
     entries, _keep = resources.entries(dev)
     encoder = dev.create_command_encoder()
+    extra = {}
+    if stencil:
+        mask = dev.create_texture(size=(width, height, 1), format="stencil8",
+                                  usage=wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
+        extra["depth_stencil_attachment"] = {"view": mask.create_view(), "stencil_load_op": "clear",
+                                             "stencil_store_op": "store", "stencil_clear_value": 0}
     rpass = encoder.begin_render_pass(color_attachments=[{
         "view": target.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}
-        for target in targets])
+        for target in targets], **extra)
     rpass.set_pipeline(pipeline)
+    if stencil:
+        rpass.set_stencil_reference(STENCIL_KEPT)
     if entries:
         rpass.set_bind_group(0, dev.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=entries))
     buffers = []
@@ -258,7 +280,12 @@ def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray
         # WebGPU's framebuffer row 0 is the top; flip so row 0 is window y = 0 as in GL
         texels = np.frombuffer(data, dtype=np.float32).reshape(height, width, channels)[::-1].astype(np.float64)
         images.append(np.concatenate([texels, np.zeros((height, width, 4 - channels))], axis=2))
-    return images[0] if len(formats) == 1 and tuple(formats) == ("rgba32float",) else images
+    images = images[0] if len(formats) == 1 and tuple(formats) == ("rgba32float",) else images
+    if not stencil:
+        return images
+    data = dev.queue.read_texture({"texture": mask, "mip_level": 0, "origin": (0, 0, 0), "aspect": "stencil-only"},
+                                  {"offset": 0, "bytes_per_row": width, "rows_per_image": height}, (width, height, 1))
+    return images, np.frombuffer(data, dtype=np.uint8).reshape(height, width)[::-1] == STENCIL_KEPT
 
 
 def _buffer_layout(location: int, t: str) -> dict:
@@ -277,11 +304,13 @@ def _columns(inputs: Mapping[str, object], varyings: Sequence[dict], n: int) -> 
 
 
 def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], resources: Resources,
-                 inputs: Mapping[str, object], n: int, outputs: Sequence[Mapping] | None = None):
+                 inputs: Mapping[str, object], n: int, outputs: Sequence[Mapping] | None = None,
+                 discard: bool = False):
     """Run a fragment entry point on n samples. `varyings`: [{"name", "type", "location"}] as the
     fragment stage reads them; `inputs[name]` their (n, k) values. Returns (n, 4) float64 of
     the one target; with `outputs` (the reflection's colour outputs, in location order), a
-    render target for each and {output name: (n, size)}."""
+    render target for each and {output name: (n, size)}. With discard, (that result, the (n,)
+    bool mask of the samples the shader discarded), from a stencil each kept fragment writes."""
     dev = device()
     vertex_module = load_module(passthrough_vertex_wgsl(varyings), "passthrough.wgsl")
     layouts = [_buffer_layout(0, "vec2")] + [_buffer_layout(i + 1, v["type"]) for i, v in enumerate(varyings)]
@@ -291,6 +320,7 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
             layout="auto",
             vertex={"module": vertex_module, "entry_point": "vs_main", "buffers": layouts},
             primitive={"topology": "point-list"},
+            **({"depth_stencil": STENCIL_STATE} if discard else {}),
             fragment={"module": fragment_module, "entry_point": entry_point,
                       "targets": [{"format": f} for f in formats]})
     except Exception as err:
@@ -303,6 +333,7 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
     columns = _columns(inputs, varyings, n)
     width, height = POINTS_WIDTH, min(POINTS_HEIGHT, -(-n // POINTS_WIDTH))
     outs = [np.empty((n, 4)) for _ in formats]
+    discarded = np.zeros(n, dtype=bool)
     for start in range(0, n, width * height):
         stop = min(n, start + width * height)
         i = np.arange(stop - start)
@@ -313,12 +344,14 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
         y = 1.0 - ((i // width) + 0.5) / height * 2.0
         pixels = np.stack([x, y], axis=1)
         images = _render(dev, pipeline, resources, [pixels] + [c[start:stop] for c in columns], stop - start,
-                         width, height, formats=formats)
+                         width, height, formats=formats, stencil=discard)
+        if discard:
+            images, kept = images
+            discarded[start:stop] = ~kept[::-1].reshape(-1)[:stop - start]
         for out, image in zip(outs, images if isinstance(images, list) else [images]):
             out[start:stop] = image[::-1].reshape(-1, 4)[:stop - start]
-    if outputs is None:
-        return outs[0]
-    return {o["name"]: out[:, :_SIZES[o["type"]]] for o, out in zip(outputs, outs)}
+    result = outs[0] if outputs is None else {o["name"]: out[:, :_SIZES[o["type"]]] for o, out in zip(outputs, outs)}
+    return (result, discarded) if discard else result
 
 
 def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mipmapped: set[str]) -> Resources:
@@ -335,22 +368,31 @@ def wgsl_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], mi
     return resources
 
 
+def never_sampled(text: str, sampler: str) -> bool:
+    """Is the sampler named only where it is declared? A layout="auto" pipeline leaves out a sampler
+    the code never uses (a texture read with texel fetches and size queries only), so the draw may
+    bind none for it either."""
+    return len(re.findall(rf"\b{re.escape(sampler)}\b", text)) == 1
+
+
 def run_wgsl_fragment(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
-                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl", every_output: bool = False):
+                      mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl", every_output: bool = False,
+                      discard: bool = False):
     """The emitted WGSL's fs_main on n samples (inputs as dsl.interp.evaluate takes them): (n, 4)
-    of the target at location 0, or with every_output {output name: (n, size)} of every target."""
+    of the target at location 0, or with every_output {output name: (n, size)} of every target;
+    with discard, (that result, the (n,) bool mask of the discarded samples: run_fragment)."""
     module = load_module(text, filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     colours = [o for o in bindings["outputs"] if o["role"] == "color"]
     plain = not every_output and len(colours) == 1 and colours[0]["type"] == "vec4"  # one RGBA32F target
     resources = wgsl_resources([bindings], inputs, mipmapped)
-    # a layout="auto" pipeline leaves out a sampler the code declares and never uses (a texture
-    # read with textureLoad and textureDimensions only), so the draw binds none for it either
-    unused = {t["sampler_binding"] for t in bindings["textures"] if text.count(t["sampler"]) == 1}
+    unused = {t["sampler_binding"] for t in bindings["textures"] if never_sampled(text, t["sampler"])}
     resources.textures = [(b, None if s in unused else s, d) for b, s, d in resources.textures]
     result = run_fragment(module, bindings.get("entry_point", "fs_main"), varyings, resources, inputs, n,
-                          None if plain else colours)
-    return result if plain or every_output else _first(result, colours)
+                          None if plain else colours, discard)
+    result, discarded = result if discard else (result, None)
+    result = result if plain or every_output else _first(result, colours)
+    return (result, discarded) if discard else result
 
 
 def _first(result, colours) -> np.ndarray:
@@ -433,12 +475,36 @@ def vulkan_resources(bindings: Sequence[Mapping], inputs: Mapping[str, object], 
     return resources
 
 
+def sampling_bindings(spirv: bytes, filename: str) -> set[int]:
+    """The bindings of the samplers the module samples with. A sampler combined with an image only
+    for OpImage to take the image back out (a size query or a texel fetch of a sampler2D, after the
+    split) samples nothing, and a layout="auto" pipeline leaves it out (never_sampled, for SPIR-V)."""
+    from .common import spirv_tool
+
+    text = spirv_tool("spirv-dis", spirv, ["--raw-id"], filename).stdout.decode()
+    lines = [line.split() for line in text.splitlines() if line.strip()]
+    binding = {w[1]: int(w[3]) for w in lines if len(w) >= 4 and w[0] == "OpDecorate" and w[2] == "Binding"}
+    loaded = {w[0]: w[4] for w in lines if len(w) >= 5 and w[1] == "=" and w[2] == "OpLoad"}
+    combined = {w[0]: loaded.get(w[5]) for w in lines if len(w) >= 6 and w[1] == "=" and w[2] == "OpSampledImage"}
+    sampling = set()
+    for w in lines:
+        op, operands = (w[2], w[3:]) if len(w) > 2 and w[1] == "=" else (w[0], w[1:])
+        if op != "OpImage":
+            sampling.update(combined[x] for x in operands if x in combined)
+    return {binding[v] for v in sampling if v in binding}
+
+
 def run_vulkan_fragment(spirv: bytes, bindings: Mapping, inputs: Mapping[str, object], n: int,
-                        mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag") -> np.ndarray:
-    """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through wgpu."""
-    module = load_module(split_combined_samplers(spirv, filename), filename)
+                        mipmapped: set[str] = frozenset(), filename: str = "shader.vk.frag", discard: bool = False):
+    """A Vulkan GLSL fragment stage's SPIR-V (glslangValidator -V) on n samples through wgpu:
+    (n, 4), or with discard (those colours, the (n,) bool mask of the discarded samples)."""
+    split = split_combined_samplers(spirv, filename)
+    module = load_module(split, filename)
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
-    return run_fragment(module, "main", varyings, vulkan_resources([bindings], inputs, mipmapped), inputs, n)
+    resources = vulkan_resources([bindings], inputs, mipmapped)
+    sampling = sampling_bindings(split, filename)
+    resources.textures = [(b, s if s in sampling else None, d) for b, s, d in resources.textures]
+    return run_fragment(module, "main", varyings, resources, inputs, n, discard=discard)
 
 
 def render_vulkan(vertex_spirv: bytes, fragment_spirv: bytes, vertex_bindings: Mapping, fragment_bindings: Mapping,
@@ -619,3 +685,148 @@ def timed_wgsl(dev, text: str, bindings: Mapping, inputs: Mapping[str, object], 
 def timed_wgsl_constant(dev, width: int, height: int) -> TimedPass:
     return timed_wgsl(dev, CONSTANT_WGSL, {"inputs": [], "uniforms": [], "textures": []}, {}, width, height,
                       filename="constant.wgsl")
+
+
+# ----- a WGSL vertex stage, called from a compute entry point -------------------------------------
+# WebGPU has no transform feedback, and a vertex entry point may not write storage buffers. A
+# compute entry point may call any function of the module, so the harness appends one (below the
+# emitted text, which is kept as written) that reads each vertex's attributes from a storage
+# buffer, calls the emitted vertex function and stores every field of its result. Only the
+# `@vertex` attribute is removed: the function becomes an ordinary one, its body the emitted code.
+# The WGSL spec (#builtin-attr, #location-attr) allows @builtin and @location on an entry point's
+# parameters and result and on members of a structure, so the input and output structs keep theirs
+# (they are no compute stage input: the compute entry point takes only its invocation id). On an
+# ordinary function's parameter they are a shader-creation error (naga: "Functions that are not
+# entry points cannot have `@location` or `@builtin` attributes on their arguments"), so a builtin
+# parameter (vertex_index, instance_index; backends/wgsl.py writes none today) loses its attribute
+# and the harness passes the value: the vertex's number, instance 0. The harness's buffers are in
+# @group(1), which the emitted code never uses (backends/wgsl.py binds everything in group 0).
+
+WGSL_VERTEX_ROUTE = "WGSL vertex function called from a compute entry point"
+_VERTEX_SIGNATURE = re.compile(r"@vertex\s+fn\s+(\w+)\s*\(((?:[^()]|\([^()]*\))*)\)\s*->\s*(\w+)")
+_BITCAST_FROM_WORD = {"f32": "bitcast<f32>({})", "i32": "bitcast<i32>({})", "u32": "{}"}
+_WORD_DTYPES = {"f32": np.float32, "i32": np.int32, "u32": np.uint32}
+
+
+def _scalar_of(t: str) -> str:
+    return {"i": "i32", "u": "u32"}.get(t[0], "f32") if t not in ("int", "uint") else {"int": "i32", "uint": "u32"}[t]
+
+
+def _vertex_function(text: str, entry_point: str) -> tuple[str, list[tuple[str, str, str]], str]:
+    """The module with `entry_point` made an ordinary function: (text, its parameters as
+    (name, type, builtin or ""), the name of its result struct)."""
+    found = next((m for m in _VERTEX_SIGNATURE.finditer(text) if m.group(1) == entry_point), None)
+    if found is None:
+        raise ValidationError(f"shader.wgsl: no `@vertex fn {entry_point}(...) -> Struct` to call")
+    parameters = []
+    for part in (p.strip() for p in found.group(2).split(",") if p.strip()):
+        builtin = re.match(r"@builtin\((\w+)\)\s*", part)
+        if part.startswith("@") and builtin is None:
+            raise ValidationError(f"shader.wgsl: {entry_point}'s parameter `{part}`: the harness fills only "
+                                  f"the attributes' struct and builtin parameters")
+        name, _, type_ = part[builtin.end() if builtin else 0:].partition(":")
+        parameters.append((name.strip(), type_.strip(), builtin.group(1) if builtin else ""))
+    plain = ", ".join(f"{n}: {t}" for n, t, _ in parameters)
+    signature = f"fn {entry_point}({plain}) -> {found.group(3)}"
+    return text[:found.start()] + signature + text[found.end():], parameters, found.group(3)
+
+
+def vertex_compute_wgsl(text: str, bindings: Mapping, n: int) -> str:
+    """The emitted module with its vertex entry point called, vertex by vertex, from a compute
+    entry point `so_check_vertices`: attributes read from @group(1) @binding(0) (32-bit words, each
+    vertex's attributes one after another in the reflection's order), every output written to
+    @group(1) @binding(1) in the reflection's order, the clip position first."""
+    entry_point = bindings.get("entry_point", "vs_main")
+    module, parameters, _ = _vertex_function(text, entry_point)
+    attributes = bindings["inputs"]
+    stride_in = sum(_SIZES[a["type"]] for a in attributes)
+    stride_out = sum(_SIZES[o["type"]] for o in bindings["outputs"])
+    lines = ["", "// shadeonce check: the vertex function above on each vertex, outputs to a storage buffer"]
+    if attributes:
+        lines.append("@group(1) @binding(0) var<storage, read> so_check_attributes: array<u32>;")
+    lines += ["@group(1) @binding(1) var<storage, read_write> so_check_outputs: array<u32>;",
+              "", "@compute @workgroup_size(64)",
+              "fn so_check_vertices(@builtin(global_invocation_id) so_check_id: vec3<u32>) {",
+              "    let so_check_vertex = so_check_id.x;",
+              f"    if (so_check_vertex >= {n}u) {{", "        return;", "    }"]
+    arguments = []
+    for name, type_, builtin in parameters:
+        if builtin == "vertex_index":
+            arguments.append("so_check_vertex")
+        elif builtin == "instance_index":
+            arguments.append("0u")
+        elif builtin:
+            raise ValidationError(f"shader.wgsl: the vertex function's @builtin({builtin}) parameter has no "
+                                  f"value in a compute entry point")
+        else:  # the attributes' struct
+            lines.append(f"    var so_check_in: {type_};")
+            word = 0
+            for a in attributes:
+                scalar, size = _scalar_of(a["type"]), _SIZES[a["type"]]
+                words = [_BITCAST_FROM_WORD[scalar].format(f"so_check_attributes[so_check_vertex * {stride_in}u + "
+                                                           f"{word + c}u]") for c in range(size)]
+                value = words[0] if size == 1 else f"vec{size}<{scalar}>({', '.join(words)})"
+                lines.append(f"    so_check_in.{a['final_name']} = {value};")
+                word += size
+            arguments.append("so_check_in")
+    lines.append(f"    let so_check_out = {entry_point}({', '.join(arguments)});")
+    word = 0
+    for o in bindings["outputs"]:
+        scalar, size = _scalar_of(o["type"]), _SIZES[o["type"]]
+        for c in range(size):
+            field = f"so_check_out.{o['final_name']}" + (f"[{c}]" if size > 1 else "")
+            value = field if scalar == "u32" else f"bitcast<u32>({field})"
+            lines.append(f"    so_check_outputs[so_check_vertex * {stride_out}u + {word + c}u] = {value};")
+        word += size
+    lines += ["}", ""]
+    return module + "\n".join(lines)
+
+
+def run_wgsl_vertex(text: str, bindings: Mapping, inputs: Mapping[str, object], n: int,
+                    mipmapped: set[str] = frozenset(), filename: str = "shader.wgsl") -> dict[str, np.ndarray]:
+    """The emitted WGSL's vertex function on n vertices, through a compute entry point on lavapipe
+    (vertex_compute_wgsl): {output name: (n, size) float64}, the clip position under "position";
+    int outputs as their integer values. Uniforms and textures bind as the fragment harness binds them."""
+    import wgpu
+
+    dev = device()
+    module = load_module(vertex_compute_wgsl(text, bindings, n), filename + " (vertex function, compute)")
+    try:
+        pipeline = dev.create_compute_pipeline(layout="auto",
+                                               compute={"module": module, "entry_point": "so_check_vertices"})
+    except Exception as err:
+        raise ValidationError(f"wgpu compute pipeline: {' '.join(str(err).split())}") from None
+    columns = []
+    for a in bindings["inputs"]:
+        dtype = _WORD_DTYPES[_scalar_of(a["type"])]
+        raw = np.asarray(inputs[a["name"]]).reshape(n, _SIZES[a["type"]])
+        columns.append((raw.astype(np.int64) if dtype != np.float32 else raw.astype(np.float64)).astype(dtype)
+                       .view(np.uint32))
+    stride_out = sum(_SIZES[o["type"]] for o in bindings["outputs"])
+    outputs = dev.create_buffer(size=4 * n * stride_out, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+    harness = [{"binding": 1, "resource": {"buffer": outputs, "offset": 0, "size": 4 * n * stride_out}}]
+    if columns:
+        words = np.ascontiguousarray(np.concatenate(columns, axis=1), dtype=np.uint32)
+        attributes = dev.create_buffer_with_data(data=words.tobytes(), usage=wgpu.BufferUsage.STORAGE)
+        harness.append({"binding": 0, "resource": {"buffer": attributes, "offset": 0, "size": words.nbytes}})
+    entries, _keep = wgsl_resources([bindings], inputs, mipmapped).entries(dev)
+    encoder = dev.create_command_encoder()
+    cpass = encoder.begin_compute_pass()
+    cpass.set_pipeline(pipeline)
+    cpass.set_bind_group(0, dev.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=entries))
+    cpass.set_bind_group(1, dev.create_bind_group(layout=pipeline.get_bind_group_layout(1),
+                                                  entries=sorted(harness, key=lambda e: e["binding"])))
+    cpass.dispatch_workgroups(-(-n // 64))
+    cpass.end()
+    dev.queue.submit([encoder.finish()])
+    words = np.frombuffer(dev.queue.read_buffer(outputs), dtype=np.uint32).reshape(n, stride_out)
+    got, start = {}, 0
+    for o in bindings["outputs"]:
+        size = _SIZES[o["type"]]
+        got[o["name"]] = words[:, start:start + size].view(_WORD_DTYPES[_scalar_of(o["type"])]).astype(np.float64)
+        start += size
+    return got
+
+
+def wgsl_vertex_driver_name() -> str:
+    return f"{WGSL_VERTEX_ROUTE}, {driver_name()}"

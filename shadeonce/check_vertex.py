@@ -5,8 +5,10 @@ The vertex stage has no pixels to read back, so its outputs are captured with tr
 on Mesa llvmpipe (GL 3.3 core, rasterization discarded): every output, the clip position
 included, for every sample. GLSL and GLSL ES run as emitted. HLSL and Vulkan GLSL are compiled
 by glslang to SPIR-V and translated back to GLSL 330 by SPIRV-Cross (Debian `spirv-cross`), which
-keeps their arithmetic as written; the outputs are matched by location. WGSL (WebGPU has no
-transform feedback, and a vertex stage may not write storage buffers) says so in its column. An
+keeps their arithmetic as written; the outputs are matched by location. WebGPU has no transform
+feedback, and a vertex stage may not write storage buffers, so WGSL's vertex entry point runs as an
+ordinary function called by a compute entry point that the harness appends to the emitted module
+on lavapipe (run_wgpu.run_wgsl_vertex): the function's body is the emitted code. An
 ARB vertex program has no varyings for transform feedback to name: each vertex is drawn as a point
 on a pixel of its own and each result register read back as its colour (run_gl.run_arb_vertex).
 
@@ -29,16 +31,14 @@ import numpy as np
 from backends.common import Emitted, ToolMissing, ValidationError, block_layout, uniform_block_bytes
 from dsl.domain import input_domain, random_value
 from dsl.host import prepare_inputs, user_inputs
-from dsl.interp import evaluate
+from dsl.interp import evaluate, mipmapped_textures
 from dsl.ir import Program
 from dsl.trace import in_trace_of
 
 from .check import Column, MAX_REPORTED, tolerance
 
 DEFAULT_VERTICES = 4096
-UNAVAILABLE = {
-    "wgsl": "WebGPU has no transform feedback, and its vertex stage may not write storage buffers",
-}
+UNAVAILABLE: dict[str, str] = {}  # target -> why its vertex stage cannot run here (every target runs today)
 
 
 def vertex_inputs(program: Program, n: int, seed: int) -> dict:
@@ -90,15 +90,21 @@ def _translated(code, spirv: bytes) -> tuple[str, dict, dict[int, bytes]]:
     if found is not None and b["uniforms"]:
         members = [(u["type"], u["offset"], None) for u in b["uniforms"]]
         blocks[int(found.group(1))] = members
-    return text, {"inputs": inputs, "outputs": outputs, "uniforms": []}, blocks
+    textures = []  # SPIRV-Cross names an HLSL texture and its sampler as one combined sampler
+    for unit, t in enumerate(b.get("textures", [])):
+        combined = f"SPIRV_Cross_Combined{t['final_name']}{t.get('sampler', '')}"
+        textures.append(dict(t, unit=unit, final_name=combined if re.search(rf"\b{combined}\b", text)
+                             else t["final_name"]))
+    return text, {"inputs": inputs, "outputs": outputs, "uniforms": [], "textures": textures}, blocks
 
 
-def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, str]:
+def _run(target: str, emitted: Emitted, inputs: Mapping, n: int, mipmapped: set[str] = frozenset()) -> tuple[dict, str]:
     from backends import run_gl
 
     code = emitted.stages["vertex"]
     if target in ("glsl", "glsl_es", "glsl_es_highp"):
-        return run_gl.run_glsl_vertex(code.text, code.bindings, inputs, n), run_gl.driver_name() + ", transform feedback"
+        return (run_gl.run_glsl_vertex(code.text, code.bindings, inputs, n, mipmapped=mipmapped),
+                run_gl.driver_name() + ", transform feedback")
     if target in ("hlsl", "glsl_vk", "glsl_vk_separate"):
         from backends import get_backend
 
@@ -109,8 +115,16 @@ def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, 
                                                   inputs[u["name"]]) for (t, offset, _), u
                                                  in zip(members, code.bindings["uniforms"])])
                   for binding, members in layouts.items()}
-        return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks),
+        return (run_gl.run_glsl_vertex(text, bindings, inputs, n, blocks=blocks, mipmapped=mipmapped),
                 run_gl.driver_name() + ", glslang SPIR-V through SPIRV-Cross, transform feedback")
+    if target == "wgsl":
+        from backends import run_wgpu
+
+        try:
+            return (run_wgpu.run_wgsl_vertex(code.text, code.bindings, inputs, n, mipmapped=mipmapped),
+                    run_wgpu.wgsl_vertex_driver_name())
+        except run_wgpu.DriverUnavailable as err:
+            raise ValidationError(str(err)) from None
     if target == "arb":
         from .check import arb_stage_inputs
 
@@ -138,7 +152,7 @@ def compare_vertex(program: Program, reference: Program, emitted: Mapping[str, E
             column.unavailable = UNAVAILABLE[target]
             continue
         try:
-            got, column.name = _run(target, result, inputs, vertices)
+            got, column.name = _run(target, result, inputs, vertices, mipmapped_textures(program.vertex))
         except ToolMissing as err:
             column.unavailable = str(err)
             continue
