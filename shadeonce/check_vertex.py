@@ -93,7 +93,8 @@ def _translated(code, spirv: bytes) -> tuple[str, dict, dict[int, bytes]]:
     return text, {"inputs": inputs, "outputs": outputs, "uniforms": []}, blocks
 
 
-def _run(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, str]:
+def run_vertex(target: str, emitted: Emitted, inputs: Mapping, n: int) -> tuple[dict, str]:
+    """One target's emitted vertex stage on its driver: ({output name: (n, size)}, the driver's name)."""
     from backends import run_gl
 
     code = emitted.stages["vertex"]
@@ -138,7 +139,7 @@ def compare_vertex(program: Program, reference: Program, emitted: Mapping[str, E
             column.unavailable = UNAVAILABLE[target]
             continue
         try:
-            got, column.name = _run(target, result, inputs, vertices)
+            got, column.name = run_vertex(target, result, inputs, vertices)
         except ToolMissing as err:
             column.unavailable = str(err)
             continue

@@ -9,16 +9,27 @@ Each target's emitted fragment stage runs on real drivers (and, when the text re
 as parsed text) against the fp64 interpreter, with shadeonce check's tolerances (see
 shadeonce/check.py). A disagreement raises AssertionError naming the target, the worst sample,
 its inputs and the expected and actual values.
+
+`run_stage` runs one target's emitted stage (vertex or fragment) on its driver for a batch of
+the user's inputs and gives every output back by name, for a test that compares them with a
+formula of its own.
 """
 from __future__ import annotations
 
 from typing import Iterable, Mapping
 
+import numpy as np
+
 import backends
 from backends.common import Emitted
+from backends.run_wgpu import DriverUnavailable
+from dsl.host import prepare_inputs, user_input_names
+from dsl.interp import mipmapped_textures
+from dsl.ir import Program
 from dsl.pipeline import build
 
-from .check import Reference, compare
+from .check import DRIVERS, Reference, compare, driver_outputs
+from .stage_values import Layout
 
 
 def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iterable[str] | None = None,
@@ -49,3 +60,29 @@ def assert_backends_agree(effect, scene=None, samples: int = 4096, targets: Iter
         raise AssertionError(f"backends disagree with the interpreter for {program.name} ({program.scene}):\n  "
                              + "\n  ".join(problems))
     return report.as_dict()
+
+
+def run_stage(program: Program, emitted: Emitted, stage: str, given: Mapping[str, object],
+              n: int) -> tuple[dict[str, np.ndarray], str]:
+    """Run `emitted` (one target's output for `program`, the optimized program it was written
+    from) on the driver `shadeonce check` uses for that target and `stage` ("vertex" or
+    "fragment"), on n samples of the user's inputs `given` (keys the stage does not read are left
+    out; derived uniforms are computed from them as a host would). Returns ({output name: (n, size)
+    float64}, the driver's name). A fragment harness that reads back render target 0 only gives
+    the first colour output; none reports a discard mask (a discarded sample keeps the target's
+    clear colour, (0, 0, 0, 0)). A driver that cannot run the code raises DriverUnavailable with
+    the reason; a missing tool raises ToolMissing."""
+    from . import check_vertex
+
+    target = emitted.target
+    inputs = prepare_inputs(program, stage, {k: given[k] for k in user_input_names(program, stage)})
+    if stage == "vertex":
+        if target in check_vertex.UNAVAILABLE:
+            raise DriverUnavailable(check_vertex.UNAVAILABLE[target])
+        return check_vertex.run_vertex(target, emitted, inputs, n)
+    notes: dict = {}
+    got = DRIVERS[target](emitted, inputs, n, mipmapped_textures(program.fragment), notes, every_output=True)
+    name = notes.get("name", "")
+    if "wgpu_refused" in notes:
+        name += f" ({notes['wgpu_refused']})"
+    return driver_outputs(got, Layout.of(program.fragment), n), name
