@@ -357,3 +357,53 @@ def test_guarded_normalizes_feeding_each_other_through_a_branch_are_not_packed_t
     program = build(fuzz.recipe_effect(recipe), Scene(name="random", constants=()))
     ir.validate(program)
     assert [n for n in program.fragment.nodes() if n.op == "cond"]
+
+
+def test_python_equality_on_traced_values_compares_per_component():
+    from dsl import select, vec4
+
+    def fragment(f, scene):
+        ids = f.uniform("ids", ivec4)
+        hit = ids == -1
+        miss = ids != 2
+        f.out("color", select(hit, vec4(1.0), vec4(0.0)) + select(miss, vec4(0.0), vec4(10.0)))
+
+    program = _fragment_effect(fragment, "eq_probe").trace()
+    nodes = {n.op for n in program.fragment.nodes()}
+    assert {"eq", "ne"} <= nodes
+    got = evaluate(program.fragment, {"ids": np.array([-1, 2, 3, -1], dtype=np.int32)}, "fp64", n=1)["color"]
+    np.testing.assert_array_equal(got[0], [1.0, 10.0, 0.0, 1.0])
+
+
+def test_a_traced_value_is_still_found_in_dicts_and_sets_and_a_list_search_says_why_not():
+    from dsl import vec4
+
+    seen = {}
+
+    def fragment(f, scene):
+        a, b = f.uniform("a", float), f.uniform("b", float)
+        seen["found"] = ({a: "a", b: "b"}[b], b in {a, b}, a in {b})
+        with pytest.raises(DSLError, match="no Python truth value"):
+            b in [a, b]  # list search asks a == b, which is a per-pixel bool
+        f.out("color", vec4(a + b))
+
+    _fragment_effect(fragment, "container_probe").trace()
+    assert seen["found"] == ("b", True, False)
+
+
+def test_all_and_any_reduce_a_comparison_of_vectors_to_one_bool():
+    from dsl import all_, any_, select, vec3, vec4
+
+    def fragment(f, scene):
+        a, b = f.uniform("a", vec3), f.uniform("b", vec3)
+        f.out("color", vec4(select(all_(a == b), 1.0, 0.0), select(any_(a == b), 1.0, 0.0),
+                            select(all_(a != b), 1.0, 0.0), 1.0))
+
+    program = _fragment_effect(fragment, "reduce_probe").trace()
+    for a, b, want in [((1, 2, 3), (1, 2, 3), (1, 1, 0)), ((1, 2, 3), (1, 5, 3), (0, 1, 0)),
+                       ((1, 2, 3), (4, 5, 6), (0, 0, 1))]:
+        got = evaluate(program.fragment, {"a": np.array(a, float), "b": np.array(b, float)}, "fp64", n=1)["color"]
+        np.testing.assert_array_equal(got[0, :3], want)
+    with pytest.raises(DSLError, match="all_\\(\\) takes a bool or a bvec, got a vec3"):
+        _fragment_effect(lambda f, s: f.out("color", vec4(select(all_(f.uniform("a", vec3)), 1.0, 0.0))),
+                         "bad_reduce").trace()
