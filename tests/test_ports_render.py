@@ -68,7 +68,7 @@ CASES = [Case("pbr"), Case("parallax_occlusion"), Case("shadow_mapping"), Case("
 
 # (port, target): the words of its one-line refusal
 REFUSED = {
-    ("parallax_occlusion", "arb"): "columns of a mat3 cannot be written for the arb target",
+    ("parallax_occlusion", "arb"): "a while_loop (a data-dependent loop: ARB has no branches) cannot be written",
     ("shadow_mapping", "arb"): "texture_size (ARB has no texture size query and no integer texel fetch)",
 }
 
@@ -304,8 +304,8 @@ def test_the_vertex_stage_on_the_driver_equals_the_originals_formula(case, targe
     render_vertex(case, target)
 
 
-def test_every_port_runs_on_every_target_but_the_listed_ones():
-    # the lists name real ports and targets, and every other pair ran: none is left out unsaid
+def test_the_lists_name_real_ports_and_targets():
+    # every pair not listed must run (code_for asserts it); a listed pair must exist to be listed
     pairs = set(REFUSED) | set(NOT_YET)
     assert {p for p, _ in pairs} <= {c.port for c in CASES} and {t for _, t in pairs} <= set(TARGETS)
     assert not set(REFUSED) & set(NOT_YET)
