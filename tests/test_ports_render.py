@@ -39,7 +39,7 @@ import pytest
 
 from backends.common import BackendError
 from backends.run_wgpu import DriverUnavailable
-from dsl.scene import scene_from_dict
+from dsl import load_scene
 from port_formulas import (EXAMPLES, TOLERANCE, hdr_buffer, inputs_of, parallax_fragment, parallax_vertex,
                            pbr_fragment, pbr_vertex, port, run, shadow_fragment, shadow_inputs, shadow_vertex,
                            skinning_fragment, skinning_ids, skinning_vertex, tonemap_fragment, tonemap_vertex)
@@ -56,7 +56,7 @@ STAGES = ("vertex", "fragment")
 @dataclass(frozen=True)
 class Case:
     port: str
-    operator: str | None = None  # the tone map's setting
+    operator: str | None = None  # the tone map's setting: its default, or the scene file that sets it
 
     @property
     def id(self) -> str:
@@ -106,8 +106,10 @@ FIGURES: dict[tuple[str, str, str], dict] = {}  # (case, target, stage) -> what 
 def programs(case: Case):
     """(the program as traced, the program as built and emitted) for the case's scene."""
     effect = port(case.port)
-    scene = effect.default_scene if case.operator is None else scene_from_dict(
-        {"name": case.operator, "settings": {"operator": case.operator}}, f"<{case.id} scene>")
+    scene = effect.default_scene
+    if case.operator is not None and case.operator != effect.settings["operator"].default:
+        scene = load_scene(str(EXAMPLES / "scenes" / case.port / f"{case.operator}.toml"))
+    assert case.operator is None or effect.settings_for(scene).operator == case.operator
     return effect.trace(scene), compiler.build_program(effect, scene, str(EXAMPLES / f"{case.port}.py"))
 
 
@@ -226,13 +228,18 @@ def mediump_in(code, stage: str) -> bool:
     return bool(code.stages[stage].counts.extra.get("mediump"))
 
 
+def worse(a: tuple, b: tuple) -> tuple:
+    """agree()'s figures of two comparisons taken together: the larger of each."""
+    return tuple(max(x, y) for x, y in zip(a, b))
+
+
 def record(case: Case, target: str, stage: str, driver: str, samples: int, formula: tuple, interpreter: tuple):
     """Add one draw's figures (agree()'s, against the formula and the interpreter) to FIGURES."""
     key = (case.id, target, stage)
     before = FIGURES.setdefault(key, {"driver": driver, "samples": 0, "formula": (0.0, 0.0), "interpreter": (0.0, 0.0)})
     before["samples"] += samples
-    for name, figures in (("formula", formula), ("interpreter", interpreter)):
-        before[name] = tuple(max(a, b) for a, b in zip(before[name], figures))
+    before["formula"] = worse(before["formula"], formula)
+    before["interpreter"] = worse(before["interpreter"], interpreter)
 
 
 def render_fragment(case: Case, target: str, batches: list[Batch] | None = None) -> None:
@@ -257,7 +264,8 @@ def render_fragment(case: Case, target: str, batches: list[Batch] | None = None)
             keep = ~batch.gone
         shown = f"{where}: FragColor"
         record(case, target, "fragment", driver, int(keep.sum()),
-               agree(colour[keep], batch.formula[keep], "component", mediump, f"{shown} against the original's formula"),
+               agree(colour[keep], batch.formula[keep], "component", mediump,
+                     f"{shown} against the original's formula"),
                agree(colour[keep], batch.interpreter["FragColor"][keep], "component", mediump,
                      f"{shown} against the interpreter"))
 
@@ -275,18 +283,20 @@ def render_vertex(case: Case, target: str, batch: Batch | None = None) -> None:
     written = {out.name for out in program.vertex.outputs}
     assert set(got) == written
     # the optimized program writes what the fragment stage reads (pbr's TexCoords, parallax's
-    # FragPos are left out): every output it writes is one of the original's
+    # FragPos are left out): every output it writes is one of the original's, and it leaves out
+    # none that the fragment stage reads
     assert written <= set(want), written - set(want)
+    assert not (set(want) - written) & {node.attr[1] for node in program.fragment.inputs}
     mediump = mediump_in(code, "vertex")
     worst_formula = worst_interpreter = (0.0, 0.0)
     for name in sorted(written):
         expected = np.asarray(want[name], dtype=np.float64).reshape(N, -1)
         value = np.asarray(got[name], dtype=np.float64).reshape(N, -1)[:, :expected.shape[1]]  # ARB: 4 components
         shown = f"{case.id} on {target} ({driver}): vertex output {name}"
-        figures = agree(value, expected, "vector", mediump, f"{shown} against the original's formula")
-        worst_formula = tuple(max(a, b) for a, b in zip(worst_formula, figures))
-        figures = agree(value, batch.interpreter[name], "vector", mediump, f"{shown} against the interpreter")
-        worst_interpreter = tuple(max(a, b) for a, b in zip(worst_interpreter, figures))
+        worst_formula = worse(worst_formula, agree(value, expected, "vector", mediump,
+                                                   f"{shown} against the original's formula"))
+        worst_interpreter = worse(worst_interpreter, agree(value, batch.interpreter[name], "vector", mediump,
+                                                           f"{shown} against the interpreter"))
     record(case, target, "vertex", driver, N, worst_formula, worst_interpreter)
 
 
