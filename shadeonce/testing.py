@@ -69,9 +69,9 @@ def run_stage(program: Program, emitted: Emitted, stage: str, given: Mapping[str
     "fragment"), on n samples of the user's inputs `given` (keys the stage does not read are left
     out; derived uniforms are computed from them as a host would). Returns ({output name: (n, size)
     float64}, the driver's name). A fragment harness that reads back render target 0 only gives
-    the first colour output; none reports a discard mask (a discarded sample keeps the target's
-    clear colour, (0, 0, 0, 0)). A driver that cannot run the code raises DriverUnavailable with
-    the reason; a missing tool raises ToolMissing."""
+    the first colour output; for a stage that can discard, "discard" is the (n,) bool mask of the
+    samples it discarded, where the harness reports one. A driver that cannot run the code raises
+    DriverUnavailable with the reason; a missing tool raises ToolMissing."""
     from . import check_vertex
 
     target = emitted.target
@@ -81,8 +81,10 @@ def run_stage(program: Program, emitted: Emitted, stage: str, given: Mapping[str
             raise DriverUnavailable(check_vertex.UNAVAILABLE[target])
         return check_vertex.run_vertex(target, emitted, inputs, n)
     notes: dict = {}
-    got = DRIVERS[target](emitted, inputs, n, mipmapped_textures(program.fragment), notes, every_output=True)
+    layout = Layout.of(program.fragment)
+    got = DRIVERS[target](emitted, inputs, n, mipmapped_textures(program.fragment), notes, every_output=True,
+                          discard=layout.discard)
     name = notes.get("name", "")
     if "wgpu_refused" in notes:
         name += f" ({notes['wgpu_refused']})"
-    return driver_outputs(got, Layout.of(program.fragment), n), name
+    return driver_outputs(got, layout, n), name

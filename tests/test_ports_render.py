@@ -2,9 +2,10 @@
 
 For each port (the tone map once per operator), every target is emitted as `shadeonce check`
 emits it (ARB under --arb-limits native) and run where check runs it: GLSL, GLSL ES and ARB on
-Mesa llvmpipe through OSMesa, WGSL, Vulkan GLSL and HLSL as SPIR-V on lavapipe through wgpu (HLSL
-on llvmpipe through GL_ARB_gl_spirv where wgpu cannot bind it), the vertex stage through
-transform feedback (shadeonce/check_vertex.py). The inputs are random draws from the domains the
+Mesa llvmpipe through OSMesa, WGSL, Vulkan GLSL and HLSL as SPIR-V on lavapipe through wgpu
+(Vulkan GLSL and HLSL on llvmpipe through GL_ARB_gl_spirv where wgpu cannot run them: the shadow
+map's border colour), the vertex stage through transform feedback, WGSL's through a compute entry
+point (shadeonce/check_vertex.py). The inputs are random draws from the domains the
 ports declare (tests/port_formulas.py's inputs_of), with the same adjustments tests/test_ports.py
 makes so that every rule of the original is exercised (shadow-map coordinates on the map, bone
 ids of each kind, an HDR buffer past 1); degenerate samples are check's business, not this file's.
@@ -17,10 +18,9 @@ largest component. The GLSL ES writer stores a bounded texture read as mediump (
 in a comment, and its counts give how many), which llvmpipe computes in fp16: such a stage is held
 to check's MEDIUMP_TOLERANCE, and glsl_es_highp, the same code with every value highp, to 1e-5.
 
-The parallax port discards. No harness reports a mask, but a discarded sample keeps the target's
-clear colour (0, 0, 0, 0) and the original writes alpha 1 wherever it keeps one, so the mask is
-read from alpha and must equal the formula's (and the interpreter's); colours are compared where
-the formula keeps the sample.
+The parallax port discards. Every harness reports the mask (a stencil every kept fragment
+writes); it must equal the formula's and the interpreter's, a discarded sample must have kept the
+target's clear colour (0, 0, 0, 0), and colours are compared where the formula keeps the sample.
 
 A target that cannot express a port refuses it in one line (REFUSED). A driver that cannot run a
 stage on this machine is listed with the reason (NOT_YET, VERTEX_UNAVAILABLE) and asserted to fail
@@ -43,7 +43,6 @@ from dsl import load_scene
 from port_formulas import (EXAMPLES, TOLERANCE, hdr_buffer, inputs_of, parallax_fragment, parallax_vertex,
                            pbr_fragment, pbr_vertex, port, run, shadow_fragment, shadow_inputs, shadow_vertex,
                            skinning_fragment, skinning_ids, skinning_vertex, tonemap_fragment, tonemap_vertex)
-from shadeonce import check_vertex
 from shadeonce import compile as compiler
 from shadeonce.check import MEDIUMP_TOLERANCE
 from shadeonce.testing import run_stage
@@ -80,19 +79,12 @@ class NotYet:
     words: str  # what the failure says today
 
 
-# (port, target): stages that cannot run on this machine yet, and why. The shadow branch runs
-# Vulkan GLSL with a border colour on llvmpipe through GL_ARB_gl_spirv and writes HLSL's
-# texture_size; when it lands these entries must go (the test fails until they do).
-NOT_YET = {
-    ("shadow_mapping", "glsl_vk"): NotYet(
-        ("fragment",), "the shadow map clamps to a white border, which WebGPU (wgpu on lavapipe) cannot sample",
-        "WebGPU has no border colour"),
-    ("shadow_mapping", "hlsl"): NotYet(
-        STAGES, "the HLSL writer has no texture_size yet (GetDimensions is a statement with out-parameters)",
-        "op 'texture_size' has no spelling for target hlsl"),
-}
-# targets whose vertex stage has no harness at all, and why (check says the same in its column)
-VERTEX_UNAVAILABLE = {"wgsl": check_vertex.UNAVAILABLE["wgsl"]}
+# (port, target): stages that cannot run on this machine yet, and why; an entry whose stage starts
+# to run fails the test until it is taken off. Empty since Vulkan GLSL and HLSL run the shadow
+# map's border colour on llvmpipe through GL_ARB_gl_spirv and HLSL writes texture_size.
+NOT_YET: dict[tuple[str, str], NotYet] = {}
+# targets whose vertex stage has no harness, and why: none since WGSL's runs as a compute pass
+VERTEX_UNAVAILABLE: dict[str, str] = {}
 
 VERTEX_FORMULAS = {"pbr": pbr_vertex, "parallax_occlusion": parallax_vertex, "shadow_mapping": shadow_vertex,
                    "skinning": skinning_vertex, "tonemap": tonemap_vertex}
@@ -256,7 +248,9 @@ def render_fragment(case: Case, target: str, batches: list[Batch] | None = None)
         keep = np.ones(N, dtype=bool)
         where = f"{case.id} on {target} ({driver}), batch {k}"
         if batch.gone is not None:
-            gone = colour[:, 3] == 0.0  # the clear colour: nothing was written (kept samples have alpha 1)
+            assert "discard" in got, f"{where}: the harness reports no discard mask"
+            gone = got["discard"]
+            assert (colour[gone] == 0.0).all(), f"{where}: a sample the harness calls discarded has a colour"
             assert gone.tolist() == batch.gone.tolist(), f"{where}: the discard mask differs from the formula's"
             assert gone.tolist() == batch.interpreter["discard"][:, 0].tolist(), \
                 f"{where}: the discard mask differs from the interpreter's"
@@ -350,6 +344,13 @@ def test_a_planted_wrong_discard_is_reported():
     assert planted.gone.tolist() != batch.gone.tolist()
     with pytest.raises(AssertionError, match="the discard mask differs from the formula's"):
         render_fragment(case, "glsl", [planted])
+
+
+def test_a_pending_entry_that_runs_is_reported(monkeypatch):
+    # a stage listed as unable to run here that runs: the list must shrink
+    monkeypatch.setitem(NOT_YET, ("pbr", "glsl"), NotYet(("fragment",), "planted", "words no failure says"))
+    with pytest.raises(pytest.fail.Exception, match="take it off NOT_YET"):
+        render_fragment(Case("pbr"), "glsl")
 
 
 # ----- the figures ----------------------------------------------------------------------------------
