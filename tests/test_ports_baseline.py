@@ -27,7 +27,7 @@ from backends.common import compile_spirv, optimized_spirv_counts, program_mipma
 from backends.glsl import DESKTOP
 from dsl.interp import evaluate
 from dsl.passes import optimize
-from test_ports import N, PORTS, TOLERANCE, close, inputs_of, program_of, run, skinning_ids
+from port_formulas import N, PORTS, TOLERANCE, close, inputs_of, program_of, run, skinning_ids
 
 ROOT = Path(__file__).resolve().parent.parent
 HAND = ROOT / "benchmarks" / "ports_glsl"
