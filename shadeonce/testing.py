@@ -79,7 +79,7 @@ def run_stage(program: Program, emitted: Emitted, stage: str, given: Mapping[str
     if stage == "vertex":
         if target in check_vertex.UNAVAILABLE:
             raise DriverUnavailable(check_vertex.UNAVAILABLE[target])
-        return check_vertex.run_vertex(target, emitted, inputs, n)
+        return check_vertex._run(target, emitted, inputs, n, mipmapped_textures(program.vertex))
     notes: dict = {}
     layout = Layout.of(program.fragment)
     got = DRIVERS[target](emitted, inputs, n, mipmapped_textures(program.fragment), notes, every_output=True,
