@@ -23,8 +23,9 @@ writes); it must equal the formula's and the interpreter's, a discarded sample m
 target's clear colour (0, 0, 0, 0), and colours are compared where the formula keeps the sample.
 
 A target that cannot express a port refuses it in one line (REFUSED). A driver that cannot run a
-stage on this machine is listed with the reason (NOT_YET, VERTEX_UNAVAILABLE) and asserted to fail
-for that reason, so that the test says so when it starts to run and the entry can go.
+stage on this machine is listed with the reason (NOT_YET, VERTEX_UNAVAILABLE: both empty today)
+and asserted to fail for that reason, so that the test says so when it starts to run and the entry
+can go.
 `python tests/test_ports_render.py` prints each comparison's figures.
 """
 from __future__ import annotations
