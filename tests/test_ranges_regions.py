@@ -72,3 +72,12 @@ def test_a_loop_of_non_negative_terms_is_not_negative_and_its_division_goes_ungu
     guards = " ".join(x for x in notes["notes"] if " guarded: " in x)
     assert "pbr.py:96" not in guards  # color / (color + 1.0): color is ambient plus lights, >= 0
     assert "pbr.py:85" in guards  # the light's 1 / distance^2 at the light itself stays guarded
+
+
+def test_a_texel_size_is_never_a_division_by_zero(tmp_path):
+    from shadeonce.cli import main
+
+    assert main(["emit", str(ROOT / "examples" / "shadow_mapping.py"), "--target", "glsl", "--out", str(tmp_path)]) == 0
+    guards = [x for x in json.loads((tmp_path / "shadow_mapping.json").read_text())["notes"] if " guarded: " in x]
+    assert not any("shadow_mapping.py:50" in g for g in guards), guards  # 1.0 / textureSize(shadowMap, 0)
+    assert any("shadow_mapping.py:47" in g for g in guards), guards  # xyz / w of a position: w may be 0

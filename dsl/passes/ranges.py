@@ -287,6 +287,8 @@ def _domain_rules(node: Node, rec) -> tuple[float, float] | None:
         if b_lo >= 0.0:
             return (0.0, 1.0) if b_hi <= 1.0 and e_lo >= 0.0 else (0.0, INF)
         return UNKNOWN
+    if op == "texture_size":  # every level of a texture is at least one texel wide (a mip chain ends at 1)
+        return (1.0, INF)
     if op in ("to_float", "index"):  # an int's bounds as a float; an array's element lies in the array's
         return rec(args[0])
     if op == "make_array":
