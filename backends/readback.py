@@ -1,6 +1,6 @@
 """Read any target's emitted code back and run it: the entry point of the text readers.
 
-`evaluate_stage_text` runs one emitted stage (GLSL, HLSL, WGSL through backends/readback_clike.py,
+`evaluate_stage_text` runs one emitted stage (GLSL and its ES and Vulkan profiles, HLSL, WGSL through backends/readback_clike.py,
 ARB through backends/readback_arb.py) on the stage's IR inputs, which are what
 dsl.interp.evaluate takes (after dsl.host.prepare_inputs); the emitted reflection says where
 each input binds, so the text is fed as a host would feed it. `text_counts` counts the parsed
@@ -15,7 +15,8 @@ import numpy as np
 from . import readback_arb, readback_clike
 from .common import Emitted
 
-CLIKE = ("glsl", "hlsl", "wgsl")
+# GLSL's engine profiles are dialects of the GLSL reader (readback_clike.DIALECTS)
+CLIKE = ("glsl", "hlsl", "wgsl", "glsl_es", "glsl_es_highp", "glsl_vk", "glsl_vk_separate")
 
 
 def _stage(emitted: Emitted, stage_kind: str):
@@ -40,7 +41,7 @@ def evaluate_stage_text(target: str, emitted: Emitted, stage_kind: str, inputs: 
         varying_types = {e["name"]: e["type"] for e in emitted.stages["fragment"].bindings.get("inputs", [])} \
             if "fragment" in emitted.stages else {}
         return readback_arb.evaluate(code.text, code.bindings, inputs, precision, filename, varying_types, n)
-    raise KeyError(f"unknown target {target!r}; accepted: glsl, hlsl, wgsl, arb")
+    raise KeyError(f"unknown target {target!r}; accepted: {', '.join(CLIKE)}, arb")
 
 
 def text_counts(target: str, emitted: Emitted, stage_kind: str) -> dict[str, int]:
@@ -51,4 +52,4 @@ def text_counts(target: str, emitted: Emitted, stage_kind: str) -> dict[str, int
         return readback_clike.counts(target, code.text, code.bindings, filename)
     if target == "arb":
         return readback_arb.parse(code.text, filename).counts
-    raise KeyError(f"unknown target {target!r}; accepted: glsl, hlsl, wgsl, arb")
+    raise KeyError(f"unknown target {target!r}; accepted: {', '.join(CLIKE)}, arb")

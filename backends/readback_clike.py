@@ -15,7 +15,7 @@ Parsing also counts the text (ALU, texture ops, temporaries) as a second source 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Mapping
@@ -30,7 +30,7 @@ from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, INT, MAT3, MAT4, TEXTUR
                        TEXTURE3D, TEXTURE_CUBE, UINT, VEC2, VEC3, VEC4, Type, array_type, int_type, like, struct_type,
                        texture_type, uint_type)
 
-from .common import texture_for
+from .common import std140_layout, texture_for
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
@@ -92,6 +92,14 @@ class ReaderDialect:
     implicit_truncation: bool = False  # HLSL: `float3 x = float4_value;` keeps the first components
     cast_widens: bool = False  # HLSL: `(float3)x` widens a scalar
     index_reads_rows: bool = False  # HLSL: m[i] is row i of a matrix (GLSL and WGSL: column i)
+    family: str = ""  # the language a profile belongs to (glsl_es, glsl_vk: "glsl"); "": its own name
+    # GLSL ES: an implementation may compute a mediump (or lowp) value at fp16; the reader rounds
+    # each such variable to fp16 where it is stored, so the text is run as the qualifiers allow
+    mediump_rounds: bool = False
+
+    @property
+    def language(self) -> str:
+        return self.family or self.name
 
 
 GLSL = ReaderDialect(
@@ -163,12 +171,22 @@ WGSL = ReaderDialect(
                   ("textureNumLayers", 1): (None, "layers", "uint")},
 )
 
-DIALECTS = {d.name: d for d in (GLSL, HLSL, WGSL)}
+# the engine profiles of GLSL: one grammar, the binding rules of their own text (ES: varyings by
+# name, uniforms by name; Vulkan: std140 blocks and set/binding, read in _bind_glsl)
+GLSL_ES = replace(GLSL, name="glsl_es", family="glsl", mediump_rounds=True)
+GLSL_ES_HIGHP = replace(GLSL_ES, name="glsl_es_highp")
+GLSL_VK = replace(GLSL, name="glsl_vk", family="glsl")
+# separate objects: `sampler2D(tex, samp)` pairs a texture2D with a sampler (Runner.construct)
+GLSL_VK_SEPARATE = replace(GLSL_VK, name="glsl_vk_separate", types={
+    **GLSL.types, "texture2D": TEXTURE2D, "textureCube": TEXTURE_CUBE, "texture3D": TEXTURE3D,
+    "texture2DArray": TEXTURE2D_ARRAY, "sampler": SAMPLER, "samplerShadow": SAMPLER})
+
+DIALECTS = {d.name: d for d in (GLSL, HLSL, WGSL, GLSL_ES, GLSL_ES_HIGHP, GLSL_VK, GLSL_VK_SEPARATE)}
 
 
 @lru_cache(maxsize=None)
-def parser(dialect: str) -> Lark:
-    return Lark.open(str(_GRAMMARS / DIALECTS[dialect].grammar), parser="lalr", propagate_positions=True,
+def parser(grammar: str) -> Lark:
+    return Lark.open(str(_GRAMMARS / grammar), parser="lalr", propagate_positions=True,
                      maybe_placeholders=True)
 
 
@@ -185,11 +203,22 @@ def _line(tree) -> int | str:
 @lru_cache(maxsize=256)
 def parse(dialect: str, text: str, filename: str = "<text>") -> Tree:
     try:
-        return parser(dialect).parse(text)
+        tree = parser(DIALECTS[dialect].grammar).parse(text)
     except LarkError as err:
         line = getattr(err, "line", "?")
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ReadbackError(f"{filename}:{line}: cannot read {dialect}: {first}") from None
+    for sub in tree.iter_subtrees():  # a declaration's precision qualifier: kept apart from its children
+        qualifier = [c for c in sub.children if getattr(c, "type", None) == "PRECISION"]
+        if qualifier and _kind(sub) != "precision":
+            sub.children = [c for c in sub.children if c is not qualifier[0]]
+            sub.precision = str(qualifier[0])
+    return tree
+
+
+def _precision(tree) -> str | None:
+    """The precision qualifier a declaration spells (GLSL ES), or None."""
+    return getattr(tree, "precision", None)
 
 
 # ----- the module: declarations as the text states them ---------------------------------------------
@@ -237,6 +266,7 @@ class Module:
     globals: dict[str, list[Declaration]] = field(default_factory=dict)  # role -> declarations
     structs: dict[str, list[Declaration]] = field(default_factory=dict)
     functions: dict[str, Function] = field(default_factory=dict)
+    default_precision: dict[str, str] = field(default_factory=dict)  # `precision highp float;`: type -> qualifier
 
     def add(self, role: str, decl: Declaration) -> None:
         self.globals.setdefault(role, []).append(decl)
@@ -263,7 +293,7 @@ def read_module(dialect: str, text: str, filename: str) -> Module:
         if not isinstance(item, Tree):
             continue
         kind = _kind(item)
-        if dialect == "glsl":
+        if DIALECTS[dialect].language == "glsl":
             _glsl_global(module, item, kind)
         elif dialect == "hlsl":
             _hlsl_item(module, item, kind)
@@ -288,6 +318,21 @@ def _glsl_global(module: Module, item: Tree, kind: str) -> None:
         module.structs[str(item.children[0])] = [
             Declaration(str(m.children[1]), str(m.children[0]), _length(m.children[2])) for m in item.children[1:]]
         return
+    if kind == "precision":
+        module.default_precision[str(item.children[1])] = str(item.children[0])
+        return
+    if kind == "uniform_block":  # Vulkan: each member a uniform of the block's set and binding
+        set_, binding, block = item.children[:3]
+        for m in item.children[3:]:
+            module.add("uniform", Declaration(str(m.children[1]), str(m.children[0]), {
+                "block": str(block), "set": int(set_), "binding": int(binding), **_length(m.children[2])}))
+        return
+    if kind == "bound_uniform":
+        set_, binding, type_name, name = item.children
+        t = DIALECTS[module.dialect].types.get(str(type_name), FLOAT)
+        role = "texture" if t.is_texture else "sampler" if t == SAMPLER else "uniform"
+        module.add(role, Declaration(str(name), str(type_name), {"set": int(set_), "binding": int(binding)}))
+        return
     if kind == "uniform":
         type_name, name, length = item.children
         location, keys = None, _length(length)
@@ -296,7 +341,7 @@ def _glsl_global(module: Module, item: Tree, kind: str) -> None:
         keys = {}
     keys.update({"location": int(location.children[0])} if location is not None else {})
     role = {"input": "in", "output": "out", "uniform": "uniform"}[kind]
-    if role == "uniform" and GLSL.types.get(str(type_name), FLOAT).is_texture:
+    if role == "uniform" and DIALECTS[module.dialect].types.get(str(type_name), FLOAT).is_texture:
         role = "texture"
     module.add(role, Declaration(str(name), str(type_name), keys))
 
@@ -572,7 +617,7 @@ class Runner:
             return OffsetValue(value.type, value.c, self.offset(tree, args_tree))
         args = self.arguments(args_tree, env)
         stripped, offset = self.without_offset(args)
-        sampled = name.removesuffix("Offset") if offset is not None and self.d.name == "glsl" else name
+        sampled = name.removesuffix("Offset") if offset is not None and self.d.language == "glsl" else name
         if offset is not None and (sampled, len(stripped)) in self.d.texture_calls:
             args, name = stripped, sampled
         else:
@@ -727,6 +772,8 @@ class Runner:
         raise self.fail(tree, f"`{spelled}` is not a {self.d.name} type the reader knows")
 
     def construct(self, tree, t: Type, args: list[Value]) -> Value:
+        if t.is_texture and len(args) == 2 and args[0].type.is_texture and args[1].type == SAMPLER:
+            return Value(t, args[0].c)  # Vulkan's sampler2D(texture, sampler): the texture, sampled
         if len(args) == 1 and args[0].type.is_numeric and not args[0].type.is_matrix and \
                 args[0].type.scalar != t.scalar and args[0].type.size in (1, t.size):
             converted = self.apply(tree, f"to_{t.scalar}", args)  # int(x), vec3(ivec3), bvec2(x): conversions
@@ -794,8 +841,8 @@ class Runner:
                 getattr(self, f"s_{kind}")(stmt, env)
             elif kind == "local":
                 type_name, name, value = stmt.children
-                env[str(name)] = self.convert(stmt, self.type_of(stmt, str(type_name)), self.expr(value, env),
-                                              f"`{name}`")
+                env[str(name)] = self.reduce(stmt, str(name), self.convert(
+                    stmt, self.type_of(stmt, str(type_name)), self.expr(value, env), f"`{name}`"))
             elif kind in ("let", "var_value"):
                 name, value = stmt.children
                 env[str(name)] = self.expr(value, env)
@@ -806,7 +853,7 @@ class Runner:
             elif kind == "local_array":
                 type_name, name, length, value = stmt.children
                 t = self.type_of(stmt, str(type_name), int(length.children[0]))
-                env[str(name)] = self.convert(stmt, t, self.expr(value, env), f"`{name}`")
+                env[str(name)] = self.reduce(stmt, str(name), self.convert(stmt, t, self.expr(value, env), f"`{name}`"))
             elif kind == "local_list":  # HLSL: T a[n] = { ... }; or S s = { ... };
                 type_name, name, length, *items = stmt.children
                 t = self.type_of(stmt, str(type_name), int(length.children[0]) if length is not None else None)
@@ -817,7 +864,7 @@ class Runner:
                 struct = _type_text(stmt.children[0] if kind == "declare" else stmt.children[1])
                 if struct in self.d.types:  # a variable each branch of an `if` stores to
                     t = self.type_of(stmt, struct)
-                    env[name] = self.constant(t, (0,) * t.size)
+                    env[name] = self.reduce(stmt, name, self.constant(t, (0,) * t.size))
                     continue
                 if struct not in self.module.structs:
                     raise self.fail(stmt, f"`{name}` is declared without a value and is not a struct")
@@ -838,7 +885,7 @@ class Runner:
             name = str(target.children[0])
             declared = self.module_types.get(name)
             value = self.convert(stmt, declared, value, f"`{name}`") if declared is not None else value
-            env[name] = self.masked(value, env.get(name))
+            env[name] = self.masked(self.reduce(None, name, value), env.get(name))
             return
         if kind == "member" and _kind(target.children[0]) == "name":
             base = str(target.children[0].children[0])
@@ -863,6 +910,27 @@ class Runner:
         raise self.fail(stmt, "the reader stores to a variable, a struct member or an array element only")
 
     module_types: dict[str, Type] = {}
+    reduced: set = frozenset()  # the variables declared mediump or lowp, where the dialect rounds them
+
+    def reduce(self, declaration, name: str, value: Value) -> Value:
+        """The value as a mediump variable holds it: rounded to fp16 where the dialect lets an
+        implementation compute it so (GLSL ES) and the text runs at fp32; at fp64 the reader
+        gives the exact value, and a highp variable keeps fp32. `declaration` is the statement
+        that declares `name` (None: a later store to it)."""
+        if not self.d.mediump_rounds or self.dtype != np.float32 or not value.type.is_float:
+            return value
+        if declaration is not None:
+            base = value.type.element.scalar if value.type.is_array else value.type.scalar
+            qualifier = _precision(declaration) or self.module.default_precision.get(base, "highp")
+            if qualifier == "highp":
+                self.reduced = self.reduced - {name}
+                return value
+            self.reduced = self.reduced | {name}
+        elif name not in self.reduced:
+            return value
+        if value.type.is_aggregate:
+            return value  # the writer qualifies no array or struct; such a value keeps fp32
+        return Value(value.type, tuple(np.asarray(c).astype(np.float16).astype(self.dtype) for c in value.c))
     globals: dict = {}  # what a user function sees: the module's uniforms and textures
 
     # ---- control flow, run as masked SIMD: each lane takes its own path through the same text
@@ -1000,7 +1068,7 @@ def _mipmapped(function: Function, dialect: ReaderDialect) -> set[str]:
             if kind == "call":
                 callee, args = sub.children
                 argv = _without_offset_trees(args, dialect)
-                named = str(callee).removesuffix("Offset") if len(argv) < _argc(args) and dialect.name == "glsl" \
+                named = str(callee).removesuffix("Offset") if len(argv) < _argc(args) and dialect.language == "glsl" \
                     else str(callee)
                 spec = dialect.texture_calls.get((named, len(argv)))
                 if spec and spec[0] != "sample" and spec[1] is not None and _kind(argv[spec[1]]) == "name":
@@ -1051,7 +1119,7 @@ def evaluate(dialect_name: str, text: str, bindings: Mapping, stage_kind: str, i
         return Value(t, _components(name, t, inputs[name], n, dtype, role))
 
     env: dict[str, Any] = {}
-    binder = {"glsl": _bind_glsl, "hlsl": _bind_hlsl, "wgsl": _bind_wgsl}[dialect_name]
+    binder = {"glsl": _bind_glsl, "hlsl": _bind_hlsl, "wgsl": _bind_wgsl}[dialect.language]
     parameter = binder(module, function, bindings, value, env, runner, filename)
     for name, decl_value in list(env.items()):
         if isinstance(decl_value, Value) and isinstance(decl_value.c, TextureData) and name in mipmapped:
@@ -1120,9 +1188,27 @@ def _check_type(runner: Runner, decl: Declaration, entry: Mapping, filename: str
                             f"a {entry['type']}")
 
 
+def _block_offsets(module: Module, runner: Runner) -> dict[int, dict]:
+    """{id of a uniform block member's Declaration: its std140 offset}, from the members' declared
+    types in the order the text declares them, as the driver lays the block out."""
+    blocks: dict[str, list[Declaration]] = {}
+    for decl in module.globals.get("uniform", []):
+        if "block" in decl.keys:
+            blocks.setdefault(decl.keys["block"], []).append(decl)
+    offsets = {}
+    for members in blocks.values():
+        layout = std140_layout([runner.type_of(None, d.type_name, d.keys.get("length")) for d in members])
+        offsets.update({id(d): m["offset"] for d, m in zip(members, layout.members)})
+    return offsets
+
+
 def _bind_glsl(module, function, bindings, value, env, runner, filename):
+    by_location = any("location" in d.keys for d in module.globals.get("in", []) if d.name != "gl_FragCoord")
+    offsets = _block_offsets(module, runner)
     for entry in bindings.get("inputs", []):
-        keys = {"location": entry["location"]} if entry["role"] == "attribute" else {}
+        # attributes by location; Vulkan's varyings too (every input has one), GL's and ES's by name
+        keys = {"location": entry["location"]} if entry["role"] == "attribute" or (
+            by_location and "location" in entry) else {}
         decl = (module.find("in", filename, **keys) if keys else
                 next((d for d in module.globals.get("in", []) if d.name == entry["final_name"]), None))
         if decl is None:
@@ -1130,13 +1216,31 @@ def _bind_glsl(module, function, bindings, value, env, runner, filename):
         _check_type(runner, decl, entry, filename)
         env[decl.name] = value(entry, entry["role"])
     for entry in bindings.get("uniforms", []):
-        decl = next((d for d in module.globals.get("uniform", []) if d.name == entry["final_name"]), None)
+        if "offset" in entry:  # a std140 block member: the bytes at its offset, as a host uploads the block
+            decl = next((d for d in module.globals.get("uniform", []) if d.keys.get("set") == entry["set"]
+                         and d.keys.get("binding") == entry["binding"] and offsets.get(id(d)) == entry["offset"]), None)
+            if decl is None:
+                raise ReadbackError(f"{filename}: no member of the uniform block at set {entry['set']} binding "
+                                    f"{entry['binding']} lies at offset {entry['offset']} (for {entry['name']})")
+        else:
+            decl = next((d for d in module.globals.get("uniform", []) if d.name == entry["final_name"]), None)
         if decl is None:
             raise ReadbackError(f"{filename}: no uniform named {entry['final_name']}")
         _check_type(runner, decl, entry, filename)
         env[decl.name] = value(entry, "uniform")
+    unbound = [d for d in module.globals.get("uniform", []) if id(d) in offsets and d.name not in env]
+    if unbound:  # bytes the host never writes
+        d = unbound[0]
+        raise ReadbackError(f"{filename}: uniform block {d.keys['block']} member {d.name} at offset {offsets[id(d)]} "
+                            f"holds no uniform of the reflection")
     for entry in bindings.get("textures", []):
-        decl = next((d for d in module.globals.get("texture", []) if d.name == entry["final_name"]), None)
+        if "set" in entry:  # Vulkan: by set and binding, a separate sampler by its own binding
+            decl = module.find("texture", filename, set=entry["set"], binding=entry["binding"])
+            if "sampler_binding" in entry:
+                sampler = module.find("sampler", filename, set=entry["set"], binding=entry["sampler_binding"])
+                env[sampler.name] = Value(SAMPLER, None)
+        else:
+            decl = next((d for d in module.globals.get("texture", []) if d.name == entry["final_name"]), None)
         if decl is None:
             raise ReadbackError(f"{filename}: no sampler2D named {entry['final_name']}")
         env[decl.name] = value(entry, "texture")
@@ -1210,7 +1314,7 @@ def _bind_wgsl(module, function, bindings, value, env, runner, filename):
 
 def _output(module: Module, function: Function, entry: Mapping, env: dict, returned, filename: str) -> Value:
     where = f"{filename} ({function.name})"
-    if module.dialect == "glsl":
+    if DIALECTS[module.dialect].language == "glsl":
         if entry["role"] == "position":
             name = "gl_Position"
         elif entry["role"] == "color":

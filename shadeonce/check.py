@@ -610,12 +610,15 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 col = cols["text"]
                 if evaluate_text is None:
                     col.unavailable = text_missing
-                elif target not in backends.TARGETS:  # backends/readback.py reads the four report targets
+                elif target not in backends.KNOWN_TARGETS:  # backends/readback.py reads every target
                     col.unavailable = f"no text reader for {target} (backends/readback.py)"
                 elif not col.unavailable:
                     try:
                         got = evaluate_text(target, code, "fragment", inputs, "fp32")
-                        judge(col, target, "text", got, tol)
+                        text_tol = tol  # the reader rounds mediump values to fp16: the driver's rule (below)
+                        if isinstance(code, Emitted) and code.stages["fragment"].counts.extra.get("mediump"):
+                            text_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
+                        judge(col, target, "text", got, text_tol)
                     except Exception as err:  # a reader that cannot read the text is a failure to report
                         col.unavailable = f"error: {type(err).__name__}: {err}"
             if "driver" in cols:

@@ -25,9 +25,7 @@ REFUSED = {
     "shadow_mapping": {"arb": "texture_size (ARB has no texture size query"},
 }
 # (target, column) that cannot run here, with the words of the reason the report gives
-UNAVAILABLE = {("wgsl", "vertex"): "WebGPU has no transform feedback",
-               ("glsl_es", "text"): "no text reader for glsl_es",
-               ("glsl_vk", "text"): "no text reader for glsl_vk"}
+UNAVAILABLE = {("wgsl", "vertex"): "WebGPU has no transform feedback"}
 UNAVAILABLE_FOR: dict = {}  # port -> {(target, column): reason}, beyond UNAVAILABLE
 REFUSED_IN_TEXT: dict = {}  # port -> {target: words}: refused where the text is written
 

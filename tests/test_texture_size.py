@@ -106,9 +106,8 @@ def test_every_target_reports_each_levels_size_on_the_driver_and_in_its_text(kin
     for target in TARGETS:
         emitted = _validated(kind, mipmapped, target)
         np.testing.assert_array_equal(_driver(emitted, target, inputs, mipmapped), want, err_msg=f"{target} driver")
-        if target != "glsl_vk":  # no text reader of its own (its text is GLSL 450)
-            got = evaluate_stage_text(target, emitted, "fragment", inputs)["color"]
-            np.testing.assert_array_equal(got, want, err_msg=f"{target} text")
+        got = evaluate_stage_text(target, emitted, "fragment", inputs)["color"]
+        np.testing.assert_array_equal(got, want, err_msg=f"{target} text")
 
 
 def test_hlsl_writes_one_helper_per_kind_asked_and_names_no_user_can_take():
