@@ -10,7 +10,11 @@ only what the text says about structure can differ, which is the point.
 
 Inputs reach the text the way a host binds them, from the emitted reflection: GLSL attributes
 and colour outputs by layout location, HLSL stage structs by semantic and cbuffer members by
-packoffset, WGSL stage structs by @location and resources by @binding; the rest by name.
+packoffset, WGSL stage structs by @location and resources by @binding; the rest by name. GLSL's
+engine profiles are dialects of the GLSL reader: ES 3.00 (precision qualifiers; a mediump
+variable is rounded to fp16 where it is stored, as an implementation may compute it) and 450 for
+Vulkan (varyings by location, std140 block members at their std140 offsets, textures and
+separate samplers by set and binding).
 Parsing also counts the text (ALU, texture ops, temporaries) as a second source of the counts.
 """
 from __future__ import annotations
