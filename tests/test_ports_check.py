@@ -25,10 +25,7 @@ REFUSED = {
     "shadow_mapping": {"arb": "texture_size (ARB has no texture size query"},
 }
 # (target, column) that cannot run here, with the words of the reason the report gives
-UNAVAILABLE = {("glsl_es", "text"): "no text reader for glsl_es",
-               ("glsl_vk", "text"): "no text reader for glsl_vk"}
-UNAVAILABLE_FOR: dict = {}  # port -> {(target, column): reason}, beyond UNAVAILABLE
-REFUSED_IN_TEXT: dict = {}  # port -> {target: words}: refused where the text is written
+UNAVAILABLE: dict = {}  # (target, column) -> words of its reason; every column runs here today
 
 
 @pytest.fixture(scope="module", params=["pbr", "parallax_occlusion", "shadow_mapping", "skinning", "tonemap"])
@@ -46,14 +43,13 @@ def report(request):
 
 def test_every_port_passes_check_on_the_targets_that_express_it(report):
     name, status, result = report
-    refused = {**REFUSED.get(name, {}), **REFUSED_IN_TEXT.get(name, {})}
-    unavailable = {**UNAVAILABLE, **UNAVAILABLE_FOR.get(name, {})}
+    refused = REFUSED.get(name, {})
     expressed = [t for t in (*C_LIKE, "arb") if t not in refused]
     for target in expressed:
         columns = result["targets"][target]
         for column in ("text", "driver", "vertex"):
             got = columns[column]
-            why = unavailable.get((target, column))
+            why = UNAVAILABLE.get((target, column))
             if why is not None:
                 assert why in got.get("unavailable", ""), (target, column, got)
                 continue
@@ -64,7 +60,7 @@ def test_every_port_passes_check_on_the_targets_that_express_it(report):
 
 def test_a_target_that_cannot_express_a_port_refuses_it_in_one_line(report):
     name, _status, result = report
-    for target, words in {**REFUSED.get(name, {}), **REFUSED_IN_TEXT.get(name, {})}.items():
+    for target, words in REFUSED.get(name, {}).items():
         columns = result["targets"][target]
         assert list(columns) == ["text"], columns  # nothing runs that was not written
         line = columns["text"]["unavailable"]
