@@ -3,7 +3,7 @@
 glsl_vk, profiles of one writer) also maps each of them in `BACKENDS`. No backend imports
 another; what they share is in common.py.
 
-TARGETS are the targets every report compares (each has a driver runner and a text reader);
+TARGETS are the targets every report compares; every known target has a driver runner and a text reader;
 ENGINE_TARGETS are the dialects engines load (WebGL2 and three.js, Vulkan). `--target all` is
 ALL_TARGETS. OPTIONAL_TARGETS are variants written only when named: `glsl_es_highp`, GLSL ES
 without mediump values; `glsl_vk_separate`, Vulkan GLSL with a texture2D and a sampler per
