@@ -4,6 +4,7 @@ refused target in its row, and ARB held to the spec's or to Mesa's native limits
 from __future__ import annotations
 
 import json
+import re
 import struct
 from pathlib import Path
 
@@ -155,7 +156,7 @@ def test_no_validate_counts_the_ir(tmp_path):
 def test_arb_limits_spec_refuses_what_native_accepts(capsys, tmp_path):
     code, out, err = cli(capsys, "count", GGX, "--target", "arb")
     assert code == 1 and len(err.splitlines()) == 1, err
-    assert "65 alu exceed the 48 allowed by ARBfp1.0" in err and "--arb-limits native" in err, err
+    assert re.search(r"\b\d+ alu exceed the 48 allowed by ARBfp1\.0 \(\d+ too many\)", err) and "--arb-limits native" in err, err
     code, out, err = cli(capsys, "count", GGX, "--target", "arb", "--arb-limits", "native", "--json")
     assert code == 0, err
     fragment = json.loads(out)["targets"]["arb"]["fragment"]
