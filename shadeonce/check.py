@@ -4,8 +4,10 @@ For every target two columns: "text", the emitted text parsed and evaluated in f
 (backends.readback.evaluate_stage_text), and "driver", the emitted code run on a software GPU:
 GLSL on Mesa llvmpipe (OSMesa, 3.3 core), ARB on Mesa's ARB_fragment_program (OSMesa
 compatibility context), WGSL on lavapipe through wgpu, HLSL compiled by glslang to SPIR-V and
-run through wgpu (naga) on lavapipe, or, where naga refuses HLSL's cbuffer packing, on Mesa
-llvmpipe through GL_ARB_gl_spirv (the driver's name says which and why). The reference is the
+run through wgpu (naga) on lavapipe, Vulkan GLSL's SPIR-V through wgpu too; where wgpu cannot
+(naga refuses HLSL's cbuffer packing; WebGPU has no border colour) the SPIR-V runs on Mesa
+llvmpipe through GL_ARB_gl_spirv (the driver's name says which and why). Every driver reports
+the discard mask exactly, from a stencil (backends/run_gl.py, run_wgpu.py). The reference is the
 interpreter in fp64 on the same inputs (shadeonce/samples.py: random in-domain batches plus an
 extreme batch), run on the program as traced (Reference): before any pass, so without folding,
 simplification, guards or preshading, with the scene's [constants] given as the uniforms they fix.
