@@ -37,6 +37,9 @@ from dsl.types import (BOOL, BVEC2, BVEC3, BVEC4, FLOAT, INT, MAT3, MAT4, TEXTUR
 from .common import std140_layout, texture_for
 
 _GRAMMARS = Path(__file__).resolve().parent / "grammars"
+# the grammars' binary operator rules, each named after the DSL op it means
+BINARY_KINDS = frozenset({"add", "sub", "mul", "div", "rem", "lt", "le", "gt", "ge", "eq", "ne", "and", "or", "xor",
+                          "shl", "shr"})
 SAMPLER = Type("sampler", "sampler", 0, ())  # a sampler state: no value, only paired with a texture
 
 
@@ -466,6 +469,8 @@ class Runner:
     # ---- expressions
     def expr(self, tree, env: dict) -> Value:
         kind = _kind(tree)
+        if kind in BINARY_KINDS:
+            return self._binary(tree, env, kind)
         method = getattr(self, f"e_{kind}", None)
         if method is None:
             raise self.fail(tree, f"the reader does not run `{kind}` expressions")
@@ -479,13 +484,6 @@ class Runner:
 
     def e_unsigned(self, tree, env):
         return Value(UINT, (np.uint32(int(str(tree.children[0])[:-1])),))
-
-    def e_rem(self, tree, env): return self._binary(tree, env, "rem")
-    def e_and(self, tree, env): return self._binary(tree, env, "and")
-    def e_or(self, tree, env): return self._binary(tree, env, "or")
-    def e_xor(self, tree, env): return self._binary(tree, env, "xor")
-    def e_shl(self, tree, env): return self._binary(tree, env, "shl")
-    def e_shr(self, tree, env): return self._binary(tree, env, "shr")
 
     def check_index(self, tree, t: Type, index: Value) -> None:
         """An index past the array is undefined in the text's own language (the writer clamps):
@@ -552,17 +550,6 @@ class Runner:
     def transpose(m: Value) -> Value:
         rows = m.type.shape[0]
         return Value(m.type, tuple(m.c[r * rows + c] for c in range(rows) for r in range(rows)))
-
-    def e_add(self, tree, env): return self._binary(tree, env, "add")
-    def e_sub(self, tree, env): return self._binary(tree, env, "sub")
-    def e_mul(self, tree, env): return self._binary(tree, env, "mul")
-    def e_div(self, tree, env): return self._binary(tree, env, "div")
-    def e_lt(self, tree, env): return self._binary(tree, env, "lt")
-    def e_le(self, tree, env): return self._binary(tree, env, "le")
-    def e_gt(self, tree, env): return self._binary(tree, env, "gt")
-    def e_ge(self, tree, env): return self._binary(tree, env, "ge")
-    def e_eq(self, tree, env): return self._binary(tree, env, "eq")
-    def e_ne(self, tree, env): return self._binary(tree, env, "ne")
 
     def e_ternary(self, tree, env):
         cond, a, b = (self.expr(c, env) for c in tree.children)
