@@ -608,6 +608,10 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
 
         for target, code in emitted.items():
             cols = report.targets[target]
+            # mediump values: fp16 on llvmpipe and in the reader, so both columns take an engine's 2/255
+            target_tol = tol
+            if isinstance(code, Emitted) and code.stages["fragment"].counts.extra.get("mediump"):
+                target_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
             if "text" in cols:
                 col = cols["text"]
                 if evaluate_text is None:
@@ -617,10 +621,7 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 elif not col.unavailable:
                     try:
                         got = evaluate_text(target, code, "fragment", inputs, "fp32")
-                        text_tol = tol  # the reader rounds mediump values to fp16: the driver's rule (below)
-                        if isinstance(code, Emitted) and code.stages["fragment"].counts.extra.get("mediump"):
-                            text_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
-                        judge(col, target, "text", got, text_tol)
+                        judge(col, target, "text", got, target_tol)
                     except Exception as err:  # a reader that cannot read the text is a failure to report
                         col.unavailable = f"error: {type(err).__name__}: {err}"
             if "driver" in cols:
@@ -642,9 +643,6 @@ def compare(program: Program, emitted: Mapping[str, Emitted], samples: int = DEF
                 col.name = notes[target].get("name", "")
                 if "wgpu_refused" in notes[target]:
                     col.add_note(notes[target]["wgpu_refused"])
-                target_tol = tol
-                if isinstance(code, Emitted) and code.stages["fragment"].counts.extra.get("mediump"):
-                    target_tol = np.maximum(tol, MEDIUMP_TOLERANCE * np.maximum(1.0, np.abs(ref).max(axis=1, keepdims=True)))
                 judge(col, target, "driver", driver_outputs(got, layout, batch.n), target_tol)
         offset += batch.n
     report.seconds = time.perf_counter() - start
