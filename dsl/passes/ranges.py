@@ -57,9 +57,7 @@ def domain_range(node: Node, input_range: Callable[[Node], tuple[float, float]],
     quotient whose divisor excludes 0, and control flow (_Ranges). Kept apart from value_range
     so the simplifier's results do not change. `holders` (param_holders) lets a node inside a
     region be asked about on its own: its parameters then range over every binding they get."""
-    top = _Ranges(input_range, {} if memo is None else memo)
-    top.holders = holders or {}
-    return top(node)
+    return _Ranges(input_range, {} if memo is None else memo, holders=holders)(node)
 
 
 LOOP_STEPS = 8  # iterations of a loop's interval function before its bounds are widened
@@ -81,10 +79,12 @@ class _Ranges:
     region's own analysis, which binds the parameter, never reuses it."""
 
     def __init__(self, input_range, memo: dict, parent: "_Ranges | None" = None, binding: dict | None = None,
-                 taint: list | None = None):
+                 taint: list | None = None, actual: dict | None = None, holders: dict | None = None):
         self.input_range, self.memo, self.parent = input_range, memo, parent
-        self.binding = binding or {}
+        self.binding = binding or {}  # parameter id -> its range in this context
         self.taint = taint if taint is not None else [False]  # shared: a parameter no context binds was read
+        self.actual = actual or {}  # a function's parameter id -> the argument node it stands for
+        self.holders = holders or {}  # on the outermost context: param_holders, for unbound parameters
 
     def _lookup(self, key):
         ctx = self
@@ -105,12 +105,7 @@ class _Ranges:
         return UNKNOWN if hit is None else hit
 
     def child(self, binding: dict, actual: dict | None = None) -> "_Ranges":
-        inside = _Ranges(self.input_range, {}, self, binding, self.taint)
-        inside.actual = actual or {}
-        return inside
-
-    actual: dict = {}  # a function's parameter id -> the argument node it stands for
-    holders: dict = {}  # on the outermost context: param_holders of the stage, for unbound parameters
+        return _Ranges(self.input_range, {}, self, binding, self.taint, actual)
 
     def _unbound(self, n: Node) -> tuple[float, float] | None:
         """A parameter no enclosing context binds, over every binding it gets: the join over a
@@ -132,7 +127,7 @@ class _Ranges:
             if h.op == "call":
                 ranges.append(root(h.args[position]))
             elif h.op == "for" and position == 0:
-                ranges.append((root(h.args[0])[0], root(h.args[1])[1] - 1.0))
+                ranges.append(root.counter(h))
             else:
                 ranges.append(root.holder(h)[position - (h.op == "for")])
         hit = ranges[0]
@@ -149,57 +144,60 @@ class _Ranges:
             ctx = ctx.parent
         return n
 
-    def __call__(self, n: Node) -> tuple[float, float]:
-        if n.op == "param":
-            return self._param(n)
-        hit = self._lookup(id(n))
-        if hit is not None:
-            return hit
-        outer, self.taint[0] = self.taint[0], False
-        if n.op == "input" and not (n.type.is_bool or n.type.is_texture):
-            hit = self.input_range(n)
-        elif n.op == "get" and n.args[0].op in REGION_OPS:
-            hit = self.holder(n.args[0])[n.attr]
-        elif n.op == "call":  # a function's value is its one result
-            hit = self.holder(n)[0]
-        else:
-            hit = _domain_rules(n, self) or _range(n, self)
-        if not self.taint[0]:
-            self.memo[id(n)] = hit
-        self.taint[0] = self.taint[0] or outer
-        return hit
-
-    def holder(self, h: Node) -> list:
-        """The ranges of a region node's results, in order."""
-        key = ("results", id(h))
+    def _kept(self, key, compute):
+        """compute(), or what an enclosing context kept under `key`; kept here unless it read a
+        parameter that no context binds."""
         hit = self._lookup(key)
         if hit is not None:
             return hit
         outer, self.taint[0] = self.taint[0], False
+        hit = compute()
+        if not self.taint[0]:
+            self.memo[key] = hit
+        self.taint[0] = self.taint[0] or outer
+        return hit
+
+    def __call__(self, n: Node) -> tuple[float, float]:
+        if n.op == "param":
+            return self._param(n)
+        return self._kept(id(n), lambda: self._node(n))
+
+    def _node(self, n: Node) -> tuple[float, float]:
+        if n.op == "input" and not (n.type.is_bool or n.type.is_texture):
+            return self.input_range(n)
+        if n.op == "get" and n.args[0].op in REGION_OPS:
+            return self.holder(n.args[0])[n.attr]
+        if n.op == "call":  # a function's value is its one result
+            return self.holder(n)[0]
+        return _domain_rules(n, self) or _range(n, self)
+
+    def counter(self, h: Node) -> tuple[float, float]:
+        """A for loop's counter: from its low bound to one below its high bound."""
+        return (self(h.args[0])[0], self(h.args[1])[1] - 1.0)
+
+    def holder(self, h: Node) -> list:
+        """The ranges of a region node's results, in order."""
+        return self._kept(("results", id(h)), lambda: self._results(h))
+
+    def _results(self, h: Node) -> list:
         bodies = regions(h)
         if h.op == "cond":
             sides = []
             for body in bodies:
                 inside = self.child({})
                 sides.append([inside(r) for r in body.results])
-            hit = [_join(a, b) for a, b in zip(*sides)]
-        elif h.op == "call":
+            return [_join(a, b) for a, b in zip(*sides)]
+        if h.op == "call":
             body = bodies[0]
             inside = self.child({id(p): self(a) for p, a in zip(body.params, h.args)},
                                 {id(p): a for p, a in zip(body.params, h.args)})
-            hit = [inside(r) for r in body.results]
-        else:  # for: params (i, *carried); while: its body's params are the carried values
-            body = bodies[-1]
-            if h.op == "for":
-                low, high, *init = h.args
-                counter = [(self(low)[0], self(high)[1] - 1.0)]
-            else:
-                init, counter = h.args, []
-            hit = self.loop(body, counter, [self(a) for a in init])
-        if not self.taint[0]:
-            self.memo[key] = hit
-        self.taint[0] = self.taint[0] or outer
-        return hit
+            return [inside(r) for r in body.results]
+        # for: params (i, *carried); while: its body's params are the carried values
+        if h.op == "for":
+            counter, init = [self.counter(h)], h.args[2:]
+        else:
+            counter, init = [], h.args
+        return self.loop(bodies[-1], counter, [self(a) for a in init])
 
     def loop(self, body, counter: list, carried: list) -> list:
         def step(values):
