@@ -176,30 +176,47 @@ def _run_hlsl(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bool 
     entry = b.get("entry_point", "ps_main")
     varyings = hlsl_varyings(b["inputs"])
     members = [(block_layout(u), u["offset"], inputs[u["name"]]) for u in b["uniforms"]]
+
+    def on_wgpu():
+        module = _once(notes, "module", lambda: run_wgpu.load_module(
+            HLSL.compile(code.text, "fragment", "shader.hlsl"), "shader.hlsl"))
+        resources = run_wgpu.Resources()
+        if members:  # glslang: b<r> at binding 32 + r, t<i> at i, s<i> at 16 + i (backends/hlsl.py)
+            resources.uniforms.append((32 + int(b["uniforms"][0]["register"][1:]), uniform_block_bytes(members)))
+        for t in b["textures"]:
+            i = int(t["register"][1:])
+            s = None if run_wgpu.never_sampled(code.text, t["sampler"]) else 16 + int(t["sampler_register"][1:])
+            resources.textures.append((i, s, texture_for(t, inputs[t["name"]], t["name"] in mipmapped)))
+        return _every_output(run_wgpu.run_fragment, module, entry, varyings, resources, inputs, n,
+                             every_output=every_output, discard=discard)
+
+    def on_gl():
+        spirv = _once(notes, "spirv", lambda: run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"])))
+        blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
+        textures = _textures_of(b, inputs, mipmapped, lambda t: int(t["register"][1:]))
+        return _every_output(run_gl.run_spirv_fragment, spirv, entry, varyings, blocks, textures, inputs, n,
+                             every_output=every_output, discard=discard)
+
+    return _wgpu_else_gl(notes, ", HLSL through glslang SPIR-V", on_wgpu, on_gl)
+
+
+def _wgpu_else_gl(notes: dict, what: str, on_wgpu: Callable, on_gl: Callable, gl_can: bool = True):
+    """on_wgpu() (lavapipe through wgpu); where wgpu cannot run the code (DriverUnavailable: naga
+    refuses HLSL's cbuffer packing, WebGPU has no border colour) and GL can, on_gl() (llvmpipe
+    through GL_ARB_gl_spirv) from then on, with wgpu's reason kept for the column's note."""
+    from backends import run_gl, run_wgpu
+
     if "wgpu_refused" not in notes:
         try:
-            module = _once(notes, "module", lambda: run_wgpu.load_module(
-                HLSL.compile(code.text, "fragment", "shader.hlsl"), "shader.hlsl"))
-            resources = run_wgpu.Resources()
-            if members:  # glslang: b<r> at binding 32 + r, t<i> at i, s<i> at 16 + i (backends/hlsl.py)
-                resources.uniforms.append((32 + int(b["uniforms"][0]["register"][1:]), uniform_block_bytes(members)))
-            for t in b["textures"]:
-                i = int(t["register"][1:])
-                s = None if run_wgpu.never_sampled(code.text, t["sampler"]) else 16 + int(t["sampler_register"][1:])
-                resources.textures.append((i, s, texture_for(t, inputs[t["name"]], t["name"] in mipmapped)))
-            notes.setdefault("name", run_wgpu.driver_name() + ", HLSL through glslang SPIR-V")
-            return _every_output(run_wgpu.run_fragment, module, entry, varyings, resources, inputs, n,
-                                 every_output=every_output, discard=discard)
+            notes.setdefault("name", run_wgpu.driver_name() + what)
+            return on_wgpu()
         except run_wgpu.DriverUnavailable as err:
+            if not gl_can:
+                raise
             notes["wgpu_refused"] = str(err)
-            notes.pop("name", None)  # it runs on GL instead (a border colour, say, which WebGPU lacks)
-    notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
-                     + ", HLSL through glslang SPIR-V")
-    spirv = _once(notes, "spirv", lambda: run_gl.compile_hlsl_for_gl(code.text, entry, "frag", len(b["textures"])))
-    blocks = {int(b["uniforms"][0]["register"][1:]): uniform_block_bytes(members)} if members else {}
-    textures = _textures_of(b, inputs, mipmapped, lambda t: int(t["register"][1:]))
-    return _every_output(run_gl.run_spirv_fragment, spirv, entry, varyings, blocks, textures, inputs, n,
-                         every_output=every_output, discard=discard)
+            notes.pop("name", None)
+    notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv") + what)
+    return on_gl()
 
 
 def arb_stage_inputs(bindings, inputs, mipmapped, per_sample: bool = True):
@@ -228,20 +245,13 @@ def _run_glsl_vk(emitted: Emitted, inputs, n, mipmapped, notes, every_output: bo
 
     code = emitted.stages["fragment"]
     spirv = _once(notes, "spirv", lambda: get_backend(emitted.target).compile(code.text, "fragment"))
-    if "wgpu_refused" not in notes:
-        try:
-            notes.setdefault("name", run_wgpu.driver_name() + ", Vulkan GLSL through glslang SPIR-V")
-            return _every_output(run_wgpu.run_vulkan_fragment, spirv, code.bindings, inputs, n, mipmapped,
-                                 every_output=every_output, discard=discard)
-        except run_wgpu.DriverUnavailable as err:
-            if not run_gl.takes_vulkan_spirv(code.bindings):
-                raise
-            notes["wgpu_refused"] = str(err)  # it runs on GL instead: a border colour, say, which WebGPU lacks
-            notes.pop("name", None)
-    notes.setdefault("name", run_gl.driver_name().replace("GL 3.3 core", "GL_ARB_gl_spirv")
-                     + ", Vulkan GLSL through glslang SPIR-V")
-    return _every_output(run_gl.run_vulkan_spirv_fragment, spirv, code.bindings, inputs, n, mipmapped,
-                         every_output=every_output, discard=discard)
+    return _wgpu_else_gl(
+        notes, ", Vulkan GLSL through glslang SPIR-V",
+        lambda: _every_output(run_wgpu.run_vulkan_fragment, spirv, code.bindings, inputs, n, mipmapped,
+                              every_output=every_output, discard=discard),
+        lambda: _every_output(run_gl.run_vulkan_spirv_fragment, spirv, code.bindings, inputs, n, mipmapped,
+                              every_output=every_output, discard=discard),
+        gl_can=run_gl.takes_vulkan_spirv(code.bindings))
 
 
 # glsl_es runs on llvmpipe as GL runs GLSL (ARB_ES3_compatibility); Mesa computes its mediump
