@@ -17,7 +17,7 @@ from dsl.ir import Node, Program
 from dsl.ops import SAMPLING_OPS
 from dsl.passes.rewrite import rewrite_program
 from dsl.trace import Value, select, vec4
-from dsl.types import DEFAULT_SAMPLER, SamplerState, Type, sampler_of, texture_kind
+from dsl.types import BY_NAME, DEFAULT_SAMPLER, SamplerState, Type, sampler_of, texture_kind
 
 
 
@@ -302,13 +302,29 @@ def std140_layout(types) -> BufferLayout:
     return BufferLayout(members, max(16, _round_up(cursor, 16)))
 
 
-_KINDS = {"i": "int", "u": "uint", "b": "bool"}
+def component_kind(name: str) -> str:
+    """A numeric type name's component kind: "float", "int", "uint" or "bool"."""
+    return BY_NAME[name].scalar
 
 
-def _component_kind(name: str) -> str:
-    if name in ("int", "uint", "bool"):
-        return name
-    return _KINDS.get(name[0], "float") if name[1:4] == "vec" else "float"
+def component_count(name: str) -> int:
+    """How many scalars a numeric type name holds (a mat4: 16)."""
+    return BY_NAME[name].size
+
+
+def words_by_output(words, outputs) -> dict:
+    """(n, total) 32-bit words, each output's components one after the other in `outputs`' order
+    (reflection dicts), as {output name: (n, size) float64}: an int or uint output read as its
+    integer, a float as its bits say (transform feedback and storage buffers both hand back words)."""
+    import numpy as np
+
+    got, start = {}, 0
+    for o in outputs:
+        size = component_count(o["type"])
+        view = {"int": np.int32, "uint": np.uint32}.get(component_kind(o["type"]), np.float32)
+        got[o["name"]] = words[:, start:start + size].view(view).astype(np.float64)
+        start += size
+    return got
 
 
 def _write(words, layout, offset: int, value) -> None:
@@ -333,7 +349,7 @@ def _write(words, layout, offset: int, value) -> None:
         for c in range(rows):
             words[at + 4 * c: at + 4 * c + rows] = value[:, c].astype(np.float32).view(np.uint32)
         return
-    kind = _component_kind(name)
+    kind = component_kind(name)
     flat = np.asarray(value).reshape(-1)
     if kind == "float":
         bits = flat.astype(np.float32).view(np.uint32)

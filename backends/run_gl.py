@@ -32,21 +32,13 @@ import numpy as np
 from dsl.interp import TextureData
 
 from . import mesa
-from .common import ToolMissing, ValidationError, compile_spirv, spirv_tool, texture_for
+from .common import (ToolMissing, ValidationError, compile_spirv, component_count, component_kind, spirv_tool,
+                     texture_for, words_by_output)
 
 POINTS_WIDTH = 512  # samples per row of the target; a draw holds POINTS_WIDTH * POINTS_HEIGHT samples
 POINTS_HEIGHT = 256
 _GLSL_TYPES = {"float": "float", "vec2": "vec2", "vec3": "vec3", "vec4": "vec4", "int": "int", "uint": "uint",
                **{f"{p}vec{k}": f"{p}vec{k}" for p in "iu" for k in (2, 3, 4)}}
-_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4, "mat3": 9, "mat4": 16, "int": 1, "uint": 1, "bool": 1,
-          **{f"{p}vec{k}": k for p in "iub" for k in (2, 3, 4)}}
-
-
-def _kind(t: str) -> str:
-    """A numeric type name's component kind: float, int, uint or bool."""
-    if t in ("int", "uint", "bool"):
-        return t
-    return {"i": "int", "u": "uint", "b": "bool"}.get(t[0], "float") if "vec" in t[:4] else "float"
 
 
 class CoreContext:
@@ -217,7 +209,7 @@ def draw_points(GL, target: _Target, n: int, bind_batch):
 
 def outputs_by_name(outputs: Sequence[Mapping], images) -> dict[str, np.ndarray]:
     """{output name: (n, size)}: each colour output read from the target at its location."""
-    return {o["name"]: images[o.get("location", i)][:, :_SIZES[o["type"]]] for i, o in enumerate(outputs)}
+    return {o["name"]: images[o.get("location", i)][:, :component_count(o["type"])] for i, o in enumerate(outputs)}
 
 
 class _SampleAttributes:
@@ -366,7 +358,7 @@ def passthrough_vertex_glsl(varyings: Sequence[dict], version: str = "#version 3
              "// shadeonce: one point per sample, varyings passed through",
              "layout(location = 0) in vec2 so_pixel;"]
     for i, v in enumerate(varyings):
-        flat = "flat " if _kind(v["type"]) != "float" else ""  # an int varying is not interpolated
+        flat = "flat " if component_kind(v["type"]) != "float" else ""  # an int varying is not interpolated
         lines.append(f"layout(location = {i + 1}) in {_GLSL_TYPES[v['type']]} so_in_{i};")
         lines.append(f"{flat}out {_GLSL_TYPES[v['type']]} {v['final_name']};")
     lines += ["void main()", "{", "    gl_Position = vec4(so_pixel, 0.0, 1.0);"]
@@ -380,7 +372,7 @@ def set_uniforms(GL, program: int, declarations: Sequence[dict], values: Mapping
     """glUniform* for each declared uniform, by its final name; matrices as the DSL stores them
     ([row][column] arrays, uploaded with transpose so GLSL's column-major M * v is the DSL's)."""
     for d in declarations:
-        if "element" in d or "fields" in d or _kind(d["type"]) != "float":
+        if "element" in d or "fields" in d or component_kind(d["type"]) != "float":
             _set_uniform(GL, program, d["final_name"], d, values[d["name"]], filename)
             continue
         location = GL.glGetUniformLocation(program, d["final_name"])
@@ -417,7 +409,7 @@ def _set_uniform(GL, program: int, gl_name: str, layout: Mapping, value, filenam
     if location < 0:
         return  # dropped by the compiler, unused
     t = layout["type"]
-    kind, size = _kind(t), _SIZES[t]
+    kind, size = component_kind(t), component_count(t)
     if t in ("mat3", "mat4"):
         getattr(GL, f"glUniformMatrix{t[-1]}fv")(location, 1, GL.GL_TRUE, np.asarray(value, np.float32).reshape(-1))
     elif kind == "float":
@@ -472,7 +464,8 @@ def run_glsl_fragment(fragment_text: str, bindings: Mapping, inputs: Mapping[str
                    filenames=("passthrough.vert", filename))
     colours = [o for o in bindings["outputs"] if o["role"] == "color"]
     target = points_target(GL, n, len(colours), discard)
-    columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]], _kind(v["type"])) for v in varyings]
+    columns = [_per_sample(inputs[v["name"]], n, component_count(v["type"]), component_kind(v["type"]))
+               for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)
     textures = []
     try:
@@ -515,7 +508,7 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
 
     program = _link_shaders(GL, _compile(GL, GL.GL_VERTEX_SHADER, vertex_text, filename), None, filename,
                             "GLSL (transform feedback)", capture)
-    sizes = [_SIZES[o["type"]] for o in outputs]
+    sizes = [component_count(o["type"]) for o in outputs]
     stride = sum(sizes)
     buffers, textures = [], []
     captured = GL.glGenBuffers(1)
@@ -532,9 +525,9 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
         for d in bindings["inputs"]:
             location = GL.glGetAttribLocation(program, d["final_name"])
             if location >= 0:
-                kind = _kind(d["type"])
-                buffers.append(_attribute_buffer(GL, location, _per_sample(inputs[d["name"]], n, _SIZES[d["type"]],
-                                                                           kind), kind in ("int", "uint")))
+                kind = component_kind(d["type"])
+                column = _per_sample(inputs[d["name"]], n, component_count(d["type"]), kind)
+                buffers.append(_attribute_buffer(GL, location, column, kind in ("int", "uint")))
         GL.glBindBuffer(GL.GL_TRANSFORM_FEEDBACK_BUFFER, captured)
         GL.glBufferData(GL.GL_TRANSFORM_FEEDBACK_BUFFER, n * stride * 4, None, GL.GL_STREAM_READ)
         GL.glBindBufferBase(GL.GL_TRANSFORM_FEEDBACK_BUFFER, 0, captured)
@@ -555,12 +548,7 @@ def run_glsl_vertex(vertex_text: str, bindings: Mapping, inputs: Mapping[str, ob
             GL.glDeleteTextures(textures)
         GL.glUseProgram(0)
         GL.glDeleteProgram(program)
-    got, start = {}, 0
-    for o, size in zip(outputs, sizes):  # each output's words as its kind (an int varying captures ints)
-        view = {"int": np.int32, "uint": np.uint32}.get(_kind(o["type"]), np.float32)
-        got[o["name"]] = words[:, start:start + size].view(view).astype(np.float64)
-        start += size
-    return got
+    return words_by_output(words, outputs)  # an int varying captures ints
 
 
 def render_glsl(vertex_text: str, fragment_text: str, vertex_bindings: Mapping, fragment_bindings: Mapping,
@@ -581,10 +569,9 @@ def render_glsl(vertex_text: str, fragment_text: str, vertex_bindings: Mapping, 
                              mipmapped)
         count = len(next(iter(attributes.values())))
         for d in vertex_bindings["inputs"]:
-            kind = _kind(d["type"])
-            buffers.append(_attribute_buffer(GL, d["location"],
-                                             _per_sample(attributes[d["name"]], count, _SIZES[d["type"]], kind),
-                                             kind in ("int", "uint")))
+            kind = component_kind(d["type"])
+            column = _per_sample(attributes[d["name"]], count, component_count(d["type"]), kind)
+            buffers.append(_attribute_buffer(GL, d["location"], column, kind in ("int", "uint")))
         index = np.ascontiguousarray(triangles, dtype=np.uint32).reshape(-1)
         target.clear()
         GL.glDrawElements(GL.GL_TRIANGLES, index.size, GL.GL_UNSIGNED_INT, index)
@@ -840,7 +827,7 @@ def run_spirv_fragment(fragment_spirv: bytes, entry: str, varyings: Sequence[dic
     fs = _spirv_shader(GL, GL.GL_FRAGMENT_SHADER, fragment_spirv, entry, filename)
     program = _link_shaders(GL, vs, fs, f"passthrough.vert + {filename}", "SPIR-V")
     target = points_target(GL, n, stencil=discard)
-    columns = [_per_sample(inputs[v["name"]], n, _SIZES[v["type"]]) for v in varyings]
+    columns = [_per_sample(inputs[v["name"]], n, component_count(v["type"])) for v in varyings]
     attributes = _SampleAttributes(GL, target, columns)
     names, ubos = [], []
     try:
@@ -1035,7 +1022,7 @@ def timed_glsl(fragment_text: str, bindings: Mapping, inputs: Mapping[str, objec
     GL = context.GL
     varyings = [d for d in bindings["inputs"] if d["role"] == "varying"]
     program = link(GL, passthrough_vertex_glsl(varyings), fragment_text, filenames=("passthrough.vert", filename))
-    corners = [_per_sample(inputs[v["name"]], 3, _SIZES[v["type"]]) for v in varyings]
+    corners = [_per_sample(inputs[v["name"]], 3, component_count(v["type"])) for v in varyings]
     draw = _CoreDraw(program, corners, width, height, context)
     set_uniforms(GL, program, bindings["uniforms"], inputs, filename)
     draw.textures = [(d["unit"], name) for d, name in
@@ -1061,7 +1048,7 @@ def timed_spirv(fragment_spirv: bytes, entry: str, varyings: Sequence[dict], uni
     vs = _spirv_shader(GL, GL.GL_VERTEX_SHADER, vertex_spirv, "main", "passthrough.vert")
     fs = _spirv_shader(GL, GL.GL_FRAGMENT_SHADER, fragment_spirv, entry, filename)
     program = _link_shaders(GL, vs, fs, f"passthrough.vert + {filename}", "SPIR-V")
-    corners = [_per_sample(inputs[v["name"]], 3, _SIZES[v["type"]]) for v in varyings]
+    corners = [_per_sample(inputs[v["name"]], 3, component_count(v["type"])) for v in varyings]
     draw = _SpirvDraw(program, corners, width, height, context)
     for binding, data in sorted(uniform_blocks.items()):
         ubo = GL.glGenBuffers(1)

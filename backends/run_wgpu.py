@@ -28,7 +28,8 @@ import numpy as np
 
 from dsl.interp import TextureData
 
-from .common import ValidationError, block_layout, texture_for, uniform_block_bytes, wgpu_device
+from .common import (ValidationError, block_layout, component_count, component_kind, texture_for, uniform_block_bytes,
+                     words_by_output, wgpu_device)
 
 POINTS_WIDTH = 512
 POINTS_HEIGHT = 256
@@ -36,8 +37,6 @@ _WGSL_TYPES = {"float": "f32", "vec2": "vec2<f32>", "vec3": "vec3<f32>", "vec4":
                "uint": "u32", **{f"{p}vec{k}": f"vec{k}<{w}>" for p, w in (("i", "i32"), ("u", "u32")) for k in (2, 3, 4)}}
 _FORMATS = {"float": "float32", "vec2": "float32x2", "vec3": "float32x3", "vec4": "float32x4", "int": "sint32",
             "uint": "uint32", **{f"{p}vec{k}": f"{w}32x{k}" for p, w in (("i", "sint"), ("u", "uint")) for k in (2, 3, 4)}}
-_SIZES = {"float": 1, "vec2": 2, "vec3": 3, "vec4": 4, "int": 1, "uint": 1,
-          **{f"{p}vec{k}": k for p in "iu" for k in (2, 3, 4)}}
 # a render target per colour output, with as many float channels as it has (WebGPU has no 3-channel
 # format: a vec3 output is written as vec4 by backends/wgsl.py and the fourth channel ignored)
 _TARGET_FORMATS = {1: "r32float", 2: "rg32float", 3: "rgba32float", 4: "rgba32float"}
@@ -289,7 +288,7 @@ def _render(dev, pipeline, resources: Resources, vertex_buffers: list[np.ndarray
 
 
 def _buffer_layout(location: int, t: str) -> dict:
-    return {"array_stride": 4 * _SIZES[t], "step_mode": "vertex",
+    return {"array_stride": 4 * component_count(t), "step_mode": "vertex",
             "attributes": [{"format": _FORMATS[t], "offset": 0, "shader_location": location}]}
 
 
@@ -298,7 +297,7 @@ def _columns(inputs: Mapping[str, object], varyings: Sequence[dict], n: int) -> 
     columns = []
     for v in varyings:
         dtype = _vertex_dtype(v["type"])
-        raw = np.asarray(inputs[v["name"]]).reshape(n, _SIZES[v["type"]])
+        raw = np.asarray(inputs[v["name"]]).reshape(n, component_count(v["type"]))
         columns.append(raw.astype(np.int64).astype(dtype) if dtype != np.float32 else raw.astype(np.float64))
     return columns
 
@@ -314,7 +313,7 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
     dev = device()
     vertex_module = load_module(passthrough_vertex_wgsl(varyings), "passthrough.wgsl")
     layouts = [_buffer_layout(0, "vec2")] + [_buffer_layout(i + 1, v["type"]) for i, v in enumerate(varyings)]
-    formats = [_TARGET_FORMATS[_SIZES[o["type"]]] for o in outputs] if outputs is not None else ["rgba32float"]
+    formats = [_TARGET_FORMATS[component_count(o["type"])] for o in outputs] if outputs is not None else ["rgba32float"]
     try:
         pipeline = dev.create_render_pipeline(
             layout="auto",
@@ -350,7 +349,8 @@ def run_fragment(fragment_module, entry_point: str, varyings: Sequence[dict], re
             discarded[start:stop] = ~kept[::-1].reshape(-1)[:stop - start]
         for out, image in zip(outs, images if isinstance(images, list) else [images]):
             out[start:stop] = image[::-1].reshape(-1, 4)[:stop - start]
-    result = outs[0] if outputs is None else {o["name"]: out[:, :_SIZES[o["type"]]] for o, out in zip(outputs, outs)}
+    result = outs[0] if outputs is None else \
+        {o["name"]: out[:, :component_count(o["type"])] for o, out in zip(outputs, outs)}
     return (result, discarded) if discard else result
 
 
@@ -603,8 +603,8 @@ class TimedPass:
         entries, self._keep = resources.entries(dev)
         self.bind_group = (dev.create_bind_group(layout=self.pipeline.get_bind_group_layout(0), entries=entries)
                            if entries else None)
-        columns = [FULLSCREEN_TRIANGLE] + [np.asarray(inputs[v["name"]], dtype=np.float64).reshape(3, _SIZES[v["type"]])
-                                           for v in varyings]
+        columns = [FULLSCREEN_TRIANGLE] + [
+            np.asarray(inputs[v["name"]], dtype=np.float64).reshape(3, component_count(v["type"])) for v in varyings]
         self.vertex_buffers = [dev.create_buffer_with_data(data=np.ascontiguousarray(c, dtype=np.float32).tobytes(),
                                                            usage=wgpu.BufferUsage.VERTEX) for c in columns]
         self.target = dev.create_texture(size=(width, height, 1), format="rgba32float",
@@ -709,7 +709,8 @@ _WORD_DTYPES = {"f32": np.float32, "i32": np.int32, "u32": np.uint32}
 
 
 def _scalar_of(t: str) -> str:
-    return {"i": "i32", "u": "u32"}.get(t[0], "f32") if t not in ("int", "uint") else {"int": "i32", "uint": "u32"}[t]
+    """A numeric type name's WGSL scalar: f32, i32 or u32."""
+    return {"float": "f32", "int": "i32", "uint": "u32"}[component_kind(t)]
 
 
 def _vertex_function(text: str, entry_point: str) -> tuple[str, list[tuple[str, str, str]], str]:
@@ -739,8 +740,8 @@ def vertex_compute_wgsl(text: str, bindings: Mapping, n: int) -> str:
     entry_point = bindings.get("entry_point", "vs_main")
     module, parameters, _ = _vertex_function(text, entry_point)
     attributes = bindings["inputs"]
-    stride_in = sum(_SIZES[a["type"]] for a in attributes)
-    stride_out = sum(_SIZES[o["type"]] for o in bindings["outputs"])
+    stride_in = sum(component_count(a["type"]) for a in attributes)
+    stride_out = sum(component_count(o["type"]) for o in bindings["outputs"])
     lines = ["", "// shadeonce check: the vertex function above on each vertex, outputs to a storage buffer"]
     if attributes:
         lines.append("@group(1) @binding(0) var<storage, read> so_check_attributes: array<u32>;")
@@ -762,7 +763,7 @@ def vertex_compute_wgsl(text: str, bindings: Mapping, n: int) -> str:
             lines.append(f"    var so_check_in: {type_};")
             word = 0
             for a in attributes:
-                scalar, size = _scalar_of(a["type"]), _SIZES[a["type"]]
+                scalar, size = _scalar_of(a["type"]), component_count(a["type"])
                 words = [_BITCAST_FROM_WORD[scalar].format(f"so_check_attributes[so_check_vertex * {stride_in}u + "
                                                            f"{word + c}u]") for c in range(size)]
                 value = words[0] if size == 1 else f"vec{size}<{scalar}>({', '.join(words)})"
@@ -772,7 +773,7 @@ def vertex_compute_wgsl(text: str, bindings: Mapping, n: int) -> str:
     lines.append(f"    let so_check_out = {entry_point}({', '.join(arguments)});")
     word = 0
     for o in bindings["outputs"]:
-        scalar, size = _scalar_of(o["type"]), _SIZES[o["type"]]
+        scalar, size = _scalar_of(o["type"]), component_count(o["type"])
         for c in range(size):
             field = f"so_check_out.{o['final_name']}" + (f"[{c}]" if size > 1 else "")
             value = field if scalar == "u32" else f"bitcast<u32>({field})"
@@ -799,10 +800,10 @@ def run_wgsl_vertex(text: str, bindings: Mapping, inputs: Mapping[str, object], 
     columns = []
     for a in bindings["inputs"]:
         dtype = _WORD_DTYPES[_scalar_of(a["type"])]
-        raw = np.asarray(inputs[a["name"]]).reshape(n, _SIZES[a["type"]])
+        raw = np.asarray(inputs[a["name"]]).reshape(n, component_count(a["type"]))
         columns.append((raw.astype(np.int64) if dtype != np.float32 else raw.astype(np.float64)).astype(dtype)
                        .view(np.uint32))
-    stride_out = sum(_SIZES[o["type"]] for o in bindings["outputs"])
+    stride_out = sum(component_count(o["type"]) for o in bindings["outputs"])
     outputs = dev.create_buffer(size=4 * n * stride_out, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
     harness = [{"binding": 1, "resource": {"buffer": outputs, "offset": 0, "size": 4 * n * stride_out}}]
     if columns:
@@ -820,12 +821,7 @@ def run_wgsl_vertex(text: str, bindings: Mapping, inputs: Mapping[str, object], 
     cpass.end()
     dev.queue.submit([encoder.finish()])
     words = np.frombuffer(dev.queue.read_buffer(outputs), dtype=np.uint32).reshape(n, stride_out)
-    got, start = {}, 0
-    for o in bindings["outputs"]:
-        size = _SIZES[o["type"]]
-        got[o["name"]] = words[:, start:start + size].view(_WORD_DTYPES[_scalar_of(o["type"])]).astype(np.float64)
-        start += size
-    return got
+    return words_by_output(words, bindings["outputs"])
 
 
 def wgsl_vertex_driver_name() -> str:
