@@ -66,3 +66,11 @@ def test_a_target_that_cannot_express_a_port_refuses_it_in_one_line(report):
         line = columns["text"]["unavailable"]
         assert line.startswith("refused: examples/") and f"{name}.py:" in line and words in line, line
         assert "\n" not in line
+
+
+def test_samples_no_api_defines_are_counted_not_compared(report):
+    # the parallax march divides by the tangent-space view's z: the extreme batch puts the viewer in
+    # the tangent plane, where the march reads textures at infinity (tests/test_undefined_reads.py);
+    # every other port's traced program has a finite value on every sample
+    name, _status, result = report
+    assert (result["samples_without_value"] > 0) == (name == "parallax_occlusion"), result["samples_without_value"]

@@ -7,23 +7,20 @@ texture kind but the cube (whose direction is divided by its major axis first), 
 precision, and leaves every other read as it was. `check` then has no value to compare with
 there, counts those samples, and asks only that a target's colour be finite where the optimized
 program's is. The parallax port, whose ray march divides by the view direction's z, is the case
-that needs it: a viewer in the tangent plane sends the march to infinity.
+that needs it: a viewer in the tangent plane sends the march to infinity (tests/test_ports_check.py
+checks the port, and that check counts those samples).
 """
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dsl.interp import TEXEL_REACH, evaluate
 from dsl.pipeline import build
-from shadeonce.cli import main
 from texture_effects import checker, sampling as probe
 
-ROOT = Path(__file__).resolve().parent.parent
 SIZE = 8
 
 
@@ -59,15 +56,3 @@ def test_a_cube_read_far_along_a_direction_is_defined_and_a_nan_direction_is_not
     got = _read("cube", u, np.full_like(u, 0.25))
     assert np.isfinite(got[:3]).all()
     assert np.isnan(got[3:]).all()
-
-
-def test_the_parallax_port_passes_check_with_its_degenerate_views_counted(capsys):
-    status = main(["check", str(ROOT / "examples" / "parallax_occlusion.py"), "--target", "glsl,wgsl",
-                   "--samples", "2000", "--json"])
-    report = json.loads(capsys.readouterr().out)
-    assert status == 0, report
-    # the extreme batch puts the viewer in the tangent plane: those samples have no value, and are said
-    assert report["samples_without_value"] > 0
-    for target in ("glsl", "wgsl"):
-        for column in ("text", "driver"):
-            assert report["targets"][target][column]["failed_samples"] == 0
